@@ -1,0 +1,56 @@
+"""``eomopt solve``: forces for motions or torques at one orientation."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import pandas as pd
+
+from eomopt.analysis.cases import solve_cases
+from eomopt.report.tables import print_forces_table, write_csv
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("solve", help="muscle forces for a motion or torque",
+                       description="Solve G F = T for the six muscle forces with a chosen formulation and solver.")
+    add_case_arguments(p)
+    p.add_argument("--formulation", default="l2",
+                   help="formulation, or several separated by commas (default l2; see 'eomopt solve --list')")
+    p.add_argument("--solver", default=None, help="solver name (default per formulation: numpy, clarabel, scip, highs)")
+    p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per case")
+    p.add_argument("--list", action="store_true", help="list formulations and installed solvers, then exit")
+    return p
+
+
+def add_case_arguments(p):
+    """Arguments shared by the commands that set up one torque target."""
+    p.add_argument("--problem", default=None, help="problem file or bundled name (default problems/kim2020.toml)")
+    target = p.add_mutually_exclusive_group()
+    target.add_argument("--motion", default=None, help="primitive motion, comma-separated list, or 'all'")
+    target.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="torque vector (N·m)")
+    p.add_argument("--magnitude", type=float, default=None, metavar="NM",
+                   help="torque magnitude (N·m); default I·α for 10° in 0.1 s")
+    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help="Fick angles (deg), default 0,0,0")
+    p.add_argument("--muscles", default=None, metavar="LR,MR,...", help="muscles allowed to pull (default all)")
+    p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")
+
+
+def run(args) -> int:
+    if args.list:
+        from eomopt import available_solvers, formulation_names
+
+        print("formulations:", ", ".join(formulation_names()))
+        print("solvers:", ", ".join(available_solvers()))
+        return 0
+    solutions = solve_cases(
+        problem=args.problem, motion=args.motion, torque=args.torque, magnitude=args.magnitude,
+        orientation=args.orientation, muscles=args.muscles, hill=args.hill,
+        formulations=args.formulation, solver=args.solver,
+    )
+    frame = pd.DataFrame(solutions)
+    print_forces_table(frame, sys.stdout)
+    if args.output:
+        write_csv(frame, args.output)
+        print(f"wrote {len(frame)} rows to {args.output}")
+    return 0

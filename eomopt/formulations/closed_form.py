@@ -1,0 +1,120 @@
+"""The paper's closed-form baselines (Kim, Imran & Yi 2020, Eq. 6–9 and Table 4).
+
+Neither formula knows that muscles only pull: their forces may be negative, and the
+result record then says ``bounds_violated``; eomopt never clips them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eomopt.errors import FormulationError
+from eomopt.formulations.base import Formulation, register
+from eomopt.model.muscles import MUSCLES, N_MUSCLES, PAPER_ORDER, PAPER_TO_CANONICAL
+
+#: Table 4 of the paper, [A] in the paper's order (SR, SO, LR, MR, IR, IO); α = 0.
+TABLE4_PAPER = {
+    "elevation": [[0, 1, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]],
+    "depression": [[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 1]],
+    "adduction": [[0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 1]],
+    "abduction": [[1, 0, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]],
+    "extorsion": [[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0]],
+    "intorsion": [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]],
+}
+
+
+def table4_matrix(motion: str) -> np.ndarray:
+    """[A] of Table 4 for a motion, with columns in the canonical order LR, MR, SR, IR, SO, IO."""
+    key = str(motion).lower()
+    if key not in TABLE4_PAPER:
+        raise FormulationError(f"Table 4 has no row for motion '{motion}'")
+    a_paper = np.asarray(TABLE4_PAPER[key], dtype=float)
+    a = np.zeros_like(a_paper)
+    a[:, PAPER_TO_CANONICAL] = a_paper
+    return a
+
+
+def table4_active(motion: str) -> tuple[int, ...]:
+    """Canonical indices of the muscles Table 4 keeps active for a motion."""
+    excluded = np.flatnonzero(table4_matrix(motion).sum(axis=0))
+    return tuple(i for i in range(N_MUSCLES) if i not in excluded)
+
+
+def selection_matrix(active: np.ndarray) -> np.ndarray:
+    """[A] that switches off every muscle outside ``active`` (one row per switched-off muscle)."""
+    off = np.flatnonzero(~np.asarray(active, dtype=bool))
+    a = np.zeros((len(off), N_MUSCLES))
+    a[np.arange(len(off)), off] = 1.0
+    return a
+
+
+def augmented_solution(G, torque, A, alpha, e) -> np.ndarray:
+    """Eq. 9: F = B⁺ (T; α) + (I − B⁺ B) e with B = (G; A)."""
+    B = np.vstack([G, A]) if len(A) else G
+    rhs = np.concatenate([torque, alpha])
+    B_pinv = np.linalg.pinv(B)
+    return B_pinv @ rhs + (np.eye(N_MUSCLES) - B_pinv @ B) @ e
+
+
+@register
+class Pinv(Formulation):
+    r"""The paper's Eq. 6: F = G⁺ T + (I − G⁺ G) e (e = 0 by default).
+
+    The minimum-norm solution of G F = T with no sign constraint. With a muscle subset
+    the columns of the excluded muscles are removed first (equivalently Eq. 9 with the
+    matching [A]); bounds are not enforced, only checked.
+    """
+
+    name, kind = "pinv", "closed-form"
+
+    def objective(self, problem, forces):
+        """‖F‖² (N²)."""
+        return float(forces @ forces)
+
+    def forces(self, problem) -> np.ndarray:
+        """Closed-form forces (N)."""
+        A = selection_matrix(problem.active)
+        return augmented_solution(problem.G, problem.torque, A, np.zeros(len(A)), problem.null_vector)
+
+
+@register
+class PinvAugmented(Formulation):
+    r"""The paper's load-distribution algorithm, Eq. 8–9:
+
+    (G; A) F = (T; α),   F = B⁺ (T; α) + (I − B⁺ B) e,   B = (G; A).
+
+    [A] and α come from Table 4 for the problem's motion (the paper's order SR, SO, LR,
+    MR, IR, IO is mapped to LR, MR, SR, IR, SO, IO), or from the problem's muscle subset
+    when one is given: each excluded muscle adds a row e_iᵀ with α_i = 0.
+    """
+
+    name, kind = "pinv-augmented", "closed-form"
+
+    def objective(self, problem, forces):
+        """‖F‖² (N²)."""
+        return float(forces @ forces)
+
+    def constraint(self, problem) -> tuple[np.ndarray, np.ndarray]:
+        """([A], α) used for this problem."""
+        if not problem.active.all():
+            A = selection_matrix(problem.active)
+        elif problem.motion is not None:
+            A = table4_matrix(problem.motion)
+        else:
+            raise FormulationError(
+                "pinv-augmented needs a primitive motion (Table 4) or a muscle subset (--muscles)"
+            )
+        return A, np.zeros(len(A))
+
+    def forces(self, problem) -> np.ndarray:
+        """Closed-form forces (N)."""
+        A, alpha = self.constraint(problem)
+        return augmented_solution(problem.G, problem.torque, A, alpha, problem.null_vector)
+
+
+def describe_table4() -> str:
+    """Human-readable Table 4 muscle sets, e.g. for reports."""
+    rows = []
+    for motion in TABLE4_PAPER:
+        rows.append(f"{motion}: " + "+".join(MUSCLES[i] for i in table4_active(motion)))
+    return "; ".join(rows) + f" (paper order {', '.join(PAPER_ORDER)})"

@@ -1,0 +1,44 @@
+"""Mixed-integer muscle selection (solved through cvxpy with SCIP or HiGHS).
+
+Both formulations add one binary z_i per muscle, "muscle i may pull", with
+lower_i z_i <= F_i <= U_i z_i, where U_i is the Hill upper bound when bounds are on and a
+big-M (1e3 times the problem's force scale) otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eomopt.formulations.base import Formulation, register
+
+
+@register
+class Cardinality(Formulation):
+    r"""MIQP: min ‖F‖² s.t. G F = T, lower∘z <= F <= U∘z, Σ z_i <= k, z ∈ {0,1}⁶.
+
+    The least-squares forces among muscle sets of at most k muscles (k default 3).
+    """
+
+    name, kind = "cardinality", "miqp"
+
+    def objective(self, problem, forces):
+        """‖F‖² (N²)."""
+        return float(forces @ forces)
+
+
+@register
+class FewestMuscles(Formulation):
+    r"""MILP: min Σ z_i s.t. G F = T, lower∘z <= F <= U∘z, z ∈ {0,1}⁶; then polish.
+
+    The smallest muscle set that balances T. The forces the MILP returns are arbitrary
+    within its set, so they are replaced by the ``l2`` forces on the chosen support
+    (solved by Clarabel); the objective reported is the support size.
+    """
+
+    name, kind = "fewest-muscles", "milp"
+
+    def objective(self, problem, forces):
+        """Number of muscles with non-zero force."""
+        from eomopt.solvers.result import support_of
+
+        return float(len(support_of(np.asarray(forces))))

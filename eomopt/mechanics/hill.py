@@ -1,0 +1,72 @@
+"""Hill-type force bounds from the Thelen 2003 curves (eye-geometry.md §4).
+
+With normalised length l~ = l / l_opt, activation a in [0, 1] and a rigid tendon the
+tension is F0 (a f_L(l~) + f_PE(l~)), so at any orientation
+
+    F0 f_PE(l~)  <=  tension  <=  F0 (f_L(l~) + f_PE(l~)),
+
+    f_L(l~)  = exp(-(l~ - 1)² / 0.45),
+    f_PE(l~) = (exp(5 (l~ - 1) / 0.6) - 1) / (exp(5) - 1)  for l~ > 1, else 0.
+
+The optimisation variable F_i is a tension divided by the model's tension scale (λ in
+``moment`` strength mode, 1 in ``capacity`` mode), so the bounds on F are divided by it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eomopt.mechanics.paths import muscle_geometry
+from eomopt.model.eye import EyeModel
+
+_GAMMA = 0.45  # Thelen's active force-length shape factor
+_KPE = 5.0  # passive exponential shape factor
+_E0 = 0.6  # passive strain at F0
+
+
+def active_force_length(l_norm):
+    """Thelen active force-length curve f_L(l~) (dimensionless)."""
+    l_norm = np.asarray(l_norm, dtype=float)
+    return np.exp(-((l_norm - 1.0) ** 2) / _GAMMA)
+
+
+def passive_force_length(l_norm):
+    """Thelen passive force-length curve f_PE(l~) (dimensionless), zero for l~ <= 1."""
+    l_norm = np.asarray(l_norm, dtype=float)
+    stretched = np.maximum(l_norm - 1.0, 0.0)
+    return (np.exp(_KPE * stretched / _E0) - 1.0) / (np.exp(_KPE) - 1.0)
+
+
+def optimal_lengths(model: EyeModel) -> np.ndarray:
+    """l_opt of each muscle (m): the file's value, else the path length at primary position."""
+    primary = muscle_geometry(model).lengths
+    return np.array([m.optimal_length if m.optimal_length is not None else primary[i]
+                     for i, m in enumerate(model.muscles)])
+
+
+@dataclass(frozen=True)
+class ForceBounds:
+    """Lower and upper bounds on F (units of F, i.e. N of tension / tension scale), shape (6,)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def unbounded(cls) -> "ForceBounds":
+        """F >= 0 with no upper bound."""
+        return cls(np.zeros(6), np.full(6, np.inf))
+
+
+def hill_bounds(model: EyeModel, orientation=None, *, lengths=None, l_opt=None) -> ForceBounds:
+    """Hill bounds on F at an orientation (or for given path lengths in m)."""
+    if lengths is None:
+        lengths = muscle_geometry(model, orientation).lengths
+    if l_opt is None:
+        l_opt = optimal_lengths(model)
+    l_norm = np.asarray(lengths) / l_opt
+    f_pe = passive_force_length(l_norm)
+    f_l = active_force_length(l_norm)
+    scale = model.f0 / model.tension_scale
+    return ForceBounds(scale * f_pe, scale * (f_l + f_pe))

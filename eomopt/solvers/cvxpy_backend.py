@@ -1,0 +1,118 @@
+"""cvxpy backend: each formulation is built once with Parameters (DPP) and re-solved.
+
+The parameters are the scaled moment matrix Ĝ, the scaled torque T̂, the bounds, the
+weights w, ρ and k; changing the torque, orientation, Hill bounds or muscle subset only
+changes parameter values, so cvxpy re-uses its canonicalisation.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import cvxpy as cp
+import numpy as np
+
+from eomopt.formulations.base import BIG_M, FREE_UPPER, Scaling
+
+log = logging.getLogger(__name__)
+
+#: Solver options per cvxpy solver, chosen for accuracy (the forces are checked anyway).
+SOLVER_OPTIONS = {
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8},
+    "OSQP": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polish": True},
+    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000},
+    "ECOS": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+    "PIQP": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+    "PROXQP": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "SCIP": {"scip_params": {"numerics/feastol": 1e-9, "limits/gap": 0.0}},
+    "HIGHS": {"mip_feasibility_tolerance": 1e-9, "primal_feasibility_tolerance": 1e-9,
+              "output_flag": False, "log_to_console": False, "mip_rel_gap": 0.0},
+}
+
+_STATUS = {
+    cp.OPTIMAL: "optimal",
+    cp.OPTIMAL_INACCURATE: "optimal",  # eomopt's own checks decide
+    cp.INFEASIBLE: "infeasible",
+    cp.INFEASIBLE_INACCURATE: "infeasible",
+    cp.UNBOUNDED: "unbounded",
+    cp.UNBOUNDED_INACCURATE: "unbounded",
+}
+
+
+class CvxpyBuild:
+    """One parametric cvxpy problem for a formulation.
+
+    Args:
+        formulation: a convex or mixed-integer Formulation.
+        bounded: include the upper bounds x <= ub (Hill bounds). Without them excluded
+            muscles are switched off by off∘x = 0: a large finite stand-in for "no upper
+            bound" stalls interior-point solvers.
+    """
+
+    def __init__(self, formulation, bounded: bool):
+        start = time.perf_counter()
+        self.formulation = formulation
+        self.bounded = bounded
+        x = cp.Variable(6, name="x")
+        par = {
+            "Gh": cp.Parameter((3, 6), name="Gh"),
+            "Th": cp.Parameter(3, name="Th"),
+            "lb": cp.Parameter(6, nonneg=True, name="lb"),
+            "ub": cp.Parameter(6, nonneg=True, name="ub"),
+            "w": cp.Parameter(6, nonneg=True, name="w"),
+            "rho": cp.Parameter(nonneg=True, name="rho"),
+            "k": cp.Parameter(nonneg=True, name="k"),
+            "off": cp.Parameter(6, nonneg=True, name="off"),
+        }
+        cons = []
+        if formulation.kind in ("miqp", "milp"):
+            z = cp.Variable(6, boolean=True, name="z")
+            cons += [x >= cp.multiply(par["lb"], z), x <= cp.multiply(par["ub"], z), cp.sum(z) <= par["k"]]
+            objective = cp.sum_squares(x) if formulation.kind == "miqp" else cp.sum(z)
+            self.z = z
+        else:
+            cons.append(x >= par["lb"])
+            cons.append(x <= par["ub"] if bounded else cp.multiply(par["off"], x) == 0)
+            objective = formulation.cvxpy_objective(x, par)
+            self.z = None
+        if formulation.exact_torque:
+            cons.append(par["Gh"] @ x == par["Th"])
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+        if not self.problem.is_dpp():  # a programming error, not a user error
+            raise RuntimeError(f"formulation {formulation.name} is not DPP")
+        self.x, self.par = x, par
+        self.build_time_s = time.perf_counter() - start
+
+    def solve(self, problem, solver: str, options: dict | None = None):
+        """Solve for one ForceProblem; returns (forces N or None, claimed status, raw status, time s)."""
+        scaling = Scaling.of(problem)
+        mip = self.formulation.kind in ("miqp", "milp")
+        data = scaling.data(problem, upper_cap=BIG_M if mip else FREE_UPPER)
+        self.par["Gh"].value = data["Gh"]
+        self.par["Th"].value = data["Th"]
+        self.par["lb"].value = data["lb"]
+        self.par["ub"].value = data["ub"]
+        self.par["off"].value = (~problem.active).astype(float)
+        if mip:
+            self.par["w"].value = np.ones(6)
+            self.par["rho"].value = 0.0
+            self.par["k"].value = float(problem.max_muscles if self.formulation.kind == "miqp" else 6)
+        else:
+            self.par["w"].value = self.formulation.weights(problem)
+            self.par["rho"].value = self.formulation.rho(problem, scaling)
+            self.par["k"].value = 6.0
+        opts = dict(SOLVER_OPTIONS.get(solver, {}))
+        opts.update(options or {})
+        start = time.perf_counter()
+        self.problem.solve(solver=solver, warm_start=False, **opts)
+        elapsed = time.perf_counter() - start
+        raw = str(self.problem.status)
+        claimed = _STATUS.get(self.problem.status, "error")
+        if claimed != "optimal" or self.x.value is None:
+            return None, claimed if claimed != "optimal" else "error", raw, elapsed
+        forces = np.asarray(self.x.value, dtype=float) * scaling.f
+        if mip:
+            # Binary z decides the support; tiny forces of switched-off muscles are solver noise.
+            forces = np.where(np.asarray(self.z.value) > 0.5, forces, 0.0)
+        return forces, claimed, raw, elapsed
