@@ -48,8 +48,33 @@ def selection_matrix(active: np.ndarray) -> np.ndarray:
     return a
 
 
+def _selected(A) -> np.ndarray | None:
+    """Indices selected by A when every row of A is a unit vector e_iᵀ, else None."""
+    A = np.asarray(A)
+    if len(A) and np.all((A == 0) | (A == 1)) and np.all(A.sum(axis=1) == 1):
+        idx = np.argmax(A, axis=1)
+        return idx if len(set(idx)) == len(idx) else None
+    return None
+
+
 def augmented_solution(G, torque, A, alpha, e) -> np.ndarray:
-    """Eq. 9: F = B⁺ (T; α) + (I − B⁺ B) e with B = (G; A)."""
+    """Eq. 9: F = B⁺ (T; α) + (I − B⁺ B) e with B = (G; A).
+
+    When [A] only selects muscles (rows e_iᵀ, as in Table 4) the same solution is
+    computed on the reduced system, F_A = α and F_S = G_S⁺ (T − G_A α) +
+    (I − G_S⁺ G_S) e_S, so that switched-off muscles carry exactly α, not α plus rounding.
+    """
+    G, torque, e = np.asarray(G), np.asarray(torque), np.asarray(e)
+    sel = _selected(A)
+    if sel is not None:
+        forces = np.zeros(N_MUSCLES)
+        forces[sel] = alpha
+        keep = np.setdiff1d(np.arange(N_MUSCLES), sel)
+        Gs = G[:, keep]
+        Gs_pinv = np.linalg.pinv(Gs)
+        rhs = torque - G[:, sel] @ np.asarray(alpha)
+        forces[keep] = Gs_pinv @ rhs + (np.eye(len(keep)) - Gs_pinv @ Gs) @ e[keep]
+        return forces
     B = np.vstack([G, A]) if len(A) else G
     rhs = np.concatenate([torque, alpha])
     B_pinv = np.linalg.pinv(B)

@@ -136,4 +136,6 @@ def parse_orientation(text: str | None) -> Orientation:
         parts = [float(p) for p in str(text).split(",")]
     except ValueError:
         raise InputError(f"--orientation expects YAW,PITCH,ROLL in degrees, got {text!r}") from None
+    if len(parts) != 3:
+        raise InputError(f"--orientation expects 3 numbers YAW,PITCH,ROLL in degrees, got {text!r}")
     return as_orientation(parts)

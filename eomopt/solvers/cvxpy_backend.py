@@ -20,11 +20,11 @@ log = logging.getLogger(__name__)
 #: Solver options per cvxpy solver, chosen for accuracy (the forces are checked anyway).
 SOLVER_OPTIONS = {
     "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8},
-    "OSQP": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polish": True},
+    "OSQP": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True},
     "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000},
     "ECOS": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
-    "PIQP": {"eps_abs": 1e-10, "eps_rel": 1e-10},
-    "PROXQP": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "PIQP": {"eps_abs": 1e-12, "eps_rel": 1e-12},
+    "PROXQP": {"eps_abs": 1e-12, "eps_rel": 0.0},
     "SCIP": {"scip_params": {"numerics/feastol": 1e-9, "limits/gap": 0.0}},
     "HIGHS": {"mip_feasibility_tolerance": 1e-9, "primal_feasibility_tolerance": 1e-9,
               "output_flag": False, "log_to_console": False, "mip_rel_gap": 0.0},
@@ -68,7 +68,10 @@ class CvxpyBuild:
         cons = []
         if formulation.kind in ("miqp", "milp"):
             z = cp.Variable(6, boolean=True, name="z")
-            cons += [x >= cp.multiply(par["lb"], z), x <= cp.multiply(par["ub"], z), cp.sum(z) <= par["k"]]
+            # z_i = 1 recruits muscle i above its passive force: lb <= x <= lb + (ub - lb) z.
+            span = cp.Parameter(6, nonneg=True, name="span")
+            par["span"] = span
+            cons += [x >= par["lb"], x <= par["lb"] + cp.multiply(span, z), cp.sum(z) <= par["k"]]
             objective = cp.sum_squares(x) if formulation.kind == "miqp" else cp.sum(z)
             self.z = z
         else:
@@ -95,6 +98,7 @@ class CvxpyBuild:
         self.par["ub"].value = data["ub"]
         self.par["off"].value = (~problem.active).astype(float)
         if mip:
+            self.par["span"].value = np.maximum(data["ub"] - data["lb"], 0.0)
             self.par["w"].value = np.ones(6)
             self.par["rho"].value = 0.0
             self.par["k"].value = float(problem.max_muscles if self.formulation.kind == "miqp" else 6)
@@ -113,6 +117,6 @@ class CvxpyBuild:
             return None, claimed if claimed != "optimal" else "error", raw, elapsed
         forces = np.asarray(self.x.value, dtype=float) * scaling.f
         if mip:
-            # Binary z decides the support; tiny forces of switched-off muscles are solver noise.
-            forces = np.where(np.asarray(self.z.value) > 0.5, forces, 0.0)
+            # Binary z decides recruitment; a muscle not recruited carries exactly its passive force.
+            forces = np.where(np.asarray(self.z.value) > 0.5, forces, problem.effective_lower)
         return forces, claimed, raw, elapsed

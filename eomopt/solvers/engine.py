@@ -107,9 +107,9 @@ class ForceSolver:
                            f"{polished.status} {polished.message}")
         return replace(
             polished, formulation=self.formulation.name, solver=sol.solver, solver_version=sol.solver_version,
-            objective=float(len(polished.support)), build_time_s=sol.build_time_s,
+            objective=self.formulation.objective(problem, polished.forces), build_time_s=sol.build_time_s,
             solve_time_s=sol.solve_time_s + polished.solve_time_s, solver_status=sol.solver_status,
-            message=f"MILP support polished by l2 (clarabel)",
+            message="MILP support polished by l2 (clarabel)",
         )
 
 

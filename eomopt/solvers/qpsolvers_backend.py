@@ -1,7 +1,9 @@
 """qpsolvers backend: QP/LP formulations handed to any qpsolvers solver.
 
 The problem is the same scaled one the cvxpy backend solves, written as
-min ½ xᵀ P x + qᵀ x s.t. Ĝ x = T̂, lb <= x <= ub.
+min ½ xᵀ P x + qᵀ x s.t. Ĝ x = T̂, lb <= x <= ub, restricted to the active muscles
+(switched-off muscles are removed, not bounded to zero). Without Hill bounds no upper
+bound is passed at all: a large finite stand-in stalls interior-point solvers.
 """
 
 from __future__ import annotations
@@ -13,15 +15,15 @@ import numpy as np
 import qpsolvers
 from qpsolvers.warnings import SparseConversionWarning
 
-from eomopt.formulations.base import Scaling
+from eomopt.formulations.base import FREE_UPPER, Scaling
 
 #: Options per qpsolvers backend for accurate answers (forces are checked anyway).
 SOLVER_OPTIONS = {
     "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polish": True},
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9},
-    "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "piqp": {"eps_abs": 1e-12, "eps_rel": 1e-12},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
 }
 
 
@@ -30,11 +32,14 @@ def solve_qpsolvers(formulation, problem, solver: str, options: dict | None = No
     scaling = Scaling.of(problem)
     data = scaling.data(problem)
     P, q = formulation.qp_objective(data, formulation.weights(problem), formulation.rho(problem, scaling))
+    on = problem.active
+    upper = problem.effective_upper[on]
+    ub = None if not np.isfinite(upper).any() else np.minimum(data["ub"][on], FREE_UPPER)
     qp = qpsolvers.Problem(
-        P, q,
-        A=data["Gh"] if formulation.exact_torque else None,
+        P[np.ix_(on, on)], q[on],
+        A=data["Gh"][:, on] if formulation.exact_torque else None,
         b=data["Th"] if formulation.exact_torque else None,
-        lb=data["lb"], ub=data["ub"],
+        lb=data["lb"][on], ub=ub,
     )
     opts = dict(SOLVER_OPTIONS.get(solver, {}))
     opts.update(options or {})
@@ -46,4 +51,6 @@ def solve_qpsolvers(formulation, problem, solver: str, options: dict | None = No
     elapsed = time.perf_counter() - start
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
         return None, "infeasible", "not found", elapsed
-    return np.asarray(sol.x, dtype=float) * scaling.f, "optimal", "found", elapsed
+    forces = np.zeros(6)
+    forces[on] = np.asarray(sol.x, dtype=float) * scaling.f
+    return forces, "optimal", "found", elapsed

@@ -1,0 +1,25 @@
+"""Shared fixtures: the bundled anatomies and the installed QP solvers."""
+
+import pytest
+
+from eomopt.model import load_problem
+from eomopt.solvers.registry import available_solvers
+
+BUNDLED = ("kim2020", "seekid", "volkmann")
+
+#: QP solvers the l2 agreement tests run over, when installed.
+QP_SOLVERS = [s for s in ("clarabel", "qpsolvers:daqp", "qpsolvers:quadprog", "qpsolvers:piqp",
+                          "qpsolvers:proxqp", "qpsolvers:osqp", "osqp", "piqp", "qpsolvers:clarabel")
+              if s in available_solvers()]
+
+
+@pytest.fixture(scope="session")
+def kim():
+    """The paper's data set (kim2020)."""
+    return load_problem("kim2020")
+
+
+@pytest.fixture(scope="session", params=BUNDLED)
+def anatomy(request):
+    """Each bundled anatomy in turn."""
+    return load_problem(request.param)

@@ -1,0 +1,247 @@
+"""Formulations: the paper's closed forms, the convex problems and muscle selection."""
+
+import numpy as np
+import pytest
+
+from eomopt.errors import FormulationError, InputError
+from eomopt.formulations.base import formulation_names, get_formulation
+from eomopt.formulations.closed_form import TABLE4_PAPER, table4_active, table4_matrix
+from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.motions import MOTIONS
+from eomopt.mechanics.orientation import Orientation
+from eomopt.model.muscles import MUSCLES, PAPER_ORDER, parse_muscles
+from eomopt.solvers.engine import ForceSolver, solve
+
+from conftest import QP_SOLVERS
+
+TABLE4_SETS = {  # eye-geometry.md: Table 4 read in the paper's order
+    "elevation": {"SR", "LR", "IO"}, "depression": {"SO", "MR", "IR"}, "adduction": {"SR", "MR", "IR"},
+    "abduction": {"SO", "LR", "IO"}, "extorsion": {"MR", "IR", "IO"}, "intorsion": {"SR", "SO", "LR"},
+}
+ORIENTATIONS = [(0, 0, 0), (15, -10, 0), (-20, 15, 2)]
+
+
+@pytest.mark.parametrize("motion", list(MOTIONS))
+def test_table4_maps_paper_order_to_canonical(motion):
+    """Table 4's [A] (paper order SR, SO, LR, MR, IR, IO) keeps the sets of the data sheet."""
+    assert {MUSCLES[i] for i in table4_active(motion)} == TABLE4_SETS[motion]
+    a = table4_matrix(motion)
+    for row_paper, row in zip(TABLE4_PAPER[motion], a):
+        assert PAPER_ORDER[int(np.argmax(row_paper))] == MUSCLES[int(np.argmax(row))]
+
+
+@pytest.mark.parametrize("motion", list(MOTIONS))
+def test_pinv_augmented_zeroes_the_excluded_muscles(kim, motion):
+    """pinv-augmented with a Table 4 set gives exactly zero force in the three others and G F = T."""
+    sol = solve(kim, motion=motion, formulation="pinv-augmented")
+    off = [i for i in range(6) if i not in table4_active(motion)]
+    assert np.all(sol.forces[off] == 0.0)
+    assert sol.residual_rel < 1e-12
+
+
+def test_pinv_augmented_with_explicit_muscles(kim):
+    """--muscles replaces Table 4: SO+IR+MR for depression."""
+    sol = solve(kim, motion="depression", formulation="pinv-augmented", muscles="SO,IR,MR")
+    assert sol.support_label == "MR+IR+SO" and sol.status == "optimal"
+
+
+def test_augmented_general_matrix_matches_the_selection_shortcut(kim):
+    """Eq. 9 with a generic [A] equals the reduced computation used for selection matrices."""
+    from eomopt.formulations.closed_form import augmented_solution
+
+    p = force_problem(kim, motion="adduction")
+    A = table4_matrix("adduction")
+    exact = augmented_solution(p.G, p.torque, A, np.zeros(3), np.zeros(6))
+    B = np.vstack([p.G, A])
+    generic = np.linalg.pinv(B) @ np.concatenate([p.torque, np.zeros(3)])
+    assert np.allclose(exact, generic, rtol=1e-12, atol=1e-18)
+
+
+def test_pinv_augmented_needs_motion_or_muscles(kim):
+    """A bare torque without a muscle set is an error for pinv-augmented."""
+    with pytest.raises(FormulationError, match="muscle subset"):
+        get_formulation("pinv-augmented").forces(force_problem(kim, torque=[1e-5, 0, 0]))
+
+
+def test_pinv_is_the_minimum_norm_solution(kim):
+    """pinv gives G⁺T: exact torque, and orthogonal to the null space of G."""
+    p = force_problem(kim, motion="elevation")
+    sol = solve(kim, motion="elevation", formulation="pinv")
+    assert np.allclose(sol.forces, np.linalg.pinv(p.G) @ p.torque)
+    assert sol.residual_rel < 1e-12
+
+
+def test_pinv_negative_forces_are_reported_not_clipped(kim):
+    """The paper's particular solution has negative forces: status bounds_violated, forces unchanged."""
+    sol = solve(kim, motion="elevation", formulation="pinv")
+    assert sol.status == "bounds_violated" and sol.forces.min() < 0
+
+
+def test_pinv_null_space_term_keeps_the_torque(kim):
+    """Adding (I − G⁺G) e changes the forces, not the torque."""
+    e = np.full(6, 1e-3)
+    a = solve(kim, motion="adduction", formulation="pinv")
+    b = solve(kim, motion="adduction", formulation="pinv", null_vector=e)
+    assert not np.allclose(a.forces, b.forces) and b.residual_rel < 1e-10
+
+
+def _kkt_l2(G, torque, forces, tol):
+    """Stationarity, dual feasibility and complementarity of min ‖F‖², G F = T, F >= 0."""
+    scale = np.max(forces)
+    on = forces > 1e-7 * scale
+    nu, *_ = np.linalg.lstsq(G[:, on].T, 2 * forces[on], rcond=None)
+    mu = 2 * forces - G.T @ nu
+    assert np.all(np.abs(mu[on]) <= tol * scale)           # stationarity on the support
+    assert np.all(mu[~on] >= -tol * scale)                  # dual feasibility
+    assert np.all(np.abs(mu * forces) <= tol * scale**2)    # complementarity
+    assert np.linalg.norm(G @ forces - torque) <= 1e-9 * np.linalg.norm(torque)
+
+
+@pytest.mark.parametrize("fick", ORIENTATIONS)
+@pytest.mark.parametrize("motion", list(MOTIONS))
+def test_l2_agrees_across_solvers_and_satisfies_kkt(anatomy, motion, fick):
+    """l2 forces from every installed QP solver agree to 1e-7 relative; KKT holds."""
+    problem = force_problem(anatomy, motion=motion, orientation=Orientation.from_fick(*fick))
+    ref = ForceSolver("l2", "clarabel").solve(problem)
+    assert ref.status == "optimal"
+    _kkt_l2(problem.G, problem.torque, ref.forces, 1e-6)
+    for name in QP_SOLVERS:
+        sol = ForceSolver("l2", name).solve(problem)
+        assert sol.status == "optimal", name
+        assert np.linalg.norm(sol.forces - ref.forces) <= 1e-7 * np.linalg.norm(ref.forces), name
+
+
+@pytest.mark.parametrize("name", ["l2", "activation", "l1", "elastic", "nnls", "cardinality", "fewest-muscles"])
+def test_every_optimiser_meets_the_torque_with_nonnegative_forces(kim, name):
+    """Every optimising formulation returns F >= 0 with G F = T (to 1e-6) at an eccentric gaze."""
+    sol = solve(kim, motion="adduction", formulation=name, orientation=(10, 10, 0))
+    assert sol.status == "optimal", sol.message
+    assert sol.forces.min() >= -1e-9 * sol.forces.max()
+    assert sol.residual_rel < 1e-6
+
+
+def test_l1_solution_is_a_vertex(kim):
+    """l1 (an LP) uses at most three muscles."""
+    for motion in MOTIONS:
+        assert len(solve(kim, motion=motion, formulation="l1").support) <= 3
+
+
+def test_l1_weights_steer_the_choice(kim):
+    """A heavy weight on MR makes l1 avoid it for adduction."""
+    w = np.ones(6)
+    w[1] = 1e3
+    plain = solve(kim, motion="adduction", formulation="l1")
+    heavy = solve(kim, motion="adduction", formulation="l1", weights=w)
+    assert 1 in plain.support and heavy.forces[1] < plain.forces[1]
+
+
+def test_activation_objective_is_sum_of_squared_activations(kim):
+    """The recomputed activation objective is Σ (F/F0)²."""
+    sol = solve(kim, motion="elevation", formulation="activation")
+    f0 = kim.f0 / kim.tension_scale
+    assert sol.objective == pytest.approx(np.sum((sol.forces / f0) ** 2))
+
+
+def test_elastic_tends_to_l1_for_large_rho(kim):
+    """With a large ρ the elastic net picks the l1 support."""
+    l1 = solve(kim, motion="adduction", formulation="l1")
+    el = solve(kim, motion="adduction", formulation="elastic", rho=1.0)
+    assert el.support == l1.support
+
+
+def test_nnls_residual_is_what_the_set_cannot_deliver(kim):
+    """nnls with SO+IR for depression leaves a torque residual, zero with MR added."""
+    two = solve(kim, motion="depression", formulation="nnls", muscles="SO,IR")
+    three = solve(kim, motion="depression", formulation="nnls", muscles="SO,IR,MR")
+    assert two.residual_rel > 1e-3 and two.status == "optimal"
+    assert three.residual_rel < 1e-6
+
+
+def test_nnls_forces_stay_bounded(kim):
+    """The nnls tie-break gives forces of the size of the l2 ones, not a drifting null-space solution."""
+    a = solve(kim, motion="elevation", formulation="nnls")
+    b = solve(kim, motion="elevation", formulation="l2")
+    assert np.max(a.forces) < 10 * np.max(b.forces)
+
+
+def test_cardinality_respects_k(kim):
+    """The MIQP with k = 3 uses at most three muscles, and is no better than l2."""
+    sol = solve(kim, motion="extorsion", formulation="cardinality", max_muscles=3)
+    l2 = solve(kim, motion="extorsion", formulation="l2")
+    assert len(sol.support) <= 3 and sol.objective >= l2.objective * (1 - 1e-9)
+
+
+def test_fewest_muscles_polishes_with_l2(kim):
+    """fewest-muscles returns the l2 forces on its support and its size as objective."""
+    sol = solve(kim, motion="depression", formulation="fewest-muscles")
+    on_support = solve(kim, motion="depression", formulation="l2", muscles=[MUSCLES[i] for i in sol.support])
+    assert np.allclose(sol.forces, on_support.forces, rtol=1e-6, atol=1e-12)
+    assert sol.objective == len(sol.support) == 3
+
+
+@pytest.mark.parametrize("name", ["l2", "l1", "activation", "elastic", "cardinality", "fewest-muscles"])
+def test_hill_bounds_are_respected(kim, name):
+    """With Hill bounds at an eccentric gaze every force lies within them."""
+    problem = force_problem(kim, motion="abduction", orientation=(-20, 0, 0), hill=True)
+    sol = ForceSolver(name).solve(problem)
+    assert sol.status == "optimal", sol.message
+    assert np.all(sol.forces >= problem.lower - 1e-9) and np.all(sol.forces <= problem.upper + 1e-9)
+
+
+def test_mixed_integer_keeps_passive_force_of_unrecruited_muscles(kim):
+    """With Hill bounds a muscle the MIQP does not recruit still carries its passive force."""
+    problem = force_problem(kim, motion="abduction", orientation=(-20, 0, 0), hill=True)
+    sol = ForceSolver("cardinality").solve(problem)
+    passive = problem.lower > 0
+    assert passive.any() and np.all(sol.forces[passive] >= problem.lower[passive] - 1e-12)
+
+
+def test_subset_forces_others_to_zero(kim):
+    """A muscle subset leaves every other muscle at exactly zero."""
+    sol = solve(kim, motion="adduction", formulation="l2", muscles="MR,SR,IR")
+    assert sol.support_label == "MR+SR+IR"
+    assert np.all(sol.forces[[0, 4, 5]] == 0) or np.all(np.abs(sol.forces[[0, 4, 5]]) < 1e-15)
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "qpsolvers:daqp"])
+def test_unbalanceable_subset_is_infeasible_not_a_crash(kim, solver):
+    """MR alone cannot elevate: status infeasible, NaN forces."""
+    sol = solve(kim, motion="elevation", formulation="l2", solver=solver, muscles="MR")
+    assert sol.status == "infeasible" and np.isnan(sol.forces).all()
+
+
+def test_closed_form_outside_the_range_reports_torque_not_met(kim):
+    """pinv-augmented on a 2-muscle set that cannot balance says torque_not_met."""
+    sol = solve(kim, motion="depression", formulation="pinv-augmented", muscles="SO,IR")
+    assert sol.status == "torque_not_met" and sol.residual_rel > 1e-3
+
+
+def test_unknown_formulation_lists_the_known_ones():
+    """An unknown formulation name raises FormulationError naming the others."""
+    with pytest.raises(FormulationError, match="l2"):
+        get_formulation("l3")
+
+
+def test_registry_has_every_formulation_of_the_design():
+    """All nine formulations are registered."""
+    assert set(formulation_names()) == {"pinv", "pinv-augmented", "l2", "activation", "l1", "elastic", "nnls",
+                                        "cardinality", "fewest-muscles"}
+
+
+@pytest.mark.parametrize("bad", [dict(), dict(motion="elevation", torque=[1, 0, 0])])
+def test_force_problem_needs_exactly_one_target(kim, bad):
+    """A motion and a torque together, or neither, raise InputError."""
+    with pytest.raises(InputError):
+        force_problem(kim, **bad)
+
+
+def test_unknown_muscle_is_rejected(kim):
+    """An unknown muscle name raises InputError."""
+    with pytest.raises(InputError, match="unknown muscle"):
+        parse_muscles("MR,XX")
+
+
+def test_torque_magnitude_rescales_a_vector(kim):
+    """--magnitude rescales a torque vector to that norm."""
+    p = force_problem(kim, torque=[1.0, 1.0, 0.0], magnitude=2e-5)
+    assert np.linalg.norm(p.torque) == pytest.approx(2e-5)
