@@ -8,6 +8,7 @@ import sys
 import pandas as pd
 
 from eomopt.analysis.cases import solve_cases
+from eomopt.report.schema import SOLVE_COLUMNS, validate_columns
 from eomopt.report.tables import print_forces_table, write_csv
 
 
@@ -48,7 +49,7 @@ def run(args) -> int:
         orientation=args.orientation, muscles=args.muscles, hill=args.hill,
         formulations=args.formulation, solver=args.solver,
     )
-    frame = pd.DataFrame(solutions)
+    frame = validate_columns(pd.DataFrame(solutions), SOLVE_COLUMNS, what="solve table")
     print_forces_table(frame, sys.stdout)
     if args.output:
         write_csv(frame, args.output)

@@ -18,7 +18,8 @@ ORIENTATION_COLUMNS = ["yaw_deg", "pitch_deg", "roll_deg"]
 SOLVE_COLUMNS = [
     "problem", "motion", *ORIENTATION_COLUMNS, "hill", "muscles", "formulation", "solver", "status",
     *FORCE_COLUMNS, *TORQUE_COLUMNS, *TARGET_COLUMNS, "residual_Nm", "residual_rel", "bound_violation_N",
-    "support", "support_size", "objective", "build_time_s", "solve_time_s", "solver_version", "message",
+    "support", "support_size", "objective", "build_time_s", "solve_time_s", "solver_version", "solver_status",
+    "message",
 ]
 
 

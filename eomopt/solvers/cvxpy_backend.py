@@ -7,6 +7,7 @@ changes parameter values, so cvxpy re-uses its canonicalisation.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 
@@ -14,6 +15,7 @@ import cvxpy as cp
 import numpy as np
 
 from eomopt.formulations.base import BIG_M, FREE_UPPER, Scaling
+from eomopt.solvers.quiet import first_call_quiet
 
 log = logging.getLogger(__name__)
 
@@ -109,7 +111,8 @@ class CvxpyBuild:
         opts = dict(SOLVER_OPTIONS.get(solver, {}))
         opts.update(options or {})
         start = time.perf_counter()
-        self.problem.solve(solver=solver, warm_start=False, **opts)
+        with first_call_quiet("HIGHS") if solver == "HIGHS" else contextlib.nullcontext():
+            self.problem.solve(solver=solver, warm_start=False, **opts)
         elapsed = time.perf_counter() - start
         raw = str(self.problem.status)
         claimed = _STATUS.get(self.problem.status, "error")

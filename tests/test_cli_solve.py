@@ -1,0 +1,65 @@
+"""The ``eomopt solve`` command."""
+
+import pandas as pd
+import pytest
+
+from eomopt.cli.main import main
+from eomopt.report.schema import SOLVE_COLUMNS
+
+
+def test_solve_all_motions_writes_one_row_per_case(tmp_path, capsys):
+    """--motion all with two formulations writes 12 rows with the declared columns."""
+    out = tmp_path / "forces.csv"
+    assert main(["solve", "--motion", "all", "--formulation", "l2,pinv-augmented", "--output", str(out)]) == 0
+    frame = pd.read_csv(out)
+    assert len(frame) == 12 and list(frame.columns) == SOLVE_COLUMNS
+    assert "adduction" in capsys.readouterr().out
+
+
+def test_solve_torque_with_orientation_and_hill(tmp_path):
+    """A torque vector at an eccentric orientation with Hill bounds is solved."""
+    out = tmp_path / "t.csv"
+    assert main(["solve", "--torque", "0,0,1.5e-5", "--orientation", "10,5,0", "--hill", "--output", str(out)]) == 0
+    row = pd.read_csv(out).iloc[0]
+    assert row["status"] == "optimal" and row["yaw_deg"] == pytest.approx(10) and bool(row["hill"])
+
+
+def test_solve_with_qpsolvers_backend(capsys):
+    """A qpsolvers backend is named as qpsolvers:<name>."""
+    assert main(["solve", "--motion", "elevation", "--solver", "qpsolvers:daqp"]) == 0
+    assert "qpsolvers:daqp" in capsys.readouterr().out
+
+
+def test_list_shows_formulations_and_solvers(capsys):
+    """--list names the formulations and installed solvers."""
+    assert main(["solve", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "fewest-muscles" in out and "clarabel" in out
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["solve", "--motion", "sideways"], "unknown motion"),
+    (["solve", "--solver", "nosuch"], "installed"),
+    (["solve", "--formulation", "l3"], "unknown formulation"),
+    (["solve", "--muscles", "MR,XX"], "unknown muscle"),
+    (["solve", "--orientation", "1,2"], "YAW,PITCH,ROLL"),
+    (["solve", "--torque", "1,2"], "TX,TY,TZ"),
+    (["solve", "--problem", "no/such/file.toml"], "file not found"),
+    (["solve", "--formulation", "cardinality", "--solver", "clarabel"], "use one of"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
+    """Bad input gives exit code 2 and a one-line message, no traceback."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_problem_file_names_file_and_field(tmp_path, capsys):
+    """A malformed problem file is reported with its path and the field."""
+    from eomopt.model import DEFAULT_PROBLEM
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(DEFAULT_PROBLEM.read_text().replace("mass = 7.5", "mass = -7.5"))
+    assert main(["solve", "--problem", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "mass" in err
