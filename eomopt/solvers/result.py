@@ -176,10 +176,13 @@ def check_solution(
     residual = float(np.linalg.norm(achieved - target))
     tnorm = float(np.linalg.norm(target))
     violation = bound_violation(problem, forces)
-    scale = max(float(np.max(np.abs(forces))), tnorm / max(float(np.max(np.abs(problem.G))), 1e-300), 1e-300)
-    status, why = "optimal", message
-    torque_ok = residual <= rtol * max(tnorm, 1e-300) if tnorm > 0 else residual <= 1e-300 + rtol * scale * float(np.max(np.abs(problem.G)))
+    gmax = float(np.max(np.abs(problem.G)))
+    # Force scale: the largest force, or the force a unit moment arm needs for |T|.
+    scale = max(float(np.max(np.abs(forces))), tnorm / gmax if gmax > 0 else 0.0, 1e-300)
+    # Torque scale: |T|, or for T = 0 the torque the force scale could make.
+    torque_ok = residual <= rtol * (tnorm if tnorm > 0 else scale * gmax)
     bounds_ok = violation <= rtol * scale
+    status, why = "optimal", message
     if formulation.exact_torque and not torque_ok:
         status = "torque_not_met" if closed_form else "inaccurate"
         why = f"|G F - T| / |T| = {residual / max(tnorm, 1e-300):.2e} > {rtol:.0e}"
