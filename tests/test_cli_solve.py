@@ -46,6 +46,8 @@ def test_list_shows_formulations_and_solvers(capsys):
     (["solve", "--torque", "1,2"], "TX,TY,TZ"),
     (["solve", "--problem", "no/such/file.toml"], "file not found"),
     (["solve", "--formulation", "cardinality", "--solver", "clarabel"], "use one of"),
+    (["solve", "--weights", "1,2"], "6 numbers"),
+    (["solve", "--formulation", "l1", "--weights", "1,1,1,1,1,0"], "weights must be positive"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
     """Bad input gives exit code 2 and a one-line message, no traceback."""
@@ -63,3 +65,13 @@ def test_bad_problem_file_names_file_and_field(tmp_path, capsys):
     assert main(["solve", "--problem", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "mass" in err
+
+
+def test_weights_and_null_vector_reach_the_formulations(tmp_path):
+    """--weights steers l1 away from a heavy MR; --null-vector changes pinv forces, not torque."""
+    out = tmp_path / "w.csv"
+    assert main(["solve", "--motion", "adduction", "--formulation", "l1,pinv", "--weights", "1,1000,1,1,1,1",
+                 "--null-vector", "0,0,0,0,0,1e-3", "--output", str(out)]) == 0
+    l1, pinv = pd.read_csv(out).itertuples()
+    assert l1.force_MR_N == pytest.approx(0, abs=1e-12)
+    assert pinv.residual_rel < 1e-10 and pinv.force_IO_N > 1e-4

@@ -32,7 +32,8 @@ def case_row(problem_name, problem, solution, *, hill, muscles) -> dict:
 
 
 def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orientation=None, muscles=None,
-                hill=False, formulations="l2", solver=None) -> list[dict]:
+                hill=False, formulations="l2", solver=None, weights=None, rho=None, max_muscles=3,
+                null_vector=None) -> list[dict]:
     """Solve every (motion, formulation) case; one row per case.
 
     Args:
@@ -45,6 +46,8 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         hill: apply Hill bounds.
         formulations: one name, a comma list or a list of names.
         solver: solver name, default per formulation.
+        weights, rho, max_muscles, null_vector: formulation settings, see
+            :func:`eomopt.formulations.problem.force_problem`.
     """
     path = resolve_problem(problem or DEFAULT_PROBLEM)
     model = load_problem(path)
@@ -59,9 +62,13 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         targets = [dict(torque=vec)]
     else:
         targets = [dict(motion=m) for m in parse_motions(motion or "all")]
+    settings = dict(weights=weights, max_muscles=max_muscles, null_vector=null_vector)
+    if rho is not None:
+        settings["rho"] = rho
     rows = []
     for target in targets:
-        fp = force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset, **target)
+        fp = force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset,
+                           **settings, **target)
         for fs in solvers:
             rows.append(case_row(model.name, fp, fs.solve(fp), hill=hill, muscles=subset))
     return rows

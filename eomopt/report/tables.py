@@ -43,7 +43,8 @@ def forces_table(frame: pd.DataFrame) -> pd.DataFrame:
         "status": frame["status"],
     })
     for m in MUSCLES:
-        view[f"{m} mN"] = (frame[f"force_{m}_N"] * 1e3).map(lambda v: f"{v:9.4f}")
+        # round, then add 0.0, so that -1e-17 prints as 0.0000 rather than -0.0000
+        view[f"{m} mN"] = (frame[f"force_{m}_N"] * 1e3).map(lambda v: f"{round(v, 4) + 0.0:9.4f}")
     view["|GF-T|/|T|"] = frame["residual_rel"].map(lambda v: f"{v:.1e}")
     view["support"] = frame["support"]
     return view
