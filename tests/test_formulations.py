@@ -245,3 +245,17 @@ def test_torque_magnitude_rescales_a_vector(kim):
     """--magnitude rescales a torque vector to that norm."""
     p = force_problem(kim, torque=[1.0, 1.0, 0.0], magnitude=2e-5)
     assert np.linalg.norm(p.torque) == pytest.approx(2e-5)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(lambda v: np.linalg.norm(v) > 1e-3),
+       st.floats(-20, 20), st.floats(-20, 20))
+def test_six_muscles_balance_any_torque_direction(kim, direction, yaw, pitch):
+    """Property: with all six muscles, l2 meets any torque direction in the ±20° field with F >= 0."""
+    problem = force_problem(kim, torque=direction, magnitude=1.5e-5, orientation=Orientation.listing(yaw, pitch))
+    sol = ForceSolver("l2").solve(problem)
+    assert sol.status == "optimal" and sol.forces.min() >= -1e-12

@@ -133,3 +133,17 @@ def test_path_length_at_primary_is_plausible(kim):
     """Path lengths at primary position are 3–8 cm (origin → pulley → globe)."""
     lengths = muscle_geometry(kim).lengths
     assert np.all((lengths > 0.03) & (lengths < 0.08))
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_angle = st.floats(-35, 35)
+
+
+@settings(max_examples=40, deadline=None)
+@given(_angle, _angle, st.floats(-10, 10))
+def test_moment_arm_is_minus_length_derivative_anywhere(kim, yaw, pitch, roll):
+    """Property: at any orientation in the ±35° field the moment arms equal −∂l/∂θ."""
+    o = Orientation.from_fick(yaw, pitch, roll)
+    assert np.allclose(muscle_geometry(kim, o).arms, _fd_arms(kim, o), atol=2e-9)
