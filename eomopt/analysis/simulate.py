@@ -1,0 +1,578 @@
+"""Dynamic simulation of an eye motion with geometry that follows the eye (issue 4).
+
+The globe is a uniform solid sphere (eye-geometry.md §5), so with the angular velocity
+ω (rad/s) in the orbit frame and no gyroscopic term
+
+    I dω/dt = G(q) F(t) − T_load,            T_load = k_p θ + k_v ω   (orbital load, optional)
+    dq/dt   = ½ (ω, 0) ⊗ q                    (unit quaternion q, scipy order x, y, z, w)
+
+with I = (2/5) M R² (kg·m²), θ the rotation vector of q (rad) and G(q) (N·m per unit F)
+the moment matrix at the current orientation. The target is the paper's trajectory
+(section IV): a constant angular acceleration α (rad/s²) about a fixed unit axis a,
+
+    T_target(t) = I α a  [+ k_p θ + k_v ω with the orbital load]      (N·m),
+
+either given as ``accel`` or as the angle φ reached from rest in the duration t_f:
+α = 2 φ / t_f² (10° in 0.1 s by default, α ≈ 34.9 rad/s²).
+
+At every evaluation of the right-hand side the forces F come from one
+:class:`~eomopt.solvers.engine.ForceSolver`, built once per simulation and re-solved with
+the step's G, T_target, Hill bounds and muscle set. The torque that moves the eye is the
+delivered torque G F of the formulation's *own* forces, not T_target:
+
+* a set that balances T_target (e.g. SR+MR+IR for adduction) delivers it exactly, so the
+  eye turns about a by ½ α t² with no off-axis rotation, whatever the geometry does;
+* a set that cannot balance it (SO+IR for depression) is best simulated with the
+  ``nnls`` formulation: F minimises |G F − T_target| over F ≥ 0 (and the Hill bounds),
+  and the residual r = G F − T_target is the torque the set leaves; it turns the eye
+  off the motion axis (θ_off ≈ r t² / (2 I) while G changes little);
+* an exact-torque formulation (``l2``, ``l1``, ...) is infeasible on such a set. By
+  default (``fallback="nnls"``) that step takes the forces of a second, also built-once,
+  ``nnls`` solver; the history records the formulation's status and ``forces_from``.
+  With ``fallback=None`` the simulation stops with an :class:`InputError` instead.
+
+Integration: scipy ``solve_ivp`` (RK45 by default, ``rtol``/``atol``/``max_step``), or
+with ``n_steps`` classical fixed-step RK4 on (q, ω), the quaternion renormalised after
+each step (global error O(h⁴), measured in tests/test_simulate.py). With the default
+tolerances (rtol = 1e-9, atol = 1e-12) the final angles are accurate to about 1e-9 rad
+(≈ 1e-7 deg) — below any figure the paper gives.
+
+Stiffness: with the orbital load and a set that cannot balance the target, the velocity
+normal to the torques the set can make is damped at the rate k_v / I ≈ 4.6e3 s⁻¹ for the
+kim2020 globe (time constant 0.2 ms): RK45 then needs ~15 times more solves; ``method=
+"Radau"`` gives the same result (to 1e-10 deg) with less than half of them.
+
+With ``freeze_geometry=True`` the moment matrix and Hill bounds stay those of the start
+orientation (a test device: the motion is then exactly ½ α t² for a balanced set, and
+r t² / (2 I) off the axis for an unbalanced one); the lengths in the history still follow
+the eye. Everything is in SI units; the history's column names carry their units.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
+
+from eomopt.errors import EomoptError, InputError
+from eomopt.formulations.base import get_formulation
+from eomopt.formulations.problem import ForceProblem
+from eomopt.mechanics.hill import ForceBounds, hill_bounds, optimal_lengths
+from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, motion_axis
+from eomopt.mechanics.orientation import Orientation, as_orientation
+from eomopt.mechanics.paths import muscle_geometry
+from eomopt.model.eye import EyeModel
+from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.solvers.engine import ForceSolver
+
+log = logging.getLogger(__name__)
+
+#: Orbital stiffness k_p (N·m/rad): 0.33 gf/deg at r = 12 mm (UPAT eye model, eye-geometry.md §5).
+ORBITAL_STIFFNESS_NM_PER_RAD = 2.225e-3
+#: Orbital viscosity k_v (N·m·s/rad) (UPAT eye model, eye-geometry.md §5).
+ORBITAL_VISCOSITY_NMS_PER_RAD = 2e-3
+
+#: Default integration tolerances of solve_ivp (relative, absolute on q and ω in rad/s).
+DEFAULT_RTOL = 1e-9
+DEFAULT_ATOL = 1e-12
+#: Rows of the history written by the adaptive integrator (equally spaced, ends included).
+DEFAULT_OUTPUT_POINTS = 101
+
+_AXES = "xyz"
+#: solve_ivp methods accepted by :func:`simulate`.
+_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+#: Columns of :attr:`SimulationResult.history`, declared once; names carry the units.
+HISTORY_COLUMNS: list[str] = [
+    "t_s",
+    "yaw_deg", "pitch_deg", "roll_deg",
+    *[f"rotvec_{a}_rad" for a in _AXES],
+    "axis_angle_deg", "off_axis_deg", *[f"off_axis_{a}_deg" for a in _AXES],
+    *[f"omega_{a}_rad_s" for a in _AXES],
+    *[f"force_{m}_N" for m in MUSCLES],
+    *[f"torque_{m}_{a}_Nm" for m in MUSCLES for a in _AXES],
+    *[f"length_{m}_m" for m in MUSCLES],
+    *[f"dlength_{m}_m" for m in MUSCLES],
+    *[f"target_{a}_Nm" for a in _AXES],
+    *[f"delivered_{a}_Nm" for a in _AXES],
+    *[f"residual_{a}_Nm" for a in _AXES],
+    *[f"load_{a}_Nm" for a in _AXES],
+    "status", "forces_from",
+]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time history and summary of one simulated motion.
+
+    Attributes:
+        history: one row per output time, columns :data:`HISTORY_COLUMNS` (SI, units in names).
+        summary: final angle about the motion axis (deg), off-axis rotation (deg, per axis
+            and its norm), settings, solver counts and timing; see :func:`simulate`.
+        active: muscles allowed to pull, bool (6,).
+    """
+
+    history: pd.DataFrame
+    summary: dict
+    active: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES, dtype=bool))
+
+    @property
+    def label(self) -> str:
+        """File-name-safe label of the case, e.g. ``kim2020-depression-IR_SO-nnls``."""
+        s = self.summary
+        text = f"{s['problem']}-{s['motion']}-{s['muscles']}-{s['formulation']}"
+        return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+
+    def write_csv(self, path) -> Path:
+        """Write the history to ``path`` (atomic, 17 significant digits)."""
+        from eomopt.report.tables import write_csv
+
+        return write_csv(self.history, path, columns=HISTORY_COLUMNS)
+
+
+# --------------------------------------------------------------------------------------
+# small helpers
+# --------------------------------------------------------------------------------------
+def _positive_number(value, name: str, unit: str = "") -> float:
+    what = f"{name} must be a positive number" + (f" of {unit}" if unit else "") + f", got {value!r}"
+    if isinstance(value, bool):
+        raise InputError(what)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(what) from None
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(what)
+    return v
+
+
+def _quat_rhs(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """dq/dt = ½ (ω, 0) ⊗ q for a scipy (x, y, z, w) quaternion and orbit-frame ω (rad/s)."""
+    v, w = q[:3], q[3]
+    dv = 0.5 * (w * omega + np.cross(omega, v))
+    dw = -0.5 * float(omega @ v)
+    return np.concatenate([dv, [dw]])
+
+
+def rotation_sense(component: float, axis: str) -> str:
+    """'counter-clockwise about x' for a positive component, 'clockwise about x' otherwise."""
+    return f"{'counter-clockwise' if component > 0 else 'clockwise'} about {axis}"
+
+
+def describe_rotation(vector_deg, *, threshold_deg: float = 1e-6) -> str:
+    """Plain words for a small rotation vector in degrees, largest component first.
+
+    Example: ``"0.636° clockwise about z, 0.285° counter-clockwise about y"``.
+    """
+    v = np.asarray(vector_deg, dtype=float)
+    order = np.argsort(-np.abs(v))
+    parts = [f"{abs(v[i]):.3g}° {rotation_sense(v[i], _AXES[i])}" for i in order if abs(v[i]) > threshold_deg]
+    return ", ".join(parts) if parts else "none"
+
+
+@dataclass
+class _Step:
+    """Everything evaluated at one state (SI units)."""
+
+    G: np.ndarray
+    lengths: np.ndarray
+    forces: np.ndarray
+    target: np.ndarray
+    delivered: np.ndarray
+    load: np.ndarray
+    status: str
+    forces_from: str
+
+
+class _Dynamics:
+    """The right-hand side of the simulation and its bookkeeping."""
+
+    def __init__(self, model, *, axis, accel, active, motion, formulation, solver, hill, load_gains,
+                 start, freeze_geometry, fallback):
+        self.model = model
+        self.axis = axis
+        self.accel = accel
+        self.active = active
+        self.motion = motion
+        self.inertia = model.inertia
+        self.hill = hill
+        self.k_p, self.k_v = load_gains
+        self.orbital = self.k_p > 0 or self.k_v > 0
+        self.solver = ForceSolver(formulation, solver)  # built once, solved at every step
+        self.formulation = self.solver.formulation
+        self.fallback_name = fallback
+        self._fallback = None
+        self.f0 = model.f0 / model.tension_scale
+        self.l_opt = optimal_lengths(model) if hill else None
+        self.freeze = freeze_geometry
+        self.frozen = None
+        if freeze_geometry:
+            geom = muscle_geometry(model, start)
+            self.frozen = (geom.G, self._bounds(geom.lengths))
+        self.n_solves = 0
+        self.n_fallback = 0
+        self.statuses: dict[str, int] = {}
+
+    def _bounds(self, lengths) -> ForceBounds:
+        if not self.hill:
+            return ForceBounds.unbounded()
+        return hill_bounds(self.model, lengths=lengths, l_opt=self.l_opt)
+
+    def target(self, rotvec, omega) -> tuple[np.ndarray, np.ndarray]:
+        """(T_target, T_load) in N·m: I α a + T_load with T_load = k_p θ + k_v ω."""
+        load = self.k_p * rotvec + self.k_v * omega if self.orbital else np.zeros(3)
+        return self.inertia * self.accel * self.axis + load, load
+
+    def evaluate(self, t: float, y: np.ndarray, *, record: bool = False) -> _Step:
+        """Forces and torques at state y = (q, ω)."""
+        q = y[:4] / np.linalg.norm(y[:4])
+        omega = y[4:]
+        rot = Rotation.from_quat(q)
+        geom = muscle_geometry(self.model, rot)
+        if self.freeze:
+            G, bounds = self.frozen
+        else:
+            G, bounds = geom.G, self._bounds(geom.lengths)
+        target, load = self.target(rot.as_rotvec(), omega)
+        problem = ForceProblem(
+            G=G, torque=target, lower=bounds.lower, upper=bounds.upper, active=self.active,
+            f0=self.f0, motion=self.motion, orientation=Orientation(rot),
+        )
+        sol = self.solver.solve(problem)
+        self.n_solves += 1
+        status, source, forces = sol.status, self.formulation.name, sol.forces
+        if not np.all(np.isfinite(forces)):
+            if sol.status == "error" or self.fallback_name is None:
+                label = subset_label(np.flatnonzero(self.active))
+                hint = "" if sol.status == "error" else (
+                    "; use formulation 'nnls' (least-squares delivered torque) or fallback='nnls'")
+                raise InputError(
+                    f"formulation {self.formulation.name} found no forces for muscle set {label} at "
+                    f"t = {t:.6g} s: {sol.status} ({sol.message}){hint}"
+                )
+            if self._fallback is None:
+                log.warning("%s is %s for muscle set %s at t = %.4g s: using %s forces (least-squares "
+                            "delivered torque) wherever it finds none", self.formulation.name, sol.status,
+                            subset_label(np.flatnonzero(self.active)), t, self.fallback_name)
+                self._fallback = ForceSolver(self.fallback_name)
+            fb = self._fallback.solve(problem)
+            self.n_fallback += 1
+            if not np.all(np.isfinite(fb.forces)):
+                raise EomoptError(f"fallback {self.fallback_name} found no forces either at t = {t:.6g} s: "
+                                  f"{fb.status} ({fb.message})")
+            forces, source = fb.forces, self.fallback_name
+        if record:
+            self.statuses[status] = self.statuses.get(status, 0) + 1
+        delivered = G @ forces
+        return _Step(G, geom.lengths, forces, target, delivered, load, status, source)
+
+    def derivative(self, step: _Step, y: np.ndarray) -> np.ndarray:
+        """d(q, ω)/dt from an evaluated step."""
+        q = y[:4] / np.linalg.norm(y[:4])
+        domega = (step.delivered - step.load) / self.inertia
+        return np.concatenate([_quat_rhs(q, y[4:]), domega])
+
+    def rhs(self, t, y):
+        return self.derivative(self.evaluate(t, y), y)
+
+
+# --------------------------------------------------------------------------------------
+# integrators
+# --------------------------------------------------------------------------------------
+def _rk4(dyn: _Dynamics, y0: np.ndarray, duration: float, n_steps: int):
+    """Classical RK4 with n_steps fixed steps; returns times, states and the step records."""
+    h = duration / n_steps
+    ts = np.linspace(0.0, duration, n_steps + 1)
+    ys = [y0]
+    records = []
+    y = y0
+    for n in range(n_steps):
+        t = ts[n]
+        step = dyn.evaluate(t, y, record=True)  # k1, also the history row at t
+        records.append(step)
+        k1 = dyn.derivative(step, y)
+        k2 = dyn.rhs(t + h / 2, y + h / 2 * k1)
+        k3 = dyn.rhs(t + h / 2, y + h / 2 * k2)
+        k4 = dyn.rhs(t + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y[:4] /= np.linalg.norm(y[:4])
+        ys.append(y)
+    records.append(dyn.evaluate(ts[-1], y, record=True))
+    return ts, np.array(ys), records, 4 * n_steps
+
+
+def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, output_points):
+    ts = np.linspace(0.0, duration, output_points)
+    sol = solve_ivp(dyn.rhs, (0.0, duration), y0, method=method, t_eval=ts, rtol=rtol, atol=atol,
+                    max_step=max_step)
+    if not sol.success:
+        raise EomoptError(f"integration failed: {sol.message}")
+    ys = sol.y.T.copy()
+    ys[:, :4] /= np.linalg.norm(ys[:, :4], axis=1)[:, None]
+    records = [dyn.evaluate(t, y, record=True) for t, y in zip(ts, ys)]
+    return ts, ys, records, int(sol.nfev)
+
+
+# --------------------------------------------------------------------------------------
+# public API
+# --------------------------------------------------------------------------------------
+def _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s):
+    if motion is not None and torque_axis is not None:
+        raise InputError("give a motion or a torque axis, not both")
+    if motion is None and torque_axis is None:
+        raise InputError("give a motion (e.g. 'adduction') or a torque axis (3 numbers)")
+    if motion is not None:
+        axis = motion_axis(motion)
+        motion = str(motion).strip().lower()
+    else:
+        try:
+            parts = torque_axis.split(",") if isinstance(torque_axis, str) else torque_axis
+            axis = np.asarray([float(p) for p in parts], dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"torque axis must be 3 numbers X,Y,Z, got {torque_axis!r}") from None
+        if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0:
+            raise InputError(f"torque axis must be 3 finite numbers, not all zero, got {torque_axis!r}")
+        axis = axis / np.linalg.norm(axis)
+    duration = _positive_number(duration_s, "duration", "seconds")
+    if angle_deg is not None and accel is not None:
+        raise InputError("give either a final angle or an angular acceleration, not both")
+    if accel is not None:
+        alpha = _positive_number(accel, "angular acceleration", "rad/s²")
+    else:
+        angle = _positive_number(DEFAULT_ANGLE_DEG if angle_deg is None else angle_deg, "angle", "degrees")
+        alpha = 2.0 * math.radians(angle) / duration**2
+    return motion, axis, alpha, duration
+
+
+def _check_can_move(model, dyn: _Dynamics, start: Orientation, motion_label: str):
+    """InputError when no muscle of the set has a moment along the start target torque."""
+    G = dyn.frozen[0] if dyn.freeze else muscle_geometry(model, start).G
+    target, _ = dyn.target(start.rotvec, np.zeros(3))
+    along = G.T @ target  # N·m · N·m per unit F
+    scale = np.max(np.abs(G)) * np.linalg.norm(target)
+    if np.all(along[dyn.active] <= 1e-9 * scale):
+        label = subset_label(np.flatnonzero(dyn.active))
+        helpful = [MUSCLES[i] for i in range(N_MUSCLES) if along[i] > 1e-9 * scale]
+        raise InputError(
+            f"muscle set {label} cannot move the eye at all for {motion_label}: no muscle in it has a "
+            f"moment along the target torque at the start orientation (G_i · T <= 0 for each), so the "
+            f"best forces are zero; muscles that can: {', '.join(helpful) or 'none'}"
+        )
+
+
+def simulate(
+    model: EyeModel | str,
+    *,
+    motion: str | None = None,
+    torque_axis=None,
+    angle_deg: float | None = None,
+    accel: float | None = None,
+    duration_s: float = DEFAULT_DURATION_S,
+    formulation="l2",
+    solver: str | None = None,
+    muscles=None,
+    hill: bool = False,
+    orbital_load: bool = False,
+    stiffness: float = ORBITAL_STIFFNESS_NM_PER_RAD,
+    viscosity: float = ORBITAL_VISCOSITY_NMS_PER_RAD,
+    start=None,
+    max_step: float | None = None,
+    n_steps: int | None = None,
+    freeze_geometry: bool = False,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = "RK45",
+    output_points: int = DEFAULT_OUTPUT_POINTS,
+    fallback: str | None = "nnls",
+) -> SimulationResult:
+    """Simulate a constant-acceleration eye motion from rest (see the module docstring).
+
+    Args:
+        model: an EyeModel, or a bundled problem name / problem file path.
+        motion: primitive motion (``adduction``, ``depression``, ...), exclusive with ``torque_axis``.
+        torque_axis: any axis (3 numbers or ``"X,Y,Z"``), normalised to a unit vector.
+        angle_deg: angle φ (deg) reached about the axis from rest in ``duration_s``; α = 2φ/t_f².
+            Default 10° when ``accel`` is not given.
+        accel: angular acceleration α (rad/s²), exclusive with ``angle_deg``.
+        duration_s: simulated time t_f (s), default 0.1 s.
+        formulation: any core formulation name (default ``l2``).
+        solver: solver name, default per formulation.
+        muscles: muscle set allowed to pull (``"SO,IR"``, names or indices), default all six.
+        hill: Hill force bounds at every step (from the current path lengths).
+        orbital_load: the muscles must also overcome T_load = k_p θ + k_v ω.
+        stiffness: k_p (N·m/rad), used with ``orbital_load``.
+        viscosity: k_v (N·m·s/rad), used with ``orbital_load``.
+        start: start orientation (Orientation, Rotation or Fick angles in deg), default primary.
+        max_step: largest step of the adaptive integrator (s).
+        n_steps: use fixed-step RK4 with this many steps instead of solve_ivp.
+        freeze_geometry: keep G and the Hill bounds of the start orientation.
+        rtol, atol: tolerances of solve_ivp (ignored with ``n_steps``).
+        method: solve_ivp method (``RK45``, ``DOP853``, ...).
+        output_points: rows of the history with solve_ivp (with ``n_steps``: n_steps + 1 rows).
+        fallback: formulation used at a step where ``formulation`` finds no forces
+            (``None``: raise InputError there).
+
+    Returns:
+        SimulationResult. ``summary`` keys include ``final_angle_deg`` (about the motion
+        axis, relative to the start), ``target_angle_deg`` (½ α t_f²), ``off_axis_deg``
+        (norm of the rest of the rotation vector) and ``off_axis_{x,y,z}_deg`` (its signed
+        components; positive = counter-clockwise about that axis), ``off_axis_words``,
+        ``max_residual_Nm``, ``statuses``, ``fallback_solves``, ``solves`` and ``wall_time_s``.
+
+    Raises:
+        InputError: bad input (negative duration or step, a motion and an axis both given,
+            a muscle set that cannot move the eye at all, ...).
+    """
+    t_wall = time.perf_counter()
+    if isinstance(model, (str, Path)):
+        from eomopt.model.problem_file import load_problem
+
+        model = load_problem(model)
+    if not isinstance(model, EyeModel):
+        raise InputError(f"model must be an EyeModel or a problem name, got {type(model).__name__}")
+    motion, axis, alpha, duration = _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s)
+    if n_steps is not None:
+        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+            raise InputError(f"number of steps must be a positive integer, got {n_steps!r}")
+        if max_step is not None:
+            raise InputError("give a maximal step (adaptive) or a number of fixed steps, not both")
+    if max_step is not None:
+        max_step = _positive_number(max_step, "time step", "seconds")
+    rtol = _positive_number(rtol, "rtol")
+    atol = _positive_number(atol, "atol")
+    if method not in _METHODS:
+        raise InputError(f"unknown integration method {method!r}; expected one of {', '.join(_METHODS)}")
+    if isinstance(output_points, bool) or not isinstance(output_points, (int, np.integer)) or output_points < 2:
+        raise InputError(f"output_points must be an integer >= 2, got {output_points!r}")
+    subset = parse_muscles(muscles) if muscles is None or isinstance(muscles, str) or \
+        all(isinstance(m, str) for m in muscles) else tuple(sorted(int(i) for i in muscles))
+    active = subset_mask(subset)
+    gains = (0.0, 0.0)
+    if orbital_load:
+        gains = (float(stiffness), float(viscosity))
+        if not all(math.isfinite(g) and g >= 0 for g in gains):
+            raise InputError(f"orbital stiffness and viscosity must be non-negative, got {gains}")
+    start_o = as_orientation(start)
+    get_formulation(formulation)  # unknown names fail here, before any work
+    if fallback is not None:
+        get_formulation(fallback)
+    dyn = _Dynamics(
+        model, axis=axis, accel=alpha, active=active, motion=motion, formulation=formulation, solver=solver,
+        hill=hill, load_gains=gains, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
+    )
+    motion_label = motion or f"torque axis ({axis[0]:.3g}, {axis[1]:.3g}, {axis[2]:.3g})"
+    _check_can_move(model, dyn, start_o, motion_label)
+
+    y0 = np.concatenate([start_o.rotation.as_quat(), np.zeros(3)])
+    if n_steps is not None:
+        ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps))
+        integrator = f"RK4, {int(n_steps)} fixed steps"
+    else:
+        ts, ys, records, n_rhs = _adaptive(dyn, y0, duration, method=method, rtol=rtol, atol=atol,
+                                           max_step=np.inf if max_step is None else max_step,
+                                           output_points=int(output_points))
+        integrator = f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}" + (
+            f", max_step={max_step:g} s" if max_step is not None else "")
+
+    history = _history(ts, ys, records, axis, start_o)
+    final_rel = (Rotation.from_quat(ys[-1, :4]) * start_o.rotation.inv()).as_rotvec()
+    along = float(final_rel @ axis)
+    off = final_rel - along * axis
+    off_deg = np.degrees(off)
+    residual = np.stack([r.delivered - r.target for r in records])
+    yaw, pitch, roll = np.degrees(Rotation.from_quat(ys[-1, :4]).as_euler("ZXY"))
+    summary = {
+        "problem": model.name,
+        "motion": motion or "torque",
+        "axis": [float(a) for a in axis],
+        "muscles": "all" if subset is None else subset_label(subset),
+        "formulation": dyn.formulation.name,
+        "solver": dyn.solver.solver_name,
+        "hill": bool(hill),
+        "orbital_load": bool(orbital_load),
+        "stiffness_Nm_per_rad": gains[0],
+        "viscosity_Nms_per_rad": gains[1],
+        "freeze_geometry": bool(freeze_geometry),
+        "start_fick_deg": [float(a) for a in start_o.fick()],
+        "duration_s": duration,
+        "accel_rad_s2": alpha,
+        "target_torque_Nm": model.inertia * alpha,
+        "target_angle_deg": math.degrees(0.5 * alpha * duration**2),
+        "final_angle_deg": math.degrees(along),
+        "angle_error_deg": math.degrees(along - 0.5 * alpha * duration**2),
+        "off_axis_deg": float(np.linalg.norm(off_deg)),
+        "off_axis_x_deg": float(off_deg[0]),
+        "off_axis_y_deg": float(off_deg[1]),
+        "off_axis_z_deg": float(off_deg[2]),
+        "off_axis_words": describe_rotation(off_deg),
+        "final_yaw_deg": float(yaw) + 0.0,
+        "final_pitch_deg": float(pitch) + 0.0,
+        "final_roll_deg": float(roll) + 0.0,
+        "final_forces_N": {m: float(f) for m, f in zip(MUSCLES, records[-1].forces)},
+        "max_residual_Nm": float(np.max(np.linalg.norm(residual, axis=1))),
+        "mean_residual_Nm": [float(v) for v in residual.mean(axis=0)],
+        "statuses": dict(dyn.statuses),
+        "fallback_solves": dyn.n_fallback,
+        "solves": dyn.n_solves,
+        "rhs_evaluations": n_rhs,
+        "integrator": integrator,
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    log.info("simulated %s with %s (%s): %.4f deg about the axis, off-axis %s, %d solves in %.2f s",
+             summary["motion"], summary["muscles"], summary["formulation"], summary["final_angle_deg"],
+             summary["off_axis_words"], dyn.n_solves, summary["wall_time_s"])
+    return SimulationResult(history=history, summary=summary, active=active)
+
+
+def _history(ts, ys, records, axis, start: Orientation) -> pd.DataFrame:
+    """The history table (columns :data:`HISTORY_COLUMNS`)."""
+    rots = Rotation.from_quat(ys[:, :4])
+    fick = np.degrees(rots.as_euler("ZXY")) + 0.0
+    rotvec = rots.as_rotvec()
+    rel = (rots * start.rotation.inv()).as_rotvec()
+    along = rel @ axis
+    off_vec = np.degrees(rel - along[:, None] * axis[None, :])
+    forces = np.stack([r.forces for r in records])
+    lengths = np.stack([r.lengths for r in records])
+    comps = np.stack([r.G * r.forces[None, :] for r in records])  # (n, 3 axes, 6 muscles)
+    cols: dict[str, object] = {"t_s": ts}
+    for k, name in enumerate(("yaw_deg", "pitch_deg", "roll_deg")):
+        cols[name] = fick[:, k]
+    for k, a in enumerate(_AXES):
+        cols[f"rotvec_{a}_rad"] = rotvec[:, k]
+    cols["axis_angle_deg"] = np.degrees(along)
+    cols["off_axis_deg"] = np.linalg.norm(off_vec, axis=1)
+    for k, a in enumerate(_AXES):
+        cols[f"off_axis_{a}_deg"] = off_vec[:, k]
+    for k, a in enumerate(_AXES):
+        cols[f"omega_{a}_rad_s"] = ys[:, 4 + k]
+    for i, m in enumerate(MUSCLES):
+        cols[f"force_{m}_N"] = forces[:, i]
+    for i, m in enumerate(MUSCLES):
+        for k, a in enumerate(_AXES):
+            cols[f"torque_{m}_{a}_Nm"] = comps[:, k, i]
+    for i, m in enumerate(MUSCLES):
+        cols[f"length_{m}_m"] = lengths[:, i]
+    for i, m in enumerate(MUSCLES):
+        cols[f"dlength_{m}_m"] = lengths[:, i] - lengths[0, i]
+    for key, attr in (("target", "target"), ("delivered", "delivered")):
+        arr = np.stack([getattr(r, attr) for r in records])
+        for k, a in enumerate(_AXES):
+            cols[f"{key}_{a}_Nm"] = arr[:, k]
+    res = np.stack([r.delivered - r.target for r in records])
+    load = np.stack([r.load for r in records])
+    for k, a in enumerate(_AXES):
+        cols[f"residual_{a}_Nm"] = res[:, k]
+    for k, a in enumerate(_AXES):
+        cols[f"load_{a}_Nm"] = load[:, k]
+    cols["status"] = [r.status for r in records]
+    cols["forces_from"] = [r.forces_from for r in records]
+    frame = pd.DataFrame(cols)
+    return frame[HISTORY_COLUMNS]

@@ -1,0 +1,131 @@
+"""``eomopt simulate``: a constant-acceleration eye motion with geometry that follows the eye.
+
+    eomopt simulate [--problem P] --motion M [--muscles ...] [--formulation F] [--solver S]
+                    [--angle DEG | --accel RAD_S2] [--duration S] [--orbital-load] [--hill]
+                    [--output DIR]
+
+Prints the summary; with ``--output DIR`` also writes ``DIR/<label>.csv`` (the history),
+``DIR/<label>.png`` (the figure) and ``DIR/<label>-summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from eomopt.errors import InputError
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "simulate", help="simulate a motion: force, torque and length histories, residual rotation",
+        description="Integrate I dω/dt = G F with the forces of a formulation re-solved at every step, "
+                    "for a constant angular acceleration from rest (default 10° in 0.1 s).",
+    )
+    p.add_argument("--problem", default=None, help="problem file or bundled name (default kim2020)")
+    p.add_argument("--motion", default=None, help="primitive motion (adduction, depression, ...)")
+    p.add_argument("--torque-axis", default=None, metavar="X,Y,Z", help="any torque axis instead of a motion")
+    p.add_argument("--muscles", default=None, metavar="SO,IR,...", help="muscles allowed to pull (default all)")
+    p.add_argument("--formulation", default="l2", help="formulation (default l2; nnls for sets that cannot balance)")
+    p.add_argument("--solver", default=None, help="solver name (default per formulation)")
+    p.add_argument("--angle", type=float, default=None, metavar="DEG",
+                   help="angle reached from rest at the end (deg, default 10)")
+    p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",
+                   help="angular acceleration instead of --angle (rad/s²)")
+    p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
+    p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help="start orientation, Fick angles (deg)")
+    p.add_argument("--orbital-load", action="store_true",
+                   help="muscles also overcome the orbital load k_p θ + k_v ω (eye-geometry.md §5)")
+    p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
+    p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
+    p.add_argument("--steps", type=int, default=None, metavar="N", help="fixed-step RK4 with N steps")
+    p.add_argument("--max-step", type=float, default=None, metavar="S", help="largest adaptive step (s)")
+    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive integrator")
+    p.add_argument("--method", default="RK45",
+                   help="solve_ivp method (default RK45; Radau or BDF for the stiff case of an unbalanced "
+                        "set with --orbital-load)")
+    p.add_argument("--output", default=None, metavar="DIR", help="write the CSV, the figure and the summary here")
+    return p
+
+
+def _parse_start(text):
+    if text is None:
+        return None
+    from eomopt.mechanics.orientation import as_orientation
+
+    try:
+        angles = [float(p) for p in str(text).split(",")]
+    except ValueError:
+        raise InputError(f"--start expects YAW,PITCH,ROLL in degrees, got {text!r}") from None
+    return as_orientation(angles)
+
+
+def format_summary(summary: dict) -> str:
+    """The summary as aligned text lines."""
+    s = summary
+    top = max(abs(f) for f in s["final_forces_N"].values())
+    forces = ", ".join(f"{m} {f * 1e3:.4f}" for m, f in s["final_forces_N"].items() if abs(f) > 1e-6 * top)
+    lines = [
+        f"problem {s['problem']}, {s['motion']} by {s['muscles']}, formulation {s['formulation']} "
+        f"({s['solver']}), hill {'on' if s['hill'] else 'off'}, orbital load {'on' if s['orbital_load'] else 'off'}"
+        + (", geometry frozen" if s["freeze_geometry"] else ""),
+        f"target          {s['target_angle_deg']:.6g} deg in {s['duration_s']:.6g} s "
+        f"(α = {s['accel_rad_s2']:.6g} rad/s², I α = {s['target_torque_Nm']:.4g} N·m)",
+        f"final angle     {s['final_angle_deg']:.6f} deg about the motion axis (error {s['angle_error_deg']:+.3g} deg)",
+        f"off-axis        {s['off_axis_deg']:.6f} deg: {s['off_axis_words']} "
+        f"(x {s['off_axis_x_deg']:+.4f}, y {s['off_axis_y_deg']:+.4f}, z {s['off_axis_z_deg']:+.4f} deg)",
+        f"final Fick      yaw {s['final_yaw_deg']:+.4f}, pitch {s['final_pitch_deg']:+.4f}, "
+        f"roll {s['final_roll_deg']:+.4f} deg",
+        f"final forces    {forces or 'none'} (mN)",
+        f"max |G F - T|   {s['max_residual_Nm']:.3g} N·m",
+        f"steps           {s['integrator']}; {s['solves']} solves"
+        + (f" ({s['fallback_solves']} by the nnls fallback)" if s["fallback_solves"] else "")
+        + f", statuses {s['statuses']}, {s['wall_time_s']:.2f} s",
+    ]
+    return "\n".join(lines)
+
+
+def _write_json(obj, path: Path):
+    """Write JSON atomically (a temporary file next to it, then rename; the umask applies)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def run(args) -> int:
+    from eomopt.analysis.simulate import simulate
+    from eomopt.model.problem_file import DEFAULT_PROBLEM
+
+    if args.motion is None and args.torque_axis is None:
+        raise InputError("give --motion M (or --torque-axis X,Y,Z)")
+    kwargs = {}
+    if args.rtol is not None:
+        kwargs["rtol"] = args.rtol
+        kwargs["atol"] = args.rtol * 1e-3  # the default ratio atol / rtol
+    result = simulate(
+        args.problem or DEFAULT_PROBLEM, motion=args.motion, torque_axis=args.torque_axis,
+        angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
+        solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
+        start=_parse_start(args.start), max_step=args.max_step, n_steps=args.steps,
+        freeze_geometry=args.freeze_geometry, method=args.method, **kwargs,
+    )
+    print(format_summary(result.summary))
+    if args.output:
+        from eomopt.report.figures import simulation_figure
+
+        out = Path(args.output)
+        out.mkdir(parents=True, exist_ok=True)
+        csv = result.write_csv(out / f"{result.label}.csv")
+        png = simulation_figure(result, out / f"{result.label}.png")
+        summary_path = out / f"{result.label}-summary.json"
+        _write_json(result.summary, summary_path)
+        print(f"wrote {csv}, {png} and {summary_path}")
+    return 0

@@ -1,0 +1,235 @@
+"""Tests of the dynamic simulation (issue 4): eomopt.analysis.simulate, its CLI and figures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eomopt.analysis.simulate import (
+    HISTORY_COLUMNS,
+    ORBITAL_STIFFNESS_NM_PER_RAD,
+    ORBITAL_VISCOSITY_NMS_PER_RAD,
+    simulate,
+)
+from eomopt.cli.main import main
+from eomopt.errors import InputError
+from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.orientation import Orientation
+from eomopt.model.problem_file import load_problem
+from eomopt.solvers.engine import ForceSolver
+
+ALPHA = 2 * math.radians(10.0) / 0.1**2  # rad/s², 10° in 0.1 s
+HALF_ALPHA_T2 = 0.5 * ALPHA * 0.1**2  # rad
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_problem("kim2020")
+
+
+def _off_axis_rad(result) -> np.ndarray:
+    s = result.summary
+    return np.radians([s["off_axis_x_deg"], s["off_axis_y_deg"], s["off_axis_z_deg"]])
+
+
+def _final_rotvec(result) -> np.ndarray:
+    last = result.history.iloc[-1]
+    return np.array([last["rotvec_x_rad"], last["rotvec_y_rad"], last["rotvec_z_rad"]])
+
+
+def _residual_prediction(model, motion, muscles) -> np.ndarray:
+    """θ_off = r t² / (2 I), r the off-axis part of an nnls residual at primary position (rad)."""
+    problem = force_problem(model, motion=motion, muscles=muscles, magnitude=model.inertia * ALPHA)
+    sol = ForceSolver("nnls").solve(problem)
+    r = sol.torque_achieved - sol.torque_target
+    axis = problem.torque / np.linalg.norm(problem.torque)
+    return (r - (r @ axis) * axis) * 0.1**2 / (2 * model.inertia)
+
+
+@pytest.fixture(scope="module")
+def so_ir(model):
+    return simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", output_points=21)
+
+
+# --- exact solutions -------------------------------------------------------------------
+def test_frozen_balanced_set_turns_half_alpha_t_squared(model):
+    """Frozen G, balanced set SR+MR+IR: final angle ½αt², off-axis below 1e-9 rad."""
+    res = simulate(model, motion="adduction", muscles="SR,MR,IR", freeze_geometry=True, output_points=2)
+    assert abs(math.radians(res.summary["final_angle_deg"]) - HALF_ALPHA_T2) < 1e-9
+    assert np.linalg.norm(_off_axis_rad(res)) < 1e-9
+
+
+def test_balanced_set_with_moving_geometry_stays_on_axis(model):
+    """Geometry following the eye, balanced set: still ½αt² and no off-axis rotation."""
+    res = simulate(model, motion="depression", muscles="SO,IR,MR", output_points=2)
+    assert abs(math.radians(res.summary["final_angle_deg"]) - HALF_ALPHA_T2) < 1e-9
+    assert np.linalg.norm(_off_axis_rad(res)) < 1e-9
+
+
+def test_history_has_declared_columns(so_ir):
+    """The history has exactly HISTORY_COLUMNS, in order."""
+    assert list(so_ir.history.columns) == HISTORY_COLUMNS
+
+
+def test_torque_components_sum_to_delivered(so_ir):
+    """Per-muscle components G_i F_i (Eq. 11–13) sum to the delivered torque G F."""
+    h = so_ir.history
+    for a in "xyz":
+        total = sum(h[f"torque_{m}_{a}_Nm"] for m in ("LR", "MR", "SR", "IR", "SO", "IO"))
+        np.testing.assert_allclose(total, h[f"delivered_{a}_Nm"], rtol=1e-12, atol=1e-20)
+
+
+# --- convergence -----------------------------------------------------------------------
+def test_rk4_converges_with_order_four(model):
+    """Halving the fixed RK4 step divides the error of the final rotation by ~16 (order 4)."""
+    kw = dict(motion="depression", muscles="SO,IR", formulation="pinv")
+    ref = _final_rotvec(simulate(model, n_steps=80, **kw))
+    errors = [np.linalg.norm(_final_rotvec(simulate(model, n_steps=n, **kw)) - ref) for n in (5, 10, 20)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.7), orders
+
+
+def test_tighter_tolerance_changes_final_angle_below_documented_accuracy(model):
+    """solve_ivp at rtol 1e-11 moves the final rotation by less than the documented 1e-9 rad."""
+    kw = dict(motion="depression", muscles="SO,IR", formulation="nnls", output_points=2)
+    default = _final_rotvec(simulate(model, **kw))
+    tight = _final_rotvec(simulate(model, rtol=1e-11, atol=1e-14, **kw))
+    assert np.linalg.norm(default - tight) < 1e-9
+
+
+# --- unbalanced set --------------------------------------------------------------------
+def test_frozen_unbalanced_set_leaves_predicted_off_axis_rotation(model):
+    """Frozen G, SO+IR depression: off-axis rotation equals r t² / (2 I) of the nnls residual."""
+    res = simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", freeze_geometry=True,
+                   output_points=2)
+    np.testing.assert_allclose(_off_axis_rad(res), _residual_prediction(model, "depression", "SO,IR"),
+                               rtol=1e-6, atol=1e-10)
+
+
+def test_unbalanced_set_rotates_clockwise_about_z_as_predicted(model, so_ir):
+    """Moving geometry, SO+IR depression: off-axis rotation has the residual's signs and size (±10%)."""
+    pred = _residual_prediction(model, "depression", "SO,IR")
+    got = _off_axis_rad(so_ir)
+    assert got[2] < 0 and pred[2] < 0  # clockwise about z, as the paper says
+    assert np.all(np.sign(got[1:]) == np.sign(pred[1:]))
+    np.testing.assert_allclose(got[1:], pred[1:], rtol=0.10)
+
+
+def test_exact_formulation_falls_back_to_nnls_on_unbalanced_set(model, so_ir):
+    """l2 on SO+IR is infeasible: the steps take nnls forces and say so."""
+    res = simulate(model, motion="depression", muscles="SO,IR", formulation="l2", output_points=21)
+    assert set(res.history["status"]) == {"infeasible"}
+    assert set(res.history["forces_from"]) == {"nnls"}
+    assert res.summary["off_axis_z_deg"] == pytest.approx(so_ir.summary["off_axis_z_deg"], rel=1e-6)
+
+
+def test_no_fallback_raises_on_unbalanced_set(model):
+    """fallback=None turns an infeasible step into an InputError that names nnls."""
+    with pytest.raises(InputError, match="nnls"):
+        simulate(model, motion="depression", muscles="SO,IR", formulation="l2", fallback=None)
+
+
+# --- orbital load ----------------------------------------------------------------------
+def test_orbital_load_end_forces_match_static_solve(model):
+    """With the orbital load, final forces = static l2 solve for T = k_p θ + I α + k_v ω."""
+    res = simulate(model, motion="adduction", orbital_load=True, output_points=2)
+    last = res.history.iloc[-1]
+    theta = np.array([last[f"rotvec_{a}_rad"] for a in "xyz"])
+    omega = np.array([last[f"omega_{a}_rad_s"] for a in "xyz"])
+    torque = (ORBITAL_STIFFNESS_NM_PER_RAD * theta + model.inertia * ALPHA * np.array([0.0, 0.0, 1.0])
+              + ORBITAL_VISCOSITY_NMS_PER_RAD * omega)
+    static = ForceSolver("l2").solve(force_problem(model, torque=torque, orientation=Orientation.from_rotvec(theta)))
+    forces = np.array([last[f"force_{m}_N"] for m in ("LR", "MR", "SR", "IR", "SO", "IO")])
+    np.testing.assert_allclose(forces, static.forces, rtol=1e-6, atol=1e-9 * np.max(static.forces))
+
+
+def test_orbital_load_does_not_change_balanced_trajectory(model):
+    """The muscles overcome the load: the eye still turns ½αt² about the axis."""
+    res = simulate(model, motion="adduction", orbital_load=True, output_points=2)
+    assert abs(math.radians(res.summary["final_angle_deg"]) - HALF_ALPHA_T2) < 1e-9
+
+
+# --- built once ------------------------------------------------------------------------
+def test_force_problem_is_built_once(model, monkeypatch):
+    """One simulation builds its cvxpy problem once and re-solves it at every step."""
+    from eomopt.solvers import cvxpy_backend
+
+    builds = []
+    original = cvxpy_backend.CvxpyBuild.__init__
+
+    def counting(self, *args, **kwargs):
+        builds.append(1)
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(cvxpy_backend.CvxpyBuild, "__init__", counting)
+    res = simulate(model, motion="adduction", muscles="SR,MR,IR", n_steps=3)
+    assert len(builds) == 1 and res.summary["solves"] == 13
+
+
+# --- bad input -------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(motion="adduction", duration_s=-0.1), "duration must be a positive"),
+        (dict(motion="adduction", max_step=-1e-3), "time step must be a positive"),
+        (dict(motion="adduction", n_steps=0), "number of steps must be a positive"),
+        (dict(motion="adduction", torque_axis=(0, 0, 1)), "not both"),
+        (dict(), "give a motion"),
+        (dict(motion="adduction", angle_deg=5.0, accel=10.0), "not both"),
+        (dict(motion="depression", muscles="SR,IO"), "cannot move the eye at all"),
+        (dict(torque_axis=(0, 0, 0)), "not all zero"),
+    ],
+    ids=["negative-duration", "negative-step", "zero-steps", "motion-and-torque", "no-target",
+         "angle-and-accel", "set-cannot-move", "zero-axis"],
+)
+def test_bad_input_raises_clear_error(model, kwargs, message):
+    """Bad input raises InputError with a message saying what is wrong."""
+    with pytest.raises(InputError, match=message):
+        simulate(model, **kwargs)
+
+
+# --- command line and figures -----------------------------------------------------------
+def test_cli_bad_input_exits_2(capsys):
+    """`eomopt simulate` with a negative duration exits 2 with a one-line error."""
+    assert main(["simulate", "--motion", "adduction", "--duration", "-1"]) == 2
+    assert "duration must be a positive" in capsys.readouterr().err
+
+
+def test_cli_set_that_cannot_move_exits_2(capsys):
+    """`eomopt simulate` with a set that cannot move the eye exits 2."""
+    assert main(["simulate", "--motion", "depression", "--muscles", "SR,IO"]) == 2
+    assert "cannot move the eye" in capsys.readouterr().err
+
+
+def test_cli_writes_csv_figure_and_prints_summary(tmp_path, capsys):
+    """`eomopt simulate --output DIR` writes the history CSV and the PNG and prints the summary."""
+    code = main(["simulate", "--motion", "depression", "--muscles", "SO,IR", "--formulation", "pinv",
+                 "--steps", "4", "--output", str(tmp_path)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "off-axis" in out and "clockwise about z" in out
+    csv = next(tmp_path.glob("*.csv"))
+    assert list(pd.read_csv(csv).columns) == HISTORY_COLUMNS
+    png = next(tmp_path.glob("*.png"))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_figure_is_written(so_ir, tmp_path):
+    """simulation_figure writes a non-trivial PNG."""
+    from eomopt.report.figures import simulation_figure
+
+    path = simulation_figure(so_ir, tmp_path / "case.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
+
+
+def test_paper_section_reports_so_ir_residual(model):
+    """The paper section gives SO+IR's residual with its sign and a verdict against 0.86°."""
+    from eomopt.report.paper_simulation import simulation_section
+
+    text = simulation_section({"kim2020": model})
+    assert "clockwise about z" in text
+    assert "its size is 0.86°" in text
+    assert "**holds**" in text or "**fails**" in text
