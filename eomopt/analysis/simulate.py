@@ -6,7 +6,8 @@ The globe is a uniform solid sphere (eye-geometry.md §5), so with the angular v
     I dω/dt = G(q) F(t) − T_load,            T_load = k_p θ + k_v ω   (orbital load, optional)
     dq/dt   = ½ (ω, 0) ⊗ q                    (unit quaternion q, scipy order x, y, z, w)
 
-with I = (2/5) M R² (kg·m²), θ the rotation vector of q (rad) and G(q) (N·m per unit F)
+with I = (2/5) M R² (kg·m²), θ the rotation vector of q relative to primary position (rad;
+the orbital load pulls towards primary position whatever the start) and G(q) (N·m per unit F)
 the moment matrix at the current orientation. The target is the paper's trajectory
 (section IV): a constant angular acceleration α (rad/s²) about a fixed unit axis a,
 
@@ -29,13 +30,16 @@ delivered torque G F of the formulation's *own* forces, not T_target:
 * an exact-torque formulation (``l2``, ``l1``, ...) is infeasible on such a set. By
   default (``fallback="nnls"``) that step takes the forces of a second, also built-once,
   ``nnls`` solver; the history records the formulation's status and ``forces_from``.
-  With ``fallback=None`` the simulation stops with an :class:`InputError` instead.
+  With ``fallback=None`` the simulation stops with an :class:`InputError` instead;
+* the closed forms (``pinv``, ``pinv-augmented``: the paper's Eq. 6 and 9) ignore F ≥ 0.
+  Their forces are used as returned, negative ones included (the history's status then
+  says ``bounds_violated``): that is what the paper's algorithm would make the eye do.
 
 Integration: scipy ``solve_ivp`` (RK45 by default, ``rtol``/``atol``/``max_step``), or
 with ``n_steps`` classical fixed-step RK4 on (q, ω), the quaternion renormalised after
 each step (global error O(h⁴), measured in tests/test_simulate.py). With the default
 tolerances (rtol = 1e-9, atol = 1e-12) the final angles are accurate to about 1e-9 rad
-(≈ 1e-7 deg) — below any figure the paper gives.
+(≈ 1e-7 deg; measured 5e-12 rad for SO+IR depression) — below any figure the paper gives.
 
 Stiffness: with the orbital load and a set that cannot balance the target, the velocity
 normal to the torques the set can make is damped at the rate k_v / I ≈ 4.6e3 s⁻¹ for the

@@ -88,12 +88,13 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
         ax_off.set_ylim(-0.01, 0.01)
     ax_off.set_ylabel("off-axis rotation, + = counter-clockwise (deg)")
     lines = [ln for ln in ax_r.get_lines() + ax_off.get_lines() if not ln.get_label().startswith("_")]
-    ax_r.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
+    ax_r.legend(lines, [ln.get_label() for ln in lines], loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                ncol=2, fontsize=8, frameon=False)  # below the panel: the curves can be anywhere
 
     for ax, a in zip(torque_axes, "xyz"):
         for m in names:
-            ax.plot(t_ms, h[f"torque_{m}_{a}_Nm"] * 1e6, color=MUSCLE_COLORS[m], lw=1.6, label=m)
-        ax.plot(t_ms, h[f"delivered_{a}_Nm"] * 1e6, color="k", lw=2.4, label="sum G F")
+            ax.plot(t_ms, h[f"torque_{m}_{a}_Nm"] * 1e6, color=MUSCLE_COLORS[m], lw=1.6, label=m, zorder=3)
+        ax.plot(t_ms, h[f"delivered_{a}_Nm"] * 1e6, color="k", lw=3.2, alpha=0.55, label="sum G F", zorder=2)
         ax.plot(t_ms, h[f"target_{a}_Nm"] * 1e6, "--", color="0.45", lw=1.4, label="target")
         ax.axhline(0, color="0.6", lw=0.8)
         ax.set(title=f"torque about {a} (Eq. 11–13)", xlabel="time (ms)", ylabel=f"torque T_{a} (µN·m)")

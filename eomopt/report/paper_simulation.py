@@ -151,7 +151,7 @@ def simulation_section(models, *, figure_dir=None, link_base=None, heading_level
         f"with all forces ≥ 0 (nnls); for SO+IR the sign must be clockwise about z, the size within "
         f"±{SIZE_RTOL:.0%} of 0.86°, and \"y sum zero\" means |y| < {Y_ZERO_DEG}° (half the paper's last digit).",
         "",
-        "| model | case | paper | forces | final angle about axis (°) | off-axis x (°) | y (°) | z (°) | "
+        "| model | case | paper | force rule | final angle about axis (°) | off-axis x (°) | y (°) | z (°) | "
         "residual rotation | forces at 0.1 s (mN) | status |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
