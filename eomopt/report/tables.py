@@ -11,6 +11,12 @@ import pandas as pd
 from eomopt.model.muscles import MUSCLES
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_csv(frame: pd.DataFrame, path, *, columns=None) -> Path:
     """Write ``frame`` to ``path`` atomically (temporary file in the same folder, then rename).
 
@@ -27,6 +33,7 @@ def write_csv(frame: pd.DataFrame, path, *, columns=None) -> Path:
             frame.to_csv(fh, index=False, float_format="%.17g", lineterminator="\n")
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
