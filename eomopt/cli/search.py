@@ -1,0 +1,104 @@
+"""``eomopt search``: every muscle subset against a torque target, with certificates.
+
+Prints, per motion, the minimal balanced sets ranked by l2 cost with their forces, and
+optionally writes one CSV row per (problem, motion, orientation, subset) following
+:data:`eomopt.analysis.search.SEARCH_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+
+from eomopt.analysis.search import DEFAULT_RTOL, SEARCH_COLUMNS, search_subsets
+from eomopt.errors import InputError
+from eomopt.mechanics.motions import parse_motions, parse_torque
+from eomopt.mechanics.orientation import parse_orientation
+from eomopt.model.muscles import MUSCLES
+from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, problem_hash, resolve_problem
+from eomopt.report.tables import write_csv
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "search", help="which muscle sets balance a motion (all 63 subsets, with certificates)",
+        description="Test every non-empty muscle subset: does it balance the target torque with "
+                    "non-negative (or Hill-bounded) forces? Minimal sets are ranked by l2 cost; "
+                    "every unbalanced set gets a checked Farkas certificate.")
+    p.add_argument("--problem", default=None, help="problem file or bundled name (default problems/kim2020.toml)")
+    target = p.add_mutually_exclusive_group()
+    target.add_argument("--motion", default=None, help="primitive motion, comma-separated list, or 'all' (default)")
+    target.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="torque vector (N·m)")
+    p.add_argument("--magnitude", type=float, default=None, metavar="NM",
+                   help="torque magnitude (N·m); default I·α for 10° in 0.1 s")
+    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help="Fick angles (deg), default 0,0,0")
+    p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")
+    p.add_argument("--max-size", type=int, default=6, metavar="K", help="largest subset size tested (1-6, default 6)")
+    p.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
+                   help=f"relative tolerance of the balance test (default {DEFAULT_RTOL:g})")
+    p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per subset")
+    return p
+
+
+def run(args) -> int:
+    path = resolve_problem(args.problem or DEFAULT_PROBLEM)
+    model = load_problem(path)
+    orientation = parse_orientation(args.orientation)
+    if not (1 <= args.max_size <= 6):
+        raise InputError(f"--max-size must be from 1 to 6, got {args.max_size}")
+    if args.torque is not None:
+        vec = parse_torque(args.torque)
+        if not np.linalg.norm(vec) > 0:
+            raise InputError("--torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
+        targets = [dict(torque=vec)]
+    else:
+        targets = [dict(motion=m) for m in parse_motions(args.motion or "all")]
+    out = sys.stdout
+    yaw, pitch, roll = orientation.fick()
+    print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
+          f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
+          f"{'on' if args.hill else 'off'}, rtol {args.rtol:g}", file=out)
+    rows = []
+    start = time.perf_counter()
+    for target in targets:
+        result = search_subsets(model, orientation=orientation, hill=args.hill, max_size=args.max_size,
+                                rtol=args.rtol, magnitude=args.magnitude, **target)
+        rows.extend(result.rows())
+        _print_result(result, out)
+    elapsed = time.perf_counter() - start
+    print(f"{len(rows)} subsets in {elapsed:.2f} s", file=out)
+    if args.output:
+        write_csv(pd.DataFrame(rows, columns=SEARCH_COLUMNS), args.output, columns=SEARCH_COLUMNS)
+        print(f"wrote {len(rows)} rows to {args.output}", file=out)
+    return 0
+
+
+def _print_result(result, out) -> None:
+    """Summary line and the ranked minimal sets of one target."""
+    t = result.torque
+    name = result.motion or f"torque ({t[0]:.3e}, {t[1]:.3e}, {t[2]:.3e}) N·m"
+    n_bal = sum(s.balanced for s in result.subsets)
+    problems = [s for s in result.subsets if s.status != "ok"]
+    minimal = result.minimal_sets()
+    print(f"\n{name}: |T| = {np.linalg.norm(t):.4e} N·m, {len(result.subsets)} subsets, {n_bal} balanced, "
+          f"fewest muscles {result.min_size() or '-'}, {len(minimal)} minimal sets ({result.elapsed_s:.2f} s)",
+          file=out)
+    if problems:
+        print("  not settled: " + ", ".join(f"{s.label} ({s.status}: {s.message})" for s in problems), file=out)
+    if not minimal:
+        print("  no tested set balances this torque", file=out)
+        return
+    frame = pd.DataFrame({
+        "rank": range(1, len(minimal) + 1),
+        "muscles": [s.label for s in minimal],
+        "cost_l2 N²": [f"{s.cost_l2:.4e}" for s in minimal],
+        "cost_l1 mN": [f"{s.cost_l1 * 1e3:.4f}" for s in minimal],
+        "margin": [f"{s.margin:.4f}" for s in minimal],
+        "margin_arms": [f"{s.margin_arms:.4f}" for s in minimal],
+        **{f"{m} mN": [f"{f * 1e3:.4f}" for f in (s.forces[i] for s in minimal)] for i, m in enumerate(MUSCLES)},
+    })
+    print("  " + frame.to_string(index=False).replace("\n", "\n  "), file=out)

@@ -1,0 +1,311 @@
+"""Tests of eomopt.analysis.search and ``eomopt search``: enumeration, certificates, margins."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from eomopt.analysis import search as search_mod
+from eomopt.analysis.search import (
+    SEARCH_COLUMNS,
+    SubsetSearcher,
+    arm_margin,
+    cross_check,
+    offaxis_rotation,
+    search_subsets,
+    verify_certificate,
+)
+from eomopt.cli.main import main
+from eomopt.errors import InputError
+from eomopt.mechanics.motions import MOTIONS
+from eomopt.mechanics.orientation import Orientation
+from eomopt.mechanics.paths import muscle_geometry
+from eomopt.model import load_problem
+from eomopt.model.muscles import MUSCLES
+
+BUNDLED = ("kim2020", "seekid", "volkmann")
+CASES = [(p, m) for p in BUNDLED for m in MOTIONS]
+ISSUE_COLUMNS = ["problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "muscles", "size", "balanced", "minimal",
+                 "cost_l2", "cost_l1", "margin", "residual_Nm", "offaxis_deg", *[f"force_{m}_N" for m in MUSCLES]]
+
+_MODELS: dict = {}
+_RESULTS: dict = {}
+
+
+def _model(name):
+    if name not in _MODELS:
+        _MODELS[name] = load_problem(name)
+    return _MODELS[name]
+
+
+def _result(name, motion, hill=False, orientation=None):
+    key = (name, motion, hill, None if orientation is None else tuple(orientation))
+    if key not in _RESULTS:
+        _RESULTS[key] = search_subsets(_model(name), motion=motion, hill=hill, orientation=orientation)
+    return _RESULTS[key]
+
+
+def _farkas_ok(G, T, y, subset) -> bool:
+    """Independent Farkas check: y·T > 0 and y·g_i <= 0 for every i in S."""
+    return bool(y @ T > 0 and all(y @ G[:, i] <= 0 for i in subset))
+
+
+# --- enumeration against the mixed-integer formulations ---------------------------------
+@pytest.mark.parametrize("problem,motion", CASES)
+def test_enumeration_miqp_milp_agree(problem, motion):
+    """The MIQP and MILP find a set of the enumeration's minimal size, and one of its minimal sets."""
+    res = _result(problem, motion)
+    check = cross_check(res)
+    assert check.agree, check.message
+    minimal = {s.subset for s in res.minimal_sets()}
+    assert check.miqp_k == res.min_size()
+    assert check.milp_support in minimal and check.miqp_support in minimal
+
+
+def test_every_motion_needs_three_muscles_everywhere():
+    """No bundled anatomy balances a primitive motion with fewer than three muscles (model finding)."""
+    sizes = {(p, m): _result(p, m).min_size() for p, m in CASES}
+    assert all(k is not None and k >= 3 for k in sizes.values()), sizes
+
+
+# --- certificates -------------------------------------------------------------------------
+@pytest.mark.parametrize("problem,motion", CASES)
+def test_every_certificate_checks_independently(problem, motion):
+    """Every unbalanced set's certificate passes a plain Farkas check against G recomputed here."""
+    res = _result(problem, motion)
+    G = muscle_geometry(_model(problem)).G
+    T = res.torque
+    unbalanced = [s for s in res.subsets if not s.balanced]
+    assert unbalanced
+    for s in unbalanced:
+        assert s.certificate_ok and s.status == "ok", (s.label, s.message)
+        assert _farkas_ok(G, T, s.certificate, s.subset), s.label
+
+
+@pytest.mark.parametrize("problem", BUNDLED)
+def test_certificate_gap_bounds_the_nnls_residual(problem):
+    """The certificate gap is a lower bound on the residual the nnls forces leave."""
+    for motion in MOTIONS:
+        for s in _result(problem, motion).subsets:
+            if not s.balanced:
+                assert 0 < s.certificate_gap_Nm <= np.linalg.norm(s.residual_Nm) * (1 + 1e-6), s.label
+
+
+def test_hill_certificates_check_independently():
+    """With Hill bounds (passive forces off primary position) each certificate satisfies y·T > h_S(y)."""
+    orientation = (20.0, 15.0, 0.0)
+    res = _result("kim2020", "abduction", hill=True, orientation=orientation)
+    base = res.problem_data
+    assert np.any(base.lower > 0), "expected passive (lower) bounds at this orientation"
+    G = muscle_geometry(_model("kim2020"), Orientation.from_fick(*orientation)).G
+    for s in (s for s in res.subsets if not s.balanced):
+        y, idx = s.certificate, list(s.subset)
+        c = y @ G[:, idx]
+        h = float(np.sum(np.maximum(base.lower[idx] * c, base.upper[idx] * c)))
+        assert y @ base.torque > h, s.label
+
+
+def test_balanced_set_never_gets_a_certificate():
+    """A set made balanced on purpose (T = G F with F > 0 on it) is balanced and carries no certificate."""
+    model = _model("kim2020")
+    G = muscle_geometry(model).G
+    subset = (1, 3, 4)  # MR, IR, SO
+    forces = np.zeros(6)
+    forces[list(subset)] = [0.3e-3, 1.0e-3, 1.2e-3]
+    res = search_subsets(model, torque=G @ forces, subsets=[subset])
+    row = res.subsets[0]
+    assert row.balanced and row.certificate is None and not row.certificate_ok
+    assert np.isnan(row.certificate_gap_Nm)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=3, max_size=3))
+def test_no_direction_certifies_a_balanced_set(y):
+    """No vector y passes the Farkas check for a set that balances T (so none can be emitted)."""
+    y = np.array(y)
+    assume(np.linalg.norm(y) > 1e-6)
+    model = _model("kim2020")
+    G = muscle_geometry(model).G
+    forces = np.array([0, 0.3e-3, 0, 1.0e-3, 1.2e-3, 0])
+    ok, _ = verify_certificate(G, G @ forces, y, (1, 3, 4))
+    assert not ok
+    assert not _farkas_ok(G, G @ forces, y, (1, 3, 4))
+
+
+# --- balance, minimality, margins --------------------------------------------------------
+@pytest.mark.parametrize("problem", BUNDLED)
+def test_minimal_sets_have_no_balanced_proper_subset(problem):
+    """Minimal sets are balanced, and none of their proper subsets is."""
+    for motion in MOTIONS:
+        res = _result(problem, motion)
+        balanced = {s.subset for s in res.balanced_sets()}
+        for s in res.minimal_sets():
+            assert s.balanced
+            assert not any(set(o) < set(s.subset) for o in balanced)
+
+
+def test_supersets_of_balanced_sets_balance_without_bounds():
+    """Without Hill bounds balance is monotone: every superset of a balanced set balances."""
+    res = _result("kim2020", "depression")
+    balanced = {s.subset for s in res.balanced_sets()}
+    for s in res.subsets:
+        if any(set(b) <= set(s.subset) for b in balanced):
+            assert s.balanced, s.label
+
+
+def test_balanced_forces_reach_the_torque():
+    """The l2 and l1 forces of every balanced set are >= 0, supported on it, and give G F = T."""
+    res = _result("seekid", "intorsion")
+    for s in res.balanced_sets():
+        for sol in (s.l2, s.l1):
+            assert sol.ok
+            outside = [i for i in range(6) if i not in s.subset]
+            assert np.all(sol.forces >= -1e-8 * np.max(sol.forces)) and np.all(sol.forces[outside] == 0)
+            assert np.linalg.norm(res.G @ sol.forces - res.torque) <= 1e-6 * np.linalg.norm(res.torque)
+        assert s.cost_l1 <= np.sum(s.l2.forces) * (1 + 1e-7)
+
+
+def test_margin_of_a_triple_is_the_weighted_force_share():
+    """For a 3-muscle set the torque margin equals min_i F_i / |row_i(G_S^-1)| / |T|."""
+    res = _result("volkmann", "elevation")
+    for s in (s for s in res.minimal_sets() if s.size == 3):
+        GS = res.G[:, list(s.subset)]
+        inv = np.linalg.inv(GS)
+        expected = np.min((inv @ res.torque) / np.linalg.norm(inv, axis=1)) / np.linalg.norm(res.torque)
+        assert s.margin == pytest.approx(expected, rel=1e-9)
+
+
+def test_arm_margin_is_not_beaten_by_sampled_directions():
+    """No sampled unit y with y·T >= 0 has max_i y·ĝ_i below the computed moment-arm margin."""
+    res = _result("kim2020", "adduction")
+    rng = np.random.default_rng(0)
+    Y = rng.normal(size=(20000, 3))
+    Y /= np.linalg.norm(Y, axis=1)[:, None]
+    Y = Y[Y @ res.torque >= 0]
+    for s in res.balanced_sets():
+        U = res.G[:, list(s.subset)] / np.linalg.norm(res.G[:, list(s.subset)], axis=0)
+        assert np.min(np.max(Y @ U, axis=1)) >= s.margin_arms - 1e-12
+        assert 0 <= s.margin_arms <= 1
+
+
+_ROBUST = [(p, m, s.subset, s.margin_arms) for p in BUNDLED for m in MOTIONS
+           for s in _result(p, m).balanced_sets() if s.margin_arms >= 0.05]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(_ROBUST), st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))
+def test_large_margin_sets_survive_small_rotations(case, angles):
+    """A set with moment-arm margin >= 0.05 at primary position still balances after a rotation of <= 0.5° per Fick angle."""
+    problem, motion, subset, margin = case
+    model = _model(problem)
+    orientation = Orientation.from_fick(*angles)
+    G0, G1 = muscle_geometry(model).G, muscle_geometry(model, orientation).G
+    idx = list(subset)
+    eps = np.max(np.linalg.norm(G1[:, idx] - G0[:, idx], axis=0) / np.linalg.norm(G0[:, idx], axis=0))
+    assert eps < margin  # the premise: a 0.5° rotation moves no column by 5%
+    moved = search_subsets(model, motion=motion, orientation=orientation, subsets=[subset])
+    assert moved.subsets[0].balanced
+
+
+# --- residuals, rows, speed, failures ------------------------------------------------------
+def test_offaxis_rotation_formula_and_sign():
+    """SO+IR leaves a residual whose off-axis part turns the eye by |r_perp| t²/(2I), clockwise about z (kim2020)."""
+    res = _result("kim2020", "depression")
+    s = res.get("SO+IR")
+    r = res.G @ s.nnls.forces - res.torque
+    that = res.torque / np.linalg.norm(res.torque)
+    r_perp = r - (r @ that) * that
+    expected = np.degrees(r_perp * 0.1**2 / (2 * _model("kim2020").inertia))
+    np.testing.assert_allclose(s.offaxis_deg, expected, rtol=1e-12, atol=1e-15)
+    assert s.offaxis_deg[2] < 0 and s.offaxis_deg[0] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(offaxis_rotation(r, res.torque, _model("kim2020").inertia), expected)
+
+
+def test_rows_follow_the_schema():
+    """rows() gives one dict per subset with exactly SEARCH_COLUMNS, including every column the issue lists."""
+    res = _result("kim2020", "elevation")
+    rows = res.rows()
+    assert len(rows) == 63
+    assert all(list(r) == SEARCH_COLUMNS for r in rows)
+    assert set(ISSUE_COLUMNS) <= set(SEARCH_COLUMNS)
+    assert {r["muscles"] for r in rows if r["size"] == 3} >= {"MR+SR+IR", "LR+SR+IO"}
+
+
+def test_max_size_limits_the_subsets():
+    """max_size=2 tests the 21 subsets of one or two muscles only."""
+    res = search_subsets(_model("kim2020"), motion="adduction", max_size=2)
+    assert len(res.subsets) == 21 and res.min_size() is None
+
+
+def test_search_of_63_subsets_is_fast():
+    """After the first build, searching 63 subsets takes well under a second."""
+    model = _model("kim2020")
+    search_subsets(model, motion="elevation")
+    start = time.perf_counter()
+    search_subsets(model, motion="intorsion")
+    assert time.perf_counter() - start < 1.0
+
+
+def test_solver_failure_becomes_rows_not_a_crash(monkeypatch):
+    """When the balance LPs fail, every subset comes back as a row with status 'error'."""
+    searcher = SubsetSearcher()
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(search_mod.BlockBalanceLP, "solve", boom)
+    monkeypatch.setattr(search_mod.BalanceLP, "solve", boom)
+    res = search_subsets(_model("kim2020"), motion="elevation", searcher=searcher)
+    assert len(res.subsets) == 63
+    assert all(s.status == "error" and "exploded" in s.message for s in res.subsets)
+    assert len(res.rows()) == 63
+
+
+# --- bad input ----------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(motion="sideways"), "unknown motion"),
+    (dict(motion="elevation", subsets=["SR+XX"]), "unknown muscle"),
+    (dict(motion="elevation", subsets=[""]), "empty muscle set"),
+    (dict(motion="elevation", subsets=[()]), "empty muscle set"),
+    (dict(torque=[0.0, 0.0, 0.0]), "zero"),
+    (dict(torque=[np.nan, 0.0, 1e-5]), "finite"),
+    (dict(motion="elevation", orientation=(0.0, math.inf, 0.0)), "finite"),
+    (dict(motion="elevation", max_size=0), "max_size"),
+    (dict(motion="elevation", rtol=-1.0), "rtol"),
+])
+def test_bad_input_raises_input_error(kwargs, match):
+    """Unknown motion or muscle, empty subset, zero or non-finite torque, non-finite orientation raise InputError."""
+    with pytest.raises(InputError, match=match):
+        search_subsets(_model("kim2020"), **kwargs)
+
+
+@pytest.mark.parametrize("argv", [
+    ["search", "--motion", "sideways"],
+    ["search", "--torque", "0,0,0"],
+    ["search", "--orientation", "nan,0,0"],
+    ["search", "--max-size", "7"],
+    ["search", "--problem", "no-such-anatomy"],
+])
+def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
+    """Bad input to 'eomopt search' exits with code 2 and a one-line message, no traceback."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("eomopt search: error:")
+
+
+def test_cli_writes_csv_and_prints_ranked_sets(tmp_path, capsys):
+    """'eomopt search --motion depression --output F' prints the minimal sets and writes 63 schema rows."""
+    out = tmp_path / "s.csv"
+    assert main(["search", "--motion", "depression", "--output", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "depression:" in text and "MR+IR+SO" in text
+    frame = pd.read_csv(out)
+    assert list(frame.columns) == SEARCH_COLUMNS and len(frame) == 63
+    assert frame["minimal"].sum() == len(_result("kim2020", "depression").minimal_sets())
