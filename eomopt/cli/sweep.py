@@ -1,0 +1,40 @@
+"""``eomopt sweep``: run a sweep spec into one tidy CSV (resumable, local or dask)."""
+
+from __future__ import annotations
+
+import argparse
+
+from eomopt.analysis.sweep.engines import ENGINES
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "sweep", help="run a sweep spec (TOML) into one CSV",
+        description="Cross the axes of a sweep spec (problems/sweeps/*.toml) and write one row per case. "
+                    "Work is checkpointed in FILE.csv.ckpt/; after an interruption run the same command "
+                    "with --resume: the CSV is byte-identical to an uninterrupted run. Timings go to "
+                    "FILE.timing.csv.",
+    )
+    p.add_argument("spec", metavar="SPEC.toml", help="sweep specification")
+    p.add_argument("--output", required=True, metavar="FILE.csv", help="CSV file to write")
+    p.add_argument("--resume", action="store_true", help="re-use the checkpoints of an interrupted run")
+    p.add_argument("--engine", choices=ENGINES, default="local",
+                   help="local processes (default) or a dask.distributed cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="dask scheduler address (tcp://host:8786); default: start a LocalCluster")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default: number of CPUs)")
+    p.add_argument("--no-progress", action="store_true", help="never show the progress bar")
+    return p
+
+
+def run(args) -> int:
+    from eomopt.analysis.sweep import load_spec, run_sweep
+
+    spec = load_spec(args.spec)
+    result = run_sweep(spec, args.output, resume=args.resume, engine=args.engine, workers=args.workers,
+                       scheduler=args.scheduler, progress=False if args.no_progress else None)
+    counts = ", ".join(f"{k} {v}" for k, v in result.statuses.items())
+    print(f"{spec.name}: {result.n_cases} cases, {result.n_rows} rows ({counts}) -> {result.output} "
+          f"in {result.elapsed_s:.1f} s ({result.engine}; {result.chunks_resumed} chunks resumed)")
+    return 0

@@ -1,0 +1,420 @@
+"""Tables and figures of the bundled sweep studies (problems/sweeps/*.toml).
+
+* Gaze field (search task, ``rows = "summary"``): heat maps over (yaw, pitch) of the best
+  minimal set of each motion (lowest l2 cost) and of its margin, and a Markdown table of
+  where each set is best. :func:`gaze_field_report`.
+* Anatomical robustness (search task on perturbed anatomies): for each problem, motion
+  and minimal set, the probability that the set balances the motion over the perturbed
+  samples, with a 95 % Wilson interval (:func:`scipy.stats.binomtest`); a table and a
+  plot. :func:`robustness_report`.
+* Formulation comparison (solve task, every formulation × installed solver): success
+  rate, median and worst solve time, worst recomputed residual and bound violation,
+  deviation from the reference solver's forces, support size; one Markdown table in the
+  style of a solver benchmark, stating tolerances and solver settings.
+  :func:`formulation_report`.
+
+Every function reads the sweep's CSV (and its ``.timing.csv`` sidecar where times are
+needed) and returns Markdown; figures are PNG files written with matplotlib (Agg).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
+
+from eomopt.mechanics.motions import MOTIONS  # noqa: E402
+from eomopt.report.schema import FORCE_COLUMNS  # noqa: E402
+
+log = logging.getLogger(__name__)
+
+#: Confidence level of the robustness intervals.
+CONFIDENCE = 0.95
+#: Reference solver of each formulation kind in the formulation comparison.
+REFERENCE_SOLVER = {"qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs", "closed-form": "numpy"}
+
+
+def read_sweep(path) -> pd.DataFrame:
+    """Read a sweep CSV: empty fields are NaN in numeric columns and '' in text columns."""
+    frame = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    for col in frame.columns:
+        if frame[col].dtype == object:
+            frame[col] = frame[col].fillna("")
+    return frame
+
+
+def _md_table(frame: pd.DataFrame) -> str:
+    """A GitHub Markdown table of a DataFrame (values already formatted as text)."""
+    cols = list(frame.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for _, row in frame.iterrows():
+        lines.append("| " + " | ".join(str(row[c]) for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def _motions_in(frame) -> list[str]:
+    present = list(dict.fromkeys(frame["motion"]))
+    return [m for m in MOTIONS if m in present] + [m for m in present if m not in MOTIONS]
+
+
+# --- gaze field -----------------------------------------------------------------------------
+def _grid(sub: pd.DataFrame, value: str):
+    yaws = np.sort(sub["yaw_deg"].unique())
+    pitches = np.sort(sub["pitch_deg"].unique())
+    table = sub.pivot_table(index="pitch_deg", columns="yaw_deg", values=value, aggfunc="first")
+    table = table.reindex(index=pitches, columns=yaws)
+    return yaws, pitches, table
+
+
+def _extent(yaws, pitches):
+    dy = (yaws[1] - yaws[0]) if len(yaws) > 1 else 1.0
+    dp = (pitches[1] - pitches[0]) if len(pitches) > 1 else 1.0
+    return [yaws[0] - dy / 2, yaws[-1] + dy / 2, pitches[0] - dp / 2, pitches[-1] + dp / 2]
+
+
+def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field") -> list[Path]:
+    """Heat maps of the best set and of its margin, one PNG each per problem.
+
+    Args:
+        frame: the gaze-field sweep table (search task, summary rows).
+        folder: where to write ``{stem}-{problem}-best-set.png`` and ``…-margin.png``.
+        stem: file name prefix.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for problem, pframe in frame.groupby("problem", sort=False):
+        motions = _motions_in(pframe)
+        ncols = min(3, len(motions))
+        nrows = int(np.ceil(len(motions) / ncols))
+        # best set: one categorical colour per set, shared by every panel
+        sets = sorted(s for s in pframe["best_set"].unique() if s)
+        codes = {s: i for i, s in enumerate(sets)}
+        palette = plt.get_cmap("tab20", max(len(sets), 1))
+        cmap = ListedColormap([palette(i) for i in range(max(len(sets), 1))]).with_extremes(bad="white")
+        norm = BoundaryNorm(np.arange(-0.5, max(len(sets), 1) + 0.5), cmap.N)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.2 * nrows + 1.2), squeeze=False,
+                                 constrained_layout=True)
+        for ax, motion in zip(axes.flat, motions):
+            sub = pframe[pframe["motion"] == motion].copy()
+            sub["code"] = [codes.get(s, np.nan) for s in sub["best_set"]]
+            yaws, pitches, table = _grid(sub, "code")
+            ax.imshow(np.ma.masked_invalid(table.to_numpy(dtype=float)), origin="lower", cmap=cmap, norm=norm,
+                      extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
+            ax.set_title(motion)
+            ax.set_xlabel("gaze yaw (deg, + = adduction)")
+            ax.set_ylabel("gaze pitch (deg, + = up)")
+        for ax in list(axes.flat)[len(motions):]:
+            ax.axis("off")
+        handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(codes[s])) for s in sets]
+        fig.legend(handles, sets, loc="lower center", ncol=min(6, max(len(sets), 1)), frameon=False,
+                   title="best minimal set (lowest l2 cost); white: no set balances")
+        fig.suptitle(f"{problem}: best minimal muscle set over the gaze field (Listing's law)")
+        fig.get_layout_engine().set(rect=(0, 0.1, 1, 0.9))
+        path = folder / f"{stem}-{problem}-best-set.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+        fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.2 * nrows), squeeze=False,
+                                 constrained_layout=True)
+        finite = pframe["best_margin"].replace([np.inf, -np.inf], np.nan)
+        vmax = float(np.nanmax(finite)) if finite.notna().any() else 1.0
+        image = None
+        for ax, motion in zip(axes.flat, motions):
+            sub = pframe[pframe["motion"] == motion]
+            yaws, pitches, table = _grid(sub, "best_margin")
+            image = ax.imshow(table.to_numpy(dtype=float), origin="lower", cmap="viridis", vmin=0, vmax=vmax,
+                              extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
+            ax.set_title(motion)
+            ax.set_xlabel("gaze yaw (deg, + = adduction)")
+            ax.set_ylabel("gaze pitch (deg, + = up)")
+        for ax in list(axes.flat)[len(motions):]:
+            ax.axis("off")
+        if image is not None:
+            fig.colorbar(image, ax=axes, shrink=0.8,
+                         label="margin of the best set (distance of T to the boundary of its cone / |T|)")
+        fig.suptitle(f"{problem}: balance margin of the best minimal set")
+        path = folder / f"{stem}-{problem}-margin.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def gaze_field_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per (problem, motion, best set): share of the field where it is best and its margins."""
+    rows = []
+    for (problem, motion), sub in frame.groupby(["problem", "motion"], sort=False):
+        n = len(sub)
+        for best, grp in sub.groupby("best_set"):
+            rows.append({
+                "problem": problem, "motion": motion, "best set": best or "(none balances)",
+                "share of field": f"{len(grp) / n:.0%}", "gazes": len(grp),
+                "margin min": f"{grp['best_margin'].min():.3g}", "margin median": f"{grp['best_margin'].median():.3g}",
+                "l2 cost median (mN²)": f"{grp['best_cost_l2'].median() * 1e6:.3g}",
+            })
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    order = {m: i for i, m in enumerate(MOTIONS)}
+    out["_m"] = out["motion"].map(order)
+    out["_g"] = -out["gazes"]
+    return out.sort_values(["problem", "_m", "_g", "best set"]).drop(columns=["_m", "_g"])
+
+
+def gaze_field_report(csv, folder, *, stem="gaze-field", link=lambda p: p.name) -> tuple[str, list[Path]]:
+    """Markdown section and figures of the gaze-field study."""
+    frame = read_sweep(csv)
+    figures = gaze_field_figures(frame, folder, stem=stem)
+    yaws, pitches = np.sort(frame["yaw_deg"].unique()), np.sort(frame["pitch_deg"].unique())
+    n_fail = int((frame["status"] != "ok").sum())
+    lines = [
+        f"Gaze yaw {yaws[0]:g}…{yaws[-1]:g}° and pitch {pitches[0]:g}…{pitches[-1]:g}° "
+        f"({len(yaws)}×{len(pitches)} gazes, Listing's-law torsion), {frame['motion'].nunique()} motions, "
+        f"{len(frame)} searches ({n_fail} with a failed subset). *Best set*: the minimal balancing set with "
+        "the lowest l2 cost ‖F‖²; *margin*: distance of the target torque from the boundary of the set's cone "
+        "of torques, relative to |T| (eomopt.analysis.search).",
+        "",
+        _md_table(gaze_field_table(frame)),
+        "",
+    ]
+    lines += [f"![{p.stem}]({link(p)})" for p in figures]
+    return "\n".join(lines), figures
+
+
+# --- robustness ------------------------------------------------------------------------------
+def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k / n (scipy.stats.binomtest)."""
+    if n == 0:
+        return float("nan"), float("nan")
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def robustness_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """Probability that each minimal set balances each motion over the perturbed anatomies.
+
+    Sets listed: every set that is minimal for the nominal anatomy (sample 0) or for at
+    least one perturbed sample. Samples whose perturbed anatomy is invalid, or whose
+    search failed, are excluded from n and counted in ``excluded``.
+
+    Returns:
+        One row per (problem, motion, set): ``n``, ``balanced`` (count), ``p_balanced``,
+        ``ci_low``, ``ci_high``, ``p_minimal``, ``nominal_minimal``, ``excluded``.
+    """
+    rows = []
+    for (problem, motion), sub in frame.groupby(["problem", "motion"], sort=False):
+        nominal = sub[sub["sample"] == 0]
+        nominal_sets = set(nominal["minimal_sets"].iloc[0].split(";")) - {""} if len(nominal) else set()
+        perturbed = sub[sub["sample"] > 0]
+        valid = perturbed[perturbed["status"] == "ok"]
+        n = len(valid)
+        balanced = [set(s.split(";")) - {""} for s in valid["balanced_sets"]]
+        minimal = [set(s.split(";")) - {""} for s in valid["minimal_sets"]]
+        candidates = nominal_sets.union(*minimal) if minimal else set(nominal_sets)
+        for s in candidates:
+            k = sum(s in b for b in balanced)
+            lo, hi = wilson_interval(k, n)
+            rows.append({
+                "problem": problem, "motion": motion, "set": s, "n": n, "balanced": k,
+                "p_balanced": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
+                "p_minimal": sum(s in m for m in minimal) / n if n else float("nan"),
+                "nominal_minimal": s in nominal_sets, "excluded": len(perturbed) - n,
+            })
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    order = {m: i for i, m in enumerate(MOTIONS)}
+    out["_m"] = out["motion"].map(order)
+    return out.sort_values(["problem", "_m", "p_balanced", "set"], ascending=[True, True, False, True]) \
+        .drop(columns="_m").reset_index(drop=True)
+
+
+def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0) -> Path:
+    """One panel per motion: P(set balances) with its Wilson interval, one colour per problem."""
+    motions = [m for m in MOTIONS if m in set(table["motion"])]
+    problems = list(dict.fromkeys(table["problem"]))
+    colors = {p: plt.get_cmap("tab10")(i) for i, p in enumerate(problems)}
+    fig, axes = plt.subplots(2, 3, figsize=(16, 10), constrained_layout=True, squeeze=False)
+    for ax, motion in zip(axes.flat, motions):
+        sub = table[(table["motion"] == motion) & ((table["p_balanced"] >= min_p) | table["nominal_minimal"])]
+        sets = sorted(sub["set"].unique(), key=lambda s: -sub.loc[sub["set"] == s, "p_balanced"].max())
+        y = np.arange(len(sets))
+        h = 0.8 / max(len(problems), 1)
+        for j, problem in enumerate(problems):
+            ps = sub[sub["problem"] == problem].set_index("set")
+            vals = np.array([ps["p_balanced"].get(s, np.nan) for s in sets], dtype=float)
+            lo = np.array([ps["ci_low"].get(s, np.nan) for s in sets], dtype=float)
+            hi = np.array([ps["ci_high"].get(s, np.nan) for s in sets], dtype=float)
+            ax.barh(y + (j - (len(problems) - 1) / 2) * h, vals, height=h, color=colors[problem],
+                    xerr=np.vstack([vals - lo, hi - vals]), capsize=2, label=problem,
+                    error_kw={"elinewidth": 0.8})
+        ax.set_yticks(y, sets)
+        ax.invert_yaxis()
+        ax.set_xlim(0, 1.02)
+        ax.set_xlabel(f"P(set balances the motion), {CONFIDENCE:.0%} Wilson interval")
+        ax.set_title(motion)
+    for ax in list(axes.flat)[len(motions):]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(problems), title="anatomy", frameon=False)
+    n = int(table["n"].max()) if len(table) else 0
+    fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise (up to {n} samples per anatomy)")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def robustness_report(csv, folder, *, stem="robustness", link=lambda p: p.name) -> tuple[str, list[Path]]:
+    """Markdown section, table CSV and figure of the robustness study."""
+    frame = read_sweep(csv)
+    table = robustness_table(frame)
+    folder = Path(folder)
+    from eomopt.report.tables import write_csv
+
+    table_csv = write_csv(table, folder / f"{stem}-probabilities.csv")
+    figure = robustness_figure(table, folder / f"{stem}.png")
+    sigma = frame.loc[frame["sample"] > 0, "sigma_mm"]
+    n_samples = int(frame["sample"].max())
+    shown = table[table["nominal_minimal"] | (table["p_minimal"] >= 0.05)].copy()
+    view = pd.DataFrame({
+        "problem": shown["problem"], "motion": shown["motion"], "set": shown["set"],
+        "nominal minimal": shown["nominal_minimal"].map({True: "yes", False: ""}),
+        "P(balances)": shown["p_balanced"].map(lambda v: f"{v:.3f}"),
+        f"{CONFIDENCE:.0%} Wilson CI": [f"[{a:.3f}, {b:.3f}]" for a, b in zip(shown["ci_low"], shown["ci_high"])],
+        "P(minimal)": shown["p_minimal"].map(lambda v: f"{v:.3f}"),
+        "n": shown["n"], "excluded": shown["excluded"],
+    })
+    excluded = frame[(frame["sample"] > 0) & (frame["status"] != "ok")]
+    lines = [
+        f"{n_samples} perturbed anatomies per problem (σ = {sigma.iloc[0] if len(sigma) else 0:g} mm on every "
+        "origin, pulley and insertion coordinate, seeded), six motions at primary position. For each set that is "
+        "minimal for the nominal anatomy or for at least 5 % of the samples: the probability that it still "
+        f"balances the motion, with a {CONFIDENCE:.0%} Wilson interval (n = valid samples). "
+        f"{len(excluded)} sample searches were excluded (perturbed anatomy invalid, e.g. a pulley moved inside "
+        "the globe, or a failed subset). Full table: "
+        f"[{table_csv.name}]({link(table_csv)}).",
+        "",
+        _md_table(view),
+        "",
+        f"![{figure.stem}]({link(figure)})",
+    ]
+    return "\n".join(lines), [table_csv, figure]
+
+
+# --- formulation comparison ---------------------------------------------------------------
+def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Benchmark-style summary per (formulation, solver) (numbers, not text).
+
+    Columns: ``cases``, ``success_rate`` (status optimal: eomopt's recomputed residual
+    and bound checks pass within the sweep's rtol), ``median_time_ms`` / ``worst_time_ms``
+    (solver call, from the timing sidecar), ``worst_residual_rel`` (|G F − T| / |T| over
+    the successful cases), ``worst_bound_violation_N``, ``max_deviation`` (max over the
+    cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|, against the same
+    formulation solved by its reference solver, :data:`REFERENCE_SOLVER`),
+    ``median_support``.
+    """
+    from eomopt.formulations.base import get_formulation
+
+    keys = ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"]
+    frame = frame.copy()
+    if timing is not None:
+        frame = frame.merge(timing[keys + ["formulation", "solver", "solve_time_s"]],
+                            on=keys + ["formulation", "solver"], how="left", validate="one_to_one")
+    rows = []
+    for (formulation, solver), sub in frame.groupby(["formulation", "solver"], sort=False):
+        kind = get_formulation(formulation).kind
+        ok = sub[sub["status"] == "optimal"]
+        ref_solver = REFERENCE_SOLVER[kind]
+        ref = frame[(frame["formulation"] == formulation) & (frame["solver"] == ref_solver)
+                    & (frame["status"] == "optimal")]
+        deviation = float("nan")
+        if solver != ref_solver and len(ref) and len(ok):
+            both = ok.merge(ref[keys + FORCE_COLUMNS], on=keys, suffixes=("", "_ref"))
+            if len(both):
+                f = both[FORCE_COLUMNS].to_numpy()
+                fr = both[[c + "_ref" for c in FORCE_COLUMNS]].to_numpy()
+                scale = np.max(np.abs(fr), axis=1)
+                deviation = float(np.max(np.max(np.abs(f - fr), axis=1) / np.where(scale > 0, scale, 1.0)))
+        elif solver == ref_solver:
+            deviation = 0.0
+        times = sub["solve_time_s"] if "solve_time_s" in sub else pd.Series(dtype=float)
+        rows.append({
+            "formulation": formulation, "kind": kind, "solver": solver, "cases": len(sub),
+            "success_rate": len(ok) / len(sub) if len(sub) else float("nan"),
+            "median_time_ms": float(times.median() * 1e3) if times.notna().any() else float("nan"),
+            "worst_time_ms": float(times.max() * 1e3) if times.notna().any() else float("nan"),
+            "worst_residual_rel": float(ok["residual_rel"].max()) if len(ok) else float("nan"),
+            "worst_bound_violation_N": float(ok["bound_violation_N"].max()) if len(ok) else float("nan"),
+            "max_deviation": deviation, "reference": ref_solver,
+            "median_support": float(ok["support_size"].median()) if len(ok) else float("nan"),
+            "failures": ", ".join(f"{k} {v}" for k, v in sub.loc[sub["status"] != "optimal", "status"]
+                                  .value_counts().sort_index().items()),
+        })
+    return pd.DataFrame(rows)
+
+
+def _g(v, fmt=".2g"):
+    return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+
+
+def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6) -> tuple[str, pd.DataFrame]:
+    """Markdown benchmark table of the formulation comparison, with tolerances and settings."""
+    from eomopt.solvers import cvxpy_backend, qpsolvers_backend
+    from eomopt.solvers.registry import solver_versions
+
+    frame = read_sweep(csv)
+    timing = pd.read_csv(timing_csv) if timing_csv is not None and Path(timing_csv).exists() else None
+    table = formulation_table(frame, timing)
+    versions = solver_versions()
+    view = pd.DataFrame({
+        "formulation": table["formulation"], "solver": table["solver"],
+        "version": [versions.get(s, "") for s in table["solver"]],
+        "success (%)": (table["success_rate"] * 100).map(lambda v: f"{v:.1f}"),
+        "median time (ms)": table["median_time_ms"].map(lambda v: _g(v, ".3g")),
+        "worst time (ms)": table["worst_time_ms"].map(lambda v: _g(v, ".3g")),
+        "worst ‖GF−T‖/‖T‖": table["worst_residual_rel"].map(_g),
+        "worst bound violation (N)": table["worst_bound_violation_N"].map(_g),
+        "max deviation vs reference": [f"{_g(d)} ({r})" if s != r else "reference"
+                                       for d, r, s in zip(table["max_deviation"], table["reference"], table["solver"])],
+        "median support": table["median_support"].map(lambda v: _g(v, ".0f")),
+        "failures": table["failures"],
+    })
+    yaws, pitches = np.sort(frame["yaw_deg"].unique()), np.sort(frame["pitch_deg"].unique())
+    n_targets = frame.groupby(["motion", "yaw_deg", "pitch_deg"]).ngroups
+    settings = "; ".join(f"{k}: {', '.join(f'{a}={b}' for a, b in v.items())}"
+                         for k, v in cvxpy_backend.SOLVER_OPTIONS.items())
+    qsettings = "; ".join(f"qpsolvers:{k}: {', '.join(f'{a}={b}' for a, b in v.items())}"
+                          for k, v in qpsolvers_backend.SOLVER_OPTIONS.items())
+    lines = [
+        f"{n_targets} torque targets (six motions × {len(yaws)}×{len(pitches)} gazes from {yaws[0]:g}° to "
+        f"{yaws[-1]:g}°, Listing's law, problem {', '.join(frame['problem'].unique())}) × every formulation × "
+        "every installed solver that accepts it.",
+        "",
+        f"* **Success** = status `optimal`: eomopt recomputes G F from the returned forces and requires "
+        f"‖G F − T‖ ≤ {rtol:g}·‖T‖ (exact-torque formulations) and a bound violation ≤ {rtol:g} × the force "
+        "scale; a solver's own claim is not trusted. Closed forms (`pinv`, `pinv-augmented`) ignore F ≥ 0, so "
+        "their failures are `bounds_violated` by design. `error` rows are solvers that raised (e.g. a "
+        "solver that cannot take the problem class).",
+        "* **Time**: the solver call only (`solve_time_s` of the timing sidecar; cvxpy parameter update "
+        "included, problem build excluded: each (formulation, solver) is built once per worker).",
+        "* **Worst residual / bound violation** over the successful cases; **max deviation** = max over the "
+        "cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i| against the same formulation by its "
+        "reference solver (Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP). `l1` and `nnls` "
+        "can have several optimal F, so a deviation there is not necessarily an error.",
+        f"* **Solver settings** (cvxpy): {settings}. (qpsolvers): {qsettings}. Others: solver defaults.",
+        "",
+        _md_table(view),
+    ]
+    return "\n".join(lines), table
