@@ -97,6 +97,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from itertools import combinations
 
+import contextlib
+
 import cvxpy as cp
 import numpy as np
 
@@ -107,6 +109,7 @@ from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.report.schema import FORCE_COLUMNS, ORIENTATION_COLUMNS
 from eomopt.solvers.engine import ForceSolver
+from eomopt.solvers.quiet import first_call_quiet
 
 logger = logging.getLogger(__name__)
 
@@ -374,7 +377,8 @@ class BalanceLP:
             self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
         else:
             self.off.value = (~active).astype(float)
-        self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
+        with first_call_quiet("HIGHS") if self.solver == "HIGHS" else contextlib.nullcontext():
+            self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
             raise RuntimeError(f"balance LP {self.solver} returned {self.problem.status}")
         y = np.asarray(self.lower_con.dual_value, dtype=float) - np.asarray(self.upper_con.dual_value, dtype=float)
@@ -426,7 +430,8 @@ class BlockBalanceLP:
         self.lb.value = np.asarray(lower, dtype=float) * scale
         ub = np.asarray(upper, dtype=float) * scale
         self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
-        self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
+        with first_call_quiet("HIGHS") if self.solver == "HIGHS" else contextlib.nullcontext():
+            self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
             raise RuntimeError(f"block balance LP {self.solver} returned {self.problem.status}")
         out = {}
