@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -16,7 +15,6 @@ from eomopt.analysis import search as search_mod
 from eomopt.analysis.search import (
     SEARCH_COLUMNS,
     SubsetSearcher,
-    arm_margin,
     cross_check,
     offaxis_rotation,
     search_subsets,

@@ -136,6 +136,11 @@ OFFAXIS_COLUMNS = [f"offaxis_{a}_deg" for a in "xyz"]
 CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
 
 #: One row per (problem, motion, orientation, subset), written by ``eomopt search``.
+#: ``force_*_N`` are the l2 forces of a balanced set and the nnls forces of an
+#: unbalanced one; ``force_l1_*_N``, ``cost_*``, ``margin*`` are set for balanced sets
+#: only, ``certificate_*`` for unbalanced ones only (NaN otherwise). ``residual_*_Nm`` is
+#: r = G F − T of those forces and ``offaxis_*_deg`` the rotation its off-axis part
+#: causes over the paper's 0.1 s trajectory. ``distance_rel`` is the balance LP's d_S.
 SEARCH_COLUMNS = [
     "problem", "motion", *ORIENTATION_COLUMNS, "hill",
     "target_x_Nm", "target_y_Nm", "target_z_Nm",

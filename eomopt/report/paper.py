@@ -25,7 +25,6 @@ return Markdown); :func:`paper_report` appends the simulation section of
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import importlib
 import importlib.util
@@ -484,6 +483,14 @@ def _minimal_section(anatomies) -> str:
             common = labels if common is None else common & labels
         order = [s.label for s in anatomies[0].search(m).minimal_sets() if s.label in (common or set())]
         lines.append(f"| {m} | {subset_label(table4_active(m))} | " + " | ".join(per) + f" | {_set_list(order)} |")
+    robust = []
+    for m in MOTIONS:
+        best = max((s.margin_arms for a in anatomies for s in a.search(m).minimal_sets()), default=float("nan"))
+        robust.append(f"{m} {best:.3f}")
+    change = max(_column_change_per_degree(a.model) for a in anatomies)
+    lines += ["", "Most robust minimal set per motion (largest moment-arm margin over the anatomies): "
+              + ", ".join(robust) + f". A margin of 0.01 means that some 1% change of the moment columns breaks "
+              f"the set; turning the eye by 1° (yaw, pitch or roll) changes a column by up to {change:.1%} here."]
     unsettled = [(a.label, m, s.label, s.status) for a in anatomies for m in MOTIONS
                  for s in a.search(m).subsets if s.status != "ok"]
     lines += ["", "Unsettled subsets (solver failures or unverified certificates): "
@@ -503,6 +510,18 @@ def _minimal_section(anatomies) -> str:
     lines += ["", "With Hill bounds (Thelen curves at primary position, where every muscle is at its optimal "
               "length, so 0 ≤ F ≤ F0/λ) the minimal sets are: " + "; ".join(same) + ".", ""]
     return "\n".join(lines)
+
+
+def _column_change_per_degree(model: EyeModel) -> float:
+    """Largest relative change max_i |Δg_i| / |g_i| of a moment column for a 1° yaw, pitch or roll."""
+    from eomopt.mechanics.paths import muscle_geometry
+
+    G0 = muscle_geometry(model).G
+    worst = 0.0
+    for angles in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)):
+        G1 = muscle_geometry(model, angles).G
+        worst = max(worst, float(np.max(np.linalg.norm(G1 - G0, axis=0) / np.linalg.norm(G0, axis=0))))
+    return worst
 
 
 def flip_pulley_z(model: EyeModel, muscles: Sequence[str]) -> EyeModel:
