@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -47,9 +48,13 @@ class CvxpyBuild:
 
     Args:
         formulation: a convex or mixed-integer Formulation.
-        bounded: include the upper bounds x <= ub (Hill bounds). Without them excluded
-            muscles are switched off by off∘x = 0: a large finite stand-in for "no upper
-            bound" stalls interior-point solvers.
+        bounded: include the upper bounds x <= ub (Hill bounds); without them there is
+            no upper bound at all (a large finite stand-in stalls interior-point solvers).
+
+    A switched-off muscle keeps its variable but loses its column of Ĝ; every objective
+    strictly increases in such a variable on x >= 0, so the optimum sets it to zero, and
+    the returned force is set to exactly zero. Pinning it with x_i = 0 instead would leave
+    x >= 0, x_i = 0 without a strictly feasible point, which stalls interior-point solvers.
     """
 
     def __init__(self, formulation, bounded: bool):
@@ -65,7 +70,6 @@ class CvxpyBuild:
             "w": cp.Parameter(6, nonneg=True, name="w"),
             "rho": cp.Parameter(nonneg=True, name="rho"),
             "k": cp.Parameter(nonneg=True, name="k"),
-            "off": cp.Parameter(6, nonneg=True, name="off"),
         }
         cons = []
         if formulation.kind in ("miqp", "milp"):
@@ -78,7 +82,8 @@ class CvxpyBuild:
             self.z = z
         else:
             cons.append(x >= par["lb"])
-            cons.append(x <= par["ub"] if bounded else cp.multiply(par["off"], x) == 0)
+            if bounded:
+                cons.append(x <= par["ub"])
             objective = formulation.cvxpy_objective(x, par)
             self.z = None
         if formulation.exact_torque:
@@ -94,11 +99,12 @@ class CvxpyBuild:
         scaling = Scaling.of(problem)
         mip = self.formulation.kind in ("miqp", "milp")
         data = scaling.data(problem, upper_cap=BIG_M if mip else FREE_UPPER)
-        self.par["Gh"].value = data["Gh"]
+        on = problem.active
+        self.par["Gh"].value = data["Gh"] * on[None, :]
         self.par["Th"].value = data["Th"]
         self.par["lb"].value = data["lb"]
-        self.par["ub"].value = data["ub"]
-        self.par["off"].value = (~problem.active).astype(float)
+        # An upper bound of 0 on a switched-off muscle would pin it (no interior); MIPs use span = 0.
+        self.par["ub"].value = data["ub"] if mip else np.where(on, data["ub"], 1.0)
         if mip:
             self.par["span"].value = np.maximum(data["ub"] - data["lb"], 0.0)
             self.par["w"].value = np.ones(6)
@@ -111,14 +117,16 @@ class CvxpyBuild:
         opts = dict(SOLVER_OPTIONS.get(solver, {}))
         opts.update(options or {})
         start = time.perf_counter()
-        with first_call_quiet("HIGHS") if solver == "HIGHS" else contextlib.nullcontext():
+        with warnings.catch_warnings(), first_call_quiet("HIGHS") if solver == "HIGHS" else contextlib.nullcontext():
+            # cvxpy warns on *_INACCURATE statuses; eomopt's own checks judge the answer.
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
             self.problem.solve(solver=solver, warm_start=False, **opts)
         elapsed = time.perf_counter() - start
         raw = str(self.problem.status)
         claimed = _STATUS.get(self.problem.status, "error")
         if claimed != "optimal" or self.x.value is None:
             return None, claimed if claimed != "optimal" else "error", raw, elapsed
-        forces = np.asarray(self.x.value, dtype=float) * scaling.f
+        forces = np.where(on, np.asarray(self.x.value, dtype=float) * scaling.f, 0.0)
         if mip:
             # Binary z decides recruitment; a muscle not recruited carries exactly its passive force.
             forces = np.where(np.asarray(self.z.value) > 0.5, forces, problem.effective_lower)
