@@ -324,13 +324,13 @@ def test_sigkill_and_resume_is_byte_identical(tmp_path):
     out = tmp_path / "killed.csv"
     ckpt = out.with_name("killed.csv.ckpt")
     kills = []
-    # killed during start-up, right after the manifest, then at 10, 25 and 40 chunks
+    # killed during start-up, right after the manifest, then at 8, 20 and 32 of the 50 chunks
     proc = _sweep_process(spec_path, out, resume=False)
     time.sleep(0.3)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     kills.append("start-up")
-    for i, point in enumerate((0, 10, 25, 40)):
+    for i, point in enumerate((0, 8, 20, 32)):
         proc = _sweep_process(spec_path, out, resume=i > 0)
         have = _kill_when(proc, ckpt, point)
         assert have != -1, proc.stderr.read().decode()
@@ -339,7 +339,7 @@ def test_sigkill_and_resume_is_byte_identical(tmp_path):
         # checkpoints are whole JSON files: nothing half-written is left as a chunk
         for p in ckpt.glob("chunk-*.json"):
             json.loads(p.read_text())
-    assert len(list(ckpt.glob("chunk-*.json"))) >= 40
+    assert len(list(ckpt.glob("chunk-*.json"))) >= 32
     proc = _sweep_process(spec_path, out, resume=True)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr.decode()

@@ -13,7 +13,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description="Cross the axes of a sweep spec (problems/sweeps/*.toml) and write one row per case. "
                     "Work is checkpointed in FILE.csv.ckpt/; after an interruption run the same command "
                     "with --resume: the CSV is byte-identical to an uninterrupted run. Timings go to "
-                    "FILE.timing.csv.",
+                    "FILE.timing.csv. On a real cluster: start 'dask scheduler' on one machine and "
+                    "'dask worker tcp://HOST:8786 --nthreads 1' on the others (same eomopt installed), then "
+                    "pass --engine dask --scheduler tcp://HOST:8786.",
     )
     p.add_argument("spec", metavar="SPEC.toml", help="sweep specification")
     p.add_argument("--output", required=True, metavar="FILE.csv", help="CSV file to write")

@@ -319,7 +319,8 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
 
     Columns: ``cases``, ``success_rate`` (status optimal: eomopt's recomputed residual
     and bound checks pass within the sweep's rtol), ``median_time_ms`` / ``worst_time_ms``
-    (solver call, from the timing sidecar), ``worst_residual_rel`` (|G F − T| / |T| over
+    (solver call, from the timing sidecar, over the cases where the solver did not raise),
+    ``worst_residual_rel`` (|G F − T| / |T| over
     the successful cases), ``worst_bound_violation_N``, ``max_deviation`` (max over the
     cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|, against the same
     formulation solved by its reference solver, :data:`REFERENCE_SOLVER`),
@@ -349,7 +350,9 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
                 deviation = float(np.max(np.max(np.abs(f - fr), axis=1) / np.where(scale > 0, scale, 1.0)))
         elif solver == ref_solver:
             deviation = 0.0
-        times = sub["solve_time_s"] if "solve_time_s" in sub else pd.Series(dtype=float)
+        # a solver that raised never ran: its zero time would flatter it
+        ran = sub[sub["status"] != "error"]
+        times = ran["solve_time_s"] if "solve_time_s" in ran else pd.Series(dtype=float)
         rows.append({
             "formulation": formulation, "kind": kind, "solver": solver, "cases": len(sub),
             "success_rate": len(ok) / len(sub) if len(sub) else float("nan"),
@@ -414,6 +417,9 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6) -> tuple[str
         "reference solver (Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP). `l1` and `nnls` "
         "can have several optimal F, so a deviation there is not necessarily an error.",
         f"* **Solver settings** (cvxpy): {settings}. (qpsolvers): {qsettings}. Others: solver defaults.",
+        "* **Reproducibility**: every solver here returns the same bits run after run except ProxQP, whose "
+        "forces differ in the last digits between runs for about 1 % of its cases (the table's numbers do "
+        "not change at the precision shown).",
         "",
         _md_table(view),
     ]

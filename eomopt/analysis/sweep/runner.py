@@ -15,7 +15,12 @@ then removed. Hence:
   uninterrupted run: no lost, duplicated or half-written rows;
 * the engine, the number of workers and the order chunks finish in never change the
   bytes: rows are ordered by case (the key columns, each axis in the order of the spec);
-  every random draw is seeded per case (see :class:`~eomopt.analysis.sweep.spec.Perturbation`);
+  every random draw is seeded per case (see :class:`~eomopt.analysis.sweep.spec.Perturbation`).
+  This assumes deterministic solvers. In two runs of the quick formulation comparison
+  (5832 solves by every installed solver) only ProxQP (proxsuite 0.8, through cvxpy and
+  qpsolvers alike) differed: 43 rows, in the last bits of the forces. A spec using it
+  reproduces to ~1e-15 relative, not byte for byte; the search and gaze-field studies
+  (HiGHS, Clarabel) are byte-identical run to run;
 * a case that fails — solver error, inaccurate answer, an invalid perturbed anatomy, an
   exception in the task — is a row with its ``status`` and ``message``; the sweep goes on.
 
