@@ -44,7 +44,7 @@ class Orientation:
         """From Fick angles (yaw, pitch, roll), in degrees unless ``degrees=False`` (rad)."""
         angles = np.array([yaw, pitch, roll], dtype=float)
         if not np.all(np.isfinite(angles)):
-            raise InputError(f"Fick angles must be finite numbers, got {tuple(angles)}")
+            raise InputError(f"Fick angles must be finite numbers, got {tuple(float(a) for a in angles)}")
         return cls(Rotation.from_euler(_FICK_SEQ, angles, degrees=degrees))
 
     @classmethod

@@ -28,7 +28,8 @@ SOLVER_OPTIONS = {
     "ECOS": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
     "PIQP": {"eps_abs": 1e-12, "eps_rel": 1e-12},
     "PROXQP": {"eps_abs": 1e-12, "eps_rel": 0.0},
-    "SCIP": {"scip_params": {"numerics/feastol": 1e-9, "limits/gap": 0.0}},
+    # SCIP derives its LP tolerance as feastol x 1e-3 and refuses < 1e-10 without GMP.
+    "SCIP": {"scip_params": {"numerics/feastol": 1e-7, "limits/gap": 0.0}},
     "HIGHS": {"mip_feasibility_tolerance": 1e-9, "primal_feasibility_tolerance": 1e-9,
               "output_flag": False, "log_to_console": False, "mip_rel_gap": 0.0},
 }
