@@ -39,6 +39,13 @@ Tasks:
   per case (:data:`SEARCH_SUMMARY_COLUMNS`).
 * ``simulate``: :func:`eomopt.analysis.simulate.simulate` per case, one summary row
   (:data:`SIMULATE_COLUMNS`).
+
+Statuses: the solve task's rows carry the Solution status (``optimal``, ``inaccurate``,
+``infeasible``, ``torque_not_met``, ``bounds_violated``, ``error``, ...); search rows the
+search's (``ok``, ``unproven``, ``error``); simulate rows ``ok``, or ``fallback`` when some
+steps took the ``nnls`` forces because the formulation found none. Any task adds
+``invalid_model`` (the perturbed anatomy breaks a model check; ``message`` says which)
+and ``error`` (the task raised; ``message`` holds the exception).
 """
 
 from __future__ import annotations
