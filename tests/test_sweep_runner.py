@@ -141,6 +141,17 @@ def test_dask_local_cluster_equals_local(tiny, tmp_path):
     assert out.read_bytes() == data
 
 
+def test_dask_existing_scheduler_equals_local(tiny, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec, data = tiny
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        out = tmp_path / "cluster.csv"
+        run = run_sweep(spec, out, engine="dask", scheduler=cluster.scheduler_address, progress=False)
+        assert cluster.scheduler_address in run.engine
+        assert out.read_bytes() == data
+        assert len(cluster.workers) == 2  # the engine closed its client, not the cluster
+
+
 def test_resume_in_process_reuses_checkpoints(tiny, tmp_path, monkeypatch):
     spec, data = tiny
     out = tmp_path / "resume.csv"
