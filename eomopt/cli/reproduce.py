@@ -81,7 +81,9 @@ def _git_commit(root: Path) -> str:
     try:
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"], capture_output=True,
                              text=True, timeout=10, check=False)
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+        # only the code and the problem files decide the results (not reports/ being rewritten)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
+                                "eomopt", "problems", "benchmarks"],
                                capture_output=True, text=True, timeout=10, check=False)
         if out.returncode == 0:
             return out.stdout.strip() + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
