@@ -41,7 +41,8 @@ def test_default_solvers_per_kind():
 
 
 @pytest.mark.parametrize("formulation,solver", [("cardinality", "qpsolvers:daqp"), ("cardinality", "clarabel"),
-                                                ("pinv", "clarabel"), ("l2", "numpy")])
+                                                ("pinv", "clarabel"), ("l2", "numpy"), ("l2", "scipy"),
+                                                ("l1", "qpsolvers:quadprog"), ("l1", "qpsolvers:ecos")])
 def test_incompatible_solver_is_refused(formulation, solver):
     """A solver that cannot handle the formulation's kind raises FormulationError naming usable ones."""
     with pytest.raises(FormulationError, match="use one of"):

@@ -97,7 +97,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from itertools import combinations
 
-import contextlib
 
 import cvxpy as cp
 import numpy as np
@@ -109,7 +108,7 @@ from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.report.schema import FORCE_COLUMNS, ORIENTATION_COLUMNS
 from eomopt.solvers.engine import ForceSolver
-from eomopt.solvers.quiet import first_call_quiet
+from eomopt.solvers.quiet import quiet_fd1
 
 logger = logging.getLogger(__name__)
 
@@ -382,7 +381,7 @@ class BalanceLP:
             self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
         else:
             self.off.value = (~active).astype(float)
-        with first_call_quiet("HIGHS") if self.solver == "HIGHS" else contextlib.nullcontext():
+        with quiet_fd1():
             self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
             raise RuntimeError(f"balance LP {self.solver} returned {self.problem.status}")
@@ -435,7 +434,7 @@ class BlockBalanceLP:
         self.lb.value = np.asarray(lower, dtype=float) * scale
         ub = np.asarray(upper, dtype=float) * scale
         self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
-        with first_call_quiet("HIGHS") if self.solver == "HIGHS" else contextlib.nullcontext():
+        with quiet_fd1():
             self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
             raise RuntimeError(f"block balance LP {self.solver} returned {self.problem.status}")

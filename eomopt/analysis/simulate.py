@@ -199,7 +199,7 @@ class _Dynamics:
     """The right-hand side of the simulation and its bookkeeping."""
 
     def __init__(self, model, *, axis, accel, active, motion, formulation, solver, hill, load_gains,
-                 start, freeze_geometry, fallback):
+                 start, freeze_geometry, fallback, force_solver=None):
         self.model = model
         self.axis = axis
         self.accel = accel
@@ -209,7 +209,8 @@ class _Dynamics:
         self.hill = hill
         self.k_p, self.k_v = load_gains
         self.orbital = self.k_p > 0 or self.k_v > 0
-        self.solver = ForceSolver(formulation, solver)  # built once, solved at every step
+        # built once, solved at every step (or handed in, to be re-used across simulations)
+        self.solver = force_solver if force_solver is not None else ForceSolver(formulation, solver)
         self.formulation = self.solver.formulation
         self.fallback_name = fallback
         self._fallback = None
@@ -395,6 +396,7 @@ def simulate(
     method: str = "RK45",
     output_points: int = DEFAULT_OUTPUT_POINTS,
     fallback: str | None = "nnls",
+    force_solver: ForceSolver | None = None,
 ) -> SimulationResult:
     """Simulate a constant-acceleration eye motion from rest (see the module docstring).
 
@@ -422,6 +424,8 @@ def simulate(
         output_points: rows of the history with solve_ivp (with ``n_steps``: n_steps + 1 rows).
         fallback: formulation used at a step where ``formulation`` finds no forces
             (``None``: raise InputError there).
+        force_solver: an already built ForceSolver to re-use (e.g. one per sweep worker);
+            its formulation and solver replace ``formulation`` and ``solver``.
 
     Returns:
         SimulationResult. ``summary`` keys include ``final_angle_deg`` (about the motion
@@ -470,6 +474,7 @@ def simulate(
     dyn = _Dynamics(
         model, axis=axis, accel=alpha, active=active, motion=motion, formulation=formulation, solver=solver,
         hill=hill, load_gains=gains, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
+        force_solver=force_solver,
     )
     motion_label = motion or f"torque axis ({axis[0]:.3g}, {axis[1]:.3g}, {axis[2]:.3g})"
     _check_can_move(model, dyn, start_o, motion_label)

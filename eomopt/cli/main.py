@@ -29,12 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"eomopt.cli.{name}")
-        except ModuleNotFoundError as exc:  # TEMPORARY while sub-commands are being written
-            if exc.name != f"eomopt.cli.{name}":
-                raise
-            continue
+        module = importlib.import_module(f"eomopt.cli.{name}")
         sp = module.add_parser(sub)
         sp.set_defaults(_run=module.run)
     return parser

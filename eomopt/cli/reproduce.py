@@ -248,7 +248,7 @@ def run(args) -> int:
     lines += ["## Every file", ""]
     lines += [f"* [{p.relative_to(out).as_posix()}]({p.relative_to(out).as_posix()})" for p in files]
     report = out / "REPORT.md"
-    from eomopt.analysis.sweep.runner import write_text_atomic
+    from eomopt.report.tables import write_text_atomic
 
     write_text_atomic(report, "\n".join(lines) + "\n")
     print(f"wrote {report} ({len(files)} files linked) in {time.perf_counter() - t0:.0f} s")

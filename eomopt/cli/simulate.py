@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 from eomopt.errors import InputError
+from eomopt.report.tables import write_text_atomic
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -88,16 +88,8 @@ def format_summary(summary: dict) -> str:
 
 
 def _write_json(obj, path: Path):
-    """Write JSON atomically (a temporary file next to it, then rename; the umask applies)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w") as fh:
-            json.dump(obj, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write JSON atomically."""
+    write_text_atomic(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
 def run(args) -> int:

@@ -30,9 +30,7 @@ import importlib
 import importlib.util
 import logging
 import math
-import os
 import platform
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +47,7 @@ from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash, resolve_problem
 from eomopt.solvers.engine import ForceSolver
+from eomopt.report.tables import write_text_atomic
 from eomopt.solvers.registry import solver_versions
 
 logger = logging.getLogger(__name__)
@@ -714,16 +713,4 @@ def paper_report(problems: Sequence[str] = DEFAULT_PROBLEMS, *, generated: str |
 def write_paper_report(path=DEFAULT_OUTPUT, problems: Sequence[str] = DEFAULT_PROBLEMS, **kwargs) -> Path:
     """Write :func:`paper_report` to ``path`` atomically; returns the path."""
     text = paper_report(problems, **kwargs)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, text)

@@ -7,7 +7,6 @@ changes parameter values, so cvxpy re-uses its canonicalisation.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import time
 import warnings
@@ -16,7 +15,7 @@ import cvxpy as cp
 import numpy as np
 
 from eomopt.formulations.base import BIG_M, FREE_UPPER, Scaling
-from eomopt.solvers.quiet import first_call_quiet
+from eomopt.solvers.quiet import quiet_fd1
 
 log = logging.getLogger(__name__)
 
@@ -118,7 +117,7 @@ class CvxpyBuild:
         opts = dict(SOLVER_OPTIONS.get(solver, {}))
         opts.update(options or {})
         start = time.perf_counter()
-        with warnings.catch_warnings(), first_call_quiet("HIGHS") if solver == "HIGHS" else contextlib.nullcontext():
+        with warnings.catch_warnings(), quiet_fd1(not opts.get("verbose")):
             # cvxpy warns on *_INACCURATE statuses; eomopt's own checks judge the answer.
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
             self.problem.solve(solver=solver, warm_start=False, **opts)

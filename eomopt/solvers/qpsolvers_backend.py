@@ -8,7 +8,6 @@ bound is passed at all: a large finite stand-in stalls interior-point solvers.
 
 from __future__ import annotations
 
-import contextlib
 import time
 import warnings
 
@@ -17,7 +16,7 @@ import qpsolvers
 from qpsolvers.warnings import SparseConversionWarning
 
 from eomopt.formulations.base import FREE_UPPER, Scaling
-from eomopt.solvers.quiet import first_call_quiet
+from eomopt.solvers.quiet import quiet_fd1
 
 #: Options per qpsolvers backend for accurate answers (forces are checked anyway).
 SOLVER_OPTIONS = {
@@ -46,7 +45,7 @@ def solve_qpsolvers(formulation, problem, solver: str, options: dict | None = No
     opts = dict(SOLVER_OPTIONS.get(solver, {}))
     opts.update(options or {})
     start = time.perf_counter()
-    with warnings.catch_warnings(), first_call_quiet("HIGHS") if solver == "highs" else contextlib.nullcontext():
+    with warnings.catch_warnings(), quiet_fd1(not opts.get("verbose")):
         # Dense 6x6 matrices converted for sparse-only solvers: harmless at this size.
         warnings.simplefilter("ignore", SparseConversionWarning)
         sol = qpsolvers.solve_problem(qp, solver=solver, **opts)

@@ -1,7 +1,9 @@
-"""Silence solver banners printed from C code straight to file descriptor 1.
+"""Silence what solvers print from C code straight to file descriptor 1.
 
-HiGHS prints a copyright banner on stdout the first time it is created in a process,
-whatever its output options; that would corrupt tables printed by the CLI.
+HiGHS prints a copyright banner the first time it is created in a process, whatever its
+output options, and OSQP prints "Polishing not needed"; either would corrupt tables the
+CLI prints and CSV written to stdout. Python's ``sys.stdout`` redirection cannot catch
+them, so fd 1 itself is pointed at /dev/null for the duration of a solver call.
 """
 
 from __future__ import annotations
@@ -10,20 +12,17 @@ import contextlib
 import os
 import sys
 
-_done: set[str] = set()
-
 
 @contextlib.contextmanager
-def first_call_quiet(key: str):
-    """Redirect fd 1 to /dev/null during the first call for ``key`` in this process."""
-    if key in _done:
+def quiet_fd1(enabled: bool = True):
+    """Redirect file descriptor 1 to /dev/null inside the block (no-op when not enabled)."""
+    if not enabled:
         yield
         return
-    _done.add(key)
-    sys.stdout.flush()
     try:
+        sys.stdout.flush()
         saved = os.dup(1)
-    except OSError:  # no usable fd 1 (some embedded interpreters)
+    except (OSError, ValueError):  # no usable fd 1 (closed stdout, some embedded interpreters)
         yield
         return
     devnull = os.open(os.devnull, os.O_WRONLY)

@@ -27,8 +27,10 @@ _PACKAGES = {
 }
 #: cvxpy solvers that accept integer variables.
 _MIP_CAPABLE = {"scip", "highs", "ecos_bb", "gurobi", "mosek", "cbc", "glpk_mi", "cplex", "xpress", "copt", "scipy"}
-#: cvxpy solvers that accept a quadratic objective (others take only LPs / conic forms).
-_NO_QP = {"glpk", "glpk_mi", "cbc"}
+#: cvxpy solvers that take only linear objectives (LP / MILP).
+_NO_QP = {"glpk", "glpk_mi", "cbc", "scipy"}
+#: qpsolvers backends that need a positive-definite P, hence no LP (P = 0).
+_NEEDS_PD = {"quadprog", "ecos"}
 
 
 def _version(package: str) -> str:
@@ -79,6 +81,8 @@ class SolverSpec:
                 return False
             return kind == "milp" or self.name not in ("highs", "scipy", "glpk_mi", "cbc")
         if self.backend == "cvxpy" and kind == "qp" and self.name in _NO_QP:
+            return False
+        if self.backend == "qpsolvers" and kind == "lp" and self.native in _NEEDS_PD:
             return False
         return True
 

@@ -56,7 +56,6 @@ import logging
 import math
 import os
 import sys
-import tempfile
 import threading
 import time
 import warnings
@@ -72,7 +71,8 @@ from eomopt.analysis.sweep.engines import make_engine
 from eomopt.errors import EomoptError, InputError, ProblemError, SweepSpecError
 from eomopt.model.muscles import MUSCLES
 from eomopt.report.schema import FORCE_COLUMNS, SOLVE_COLUMNS
-from eomopt.report.tables import write_csv
+from eomopt.report.tables import write_csv, write_text_atomic
+from eomopt.solvers.result import DEFAULT_RTOL
 
 log = logging.getLogger(__name__)
 
@@ -366,7 +366,8 @@ def _simulate_case(payload, case: Case, model, keys, schema):
         kwargs["angle_deg"] = opts["angle_deg"]
     if "dt_s" in opts:
         kwargs["n_steps"] = max(1, int(round(opts["duration_s"] / opts["dt_s"])))
-    result = simulate(model, duration_s=opts["duration_s"], formulation=formulation, solver=solver,
+    result = simulate(model, duration_s=opts["duration_s"],
+                      force_solver=force_solver(formulation, solver, DEFAULT_RTOL),
                       muscles=None if subset == "all" else subset, hill=keys["hill"],
                       orbital_load=opts["orbital_load"],
                       start=spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
@@ -469,20 +470,6 @@ def _failed_row(schema, keys, status, exc, payload) -> dict:
 
 
 # --- checkpoints ----------------------------------------------------------------------------
-def write_text_atomic(path: Path, text: str):
-    """Write text to path through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 class Checkpoints:
     """The checkpoint folder ``FILE.csv.ckpt`` of an output file.
 

@@ -615,8 +615,8 @@ def spec_from_dict(data: dict, *, file=None, base=None) -> SweepSpec:
     if task == "search":
         for key in _SOLVING_AXES:
             if key in axes:
-                _fail(f"axis does not apply to task 'search' (it tests every muscle subset; "
-                      f"see search.max_size)", file, f"axes.{key}")
+                _fail("axis does not apply to task 'search' (it tests every muscle subset; "
+                      "see search.max_size)", file, f"axes.{key}")
 
     problems = tuple(_resolve_problem(v, base, file, "axes.problems") for v in _list(axes["problems"], file,
                                                                                      "axes.problems"))
