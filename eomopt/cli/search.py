@@ -15,11 +15,17 @@ import numpy as np
 import pandas as pd
 
 from eomopt.analysis.search import DEFAULT_RTOL, SEARCH_COLUMNS, search_subsets
+from eomopt.cli.common import add_case_arguments
 from eomopt.errors import InputError
 from eomopt.mechanics.motions import parse_motions, parse_torque
 from eomopt.mechanics.orientation import parse_orientation
 from eomopt.model.muscles import MUSCLES
-from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, problem_hash, resolve_problem
+from eomopt.model.problem_file import (
+    DEFAULT_PROBLEM,
+    load_problem,
+    problem_hash,
+    resolve_problem,
+)
 from eomopt.report.tables import write_csv
 
 
@@ -29,14 +35,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description="Test every non-empty muscle subset: does it balance the target torque with "
                     "non-negative (or Hill-bounded) forces? Minimal sets are ranked by l2 cost; "
                     "every unbalanced set gets a checked Farkas certificate.")
-    p.add_argument("--problem", default=None, help="problem file or bundled name (default problems/kim2020.toml)")
-    target = p.add_mutually_exclusive_group()
-    target.add_argument("--motion", default=None, help="primitive motion, comma-separated list, or 'all' (default)")
-    target.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="torque vector (N·m)")
-    p.add_argument("--magnitude", type=float, default=None, metavar="NM",
-                   help="torque magnitude (N·m); default I·α for 10° in 0.1 s")
-    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help="Fick angles (deg), default 0,0,0")
-    p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")
+    add_case_arguments(p, muscles=False)
     p.add_argument("--max-size", type=int, default=6, metavar="K", help="largest subset size tested (1-6, default 6)")
     p.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
                    help=f"relative tolerance of the balance test (default {DEFAULT_RTOL:g})")

@@ -8,6 +8,7 @@ import sys
 import pandas as pd
 
 from eomopt.analysis.cases import solve_cases
+from eomopt.cli.common import add_case_arguments
 from eomopt.errors import InputError
 from eomopt.report.schema import SOLVE_COLUMNS, validate_columns
 from eomopt.report.tables import print_forces_table, write_csv
@@ -28,19 +29,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per case")
     p.add_argument("--list", action="store_true", help="list formulations and installed solvers, then exit")
     return p
-
-
-def add_case_arguments(p):
-    """Arguments shared by the commands that set up one torque target."""
-    p.add_argument("--problem", default=None, help="problem file or bundled name (default problems/kim2020.toml)")
-    target = p.add_mutually_exclusive_group()
-    target.add_argument("--motion", default=None, help="primitive motion, comma-separated list, or 'all'")
-    target.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="torque vector (N·m)")
-    p.add_argument("--magnitude", type=float, default=None, metavar="NM",
-                   help="torque magnitude (N·m); default I·α for 10° in 0.1 s")
-    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help="Fick angles (deg), default 0,0,0")
-    p.add_argument("--muscles", default=None, metavar="LR,MR,...", help="muscles allowed to pull (default all)")
-    p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")
 
 
 def parse_vector6(text, option):
