@@ -251,5 +251,10 @@ def run(args) -> int:
     from eomopt.report.tables import write_text_atomic
 
     write_text_atomic(report, "\n".join(lines) + "\n")
-    print(f"wrote {report} ({len(files)} files linked) in {time.perf_counter() - t0:.0f} s")
+    from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem
+    from eomopt.report.headline import headline
+
+    print(headline(load_problem(DEFAULT_PROBLEM)))
+    print(f"\nwrote {report} ({len(files)} files linked) in {time.perf_counter() - t0:.0f} s; "
+          f"the paper's claims checked one by one: {out / 'paper-claims.md'}")
     return 0
