@@ -47,6 +47,7 @@ def test_list_shows_formulations_and_solvers(capsys):
     (["solve", "--problem", "no/such/file.toml"], "file not found"),
     (["solve", "--formulation", "cardinality", "--solver", "clarabel"], "use one of"),
     (["solve", "--weights", "1,2"], "6 numbers"),
+    (["solve", "--torque", "0,0,1e-5", "--formulation", "pinv-augmented"], "needs a primitive motion"),
     (["solve", "--formulation", "l1", "--weights", "1,1,1,1,1,0"], "weights must be positive"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):

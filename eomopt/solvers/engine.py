@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from eomopt.errors import EomoptError
 from eomopt.formulations.base import get_formulation
 from eomopt.solvers.cvxpy_backend import CvxpyBuild
 from eomopt.solvers.qpsolvers_backend import solve_qpsolvers
@@ -61,6 +62,8 @@ class ForceSolver:
             if self.spec.backend == "cvxpy":
                 build, build_time = self._build_for(problem)
             forces, claimed, raw, elapsed = self._dispatch(problem)
+        except EomoptError:  # the problem itself is wrong (e.g. pinv-augmented without a set): tell the user
+            raise
         except Exception as exc:  # a solver crash is a result, not a crash of eomopt
             log.warning("%s/%s raised %s: %s", self.formulation.name, self.spec.name, type(exc).__name__, exc)
             return check_solution(
