@@ -74,6 +74,19 @@ def _grid(sub: pd.DataFrame, value: str):
     return yaws, pitches, table
 
 
+
+def _label_gaze_axes(ax, motion: str):
+    """Title and gaze-angle labels of one heat-map panel."""
+    ax.set_title(motion)
+    ax.set_xlabel("gaze yaw (deg, + = adduction)")
+    ax.set_ylabel("gaze pitch (deg, + = up)")
+
+
+def _hide_unused(axes, used: int):
+    """Switch off the panels of a grid beyond the first ``used``."""
+    for ax in list(axes.flat)[used:]:
+        ax.axis("off")
+
 def _extent(yaws, pitches):
     dy = (yaws[1] - yaws[0]) if len(yaws) > 1 else 1.0
     dp = (pitches[1] - pitches[0]) if len(pitches) > 1 else 1.0
@@ -109,11 +122,8 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
             yaws, pitches, table = _grid(sub, "code")
             ax.imshow(np.ma.masked_invalid(table.to_numpy(dtype=float)), origin="lower", cmap=cmap, norm=norm,
                       extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
-            ax.set_title(motion)
-            ax.set_xlabel("gaze yaw (deg, + = adduction)")
-            ax.set_ylabel("gaze pitch (deg, + = up)")
-        for ax in list(axes.flat)[len(motions):]:
-            ax.axis("off")
+            _label_gaze_axes(ax, motion)
+        _hide_unused(axes, len(motions))
         handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(codes[s])) for s in sets]
         fig.legend(handles, sets, loc="lower center", ncol=min(6, max(len(sets), 1)), frameon=False,
                    title="best minimal set (lowest l2 cost); white: no set balances")
@@ -134,11 +144,8 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
             yaws, pitches, table = _grid(sub, "best_margin")
             image = ax.imshow(table.to_numpy(dtype=float), origin="lower", cmap="viridis", vmin=0, vmax=vmax,
                               extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
-            ax.set_title(motion)
-            ax.set_xlabel("gaze yaw (deg, + = adduction)")
-            ax.set_ylabel("gaze pitch (deg, + = up)")
-        for ax in list(axes.flat)[len(motions):]:
-            ax.axis("off")
+            _label_gaze_axes(ax, motion)
+        _hide_unused(axes, len(motions))
         if image is not None:
             fig.colorbar(image, ax=axes, shrink=0.8,
                          label="margin of the best set (distance of T to the boundary of its cone / |T|)")
