@@ -97,37 +97,44 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from itertools import combinations
 
-
-import cvxpy as cp
 import numpy as np
 
+from eomopt.analysis.balance import (  # noqa: F401 - part of this module's public API
+    DEFAULT_LP_SOLVER,
+    LP_OPTIONS,
+    RANK_RTOL,
+    BalanceLP,
+    BlockBalanceLP,
+    _tilt,
+    arm_margin,
+    balance_margin,
+    offaxis_rotation,
+    support_value,
+    verify_certificate,
+)
 from eomopt.errors import InputError
 from eomopt.formulations.problem import ForceProblem, force_problem
-from eomopt.mechanics.motions import DEFAULT_DURATION_S, MOTIONS
+from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
-from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.model.muscles import (
+    MUSCLES,
+    N_MUSCLES,
+    parse_muscles,
+    subset_label,
+    subset_mask,
+)
 from eomopt.report.schema import FORCE_COLUMNS, ORIENTATION_COLUMNS
 from eomopt.solvers.engine import ForceSolver
-from eomopt.solvers.quiet import quiet_fd1
 
 logger = logging.getLogger(__name__)
 
 #: Default relative tolerance of the balance test, on d_S (see module docstring).
 DEFAULT_RTOL = 1e-9
-#: Default solvers: the balance LP (cvxpy name), and the QP/LP solvers of l2, l1, nnls, tried
-#: in turn until one succeeds (cvxpy's Clarabel raises on a few of these small subset
-#: problems; DAQP, an active-set solver, solved all of them on the bundled anatomies).
-DEFAULT_LP_SOLVER = "HIGHS"
+#: Default QP/LP solvers of l2, l1, nnls, tried in turn until one succeeds: DAQP first (an
+#: active-set solver, about 10x faster than cvxpy + Clarabel on these 6-variable problems,
+#: see reports/benchmarks.md), then PIQP and Clarabel as fallbacks.
 DEFAULT_QP_SOLVERS = ("qpsolvers:daqp", "qpsolvers:piqp", "clarabel")
 DEFAULT_QP_SOLVER = DEFAULT_QP_SOLVERS[0]
-#: Options of the balance-LP solvers (quiet; tight feasibility).
-LP_OPTIONS = {
-    "HIGHS": {"output_flag": False, "log_to_console": False, "primal_feasibility_tolerance": 1e-10,
-              "dual_feasibility_tolerance": 1e-10},
-    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
-}
-#: Relative tolerance of the rank test on G_S (singular values below it count as zero).
-RANK_RTOL = 1e-10
 
 L1_FORCE_COLUMNS = [f"force_l1_{m}_N" for m in MUSCLES]
 RESIDUAL_COLUMNS = [f"residual_{a}_Nm" for a in "xyz"]
@@ -165,285 +172,6 @@ COLUMN_UNITS = {
 #: Row statuses: the subset was settled; unbalanced but the certificate failed its
 #: check; a solver failed (the row says which).
 ROW_STATUSES = ("ok", "unproven", "error")
-
-
-# --- certificates -------------------------------------------------------------------
-def support_value(G: np.ndarray, y: np.ndarray, subset, lower=None, upper=None) -> float:
-    """h_S(y) = max over the force box B_S of y·(G F) (N·m per unit |y|).
-
-    Args:
-        G: moment matrix (N·m per unit F), shape (3, 6).
-        y: direction, shape (3,).
-        subset: canonical indices of S.
-        lower, upper: force bounds (N), shape (6,); default 0 and +inf.
-
-    Returns:
-        Σ_{i∈S} max(l_i c_i, u_i c_i) with c = Gᵀ y; +inf when some c_i > 0 has u_i = inf.
-    """
-    idx = list(subset)
-    c = (np.asarray(y, dtype=float) @ np.asarray(G, dtype=float))[idx]
-    lo = np.zeros(len(idx)) if lower is None else np.asarray(lower, dtype=float)[idx]
-    hi = np.full(len(idx), np.inf) if upper is None else np.asarray(upper, dtype=float)[idx]
-    return _support_from_c(c, lo, hi)
-
-
-def verify_certificate(G, torque, y, subset, lower=None, upper=None) -> tuple[bool, float]:
-    """Check a certificate that no F in the box B_S reaches ``torque``.
-
-    Without bounds (``upper`` None or infinite where it matters) this is Farkas' lemma:
-    y·T > 0 and y·g_i <= 0 for i in S. With bounds, y·T > h_S(y) (the LP dual).
-
-    Returns:
-        (valid, gap) with gap = (y·T − h_S(y)) / |y| (N·m), a lower bound on |G F − T|
-        over B_S when valid.
-    """
-    y = np.asarray(y, dtype=float)
-    norm = float(np.linalg.norm(y))
-    if not (norm > 0 and np.all(np.isfinite(y))):
-        return False, float("nan")
-    h = support_value(G, y, subset, lower, upper)
-    gap = (float(y @ np.asarray(torque, dtype=float)) - h) / norm
-    return bool(gap > 0), gap
-
-
-def _tilt(G_S: np.ndarray, y: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """Make a Farkas direction strict: y·g_i < 0 for every column of G_S.
-
-    A dual vertex has y·g_i = 0 (to rounding, either sign) for the muscles K of the
-    nearest point. Adding η w with w·g_k = −|g_k| (k ∈ K, least-norm w) makes those
-    strictly negative, while η is small enough to keep the others negative and y·T > 0.
-    Returns y unchanged when K is empty or its columns are dependent.
-    """
-    norms = np.linalg.norm(G_S, axis=0)
-    c = (y @ G_S) / norms
-    yt = float(y @ torque) / np.linalg.norm(torque)
-    ny = float(np.linalg.norm(y))
-    zero = np.abs(c) <= 1e-9 * ny
-    if not zero.any():
-        return y
-    A = (G_S[:, zero] / norms[zero]).T  # rows: unit g_k, k in K
-    w, *_ = np.linalg.lstsq(A, -np.ones(A.shape[0]), rcond=None)
-    if not np.allclose(A @ w, -1.0, atol=1e-9):
-        return y
-    others = c[~zero]
-    room = min([ny] + [-v for v in others if v < 0] + [yt])
-    nw = float(np.linalg.norm(w))
-    eta = 1e-3 * room / max(nw, 1e-300)
-    return y + eta * w
-
-
-# --- margin -------------------------------------------------------------------------
-def balance_margin(G: np.ndarray, torque: np.ndarray, subset, lower=None, upper=None) -> float:
-    """Relative distance of T from the complement of Z_S (see module docstring).
-
-    Args:
-        G: moment matrix (N·m per unit F), shape (3, 6).
-        torque: T (N·m), shape (3,).
-        subset: canonical indices of S.
-        lower, upper: force bounds (N); default 0 and +inf.
-
-    Returns:
-        min over facet normals ν of (h_S(ν) − ν·T) / |T|: >= 0 when S balances T,
-        negative when it does not, 0 when G_S has rank < 3, +inf when Z_S = R³.
-    """
-    idx = list(subset)
-    G_S = np.asarray(G, dtype=float)[:, idx]
-    lo = np.zeros(len(idx)) if lower is None else np.asarray(lower, dtype=float)[idx]
-    hi = np.full(len(idx), np.inf) if upper is None else np.asarray(upper, dtype=float)[idx]
-    tn = float(np.linalg.norm(torque))
-    s = np.linalg.svd(G_S, compute_uv=False) if G_S.size else np.zeros(1)
-    if len(s) < 3 or s[-1] <= RANK_RTOL * s[0]:
-        return 0.0
-    best = math.inf
-    for a, b in combinations(range(len(idx)), 2):
-        n = np.cross(G_S[:, a], G_S[:, b])
-        nn = np.linalg.norm(n)
-        if nn <= RANK_RTOL * np.linalg.norm(G_S[:, a]) * np.linalg.norm(G_S[:, b]):
-            continue
-        n = n / nn
-        # Generators in the facet's plane (its own two, to rounding) have ν·g = 0 exactly.
-        c = n @ G_S
-        c[np.abs(c) <= 1e-12 * np.linalg.norm(G_S, axis=0)] = 0.0
-        for sign in (1.0, -1.0):
-            h = _support_from_c(sign * c, lo, hi)
-            if math.isfinite(h):
-                best = min(best, (h - sign * float(n @ torque)) / tn)
-    return float(best)
-
-
-def _support_from_c(c, lo, hi) -> float:
-    """Σ max(l_i c_i, u_i c_i) over the entries of c (inf when c_i > 0 and u_i = inf)."""
-    total = 0.0
-    for ci, li, ui in zip(c, lo, hi):
-        if ci > 0:
-            if not math.isfinite(ui):
-                return math.inf
-            total += ci * ui
-        elif ci < 0:
-            total += ci * li
-    return float(total)
-
-
-def arm_margin(G: np.ndarray, torque: np.ndarray, subset) -> float:
-    """The moment-arm margin min_{|y|=1, y·T>=0} max_{i∈S} y·ĝ_i (see module docstring).
-
-    The minimiser on the sphere is a critical point with one, two or three active
-    columns, with or without the constraint y·T = 0; all such points are enumerated:
-    −ĝ_i; −(ĝ_i + ĝ_j)/|·|; ±(ĝ_i − ĝ_j) × (ĝ_i − ĝ_k)/|·|; and on the great circle
-    y·T = 0: −(ĝ_i − (ĝ_i·T̂)T̂)/|·| and ±T̂ × (ĝ_i − ĝ_j)/|·|.
-
-    Args:
-        G: moment matrix (N·m per unit F), shape (3, 6).
-        torque: T (N·m), shape (3,).
-        subset: canonical indices of S.
-
-    Returns:
-        The margin (dimensionless, <= 1): > 0 when S balances T robustly, <= 0 when it
-        does not balance T (then it is minus how far T is from being balanced).
-    """
-    U = np.asarray(G, dtype=float)[:, list(subset)]
-    U = U / np.linalg.norm(U, axis=0)
-    t = np.asarray(torque, dtype=float) / np.linalg.norm(torque)
-    k = U.shape[1]
-    cands = []
-    for i in range(k):
-        u = U[:, i]
-        cands += [-u, -(u - (u @ t) * t)]
-    for i, j in combinations(range(k), 2):
-        d = U[:, i] - U[:, j]
-        cands += [-(U[:, i] + U[:, j]), np.cross(t, d), -np.cross(t, d)]
-    for i, j, m in combinations(range(k), 3):
-        n = np.cross(U[:, i] - U[:, j], U[:, i] - U[:, m])
-        cands += [n, -n]
-    Y = np.array(cands)
-    norms = np.linalg.norm(Y, axis=1)
-    Y = Y[norms > 1e-12] / norms[norms > 1e-12, None]
-    Y = Y[Y @ t >= -1e-12]
-    if not len(Y):  # cannot happen: −(ĝ_i − (ĝ_i·T̂)T̂) is on the circle unless ĝ_i = ±T̂
-        return float(np.max(-t @ U))
-    return float(np.min(np.max(Y @ U, axis=1)))
-
-
-def offaxis_rotation(residual: np.ndarray, torque: np.ndarray, inertia: float,
-                     duration_s: float = DEFAULT_DURATION_S) -> np.ndarray:
-    """Signed off-axis rotation (deg) about x, y, z after ``duration_s`` of constant residual.
-
-    θ = r_⊥ t² / (2 I) with r_⊥ the part of r = G F − T perpendicular to T (N·m),
-    I in kg·m², t in s.
-    """
-    r = np.asarray(residual, dtype=float)
-    that = np.asarray(torque, dtype=float) / np.linalg.norm(torque)
-    r_perp = r - (r @ that) * that
-    return np.degrees(r_perp * duration_s**2 / (2.0 * inertia))
-
-
-# --- the balance LP -----------------------------------------------------------------
-class BalanceLP:
-    """min r s.t. −r <= Ĝx − t <= r, x in the scaled box (Parameters; built once).
-
-    Scaled units: Ĝ = G / g_s (g_s the largest |G_ij|), t = T / |T|, x = F g_s / |T|,
-    so r is d_S of the module docstring. ``bounded=False``: x >= 0 and off∘x = 0;
-    ``bounded=True``: lb <= x <= ub.
-    """
-
-    def __init__(self, bounded: bool, solver: str = DEFAULT_LP_SOLVER):
-        self.bounded = bounded
-        self.solver = solver.upper()
-        x = cp.Variable(N_MUSCLES, name="x")
-        r = cp.Variable(name="r")
-        self.Gh = cp.Parameter((3, N_MUSCLES), name="Gh")
-        self.t = cp.Parameter(3, name="t")
-        self.lb = cp.Parameter(N_MUSCLES, nonneg=True, name="lb")
-        self.ub = cp.Parameter(N_MUSCLES, nonneg=True, name="ub")
-        self.off = cp.Parameter(N_MUSCLES, nonneg=True, name="off")
-        self.upper_con = self.Gh @ x - self.t <= r
-        self.lower_con = self.t - self.Gh @ x <= r
-        cons = [self.upper_con, self.lower_con]
-        if bounded:
-            cons += [x >= self.lb, x <= self.ub]
-        else:
-            cons += [x >= 0, cp.multiply(self.off, x) == 0]
-        self.problem = cp.Problem(cp.Minimize(r), cons)
-        if not self.problem.is_dpp():  # programming error
-            raise RuntimeError("balance LP is not DPP")
-        self.x, self.r = x, r
-
-    def solve(self, G, torque, lower, upper, active):
-        """Returns (d_S, x forces N, y dual direction) or raises on solver failure."""
-        gs = float(np.max(np.abs(G))) or 1.0
-        tn = float(np.linalg.norm(torque))
-        self.Gh.value = G / gs
-        self.t.value = torque / tn
-        scale = gs / tn
-        if self.bounded:
-            self.lb.value = np.where(active, lower, 0.0) * scale
-            ub = np.where(active, upper, 0.0) * scale
-            self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
-        else:
-            self.off.value = (~active).astype(float)
-        with quiet_fd1():
-            self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
-            raise RuntimeError(f"balance LP {self.solver} returned {self.problem.status}")
-        y = np.asarray(self.lower_con.dual_value, dtype=float) - np.asarray(self.upper_con.dual_value, dtype=float)
-        return float(self.r.value), np.asarray(self.x.value, dtype=float) / scale, y
-
-
-class BlockBalanceLP:
-    """The balance LPs of all 63 subsets as one separable LP (Parameters; built once).
-
-    Block S has its own x_S (the forces of S's muscles only) and r_S; the objective is
-    Σ_S r_S. The blocks share no variable, so an optimum of the sum is an optimum of
-    every block, and the duals of a block's residual rows are that block's own dual
-    (its stationarity in r_S reads Σ (λ⁺ + λ⁻) = 1). One solve per target instead of
-    63, which is what makes a full search fast; :class:`BalanceLP` is the fallback.
-    """
-
-    def __init__(self, bounded: bool, solver: str = DEFAULT_LP_SOLVER):
-        self.bounded = bounded
-        self.solver = solver.upper()
-        self.subsets = [c for k in range(1, N_MUSCLES + 1) for c in combinations(range(N_MUSCLES), k)]
-        self.Gh = cp.Parameter((3, N_MUSCLES), name="Gh")
-        self.t = cp.Parameter(3, name="t")
-        self.lb = cp.Parameter(N_MUSCLES, nonneg=True, name="lb")
-        self.ub = cp.Parameter(N_MUSCLES, nonneg=True, name="ub")
-        self.r = cp.Variable(len(self.subsets), name="r")
-        self.xs, self.upper_cons, self.lower_cons = [], [], []
-        cons = []
-        for k, sub in enumerate(self.subsets):
-            idx = list(sub)
-            x = cp.Variable(len(idx))
-            torque = self.Gh[:, idx] @ x
-            up, lo = torque - self.t <= self.r[k], self.t - torque <= self.r[k]
-            cons += [up, lo]
-            cons += [x >= self.lb[idx], x <= self.ub[idx]] if bounded else [x >= 0]
-            self.xs.append(x)
-            self.upper_cons.append(up)
-            self.lower_cons.append(lo)
-        self.problem = cp.Problem(cp.Minimize(cp.sum(self.r)), cons)
-        if not self.problem.is_dpp():  # programming error
-            raise RuntimeError("block balance LP is not DPP")
-
-    def solve(self, G, torque, lower, upper) -> dict:
-        """{subset: (d_S, y)} for all 63 subsets; raises on solver failure."""
-        gs = float(np.max(np.abs(G))) or 1.0
-        tn = float(np.linalg.norm(torque))
-        self.Gh.value = G / gs
-        self.t.value = torque / tn
-        scale = gs / tn
-        self.lb.value = np.asarray(lower, dtype=float) * scale
-        ub = np.asarray(upper, dtype=float) * scale
-        self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
-        with quiet_fd1():
-            self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
-            raise RuntimeError(f"block balance LP {self.solver} returned {self.problem.status}")
-        out = {}
-        for k, sub in enumerate(self.subsets):
-            y = np.asarray(self.lower_cons[k].dual_value, dtype=float) - np.asarray(
-                self.upper_cons[k].dual_value, dtype=float)
-            out[sub] = (float(self.r.value[k]), y)
-        return out
 
 
 # --- results ------------------------------------------------------------------------
