@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import QP_SOLVERS
 
 from eomopt.errors import FormulationError, InputError
 from eomopt.formulations.base import formulation_names, get_formulation
@@ -11,8 +12,6 @@ from eomopt.mechanics.motions import MOTIONS
 from eomopt.mechanics.orientation import Orientation
 from eomopt.model.muscles import MUSCLES, PAPER_ORDER, parse_muscles
 from eomopt.solvers.engine import ForceSolver, solve
-
-from conftest import QP_SOLVERS
 
 TABLE4_SETS = {  # eye-geometry.md: Table 4 read in the paper's order
     "elevation": {"SR", "LR", "IO"}, "depression": {"SO", "MR", "IR"}, "adduction": {"SR", "MR", "IR"},

@@ -5,7 +5,12 @@ import pytest
 
 from eomopt.errors import InputError
 from eomopt.mechanics.motions import (
-    MOTIONS, constant_acceleration, default_magnitude, motion_torque, parse_motions, parse_torque,
+    MOTIONS,
+    constant_acceleration,
+    default_magnitude,
+    motion_torque,
+    parse_motions,
+    parse_torque,
 )
 
 

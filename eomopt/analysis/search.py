@@ -116,13 +116,7 @@ from eomopt.errors import InputError
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
-from eomopt.model.muscles import (
-    MUSCLES,
-    N_MUSCLES,
-    parse_muscles,
-    subset_label,
-    subset_mask,
-)
+from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.report.schema import FORCE_COLUMNS, ORIENTATION_COLUMNS
 from eomopt.solvers.engine import ForceSolver
 

@@ -46,8 +46,8 @@ from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, MOTI
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash, resolve_problem
-from eomopt.solvers.engine import ForceSolver
 from eomopt.report.tables import write_text_atomic
+from eomopt.solvers.engine import ForceSolver
 from eomopt.solvers.registry import solver_versions
 
 logger = logging.getLogger(__name__)
