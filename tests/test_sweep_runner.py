@@ -133,7 +133,6 @@ def test_one_worker_equals_two_workers(tiny, tmp_path):
 
 
 def test_dask_local_cluster_equals_local(tiny, tmp_path):
-    pytest.importorskip("distributed")
     spec, data = tiny
     out = tmp_path / "dask.csv"
     run = run_sweep(spec, out, engine="dask", workers=2, progress=False)
@@ -142,7 +141,8 @@ def test_dask_local_cluster_equals_local(tiny, tmp_path):
 
 
 def test_dask_existing_scheduler_equals_local(tiny, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
+
     spec, data = tiny
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         out = tmp_path / "cluster.csv"
@@ -238,7 +238,6 @@ def test_invalid_perturbed_anatomy_is_a_row(tmp_path):
 
 
 def test_search_and_simulate_tasks(tmp_path):
-    pytest.importorskip("eomopt.analysis.search")
     search = """\
         [sweep]
         name = "s"
@@ -263,7 +262,6 @@ def test_search_and_simulate_tasks(tmp_path):
         assert set(row["minimal_sets"].split(";")) == set(sub["muscles"])
         best = sub.loc[sub["cost_l2"].idxmin()]
         assert row["best_set"] == best["muscles"] and row["best_margin"] == best["margin"]
-    pytest.importorskip("eomopt.analysis.simulate")
     sim = """\
         [sweep]
         name = "m"
@@ -361,7 +359,6 @@ def test_sigkill_and_resume_is_byte_identical(tmp_path):
 
 
 def test_study_reports_from_tiny_sweeps(tmp_path):
-    pytest.importorskip("eomopt.analysis.search")
     from eomopt.report import studies
 
     search = """\

@@ -10,7 +10,7 @@ import numpy as np
 
 from eomopt.errors import FormulationError
 from eomopt.formulations.base import Formulation, register
-from eomopt.model.muscles import MUSCLES, N_MUSCLES, PAPER_ORDER, PAPER_TO_CANONICAL
+from eomopt.model.muscles import N_MUSCLES, PAPER_TO_CANONICAL
 
 #: Table 4 of the paper, [A] in the paper's order (SR, SO, LR, MR, IR, IO); α = 0.
 TABLE4_PAPER = {
@@ -136,10 +136,3 @@ class PinvAugmented(Formulation):
         A, alpha = self.constraint(problem)
         return augmented_solution(problem.G, problem.torque, A, alpha, problem.null_vector)
 
-
-def describe_table4() -> str:
-    """Human-readable Table 4 muscle sets, e.g. for reports."""
-    rows = []
-    for motion in TABLE4_PAPER:
-        rows.append(f"{motion}: " + "+".join(MUSCLES[i] for i in table4_active(motion)))
-    return "; ".join(rows) + f" (paper order {', '.join(PAPER_ORDER)})"

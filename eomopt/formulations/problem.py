@@ -8,7 +8,7 @@ modify it. All arrays are in the canonical muscle order LR, MR, SR, IR, SO, IO.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -109,8 +109,6 @@ class ForceProblem:
 
     def with_torque(self, torque) -> "ForceProblem":
         """Same problem, another target torque (N·m)."""
-        from dataclasses import replace
-
         return replace(self, torque=np.asarray(torque, dtype=float))
 
 

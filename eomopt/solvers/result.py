@@ -7,7 +7,7 @@ the returned forces and downgrades the status when they fail the tolerances.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -67,7 +67,6 @@ class Solution:
     solve_time_s: float = 0.0
     solver_status: str = ""
     message: str = ""
-    extra: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         if self.status not in STATUSES:

@@ -66,6 +66,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from eomopt.analysis import search
 from eomopt.analysis.sweep.cases import CASE_KEYS, Case, case_keys, chunks, expand
 from eomopt.analysis.sweep.engines import make_engine
 from eomopt.errors import EomoptError, InputError, ProblemError, SweepSpecError
@@ -148,7 +149,7 @@ class SweepSchema:
             if spec.options["rows"] == "summary":
                 rest = SEARCH_SUMMARY_COLUMNS
             else:
-                search_columns = _search_module().SEARCH_COLUMNS
+                search_columns = search.SEARCH_COLUMNS
                 keys.append("muscles")
                 rest = ["sigma_mm"] + [c for c in search_columns if c not in keys]
                 if "status" not in rest:
@@ -198,14 +199,6 @@ class SweepSchema:
         if dup.any():
             raise EomoptError(f"duplicate key rows in the sweep table, e.g. {frame[dup].iloc[0][list(self.keys)].to_dict()}")
         return frame
-
-
-def _search_module():
-    try:
-        from eomopt.analysis import search
-    except ModuleNotFoundError as exc:  # pragma: no cover - the search module ships with eomopt
-        raise EomoptError("the search task needs eomopt.analysis.search, which is not available") from exc
-    return search
 
 
 # --- worker side --------------------------------------------------------------------------
@@ -297,7 +290,6 @@ def _solve_case(payload, case: Case, model, keys, schema):
 
 def _search_result(payload, case: Case, model, keys):
     spec = payload["spec"]
-    search = _search_module()
     target, _ = _target(spec, case, payload["models"][case.problem])
     orientation = spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"])
     return search.search_subsets(model, orientation=orientation, hill=keys["hill"],
