@@ -25,7 +25,7 @@ SOLVER_OPTIONS = {
     "OSQP": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True},
     "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000},
     "ECOS": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
-    "PIQP": {"eps_abs": 1e-12, "eps_rel": 1e-12},
+    "PIQP": {"eps_abs": 1e-12, "eps_rel": 1e-12, "eps_duality_gap_abs": 1e-12, "eps_duality_gap_rel": 1e-12},
     "PROXQP": {"eps_abs": 1e-12, "eps_rel": 0.0},
     # SCIP derives its LP tolerance as feastol x 1e-3 and refuses < 1e-10 without GMP.
     "SCIP": {"scip_params": {"numerics/feastol": 1e-7, "limits/gap": 0.0}},

@@ -23,7 +23,7 @@ SOLVER_OPTIONS = {
     "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
     "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9},
-    "piqp": {"eps_abs": 1e-12, "eps_rel": 1e-12},
+    "piqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "eps_duality_gap_abs": 1e-12, "eps_duality_gap_rel": 1e-12},
     "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
 }
 
