@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from eomopt.cli.main import main
-from eomopt.report.schema import SOLVE_COLUMNS
+from eomopt.tables import SOLVE_COLUMNS
 
 
 def test_solve_all_motions_writes_one_row_per_case(tmp_path, capsys):

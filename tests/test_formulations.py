@@ -13,7 +13,7 @@ from eomopt.mechanics.orientation import Orientation
 from eomopt.model.muscles import MUSCLES, PAPER_ORDER, parse_muscles
 from eomopt.solvers.engine import ForceSolver, solve
 
-TABLE4_SETS = {  # eye-geometry.md: Table 4 read in the paper's order
+TABLE4_SETS = {  # docs/conventions.md: Table 4 read in the paper's order
     "elevation": {"SR", "LR", "IO"}, "depression": {"SO", "MR", "IR"}, "adduction": {"SR", "MR", "IR"},
     "abduction": {"SO", "LR", "IO"}, "extorsion": {"MR", "IR", "IO"}, "intorsion": {"SR", "SO", "LR"},
 }

@@ -43,7 +43,7 @@ def test_fick_round_trip(yaw, pitch, roll):
 
 
 def test_listing_example_of_the_data_sheet():
-    """θ = φ = 20° gives ψ ≈ −3.56° (eye-geometry.md §6)."""
+    """θ = φ = 20° gives ψ ≈ −3.56° (docs/conventions.md §6)."""
     assert Orientation.listing(20, 20).fick()[2] == pytest.approx(-3.56, abs=5e-3)
     assert listing_roll(20, 20) == pytest.approx(-3.56, abs=5e-3)
 

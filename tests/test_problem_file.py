@@ -85,7 +85,7 @@ def test_si_conversion():
     ],
 )
 def test_kim2020_matches_eye_geometry_section_1(muscle, key, expected):
-    """kim2020 values equal eye-geometry.md section 1 (mm, signed)."""
+    """kim2020 values equal docs/conventions.md section 1 (mm, signed)."""
     m = load_problem("kim2020").muscles[MUSCLES.index(muscle)]
     scale = 1.0 if key == "strength" else 1e3
     np.testing.assert_allclose(np.asarray(getattr(m, key)) * scale, expected, rtol=0, atol=1e-12)

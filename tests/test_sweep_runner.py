@@ -23,8 +23,8 @@ from eomopt.analysis.sweep import SweepSchema, load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
 from eomopt.cli.main import main
 from eomopt.errors import SweepSpecError
-from eomopt.report.schema import FORCE_COLUMNS
 from eomopt.solvers.engine import ForceSolver
+from eomopt.tables import FORCE_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,7 +1,7 @@
 """Solve a batch of cases (motions × formulations) and return tidy rows.
 
 Shared by ``eomopt solve`` and the ``solve`` task of sweeps: every row follows
-:data:`eomopt.report.schema.SOLVE_COLUMNS`.
+:data:`eomopt.tables.SOLVE`.
 """
 
 from __future__ import annotations

@@ -117,8 +117,8 @@ from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
-from eomopt.report.schema import FORCE_COLUMNS, ORIENTATION_COLUMNS
 from eomopt.solvers.engine import ForceSolver
+from eomopt.tables import FORCE_COLUMNS, SEARCH
 
 logger = logging.getLogger(__name__)
 
@@ -135,33 +135,13 @@ RESIDUAL_COLUMNS = [f"residual_{a}_Nm" for a in "xyz"]
 OFFAXIS_COLUMNS = [f"offaxis_{a}_deg" for a in "xyz"]
 CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
 
-#: One row per (problem, motion, orientation, subset), written by ``eomopt search``.
+#: One row per (problem, motion, orientation, subset), declared in :data:`eomopt.tables.SEARCH`.
 #: ``force_*_N`` are the l2 forces of a balanced set and the nnls forces of an
 #: unbalanced one; ``force_l1_*_N``, ``cost_*``, ``margin*`` are set for balanced sets
 #: only, ``certificate_*`` for unbalanced ones only (NaN otherwise). ``residual_*_Nm`` is
 #: r = G F − T of those forces and ``offaxis_*_deg`` the rotation its off-axis part
 #: causes over the paper's 0.1 s trajectory. ``distance_rel`` is the balance LP's d_S.
-SEARCH_COLUMNS = [
-    "problem", "motion", *ORIENTATION_COLUMNS, "hill",
-    "target_x_Nm", "target_y_Nm", "target_z_Nm",
-    "muscles", "size", "status", "balanced", "minimal",
-    "cost_l2", "cost_l1", "margin", "margin_arms", "distance_rel",
-    "residual_Nm", *RESIDUAL_COLUMNS, "offaxis_deg", *OFFAXIS_COLUMNS,
-    *FORCE_COLUMNS, *L1_FORCE_COLUMNS,
-    *CERTIFICATE_COLUMNS, "certificate_gap_Nm", "certificate_ok",
-    "lp_solver", "qp_solver", "message",
-]
-
-#: Units (or meaning) of the columns whose names do not carry one.
-COLUMN_UNITS = {
-    "cost_l2": "N^2 (sum of squared l2 forces)",
-    "cost_l1": "N (sum of l1 forces)",
-    "margin": "1 (distance of T from the boundary of the set's reachable torques / |T|)",
-    "margin_arms": "1 (largest relative error of every moment column that the set tolerates)",
-    "distance_rel": "1 (min over the force box of |G F - T|_inf / |T|_2, the balance LP)",
-    "certificate_x": "1 (unit vector y)", "certificate_y": "1", "certificate_z": "1",
-    "size": "number of muscles",
-}
+SEARCH_COLUMNS = SEARCH.names
 
 #: Row statuses: the subset was settled; unbalanced but the certificate failed its
 #: check; a solver failed (the row says which).

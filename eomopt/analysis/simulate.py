@@ -1,6 +1,6 @@
 """Dynamic simulation of an eye motion with geometry that follows the eye (issue 4).
 
-The globe is a uniform solid sphere (eye-geometry.md §5), so with the angular velocity
+The globe is a uniform solid sphere (docs/conventions.md §5), so with the angular velocity
 ω (rad/s) in the orbit frame and no gyroscopic term
 
     I dω/dt = G(q) F(t) − T_load,            T_load = k_p θ + k_v ω   (orbital load, optional)
@@ -75,12 +75,13 @@ from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.solvers.engine import ForceSolver
+from eomopt.tables import HISTORY
 
 log = logging.getLogger(__name__)
 
-#: Orbital stiffness k_p (N·m/rad): 0.33 gf/deg at r = 12 mm (UPAT eye model, eye-geometry.md §5).
+#: Orbital stiffness k_p (N·m/rad): 0.33 gf/deg at r = 12 mm (UPAT eye model, docs/conventions.md §5).
 ORBITAL_STIFFNESS_NM_PER_RAD = 2.225e-3
-#: Orbital viscosity k_v (N·m·s/rad) (UPAT eye model, eye-geometry.md §5).
+#: Orbital viscosity k_v (N·m·s/rad) (UPAT eye model, docs/conventions.md §5).
 ORBITAL_VISCOSITY_NMS_PER_RAD = 2e-3
 
 #: Default integration tolerances of solve_ivp (relative, absolute on q and ω in rad/s).
@@ -93,23 +94,8 @@ _AXES = "xyz"
 #: solve_ivp methods accepted by :func:`simulate`.
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
-#: Columns of :attr:`SimulationResult.history`, declared once; names carry the units.
-HISTORY_COLUMNS: list[str] = [
-    "t_s",
-    "yaw_deg", "pitch_deg", "roll_deg",
-    *[f"rotvec_{a}_rad" for a in _AXES],
-    "axis_angle_deg", "off_axis_deg", *[f"off_axis_{a}_deg" for a in _AXES],
-    *[f"omega_{a}_rad_s" for a in _AXES],
-    *[f"force_{m}_N" for m in MUSCLES],
-    *[f"torque_{m}_{a}_Nm" for m in MUSCLES for a in _AXES],
-    *[f"length_{m}_m" for m in MUSCLES],
-    *[f"dlength_{m}_m" for m in MUSCLES],
-    *[f"target_{a}_Nm" for a in _AXES],
-    *[f"delivered_{a}_Nm" for a in _AXES],
-    *[f"residual_{a}_Nm" for a in _AXES],
-    *[f"load_{a}_Nm" for a in _AXES],
-    "status", "forces_from",
-]
+#: Columns of :attr:`SimulationResult.history`, declared in :data:`eomopt.tables.HISTORY`.
+HISTORY_COLUMNS: list[str] = HISTORY.names
 
 
 @dataclass(frozen=True)
@@ -136,7 +122,7 @@ class SimulationResult:
 
     def write_csv(self, path) -> Path:
         """Write the history to ``path`` (atomic, 17 significant digits)."""
-        from eomopt.report.tables import write_csv
+        from eomopt.files import write_csv
 
         return write_csv(self.history, path, columns=HISTORY_COLUMNS)
 

@@ -248,7 +248,7 @@ def run(args) -> int:
     lines += ["## Every file", ""]
     lines += [f"* [{p.relative_to(out).as_posix()}]({p.relative_to(out).as_posix()})" for p in files]
     report = out / "REPORT.md"
-    from eomopt.report.tables import write_text_atomic
+    from eomopt.files import write_text_atomic
 
     write_text_atomic(report, "\n".join(lines) + "\n")
     from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem

@@ -2,7 +2,7 @@
 
 Prints, per motion, the minimal balanced sets ranked by l2 cost with their forces, and
 optionally writes one CSV row per (problem, motion, orientation, subset) following
-:data:`eomopt.analysis.search.SEARCH_COLUMNS`.
+:data:`eomopt.tables.SEARCH`.
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ import time
 import numpy as np
 import pandas as pd
 
-from eomopt.analysis.search import DEFAULT_RTOL, SEARCH_COLUMNS, search_subsets
+from eomopt.analysis.search import DEFAULT_RTOL, search_subsets
 from eomopt.cli.common import add_case_arguments
 from eomopt.errors import InputError
+from eomopt.files import write_csv
 from eomopt.mechanics.motions import parse_motions, parse_torque
 from eomopt.mechanics.orientation import parse_orientation
 from eomopt.model.muscles import MUSCLES
@@ -26,7 +27,7 @@ from eomopt.model.problem_file import (
     problem_hash,
     resolve_problem,
 )
-from eomopt.report.tables import write_csv
+from eomopt.tables import SEARCH
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -71,7 +72,7 @@ def run(args) -> int:
     elapsed = time.perf_counter() - start
     print(f"{len(rows)} subsets in {elapsed:.2f} s", file=out)
     if args.output:
-        write_csv(pd.DataFrame(rows, columns=SEARCH_COLUMNS), args.output, columns=SEARCH_COLUMNS)
+        write_csv(SEARCH.frame(rows), args.output)
         print(f"wrote {len(rows)} rows to {args.output}", file=out)
     return 0
 

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from eomopt.errors import InputError
-from eomopt.report.tables import write_text_atomic
+from eomopt.files import write_text_atomic
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -37,7 +37,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
     p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help="start orientation, Fick angles (deg)")
     p.add_argument("--orbital-load", action="store_true",
-                   help="muscles also overcome the orbital load k_p θ + k_v ω (eye-geometry.md §5)")
+                   help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5)")
     p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
     p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="fixed-step RK4 with N steps")

@@ -10,8 +10,9 @@ import pandas as pd
 from eomopt.analysis.cases import solve_cases
 from eomopt.cli.common import add_case_arguments
 from eomopt.errors import InputError
-from eomopt.report.schema import SOLVE_COLUMNS, validate_columns
-from eomopt.report.tables import print_forces_table, write_csv
+from eomopt.files import write_csv
+from eomopt.report.tables import print_forces_table
+from eomopt.tables import SOLVE
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -58,7 +59,7 @@ def run(args) -> int:
         weights=parse_vector6(args.weights, "--weights"), rho=args.rho, max_muscles=args.max_muscles,
         null_vector=parse_vector6(args.null_vector, "--null-vector"),
     )
-    frame = validate_columns(pd.DataFrame(solutions), SOLVE_COLUMNS, what="solve table")
+    frame = SOLVE.validate(pd.DataFrame(solutions))
     print_forces_table(frame, sys.stdout)
     if args.output:
         write_csv(frame, args.output)

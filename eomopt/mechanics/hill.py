@@ -1,4 +1,4 @@
-"""Hill-type force bounds from the Thelen 2003 curves (eye-geometry.md §4).
+"""Hill-type force bounds from the Thelen 2003 curves (docs/conventions.md §4).
 
 With normalised length l~ = l / l_opt, activation a in [0, 1] and a rigid tendon the
 tension is F0 (a f_L(l~) + f_PE(l~)), so at any orientation

@@ -1,4 +1,4 @@
-"""Primitive motions, their torque axes and the default torque magnitude (eye-geometry.md).
+"""Primitive motions, their torque axes and the default torque magnitude (docs/conventions.md).
 
 Unit torque axes: elevation +x, depression −x, extorsion +y, intorsion −y,
 adduction +z, abduction −z. The default magnitude is I α with the paper's trajectory:

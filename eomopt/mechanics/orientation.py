@@ -1,4 +1,4 @@
-"""Eye orientation: Fick angles, rotation vectors and Listing's law (eye-geometry.md §6).
+"""Eye orientation: Fick angles, rotation vectors and Listing's law (docs/conventions.md §6).
 
 Fick angles as in SEE++: yaw θ about z first, then pitch φ about the rotated x, then
 roll ψ about the rotated y (intrinsic z-x'-y''). Positive yaw = adduction, positive pitch =

@@ -16,7 +16,7 @@ import numpy as np
 from eomopt.errors import ProblemError
 from eomopt.model.muscles import MUSCLES
 
-#: Maximal isometric force of a muscle of strength 1 (N), 150 gf (eye-geometry.md §4).
+#: Maximal isometric force of a muscle of strength 1 (N), 150 gf (docs/conventions.md §4).
 F0_PER_STRENGTH_N = 1.471
 
 WRAP_MODES = ("insertion", "eyeball")

@@ -5,7 +5,7 @@ One figure per simulated case, six panels, the paper's Figs. 7–12 in one page:
 * forces of the muscles allowed to pull (mN) — Figs. 7a, 9a, 11a;
 * length change of every muscle since the start (mm) — Figs. 7b, 9b, 11b (as curves);
 * rotation: angle about the motion axis and the signed off-axis rotation about x, y, z
-  (deg; positive = counter-clockwise, as in eye-geometry.md);
+  (deg; positive = counter-clockwise, as in docs/conventions.md);
 * the x, y and z torque components of each pulling muscle, G_i F_i (µN·m), with their
   sum (black) and the target (dashed) — Figs. 8, 10, 12 (Eq. 11–13).
 

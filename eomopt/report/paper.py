@@ -40,13 +40,13 @@ import numpy as np
 from eomopt import __version__
 from eomopt.analysis.search import DEFAULT_RTOL, SearchResult, search_subsets
 from eomopt.errors import InputError
+from eomopt.files import write_text_atomic
 from eomopt.formulations.closed_form import table4_active
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, MOTIONS, default_magnitude
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash, resolve_problem
-from eomopt.report.tables import write_text_atomic
 from eomopt.solvers.engine import ForceSolver
 from eomopt.solvers.registry import solver_versions
 

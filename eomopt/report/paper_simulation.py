@@ -145,7 +145,7 @@ def simulation_section(models, *, figure_dir=None, link_base=None, heading_level
         "paper's own load distribution **pinv-augmented** (Eq. 9, excluded muscles switched off by [A]; it may "
         "return negative forces, which no muscle can make). Off-axis rotations are the components of the final "
         "rotation vector orthogonal to the motion axis, signed: + = counter-clockwise about that axis "
-        "(eye-geometry.md), so the paper's \"0.86° clockwise about z\" is z = −0.86°.",
+        "(docs/conventions.md), so the paper's \"0.86° clockwise about z\" is z = −0.86°.",
         "",
         f"Verdict criteria, fixed before the runs: \"no residual\" means an off-axis rotation below {ZERO_DEG:g}° "
         f"with all forces ≥ 0 (nnls); for SO+IR the sign must be clockwise about z, the size within "

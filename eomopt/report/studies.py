@@ -32,7 +32,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from scipy.stats import binomtest  # noqa: E402
 
 from eomopt.mechanics.motions import MOTIONS  # noqa: E402
-from eomopt.report.schema import FORCE_COLUMNS  # noqa: E402
+from eomopt.tables import FORCE_COLUMNS  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -288,7 +288,7 @@ def robustness_report(csv, folder, *, stem="robustness", link=lambda p: p.name) 
     frame = read_sweep(csv)
     table = robustness_table(frame)
     folder = Path(folder)
-    from eomopt.report.tables import write_csv
+    from eomopt.files import write_csv
 
     table_csv = write_csv(table, folder / f"{stem}-probabilities.csv")
     figure = robustness_figure(table, folder / f"{stem}.png")

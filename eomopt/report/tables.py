@@ -1,53 +1,10 @@
-"""Writing tables: atomic CSV files and readable console tables."""
+"""Readable console tables of solve results (files are written by :mod:`eomopt.files`)."""
 
 from __future__ import annotations
-
-import os
-import tempfile
-from pathlib import Path
 
 import pandas as pd
 
 from eomopt.model.muscles import MUSCLES
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically: a temporary file in the same folder, then a rename.
-
-    Readers never see a half-written file, and a crash leaves the old file (or none).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_csv(frame: pd.DataFrame, path, *, columns=None) -> Path:
-    """Write ``frame`` to ``path`` atomically (see :func:`write_text_atomic`).
-
-    Floats are written with 17 significant digits (``%.17g``) so that equal inputs give
-    byte-identical files.
-    """
-    if columns is not None:
-        frame = frame[list(columns)]
-    text = frame.to_csv(index=False, float_format="%.17g", lineterminator="\n")
-    return write_text_atomic(path, text)
 
 
 def forces_table(frame: pd.DataFrame) -> pd.DataFrame:

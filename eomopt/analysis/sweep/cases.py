@@ -11,15 +11,7 @@ from __future__ import annotations
 import itertools
 from typing import NamedTuple
 
-#: Key columns of a case, in sort order, per task. Search rows add the subset
-#: (``muscles``) after these; solve and simulate cases carry it as an axis.
-CASE_KEYS = {
-    "solve": ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill",
-              "muscles", "formulation", "solver"],
-    "simulate": ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill",
-                 "muscles", "formulation", "solver"],
-    "search": ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill"],
-}
+from eomopt.tables import CASE_KEYS  # noqa: F401 - the key columns of a case, re-exported
 
 
 class Case(NamedTuple):

@@ -30,12 +30,12 @@ only output that is not reproducible byte for byte.
 
 Tasks:
 
-* ``solve``: one row per case, columns :data:`eomopt.report.schema.SOLVE_COLUMNS` without
+* ``solve``: one row per case, columns :data:`eomopt.tables.SOLVE` without
   the timings, plus ``sample``, ``magnitude_Nm`` and ``sigma_mm``. One
   :class:`~eomopt.solvers.engine.ForceSolver` per (formulation, solver, rtol) per worker
   thread, built once and re-solved for every case.
 * ``search``: :func:`eomopt.analysis.search.search_subsets` per case; ``rows = "subsets"``
-  writes one row per tested subset (its ``SEARCH_COLUMNS``), ``rows = "summary"`` one row
+  writes one row per tested subset (:data:`eomopt.tables.SEARCH`), ``rows = "summary"`` one row
   per case (:data:`SEARCH_SUMMARY_COLUMNS`).
 * ``simulate``: :func:`eomopt.analysis.simulate.simulate` per case, one summary row
   (:data:`SIMULATE_COLUMNS`).
@@ -60,145 +60,109 @@ import threading
 import time
 import warnings
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from eomopt.analysis import search
-from eomopt.analysis.sweep.cases import CASE_KEYS, Case, case_keys, chunks, expand
+from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
 from eomopt.analysis.sweep.engines import make_engine
 from eomopt.errors import EomoptError, InputError, ProblemError, SweepSpecError
+from eomopt.files import write_csv, write_text_atomic
 from eomopt.model.muscles import MUSCLES
-from eomopt.report.schema import FORCE_COLUMNS, SOLVE_COLUMNS
-from eomopt.report.tables import write_csv, write_text_atomic
 from eomopt.solvers.result import DEFAULT_RTOL
+from eomopt.tables import (
+    CASE_KEYS,
+    CASE_TIME,
+    FORCE_COLUMNS,
+    SEARCH,
+    SEARCH_SUMMARY,
+    SIGMA,
+    SIMULATE_SUMMARY,
+    SOLVE,
+    SWEEP_KEYS,
+    TIMING,
+    Table,
+)
 
 log = logging.getLogger(__name__)
 
-#: Columns written to the timing sidecar only (they differ between runs).
-TIMING_COLUMNS = ("build_time_s", "solve_time_s")
 #: Status of a case whose perturbed anatomy is invalid (e.g. a pulley inside the globe).
 INVALID_MODEL = "invalid_model"
 #: Status of a case whose task raised.
 ERROR = "error"
+#: Columns written to the timing sidecar only (they differ between runs).
+TIMING_COLUMNS = tuple(c.name for c in TIMING)
 
-#: Columns of the solve task after the case keys (from SOLVE_COLUMNS, timings removed).
-SOLVE_RESULT_COLUMNS = ["sigma_mm"] + [c for c in SOLVE_COLUMNS if c not in CASE_KEYS["solve"]
-                                       and c not in TIMING_COLUMNS]
-
-#: One row per search case (``search.rows = "summary"``), after the case keys.
-SEARCH_SUMMARY_COLUMNS = [
-    "sigma_mm", "status", "n_balanced", "n_minimal", "minimal_sets", "balanced_sets", "best_set", "best_size",
-    "best_cost_l2", "best_cost_l1", "best_margin", *FORCE_COLUMNS, "message",
-]
-
-#: One row per simulated case, after the case keys (scalars of SimulationResult.summary).
-SIMULATE_COLUMNS = [
-    "sigma_mm", "status", "accel_rad_s2", "duration_s", "target_angle_deg", "final_angle_deg", "angle_error_deg",
-    "off_axis_deg", "off_axis_x_deg", "off_axis_y_deg", "off_axis_z_deg", "final_yaw_deg", "final_pitch_deg",
-    "final_roll_deg", *FORCE_COLUMNS, "max_residual_Nm", "solves", "fallback_solves", "step_statuses",
-    "off_axis_words", "message",
-]
-
-#: Column types (everything else is float). ``str`` empty and ``float`` NaN mean "none".
-_STR = {"problem", "motion", "muscles", "formulation", "solver", "status", "support", "solver_version", "message",
-        "minimal_sets", "balanced_sets", "best_set", "step_statuses", "off_axis_words", "certificate",
-        "solver_status", "lp_solver", "qp_solver"}
-_INT = {"sample", "support_size", "size", "n_balanced", "n_minimal", "best_size", "solves", "fallback_solves"}
-_BOOL = {"hill", "balanced", "minimal", "certified", "certificate_ok"}
-
-
-def column_type(name: str) -> str:
-    """``str``, ``int``, ``bool`` or ``float`` for a column name."""
-    if name in _STR:
-        return "str"
-    if name in _INT:
-        return "int"
-    if name in _BOOL:
-        return "bool"
-    return "float"
+#: Columns of the solve task after the case keys (SOLVE's, timings removed).
+SOLVE_RESULT = SOLVE.derive("sweep-solve", drop=[*CASE_KEYS["solve"], *TIMING_COLUMNS], keys=(), prefix=(SIGMA,))
+SOLVE_RESULT_COLUMNS = SOLVE_RESULT.names
+SEARCH_SUMMARY_COLUMNS = SEARCH_SUMMARY.names
+SIMULATE_COLUMNS = SIMULATE_SUMMARY.names
 
 
 @dataclass(frozen=True)
 class SweepSchema:
-    """The columns of a sweep's table, declared once per task.
+    """The table of a sweep, derived from the declarations in :mod:`eomopt.tables`.
 
     Attributes:
-        columns: every column, in order.
-        keys: the key columns (unique per row), a prefix of ``columns``.
-        types: type of each column (see :func:`column_type`).
+        table: the sweep's :class:`~eomopt.tables.Table` (key columns first).
         timing: columns of the timing sidecar.
     """
 
-    columns: tuple[str, ...]
-    keys: tuple[str, ...]
-    types: dict = field(compare=False)
+    table: Table
     timing: tuple[str, ...]
 
     @classmethod
     def of(cls, spec) -> "SweepSchema":
         """The schema of a spec's task."""
-        keys = list(CASE_KEYS[spec.task])
-        timing = [*keys, "case_time_s"]
+        keys = list(SWEEP_KEYS[spec.task])
+        timing = [c.name for c in keys] + [CASE_TIME.name]
         if spec.task == "solve":
-            rest = SOLVE_RESULT_COLUMNS
+            rest = SOLVE_RESULT
             timing += list(TIMING_COLUMNS)
         elif spec.task == "search":
             if spec.options["rows"] == "summary":
-                rest = SEARCH_SUMMARY_COLUMNS
+                rest = SEARCH_SUMMARY
             else:
-                search_columns = search.SEARCH_COLUMNS
-                keys.append("muscles")
-                rest = ["sigma_mm"] + [c for c in search_columns if c not in keys]
-                if "status" not in rest:
-                    rest.append("status")
-                if "message" not in rest:
-                    rest.append("message")
+                keys.append(SEARCH.column("muscles"))
+                rest = SEARCH.derive("sweep-search", prefix=(SIGMA,), keys=())
         else:
-            rest = SIMULATE_COLUMNS
-        columns = [*keys, *[c for c in rest if c not in keys]]
-        return cls(tuple(columns), tuple(keys), {c: column_type(c) for c in columns}, tuple(timing))
+            rest = SIMULATE_SUMMARY
+        names = {c.name for c in keys}
+        columns = (*keys, *(c for c in rest.columns if c.name not in names))
+        table = Table(f"sweep-{spec.task}", columns, tuple(c.name for c in keys),
+                      f"one row per case of a {spec.task} sweep")
+        return cls(table, tuple(timing))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Every column, in order."""
+        return tuple(self.table.names)
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The key columns (unique per row), a prefix of ``columns``."""
+        return self.table.keys
+
+    @property
+    def types(self) -> dict:
+        """dtype of each column."""
+        return self.table.dtypes
 
     def blank(self) -> dict:
         """A row with every non-key column empty: '' / NaN / 0 / False."""
-        fill = {"str": "", "float": math.nan, "int": 0, "bool": False}
-        return {c: fill[self.types[c]] for c in self.columns}
+        return self.table.blank()
 
     def check_row(self, row: dict, where: str) -> dict:
         """Return ``row`` restricted to the schema, values coerced; raise on a missing column or a bad type."""
-        missing = [c for c in self.columns if c not in row]
-        if missing:
-            raise EomoptError(f"{where}: row misses columns {missing}")
-        out = {}
-        for c in self.columns:
-            v, t = row[c], self.types[c]
-            if isinstance(v, np.generic):
-                v = v.item()
-            if t == "str":
-                ok = isinstance(v, str)
-            elif t == "bool":
-                ok = isinstance(v, bool)
-            elif t == "int":
-                ok = isinstance(v, int) and not isinstance(v, bool)
-            else:
-                ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-                v = float(v) if ok else v
-            if not ok:
-                raise EomoptError(f"{where}: column {c} expects {t}, got {v!r}")
-            out[c] = v
-        return out
+        return self.table.check_row(row, where)
 
     def frame(self, rows: list[dict]) -> pd.DataFrame:
         """DataFrame of validated rows with the declared dtypes; keys checked unique."""
-        dtypes = {"str": object, "float": "float64", "int": "int64", "bool": "bool"}
-        data = {c: pd.Series([r[c] for r in rows], dtype=dtypes[self.types[c]]) for c in self.columns}
-        frame = pd.DataFrame(data, columns=list(self.columns))
-        dup = frame.duplicated(subset=list(self.keys), keep=False)
-        if dup.any():
-            raise EomoptError(f"duplicate key rows in the sweep table, e.g. {frame[dup].iloc[0][list(self.keys)].to_dict()}")
-        return frame
+        return self.table.frame(rows)
 
 
 # --- worker side --------------------------------------------------------------------------
