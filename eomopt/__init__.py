@@ -15,7 +15,14 @@ from eomopt.formulations.problem import ForceProblem, force_problem  # noqa: E40
 from eomopt.mechanics.hill import hill_bounds  # noqa: E402
 from eomopt.mechanics.motions import MOTIONS, motion_torque  # noqa: E402
 from eomopt.mechanics.orientation import Orientation  # noqa: E402
-from eomopt.mechanics.paths import moment_matrix, muscle_geometry, path_lengths  # noqa: E402
+from eomopt.mechanics.paths import (  # noqa: E402
+    batch_geometry,
+    moment_arms,
+    moment_matrix,
+    muscle_geometry,
+    path_lengths,
+    wrap_paths,
+)
 from eomopt.model import DEFAULT_PROBLEM, MUSCLES, EyeModel, Muscle, load_problem  # noqa: E402
 from eomopt.solvers.engine import ForceSolver, solve  # noqa: E402
 from eomopt.solvers.registry import available_solvers  # noqa: E402
@@ -24,6 +31,7 @@ from eomopt.solvers.result import Solution  # noqa: E402
 __all__ = [
     "DEFAULT_PROBLEM", "MOTIONS", "MUSCLES", "EomoptError", "EyeModel", "ForceProblem", "ForceSolver",
     "FormulationError", "InputError", "Muscle", "Orientation", "ProblemError", "Solution",
-    "SolverNotFoundError", "available_solvers", "force_problem", "formulation_names", "get_formulation",
-    "hill_bounds", "load_problem", "moment_matrix", "motion_torque", "muscle_geometry", "path_lengths", "solve",
+    "SolverNotFoundError", "available_solvers", "batch_geometry", "force_problem", "formulation_names",
+    "get_formulation", "hill_bounds", "load_problem", "moment_arms", "moment_matrix", "motion_torque",
+    "muscle_geometry", "path_lengths", "solve", "wrap_paths",
 ]

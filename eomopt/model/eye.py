@@ -1,8 +1,28 @@
 """The eye model: globe, six muscles and the model switches, all in SI units.
 
-A problem file (mm, g) is turned into an :class:`EyeModel` (m, kg) by
-:func:`eomopt.model.problem_file.load_problem`; every check lives here, in
+A problem file (mm, g) or an OpenSim model is turned into an :class:`EyeModel` (m, kg)
+by :func:`eomopt.model.problem_file.load_problem`; every check lives here, in
 ``__post_init__``, so that a model built in Python is validated the same way.
+
+Stated ranges (SI; anything outside is refused with a :class:`ProblemError` naming the
+file, the muscle and the field, so that no number can overflow or underflow the
+mechanics downstream):
+
+=====================================  ===========================  ==============
+field                                  range                        unit
+=====================================  ===========================  ==============
+point coordinates (origin, insertion,  each \\|x\\| <= 1               m
+pulley, via points, wrap centre)
+globe radius, wrap radius,             1e-6 … 1                     m
+optimal length
+tendon slack length                    0 … 1                        m
+globe mass                             1e-6 … 1                     kg
+moment of inertia                      1e-15 … 1                    kg·m²
+strength λ                             1e-6 … 1e6                   1
+f0                                     1e-6 … 1e4                   N
+pennation angle                        0 … < π/2                    rad
+orbital stiffness / damping            0 … 1                        N·m/rad, N·m·s/rad
+=====================================  ===========================  ==============
 """
 
 from __future__ import annotations
@@ -19,8 +39,27 @@ from eomopt.model.muscles import MUSCLES
 #: Maximal isometric force of a muscle of strength 1 (N), 150 gf (docs/conventions.md §4).
 F0_PER_STRENGTH_N = 1.471
 
-WRAP_MODES = ("insertion", "eyeball")
+WRAP_MODES = ("insertion", "eyeball", "sphere")
 STRENGTH_MODES = ("moment", "capacity")
+
+#: Largest absolute coordinate of any point (m).
+POSITION_LIMIT_M = 1.0
+#: Allowed ranges (low, high) of the scalar fields, SI units.
+LENGTH_RANGE_M = (1e-6, 1.0)
+TENDON_RANGE_M = (0.0, 1.0)
+MASS_RANGE_KG = (1e-6, 1.0)
+INERTIA_RANGE_KGM2 = (1e-15, 1.0)
+STRENGTH_RANGE = (1e-6, 1e6)
+F0_RANGE_N = (1e-6, 1e4)
+GAIN_RANGE = (0.0, 1.0)
+
+#: An insertion, a pulley and the wrap-sphere centre count as "in a line" (the wrapping
+#: plane undefined, the moment discontinuous) when the sine of the angle between
+#: insertion and pulley seen from the centre is below this, with the two on opposite
+#: sides. Such geometry is refused at load and at any orientation reached.
+COLLINEAR_SINE = 1e-6
+#: An insertion closer to its wrap-sphere centre than radius × (1 − this) lies inside it.
+ON_SPHERE_RTOL = 1e-9
 
 
 def _vector3(value, *, file, muscle, name) -> np.ndarray:
@@ -37,10 +76,16 @@ def _vector3(value, *, file, muscle, name) -> np.ndarray:
         )
     if not np.all(np.isfinite(arr)):
         raise ProblemError("expected finite numbers", file=file, muscle=muscle, field=name)
+    if np.max(np.abs(arr)) > POSITION_LIMIT_M:
+        raise ProblemError(
+            f"expected coordinates within ±{POSITION_LIMIT_M:g} m of the globe centre, got "
+            f"({', '.join(f'{v:.6g}' for v in arr)}) m", file=file, muscle=muscle, field=name,
+        )
     return arr
 
 
-def _positive(value, *, file, muscle, name, optional=False):
+def _number(value, *, file, muscle, name, optional=False, low=None, high=None, unit="", high_open=False):
+    """A finite number in [low, high] (``high_open``: [low, high)); ``None`` allowed when optional."""
     if value is None and optional:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
@@ -48,8 +93,13 @@ def _positive(value, *, file, muscle, name, optional=False):
     value = float(value)
     if not math.isfinite(value):
         raise ProblemError("expected a finite number", file=file, muscle=muscle, field=name)
-    if value <= 0:
-        raise ProblemError(f"expected a positive number, got {value:g}", file=file, muscle=muscle, field=name)
+    too_high = high is not None and (value >= high if high_open else value > high)
+    if (low is not None and value < low) or too_high:
+        u = f" {unit}" if unit else ""
+        raise ProblemError(
+            f"expected a number from {low:g}{u} to {'below ' if high_open else ''}{high:g}{u}, got {value:g}{u}",
+            file=file, muscle=muscle, field=name,
+        )
     return value
 
 
@@ -61,12 +111,20 @@ class Muscle:
         name: one of LR, MR, SR, IR, SO, IO.
         origin: origin on the orbit (m), fixed to the orbit.
         insertion: insertion on the globe at primary position (m); turns with the globe.
-        pulley: pulley (trochlea for SO) (m), fixed to the orbit.
+        pulley: pulley (trochlea for SO) (m), fixed to the orbit: the last orbit-fixed
+            point of the path, from which the muscle runs to the globe.
         strength: the paper's λ (dimensionless).
         wrap_radius: wrapping radius (m); ``None`` lets the model choose (see EyeModel).
         optimal_length: Hill optimal fibre length l_opt (m); ``None`` = path length at
-            primary position.
+            primary position (less the tendon slack length).
         f0: maximal isometric force F0 (N); ``None`` = λ × 1.471 N.
+        via_points: orbit-fixed points between origin and pulley (m), shape (k, 3).
+        wrap_centre: centre of the wrap sphere at primary position (m), fixed to the
+            globe (it turns with it); ``None`` = the globe centre. Only with
+            ``wrap_mode = "sphere"``.
+        tendon_slack_length: tendon slack length l_s (m); the rigid tendon takes l_s of
+            the path, the fibres the rest. ``None`` = no tendon.
+        pennation_angle: pennation at optimal fibre length α₀ (rad); ``None`` = 0.
         file: source file, used in error messages only.
     """
 
@@ -78,6 +136,10 @@ class Muscle:
     wrap_radius: float | None = None
     optimal_length: float | None = None
     f0: float | None = None
+    via_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    wrap_centre: np.ndarray | None = None
+    tendon_slack_length: float | None = None
+    pennation_angle: float | None = None
     file: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
@@ -86,20 +148,55 @@ class Muscle:
             raise ProblemError(f"unknown muscle; expected one of {', '.join(MUSCLES)}", file=f, muscle=m, field="name")
         for key in ("origin", "insertion", "pulley"):
             object.__setattr__(self, key, _vector3(getattr(self, key), file=f, muscle=m, name=key))
-        object.__setattr__(self, "strength", _positive(self.strength, file=f, muscle=m, name="strength"))
-        for key in ("wrap_radius", "optimal_length", "f0"):
-            object.__setattr__(self, key, _positive(getattr(self, key), file=f, muscle=m, name=key, optional=True))
+        if self.wrap_centre is not None:
+            object.__setattr__(self, "wrap_centre", _vector3(self.wrap_centre, file=f, muscle=m, name="wrap_centre"))
+        try:
+            vias = list(self.via_points)
+        except TypeError:
+            raise ProblemError(f"expected a list of points [[x, y, z], ...], got {self.via_points!r}",
+                               file=f, muscle=m, field="via_points") from None
+        object.__setattr__(self, "via_points", np.stack(
+            [_vector3(v, file=f, muscle=m, name=f"via_points[{k}]") for k, v in enumerate(vias)]
+        ) if vias else np.zeros((0, 3)))
+        num = dict(file=f, muscle=m)
+        object.__setattr__(self, "strength", _number(self.strength, name="strength", low=STRENGTH_RANGE[0],
+                                                     high=STRENGTH_RANGE[1], **num))
+        for key in ("wrap_radius", "optimal_length"):
+            object.__setattr__(self, key, _number(getattr(self, key), name=key, optional=True, low=LENGTH_RANGE_M[0],
+                                                  high=LENGTH_RANGE_M[1], unit="m", **num))
+        object.__setattr__(self, "f0", _number(self.f0, name="f0", optional=True, low=F0_RANGE_N[0],
+                                               high=F0_RANGE_N[1], unit="N", **num))
+        object.__setattr__(self, "tendon_slack_length", _number(
+            self.tendon_slack_length, name="tendon_slack_length", optional=True, low=TENDON_RANGE_M[0],
+            high=TENDON_RANGE_M[1], unit="m", **num))
+        object.__setattr__(self, "pennation_angle", _number(
+            self.pennation_angle, name="pennation_angle", optional=True, low=0.0, high=math.pi / 2, unit="rad",
+            high_open=True, **num))
         if np.linalg.norm(self.insertion - self.pulley) < 1e-9:
             raise ProblemError("the insertion coincides with the pulley", file=f, muscle=m, field="pulley")
         if np.linalg.norm(self.insertion) < 1e-9:
             raise ProblemError("the insertion is at the centre of the globe", file=f, muscle=m, field="insertion")
 
+    @property
+    def path_points(self) -> np.ndarray:
+        """Orbit-fixed points of the path in order: origin, via points, pulley (m), shape (k + 2, 3)."""
+        return np.vstack([self.origin[None, :], self.via_points, self.pulley[None, :]])
+
+    @property
+    def fixed_length(self) -> float:
+        """Length of the orbit-fixed part of the path, origin → via points → pulley (m)."""
+        return float(np.sum(np.linalg.norm(np.diff(self.path_points, axis=0), axis=1)))
+
     def __eq__(self, other):
         if not isinstance(other, Muscle):
             return NotImplemented
-        return (self.name, self.strength, self.wrap_radius, self.optimal_length, self.f0) == (
-            other.name, other.strength, other.wrap_radius, other.optimal_length, other.f0
-        ) and all(np.array_equal(getattr(self, k), getattr(other, k)) for k in ("origin", "insertion", "pulley"))
+        scalars = ("name", "strength", "wrap_radius", "optimal_length", "f0", "tendon_slack_length", "pennation_angle")
+        arrays = ("origin", "insertion", "pulley", "via_points")
+        centres = (self.wrap_centre, other.wrap_centre)
+        same_centre = (centres[0] is None and centres[1] is None) or (
+            None not in centres and np.array_equal(*centres))
+        return (all(getattr(self, k) == getattr(other, k) for k in scalars) and same_centre
+                and all(np.array_equal(getattr(self, k), getattr(other, k)) for k in arrays))
 
     __hash__ = None  # mutable numpy fields: not hashable
 
@@ -118,12 +215,22 @@ class EyeModel:
         radius: globe radius R (m).
         muscles: the six muscles, in the order LR, MR, SR, IR, SO, IO.
         wrap_mode: ``"insertion"`` (default): each muscle wraps on a sphere of radius
-            |insertion| (SEE++'s virtual globe radius) unless it sets ``wrap_radius``;
-            ``"eyeball"``: every insertion is projected radially onto the globe of
-            radius R, the paper's perfect sphere.
+            |insertion| (SEE++'s virtual globe radius) unless it sets ``wrap_radius``,
+            and the insertion is taken radially onto that sphere; ``"eyeball"``: every
+            insertion is projected radially onto the globe of radius R, the paper's
+            perfect sphere; ``"sphere"``: OpenSim's ``WrapSphere`` — each muscle wraps
+            on a sphere of radius ``wrap_radius`` (default R) centred at ``wrap_centre``
+            (default the globe centre), and the insertion stays where it is, on or
+            outside that sphere, the muscle running straight from it to the sphere.
         strength_mode: ``"moment"`` (default): λ scales the columns of G (Eq. 4–5) and a
             force F_i stands for a tension λ_i F_i; ``"capacity"``: G holds physical
             moment arms, F_i is the tension and λ only scales F0.
+        moment_of_inertia: globe inertia about any axis through its centre (kg·m²);
+            ``None`` = (2/5) M R² (uniform solid sphere).
+        orbital_stiffness: passive orbital stiffness k_p (N·m/rad) used by the orbital
+            load; ``None`` = eomopt's default (docs/conventions.md §5).
+        orbital_damping: passive orbital damping k_v (N·m·s/rad); ``None`` = default.
+        mirrored: the data are a left eye, mirrored (x → −x) into eomopt's right-eye frame.
         source: the problem file, if any.
         provenance: free text on where the data come from.
     """
@@ -134,13 +241,28 @@ class EyeModel:
     muscles: tuple[Muscle, ...]
     wrap_mode: str = "insertion"
     strength_mode: str = "moment"
+    moment_of_inertia: float | None = None
+    orbital_stiffness: float | None = None
+    orbital_damping: float | None = None
+    mirrored: bool = False
     source: str | None = field(default=None, compare=False)
     provenance: str = field(default="", compare=False)
 
     def __post_init__(self):
         f = self.source
-        object.__setattr__(self, "mass", _positive(self.mass, file=f, muscle=None, name="mass"))
-        object.__setattr__(self, "radius", _positive(self.radius, file=f, muscle=None, name="radius"))
+        num = dict(file=f, muscle=None)
+        object.__setattr__(self, "mass", _number(self.mass, name="mass", low=MASS_RANGE_KG[0],
+                                                 high=MASS_RANGE_KG[1], unit="kg", **num))
+        object.__setattr__(self, "radius", _number(self.radius, name="radius", low=LENGTH_RANGE_M[0],
+                                                   high=LENGTH_RANGE_M[1], unit="m", **num))
+        object.__setattr__(self, "moment_of_inertia", _number(
+            self.moment_of_inertia, name="inertia", optional=True, low=INERTIA_RANGE_KGM2[0],
+            high=INERTIA_RANGE_KGM2[1], unit="kg·m²", **num))
+        for key, unit in (("orbital_stiffness", "N·m/rad"), ("orbital_damping", "N·m·s/rad")):
+            object.__setattr__(self, key, _number(getattr(self, key), name=key, optional=True, low=GAIN_RANGE[0],
+                                                  high=GAIN_RANGE[1], unit=unit, **num))
+        if not isinstance(self.mirrored, bool):
+            raise ProblemError(f"expected true or false, got {self.mirrored!r}", file=f, field="mirrored")
         if self.wrap_mode not in WRAP_MODES:
             raise ProblemError(f"expected one of {', '.join(WRAP_MODES)}, got {self.wrap_mode!r}", file=f, field="wrap_mode")
         if self.strength_mode not in STRENGTH_MODES:
@@ -156,18 +278,54 @@ class EyeModel:
             raise ProblemError("muscle missing; all six are needed", file=f, muscle=missing[0])
         ordered = tuple(self.muscles[names.index(n)] for n in MUSCLES)
         object.__setattr__(self, "muscles", ordered)
-        for m, r in zip(ordered, self.wrap_radii):
-            if np.linalg.norm(m.pulley) <= r:
+        self._check_geometry()
+
+    def _check_geometry(self):
+        """Pulleys outside their spheres; insertions on or outside (sphere mode); no collinear wrap."""
+        f = self.source
+        for m, r, c, p in zip(self.muscles, self.wrap_radii, self.wrap_centres, self.wrap_insertions):
+            if self.wrap_mode != "sphere" and m.wrap_centre is not None:
+                raise ProblemError(f"a wrap centre needs wrap_mode = \"sphere\" (the model's is {self.wrap_mode!r})",
+                                   file=f, muscle=m.name, field="wrap_centre")
+            d_pulley = np.linalg.norm(m.pulley - c)
+            if d_pulley <= r:
                 raise ProblemError(
-                    f"the pulley lies inside the globe (|pulley| = {np.linalg.norm(m.pulley) * 1e3:.3f} mm "
+                    f"the pulley lies inside the globe (|pulley - centre| = {d_pulley * 1e3:.3f} mm "
                     f"<= wrapping radius {r * 1e3:.3f} mm)",
                     file=f, muscle=m.name, field="pulley",
+                )
+            if self.wrap_mode == "sphere":
+                d_ins = np.linalg.norm(p - c)
+                if d_ins < r * (1.0 - ON_SPHERE_RTOL):
+                    raise ProblemError(
+                        f"the insertion lies inside its wrap sphere (|insertion - centre| = {d_ins * 1e3:.6f} mm "
+                        f"< wrapping radius {r * 1e3:.6f} mm); expected it on or outside the sphere",
+                        file=f, muscle=m.name, field="insertion",
+                    )
+                pts = m.path_points
+                for k in range(len(pts) - 1):
+                    if _segment_distance(c, pts[k], pts[k + 1]) < r:
+                        raise ProblemError(
+                            "the orbit-fixed part of the path (origin → via points → pulley) passes through the "
+                            "wrap sphere; eomopt wraps only the segment from the pulley to the insertion",
+                            file=f, muscle=m.name, field="via_points" if len(pts) > 2 else "origin",
+                        )
+            a, b = m.pulley - c, p - c
+            sine = np.linalg.norm(np.cross(a, b)) / (np.linalg.norm(a) * np.linalg.norm(b))
+            if sine < COLLINEAR_SINE and a @ b < 0:
+                raise ProblemError(
+                    "insertion, pulley and wrap-sphere centre are in a line at primary position (the insertion "
+                    "diametrically opposite the pulley): the wrapping plane, and so the moment, is undefined; "
+                    "move the insertion or the pulley",
+                    file=f, muscle=m.name, field="insertion",
                 )
 
     # --- derived quantities -------------------------------------------------------
     @property
     def inertia(self) -> float:
-        """Moment of inertia of a uniform solid sphere, (2/5) M R² (kg·m²)."""
+        """Moment of inertia (kg·m²): the file's value, else a uniform solid sphere's (2/5) M R²."""
+        if self.moment_of_inertia is not None:
+            return self.moment_of_inertia
         return 0.4 * self.mass * self.radius**2
 
     @property
@@ -179,9 +337,34 @@ class EyeModel:
                 out.append(self.radius)
             elif m.wrap_radius is not None:
                 out.append(m.wrap_radius)
+            elif self.wrap_mode == "sphere":
+                out.append(self.radius)
             else:
                 out.append(float(np.linalg.norm(m.insertion)))
         return np.array(out)
+
+    @property
+    def wrap_centres(self) -> np.ndarray:
+        """Centre of each muscle's wrap sphere at primary position (m), shape (6, 3); turns with the globe."""
+        return np.stack([m.wrap_centre if m.wrap_centre is not None else np.zeros(3) for m in self.muscles])
+
+    @property
+    def wrap_insertions(self) -> np.ndarray:
+        """Insertions the paths use at primary position (m), shape (6, 3).
+
+        In ``insertion`` and ``eyeball`` modes each insertion is taken radially onto its
+        wrap sphere (the paper's tangent-point model, Assumption 4); in ``sphere`` mode
+        it is the insertion itself.
+        """
+        ins = self.points("insertion")
+        if self.wrap_mode == "sphere":
+            return ins
+        return ins * (self.wrap_radii / np.linalg.norm(ins, axis=1))[:, None]
+
+    @property
+    def fixed_lengths(self) -> np.ndarray:
+        """Length of each path's orbit-fixed part, origin → via points → pulley (m), shape (6,)."""
+        return np.array([m.fixed_length for m in self.muscles])
 
     @property
     def strengths(self) -> np.ndarray:
@@ -210,3 +393,11 @@ class EyeModel:
     def replace(self, **changes) -> "EyeModel":
         """A validated copy with some fields changed."""
         return dataclasses.replace(self, **changes)
+
+
+def _segment_distance(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance (m) from ``point`` to the segment a–b."""
+    ab = b - a
+    denom = ab @ ab
+    t = 0.0 if denom == 0 else float(np.clip((point - a) @ ab / denom, 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - point))
