@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import re
 
 import numpy as np
 import pytest
@@ -108,10 +109,14 @@ def test_volkmann_pulley_is_origin():
 
 def test_metres_and_kilograms_accepted(tmp_path):
     """A file in m and kg is taken as is."""
-    path = _write(tmp_path, _variant('{ length = "mm", mass = "g" }', '{ length = "m", mass = "kg" }'))
-    model = load_problem(path)
-    np.testing.assert_array_equal(model.muscles[0].origin, [-13.0, -34.0, -1.0])
-    assert model.mass == 7.5 and model.radius == 11.99
+    def in_si(match):  # the same numbers written in m and kg
+        return match.group(1) + re.sub(r"-?\d+\.?\d*", lambda n: repr(float(n.group(0)) / 1000), match.group(2))
+
+    text = _variant('{ length = "mm", mass = "g" }', '{ length = "m", mass = "kg" }')
+    text = re.sub(r"^((?:origin|insertion|pulley|mass|radius) = )(.*)$", in_si, text, flags=re.M)
+    model = load_problem(_write(tmp_path, text))
+    np.testing.assert_array_equal(model.muscles[0].origin, [-0.013, -0.034, -0.001])
+    assert model.mass == 0.0075 and model.radius == 0.01199
 
 
 def test_optional_fields_converted(tmp_path):
@@ -169,13 +174,14 @@ BAD = [
     ("missing-mass-unit", _variant(', mass = "g" }', " }"), None, "units.mass", "missing key 'mass'"),
     ("unknown-length-unit", _variant('length = "mm"', 'length = "cm"'), None, "units.length", "unknown unit 'cm'; expected one of mm, m"),
     ("unknown-mass-unit", _variant('mass = "g"', 'mass = "lb"'), None, "units.mass", "unknown unit 'lb'; expected one of g, kg"),
-    ("bad-wrap-mode", _variant('wrap_mode = "insertion"', 'wrap_mode = "sphere"'), None, "wrap_mode", "insertion, eyeball"),
+    ("bad-wrap-mode", _variant('wrap_mode = "insertion"', 'wrap_mode = "spherical"'), None, "wrap_mode",
+     "insertion, eyeball, sphere"),
     ("unknown-globe-key", _variant("radius = 11.99", "radius = 11.99\ndensity = 1.0"), None, "density", "allowed keys: mass, radius"),
     ("missing-radius", _variant("radius = 11.99\n", ""), None, "radius", "missing key 'radius' in [globe]"),
     ("mass-string", _variant("mass = 7.5", 'mass = "7.5"'), None, "mass", "expected a number"),
-    ("mass-negative", _variant("mass = 7.5", "mass = -7.5"), None, "mass", "positive"),
+    ("mass-negative", _variant("mass = 7.5", "mass = -7.5"), None, "mass", "from 1e-06 kg to 1 kg"),
     ("mass-nan", _variant("mass = 7.5", "mass = nan"), None, "mass", "finite"),
-    ("radius-zero", _variant("radius = 11.99", "radius = 0.0"), None, "radius", "positive"),
+    ("radius-zero", _variant("radius = 11.99", "radius = 0.0"), None, "radius", "from 1e-06 m to 1 m"),
     ("radius-inf", _variant("radius = 11.99", "radius = inf"), None, "radius", "finite"),
     ("muscles-not-table", "muscles = 3\n" + BASE.split("[muscles.LR]")[0], None, "muscles", "expected a table of muscles"),
     ("muscle-not-table", "muscles.LR = 1\n" + _variant("[muscles.LR]\n" + LR_BODY, ""), "LR", None,
@@ -193,8 +199,9 @@ BAD = [
     ("strength-string", _variant("strength = 1.00", 'strength = "1.00"'), "LR", "strength", "expected a number"),
     ("strength-bool", _variant("strength = 1.00", "strength = true"), "LR", "strength", "expected a number"),
     ("strength-inf", _variant("strength = 1.00", "strength = inf"), "LR", "strength", "finite"),
-    ("strength-zero", _variant("strength = 0.38", "strength = 0"), "IO", "strength", "positive"),
-    ("wrap-radius-negative", _variant("strength = 1.00\n", "strength = 1.00\nwrap_radius = -1.0\n"), "LR", "wrap_radius", "positive"),
+    ("strength-zero", _variant("strength = 0.38", "strength = 0"), "IO", "strength", "from 1e-06 to 1e+06"),
+    ("wrap-radius-negative", _variant("strength = 1.00\n", "strength = 1.00\nwrap_radius = -1.0\n"), "LR", "wrap_radius",
+     "from 1e-06 m to 1 m"),
     ("f0-nan", _variant("strength = 1.00\n", "strength = 1.00\nf0 = nan\n"), "LR", "f0", "finite"),
     ("duplicate-muscle", BASE + "\n[muscles.LR]\n" + LR_BODY, "LR", None, "Cannot declare ('muscles', 'LR') twice"),
     ("duplicate-by-case", BASE + "\n[muscles.lr]\n" + LR_BODY, "LR", None, "defined twice ('LR' and 'lr'"),

@@ -1,28 +1,39 @@
-"""Problem files: read and write an :class:`EyeModel` as TOML.
+"""Problem files: read and write an :class:`EyeModel` as TOML (and read OpenSim ``.osim`` models).
 
 A problem file declares its units (length ``mm`` or ``m``, mass ``g`` or ``kg``; forces
 ``f0`` always in N) and is converted to SI (m, kg) on loading. The loader checks what the
-dataclasses cannot (TOML syntax, keys, units, value types); every other check is done by
-:class:`Muscle` and :class:`EyeModel`, which are given the file name so that each error
-names the file, the muscle and the field. Schema::
+dataclasses cannot (TOML syntax, keys, units, value types); every other check, ranges
+included (see :mod:`eomopt.model.eye`), is done by :class:`Muscle` and
+:class:`EyeModel`, which are given the file name so that each error names the file, the
+muscle and the field. A path ending in ``.osim`` is read by :mod:`eomopt.model.osim`.
+Schema::
 
     [problem]
     name = "kim2020"
     provenance = "..."                         # optional
     units = { length = "mm", mass = "g" }
-    wrap_mode = "insertion"                    # optional: "insertion" | "eyeball"
+    wrap_mode = "insertion"                    # optional: "insertion" | "eyeball" | "sphere"
     strength_mode = "moment"                   # optional: "moment" | "capacity"
+    mirrored = false                           # optional: data of a left eye mirrored into this frame
 
     [globe]
     mass = 7.5
     radius = 11.99
+    # optional: inertia (mass unit × length unit², about any axis through the centre)
+
+    [orbit]                                    # optional: passive orbital tissue
+    stiffness = 2.225e-3                       # N·m/rad
+    damping = 0.0                              # N·m·s/rad
 
     [muscles.LR]                               # all six of LR, MR, SR, IR, SO, IO
     origin = [-13.0, -34.0, -1.0]
     insertion = [10.08, 6.50, 0.0]
     pulley = [12.0, -8.0, -0.33]
     strength = 1.0
-    # optional: wrap_radius, optimal_length (length unit), f0 (N)
+    # optional: wrap_radius, optimal_length, tendon_slack_length (length unit), f0 (N),
+    # via_points = [[x, y, z], ...] (length unit; orbit-fixed, between origin and pulley),
+    # wrap_centre = [x, y, z] (length unit; wrap_mode = "sphere" only),
+    # pennation_deg (pennation angle at optimal fibre length, degrees)
 """
 
 from __future__ import annotations
@@ -52,23 +63,51 @@ LENGTH_UNITS = {"mm": 1e-3, "m": 1.0}
 MASS_UNITS = {"g": 1e-3, "kg": 1.0}
 
 # Allowed keys of each table; True = required.
-_TOP_KEYS = {"problem": True, "globe": True, "muscles": True}
-_PROBLEM_KEYS = {"name": True, "provenance": False, "units": True, "wrap_mode": False, "strength_mode": False}
+_TOP_KEYS = {"problem": True, "globe": True, "muscles": True, "orbit": False}
+_PROBLEM_KEYS = {"name": True, "provenance": False, "units": True, "wrap_mode": False, "strength_mode": False,
+                 "mirrored": False}
 _UNIT_KEYS = {"length": True, "mass": True}
-_GLOBE_KEYS = {"mass": True, "radius": True}
+_GLOBE_KEYS = {"mass": True, "radius": True, "inertia": False}
+_ORBIT_KEYS = {"stiffness": False, "damping": False}
 _POINTS = ("origin", "insertion", "pulley")
 _MUSCLE_KEYS = {
     **dict.fromkeys(_POINTS, True), "strength": True, "wrap_radius": False, "optimal_length": False, "f0": False,
+    "tendon_slack_length": False, "pennation_deg": False, "via_points": False, "wrap_centre": False,
 }
-_OPTIONAL_LENGTHS = ("wrap_radius", "optimal_length")
+_OPTIONAL_LENGTHS = ("wrap_radius", "optimal_length", "tendon_slack_length")
+
+#: Bundled OpenSim models: name → file under :data:`PROBLEMS_DIR`.
+BUNDLED_OSIM = {
+    "upat-v1": "opensim/UPAT_Eye_Model_Passive_Pulleys_v1.osim",
+    "upat-v4": "opensim/UPAT_Eye_Model_Passive_Pulleys_v4.osim",
+}
+
+
+def bundled_problems() -> list[str]:
+    """Names of the bundled problems: the TOML files of :data:`PROBLEMS_DIR`, then the OpenSim models."""
+    return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml")) + list(BUNDLED_OSIM)
+
+
+def bundled_name(path: str | os.PathLike) -> str | None:
+    """The bundled name of a problem file (``kim2020``, ``upat-v1``), or None if it is not bundled."""
+    try:
+        resolved = Path(path).resolve()
+    except OSError:
+        return None
+    for name, rel in BUNDLED_OSIM.items():
+        if resolved == (PROBLEMS_DIR / rel).resolve():
+            return name
+    if resolved.parent == PROBLEMS_DIR.resolve() and resolved.suffix == ".toml":
+        return resolved.stem
+    return None
 
 
 def resolve_problem(spec: str | os.PathLike) -> Path:
     """Find a problem file.
 
     Args:
-        spec: a path to an existing file, or the name of a bundled problem
-            (``"kim2020"`` or ``"kim2020.toml"``).
+        spec: a path to an existing file (``.toml`` or ``.osim``), or the name of a
+            bundled problem (``"kim2020"``, ``"kim2020.toml"``, ``"upat-v1"``, ...).
 
     Returns:
         The path as given if it exists, else the bundled file in :data:`PROBLEMS_DIR`.
@@ -80,11 +119,13 @@ def resolve_problem(spec: str | os.PathLike) -> Path:
     if path.is_file():
         return path
     if path.parent == Path("."):
+        if path.name in BUNDLED_OSIM:
+            return PROBLEMS_DIR / BUNDLED_OSIM[path.name]
         stem = path.name.removesuffix(".toml")
         bundled = PROBLEMS_DIR / f"{stem}.toml"
         if bundled.is_file():
             return bundled
-    names = ", ".join(sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml")))
+    names = ", ".join(bundled_problems())
     raise ProblemError(f"file not found; bundled problems: {names}", file=spec)
 
 
@@ -106,7 +147,8 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
     """Load a problem file into a validated :class:`EyeModel` in SI units (m, kg, N).
 
     Args:
-        spec: path or bundled name (see :func:`resolve_problem`).
+        spec: path or bundled name (see :func:`resolve_problem`); a ``.osim`` file is
+            read as an OpenSim model (:func:`eomopt.model.osim.load_osim`).
 
     Returns:
         The model, muscles in the order LR, MR, SR, IR, SO, IO.
@@ -116,6 +158,10 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
             error names the file and, where it applies, the muscle and the field.
     """
     path = resolve_problem(spec)
+    if path.suffix.lower() == ".osim":
+        from eomopt.model.osim import load_osim
+
+        return load_osim(path)
     file = str(path)
     try:
         with open(path, "rb") as fp:
@@ -133,6 +179,7 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
     length = _unit(units["length"], LENGTH_UNITS, file=file, field="units.length")
     mass = _unit(units["mass"], MASS_UNITS, file=file, field="units.mass")
     globe = _check_table(data["globe"], _GLOBE_KEYS, "[globe]", file=file, field="globe")
+    orbit = _check_table(data.get("orbit", {}), _ORBIT_KEYS, "[orbit]", file=file, field="orbit")
     table = data["muscles"]
     if not isinstance(table, dict):
         raise ProblemError("expected a table of muscles [muscles.LR] ...", file=file, field="muscles")
@@ -148,6 +195,15 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
     options = {
         key: _string(problem[key], file=file, field=key) for key in ("wrap_mode", "strength_mode") if key in problem
     }
+    if "mirrored" in problem:
+        if not isinstance(problem["mirrored"], bool):
+            raise ProblemError(f"expected true or false, got {problem['mirrored']!r}", file=file, field="mirrored")
+        options["mirrored"] = problem["mirrored"]
+    if "inertia" in globe:
+        options["moment_of_inertia"] = _number(globe["inertia"], file=file, field="inertia") * mass * length**2
+    for key, name in (("stiffness", "orbital_stiffness"), ("damping", "orbital_damping")):
+        if key in orbit:
+            options[name] = _number(orbit[key], file=file, field=f"orbit.{key}")
     model = EyeModel(
         name=_string(problem["name"], file=file, field="name"),
         mass=_number(globe["mass"], file=file, field="mass") * mass,
@@ -162,7 +218,7 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
 
 
 def dump_problem(model: EyeModel, path: str | os.PathLike) -> Path:
-    """Write a model as a problem file in mm and g (f0 in N).
+    """Write a model as a problem file in mm and g (f0 in N); optional fields only where set.
 
     ``load_problem(dump_problem(m, p))`` reproduces ``m`` to about 1e-15 relative.
 
@@ -182,19 +238,33 @@ def dump_problem(model: EyeModel, path: str | os.PathLike) -> Path:
         'units = { length = "mm", mass = "g" }',
         f"wrap_mode = {_toml_string(model.wrap_mode)}",
         f"strength_mode = {_toml_string(model.strength_mode)}",
+        *(["mirrored = true"] if model.mirrored else []),
         "",
         "[globe]",
         f"mass = {_toml_float(model.mass / g)}",
         f"radius = {_toml_float(model.radius / mm)}",
+        *([f"inertia = {_toml_float(model.moment_of_inertia / (g * mm * mm))}"]
+          if model.moment_of_inertia is not None else []),
     ]
+    orbit = [(key, getattr(model, name)) for key, name in (("stiffness", "orbital_stiffness"),
+                                                           ("damping", "orbital_damping"))]
+    if any(v is not None for _, v in orbit):
+        lines += ["", "[orbit]"] + [f"{key} = {_toml_float(v)}" for key, v in orbit if v is not None]
+    vec = lambda v: f"[{', '.join(_toml_float(x / mm) for x in v)}]"  # noqa: E731
     for m in model.muscles:
         lines += ["", f"[muscles.{m.name}]"]
-        lines += [f"{key} = [{', '.join(_toml_float(v / mm) for v in getattr(m, key))}]" for key in _POINTS]
+        lines += [f"{key} = {vec(getattr(m, key))}" for key in _POINTS]
         lines.append(f"strength = {_toml_float(m.strength)}")
         optional = [key for key in _OPTIONAL_LENGTHS if getattr(m, key) is not None]
         lines += [f"{key} = {_toml_float(getattr(m, key) / mm)}" for key in optional]
         if m.f0 is not None:
             lines.append(f"f0 = {_toml_float(m.f0)}")
+        if m.pennation_angle is not None:
+            lines.append(f"pennation_deg = {_toml_float(np.degrees(m.pennation_angle))}")
+        if len(m.via_points):
+            lines.append(f"via_points = [{', '.join(vec(v) for v in m.via_points)}]")
+        if m.wrap_centre is not None:
+            lines.append(f"wrap_centre = {vec(m.wrap_centre)}")
     path = Path(path)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
@@ -225,9 +295,21 @@ def _muscle(name: str, table, length: float, *, file: str) -> Muscle:
     """Build one :class:`Muscle` from its table, lengths scaled by ``length`` (m per unit)."""
     _check_table(table, _MUSCLE_KEYS, f"[muscles.{name}]", file=file, muscle=name)
     kw = {key: _vector(table[key], file=file, muscle=name, field=key) * length for key in _POINTS}
-    for key, scale in (("strength", 1.0), ("wrap_radius", length), ("optimal_length", length), ("f0", 1.0)):
+    for key, scale in (("strength", 1.0), ("wrap_radius", length), ("optimal_length", length), ("f0", 1.0),
+                       ("tendon_slack_length", length)):
         if key in table:
             kw[key] = _number(table[key], file=file, muscle=name, field=key) * scale
+    if "pennation_deg" in table:
+        kw["pennation_angle"] = np.radians(_number(table["pennation_deg"], file=file, muscle=name, field="pennation_deg"))
+    if "wrap_centre" in table:
+        kw["wrap_centre"] = _vector(table["wrap_centre"], file=file, muscle=name, field="wrap_centre") * length
+    if "via_points" in table:
+        vias = table["via_points"]
+        if not isinstance(vias, list):
+            raise ProblemError(f"expected an array of points [[x, y, z], ...], got {vias!r}", file=file, muscle=name,
+                               field="via_points")
+        kw["via_points"] = [_vector(v, file=file, muscle=name, field=f"via_points[{k}]") * length
+                            for k, v in enumerate(vias)]
     return Muscle(name=name, file=file, **kw)
 
 
