@@ -352,8 +352,60 @@ SIMULATE_SUMMARY = Table(
     doc="one row per simulated case (sweep task simulate), after the case keys",
 )
 
+# --- geometry -------------------------------------------------------------------------
+MUSCLE = Column("muscle", "str", "", "muscle (LR, MR, SR, IR, SO, IO)")
+_FICK_ARMS = (
+    Column("moment_arm_yaw_m", "float", "m", "−∂l/∂yaw: moment about the yaw axis per unit tension"),
+    Column("moment_arm_pitch_m", "float", "m", "−∂l/∂pitch: moment about the pitch axis per unit tension"),
+    Column("moment_arm_roll_m", "float", "m", "−∂l/∂roll: moment about the roll axis per unit tension"),
+)
+LENGTH = Column("length_m", "float", "m", "path length origin → via points → pulley → (wrap →) insertion")
+
+GEOMETRY = Table(
+    "geometry",
+    (
+        PROBLEM, *ORIENTATION, MUSCLE, LENGTH, *_FICK_ARMS,
+        *per_axis("arm_{a}_m", "float", "m", "moment of a unit tension about the world {a} axis (column of G / λ)"),
+        Column("wrapping", "bool", "", "the path wraps over its sphere"),
+        Column("wrap_radius_m", "float", "m", "radius of the wrap sphere"),
+        *per_axis("tangent_{a}_m", "float", "m", "where the path leaves the globe towards the pulley, {a}"),
+        *per_axis("arc_start_{a}_m", "float", "m", "where the path meets the sphere coming from the insertion, {a}"),
+        *per_axis("direction_{a}", "float", "1", "unit direction of pull on the globe (towards the pulley), {a}"),
+    ),
+    keys=("problem", "yaw_deg", "pitch_deg", "roll_deg", "muscle"),
+    doc="one row per muscle at one orientation (eomopt geometry --output FILE.csv)",
+)
+
+OPENSIM_REFERENCE = Table(
+    "opensim-reference",
+    (
+        Column("model", "str", "", "bundled OpenSim model (upat-v1, upat-v4)"),
+        Column("wrap", "str", "", "wrap object OpenSim used: ellipsoid (the published file) or sphere (WrapSphere)"),
+        *ORIENTATION, MUSCLE, LENGTH, *_FICK_ARMS,
+    ),
+    keys=("model", "wrap", "yaw_deg", "pitch_deg", "roll_deg", "muscle"),
+    doc="OpenSim's own lengths and moment arms (computeMomentArm) on the agreement grid "
+        "(problems/opensim/reference/, written by tools/opensim_reference.py)",
+)
+
+OPENSIM_AGREEMENT = Table(
+    "opensim-agreement",
+    (
+        Column("model", "str", "", "bundled OpenSim model (upat-v1, upat-v4)"),
+        Column("wrap", "str", "", "wrap object OpenSim used: ellipsoid (the published file) or sphere (WrapSphere)"),
+        MUSCLE,
+        Column("orientations", "int", "", "number of orientations compared"),
+        Column("max_length_diff_m", "float", "m", "largest |l_eomopt − l_OpenSim|"),
+        Column("max_moment_arm_diff_m", "float", "m", "largest |moment arm eomopt − OpenSim| over yaw, pitch, roll"),
+        Column("opensim", "str", "", "OpenSim version, and live or stored reference"),
+    ),
+    keys=("model", "wrap", "muscle"),
+    doc="worst differences between eomopt and OpenSim per model, wrap object and muscle "
+        "(reports/opensim-agreement.csv)",
+)
+
 #: Every table, for the generated column reference.
-TABLES = (SOLVE, SEARCH, HISTORY, SEARCH_SUMMARY, SIMULATE_SUMMARY)
+TABLES = (SOLVE, SEARCH, HISTORY, SEARCH_SUMMARY, SIMULATE_SUMMARY, GEOMETRY, OPENSIM_REFERENCE, OPENSIM_AGREEMENT)
 
 
 def markdown() -> str:
