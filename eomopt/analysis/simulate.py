@@ -371,8 +371,8 @@ def simulate(
     muscles=None,
     hill: bool = False,
     orbital_load: bool = False,
-    stiffness: float = ORBITAL_STIFFNESS_NM_PER_RAD,
-    viscosity: float = ORBITAL_VISCOSITY_NMS_PER_RAD,
+    stiffness: float | None = None,
+    viscosity: float | None = None,
     start=None,
     max_step: float | None = None,
     n_steps: int | None = None,
@@ -399,8 +399,11 @@ def simulate(
         muscles: muscle set allowed to pull (``"SO,IR"``, names or indices), default all six.
         hill: Hill force bounds at every step (from the current path lengths).
         orbital_load: the muscles must also overcome T_load = k_p θ + k_v ω.
-        stiffness: k_p (N·m/rad), used with ``orbital_load``.
-        viscosity: k_v (N·m·s/rad), used with ``orbital_load``.
+        stiffness: k_p (N·m/rad), used with ``orbital_load``; default the model's
+            ``orbital_stiffness`` (e.g. read from an OpenSim model), else
+            :data:`ORBITAL_STIFFNESS_NM_PER_RAD`.
+        viscosity: k_v (N·m·s/rad), used with ``orbital_load``; default the model's
+            ``orbital_damping``, else :data:`ORBITAL_VISCOSITY_NMS_PER_RAD`.
         start: start orientation (Orientation, Rotation or Fick angles in deg), default primary.
         max_step: largest step of the adaptive integrator (s).
         n_steps: use fixed-step RK4 with this many steps instead of solve_ivp.
@@ -450,6 +453,10 @@ def simulate(
     active = subset_mask(subset)
     gains = (0.0, 0.0)
     if orbital_load:
+        if stiffness is None:
+            stiffness = ORBITAL_STIFFNESS_NM_PER_RAD if model.orbital_stiffness is None else model.orbital_stiffness
+        if viscosity is None:
+            viscosity = ORBITAL_VISCOSITY_NMS_PER_RAD if model.orbital_damping is None else model.orbital_damping
         gains = (float(stiffness), float(viscosity))
         if not all(math.isfinite(g) and g >= 0 for g in gains):
             raise InputError(f"orbital stiffness and viscosity must be non-negative, got {gains}")

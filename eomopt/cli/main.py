@@ -16,7 +16,7 @@ import sys
 from eomopt import __version__
 from eomopt.errors import EomoptError
 
-COMMANDS = ("solve", "search", "paper", "simulate", "sweep", "reproduce")
+COMMANDS = ("solve", "search", "paper", "simulate", "sweep", "reproduce", "geometry", "convert")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -37,7 +37,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
     p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help="start orientation, Fick angles (deg)")
     p.add_argument("--orbital-load", action="store_true",
-                   help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5)")
+                   help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5; a model read from "
+                        "OpenSim brings its own k_p, k_v)")
     p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
     p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="fixed-step RK4 with N steps")
@@ -47,6 +48,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="solve_ivp method (default RK45; Radau or BDF for the stiff case of an unbalanced "
                         "set with --orbital-load)")
     p.add_argument("--output", default=None, metavar="DIR", help="write the CSV, the figure and the summary here")
+    p.add_argument("--sto", default=None, metavar="FILE.sto",
+                   help="also write the history as an OpenSim storage file (tensions N, activations F/F0, lengths m)")
     return p
 
 
@@ -120,4 +123,10 @@ def run(args) -> int:
         summary_path = out / f"{result.label}-summary.json"
         _write_json(result.summary, summary_path)
         print(f"wrote {csv}, {png} and {summary_path}")
+    if args.sto:
+        from eomopt.model.problem_file import load_problem
+        from eomopt.report.sto import simulation_sto
+
+        simulation_sto(result, load_problem(args.problem or DEFAULT_PROBLEM), args.sto)
+        print(f"wrote {args.sto}")
     return 0

@@ -28,6 +28,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--null-vector", default=None, metavar="E1,...,E6",
                    help="e of the pseudo-inverse null-space term (I − B⁺B) e (N)")
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per case")
+    p.add_argument("--sto", metavar="FILE.sto", help="also write an OpenSim storage file, one row per case "
+                   "(tensions N, activations F/F0, lengths m)")
     p.add_argument("--list", action="store_true", help="list formulations and installed solvers, then exit")
     return p
 
@@ -64,4 +66,10 @@ def run(args) -> int:
     if args.output:
         write_csv(frame, args.output)
         print(f"wrote {len(frame)} rows to {args.output}")
+    if args.sto:
+        from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem
+        from eomopt.report.sto import solve_sto
+
+        solve_sto(frame, load_problem(args.problem or DEFAULT_PROBLEM), args.sto)
+        print(f"wrote {len(frame)} cases to {args.sto}")
     return 0

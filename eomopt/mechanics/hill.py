@@ -10,6 +10,15 @@ tension is F0 (a f_L(l~) + f_PE(l~)), so at any orientation
 
 The optimisation variable F_i is a tension divided by the model's tension scale (λ in
 ``moment`` strength mode, 1 in ``capacity`` mode), so the bounds on F are divided by it.
+
+A muscle with a tendon slack length l_s (e.g. read from an OpenSim model) has a rigid
+tendon of that length: the fibres take the rest of the path, l_M − l_s. With a pennation
+angle α₀ at optimal fibre length, the fibres keep their height h = l_opt sin α₀ (OpenSim's
+parallelogram model), so the fibre length is l_f = √(h² + (l_M − l_s)²), l~ = l_f / l_opt,
+and the tension along the tendon is the fibre force times cos α = (l_M − l_s) / l_f.
+A path shorter than its tendon (l_M ≤ l_s) leaves the tendon slack: both bounds are 0.
+Without these fields l_s = 0 and α₀ = 0: l~ = l_M / l_opt, as above. These are the Thelen
+curves, not the Millard 2012 curves of the UPAT OpenSim muscles.
 """
 
 from __future__ import annotations
@@ -39,9 +48,17 @@ def passive_force_length(l_norm):
     return (np.exp(_KPE * stretched / _E0) - 1.0) / (np.exp(_KPE) - 1.0)
 
 
+def _tendons(model: EyeModel) -> tuple[np.ndarray, np.ndarray]:
+    """Tendon slack length l_s (m) and pennation α₀ (rad) of each muscle, 0 where not given."""
+    slack = np.array([m.tendon_slack_length or 0.0 for m in model.muscles])
+    pennation = np.array([m.pennation_angle or 0.0 for m in model.muscles])
+    return slack, pennation
+
+
 def optimal_lengths(model: EyeModel) -> np.ndarray:
-    """l_opt of each muscle (m): the file's value, else the path length at primary position."""
-    primary = muscle_geometry(model).lengths
+    """l_opt of each muscle (m): the file's value, else the fibre length at primary position
+    (the path length, less the tendon slack length when given)."""
+    primary = muscle_geometry(model).lengths - _tendons(model)[0]
     return np.array([m.optimal_length if m.optimal_length is not None else primary[i]
                      for i, m in enumerate(model.muscles)])
 
@@ -65,8 +82,16 @@ def hill_bounds(model: EyeModel, orientation=None, *, lengths=None, l_opt=None) 
         lengths = muscle_geometry(model, orientation).lengths
     if l_opt is None:
         l_opt = optimal_lengths(model)
-    l_norm = np.asarray(lengths) / l_opt
+    slack, pennation = _tendons(model)
+    along = np.asarray(lengths, dtype=float) - slack  # fibre length projected on the tendon
+    if np.any(pennation > 0):
+        height = l_opt * np.sin(pennation)
+        fibre = np.sqrt(height**2 + np.maximum(along, 0.0) ** 2)
+        cos_alpha = np.where(fibre > 0, np.maximum(along, 0.0) / np.where(fibre > 0, fibre, 1.0), 0.0)
+    else:
+        fibre, cos_alpha = along, 1.0
+    l_norm = fibre / l_opt
     f_pe = passive_force_length(l_norm)
     f_l = active_force_length(l_norm)
-    scale = model.f0 / model.tension_scale
+    scale = model.f0 / model.tension_scale * cos_alpha * (along > 0)
     return ForceBounds(scale * f_pe, scale * (f_l + f_pe))

@@ -343,7 +343,7 @@ def write_opensim_agreement(out_dir="reports", *, live: bool | None = None) -> t
     for (model, wrap), row in wide.iterrows():
         lines.append(f"| {model} | {wrap} | max abs Δ length (m) | "
                      + " | ".join(_fmt(row[("max_length_diff_m", m)]) for m in MUSCLES) + " |")
-        lines.append(f"| | | max abs Δ moment arm (m) | "
+        lines.append("| | | max abs Δ moment arm (m) | "
                      + " | ".join(_fmt(row[("max_moment_arm_diff_m", m)]) for m in MUSCLES) + " |")
     proj = projection_change()
     lines += [
