@@ -254,3 +254,107 @@ def test_round_trip_perturbed_with_options(tmp_path):
     model = base.replace(muscles=(lr, *base.muscles[1:]), wrap_mode="eyeball", strength_mode="capacity",
                          provenance='perturbed "LR"\nline 2 \\ tab\t é')
     _assert_close(load_problem(dump_problem(model, tmp_path / "out.toml")), model)
+
+
+# --- optional fields of OpenSim models, ranges (issue 11) --------------------------------------
+SPHERE_FIELDS = (
+    'wrap_mode = "insertion"', 'wrap_mode = "sphere"\nmirrored = true',
+)
+
+
+def _sphere_file(tmp_path):
+    """kim2020 as an OpenSim-style sphere model with every new optional field."""
+    text = _variant(*SPHERE_FIELDS).replace(
+        "radius = 11.99\n", "radius = 11.99\ninertia = 430.0\n\n[orbit]\nstiffness = 0.002\ndamping = 0.001\n", 1)
+    text = text.replace("strength = 1.00\n", "strength = 1.00\nwrap_radius = 10.0\nwrap_centre = [0.1, -0.2, 0.05]\n"
+                        "tendon_slack_length = 8.4\npennation_deg = 5.0\nvia_points = [[-2.0, -25.0, 0.0]]\n", 1)
+    return _write(tmp_path, text)
+
+
+def test_new_optional_fields_are_read_in_si(tmp_path):
+    """inertia (g·mm²), [orbit] gains, mirrored, wrap_centre, via_points, tendon slack and pennation are read."""
+    model = load_problem(_sphere_file(tmp_path))
+    assert model.wrap_mode == "sphere" and model.mirrored
+    assert model.inertia == pytest.approx(430e-9, rel=1e-15)
+    assert (model.orbital_stiffness, model.orbital_damping) == (0.002, 0.001)
+    lr = model.muscles[0]
+    np.testing.assert_allclose(lr.wrap_centre, [1e-4, -2e-4, 5e-5], rtol=1e-15)
+    np.testing.assert_allclose(lr.via_points, [[-0.002, -0.025, 0.0]], rtol=1e-15)
+    assert lr.tendon_slack_length == pytest.approx(0.0084) and lr.pennation_angle == pytest.approx(np.radians(5))
+
+
+def test_new_optional_fields_round_trip(tmp_path):
+    """dump_problem writes the new fields and load_problem reads back the same model."""
+    model = load_problem(_sphere_file(tmp_path))
+    again = load_problem(dump_problem(model, tmp_path / "again.toml"))
+    _assert_close(again, model)
+    for key in ("inertia", "orbital_stiffness", "orbital_damping", "mirrored"):
+        assert getattr(again, key) == pytest.approx(getattr(model, key), rel=1e-15)
+    a, b = model.muscles[0], again.muscles[0]
+    np.testing.assert_allclose(b.wrap_centre, a.wrap_centre, rtol=1e-15)
+    np.testing.assert_allclose(b.via_points, a.via_points, rtol=1e-15)
+    assert (b.tendon_slack_length, b.pennation_angle) == pytest.approx((a.tendon_slack_length, a.pennation_angle))
+
+
+def test_dump_of_a_bundled_problem_writes_no_new_fields(tmp_path):
+    """Existing files keep their meaning: a dump of kim2020 has none of the new optional fields."""
+    text = dump_problem(load_problem("kim2020"), tmp_path / "k.toml").read_text()
+    for key in ("[orbit]", "inertia", "mirrored", "via_points", "wrap_centre", "tendon_slack_length", "pennation"):
+        assert key not in text
+
+
+@pytest.mark.parametrize("old, new, muscle, field, fragment", [
+    ("radius = 11.99", "radius = 1e308", None, "radius", "from 1e-06 m to 1 m, got 1e+305 m"),
+    ("radius = 11.99", "radius = 1e-320", None, "radius", "from 1e-06 m to 1 m"),
+    ("pulley = [12.00, -8.00, -0.33]", "pulley = [1e200, -8.00, -0.33]", "LR", "pulley", "within ±1 m"),
+    ("mass = 7.5", "mass = 1e300", None, "mass", "from 1e-06 kg to 1 kg"),
+    ("strength = 1.00", "strength = 1e9", "LR", "strength", "from 1e-06 to 1e+06"),
+    ("strength = 1.00", "strength = 1e-12", "LR", "strength", "from 1e-06 to 1e+06"),
+    ("strength = 1.00\n", "strength = 1.00\nf0 = 1e9\n", "LR", "f0", "from 1e-06 N to 10000 N"),
+    ("strength = 1.00\n", "strength = 1.00\noptimal_length = 1e-9\n", "LR", "optimal_length", "from 1e-06 m"),
+    ("strength = 1.00\n", "strength = 1.00\npennation_deg = 90.0\n", "LR", "pennation_angle", "below 1.5708 rad"),
+    ("radius = 11.99\n", "radius = 11.99\ninertia = -1.0\n", None, "inertia", "from 1e-15 kg·m²"),
+    ("radius = 11.99\n", "radius = 11.99\n\n[orbit]\nstiffness = -0.1\n", None, "orbital_stiffness", "from 0 N·m/rad"),
+])
+def test_numbers_out_of_their_stated_range_are_problem_errors(tmp_path, old, new, muscle, field, fragment):
+    """Overflowing, underflowing and absurd numbers are refused with a ProblemError naming the field and range."""
+    path = _write(tmp_path, _variant(old, new))
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    assert info.value.muscle == muscle and info.value.field == field and fragment in str(info.value), str(info.value)
+
+
+def test_subnormal_radius_names_the_radius_not_a_torque(tmp_path):
+    """radius = 1e-320 is reported as a radius problem, before any torque is computed."""
+    path = _write(tmp_path, _variant("radius = 11.99", "radius = 1e-320"))
+    with pytest.raises(ProblemError, match="field 'radius'") as info:
+        load_problem(path)
+    assert "torque" not in str(info.value)
+
+
+def test_pulley_far_away_is_refused_not_a_zero_column(tmp_path):
+    """A pulley at 1e200 mm is refused instead of silently zeroing the muscle's column of G."""
+    with pytest.raises(ProblemError, match="pulley"):
+        load_problem(_write(tmp_path, _variant("pulley = [12.00, -8.00, -0.33]", "pulley = [1e200, -8.00, -0.33]")))
+
+
+def test_wrap_centre_needs_the_sphere_wrap_mode(tmp_path):
+    """A wrap centre in the legacy insertion mode is refused."""
+    path = _write(tmp_path, _variant("strength = 1.00\n", "strength = 1.00\nwrap_centre = [0.1, 0.0, 0.0]\n"))
+    with pytest.raises(ProblemError, match='wrap_mode = "sphere"'):
+        load_problem(path)
+
+
+def test_orbit_path_through_the_sphere_is_refused(tmp_path):
+    """In sphere mode an origin → pulley segment through the wrap sphere is refused (eomopt wraps the last leg only)."""
+    text = _variant(*SPHERE_FIELDS).replace("strength = 1.00\n", "strength = 1.00\nvia_points = [[0.0, 0.0, 14.0], "
+                                            "[0.0, -2.0, -14.0]]\n", 1)
+    with pytest.raises(ProblemError, match="passes through the wrap sphere") as info:
+        load_problem(_write(tmp_path, text))
+    assert info.value.muscle == "LR"
+
+
+def test_mirrored_must_be_a_boolean(tmp_path):
+    """mirrored = "yes" is refused."""
+    with pytest.raises(ProblemError, match="true or false"):
+        load_problem(_write(tmp_path, _variant('wrap_mode = "insertion"', 'wrap_mode = "insertion"\nmirrored = "yes"')))

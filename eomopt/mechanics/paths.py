@@ -78,6 +78,10 @@ class WrapPaths:
     degenerate: np.ndarray
 
 
+#: Insertions within this many units of rounding of their sphere count as on it.
+_ON_SPHERE_ULPS = 16
+
+
 def _norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(v * v, axis=-1))
 
@@ -117,7 +121,10 @@ def wrap_paths(pulleys, insertions, radii, centres=None, fixed_lengths=None) -> 
     s = _norm(normal)
     gamma = np.arctan2(s, np.sum(a * b, axis=-1))
     t1 = np.sqrt(np.maximum(d1 * d1 - r * r, 0.0))  # tangent lengths
-    t2 = np.sqrt(np.maximum(d2 * d2 - r * r, 0.0))
+    # An insertion put on its sphere (|p − c| = r up to rounding) is on it: without this the
+    # square root would turn a rounding error of 1e-16 r into a tangent of 1e-8 r.
+    on_sphere = d2 <= r * (1.0 + _ON_SPHERE_ULPS * np.finfo(float).eps)
+    t2 = np.where(on_sphere, 0.0, np.sqrt(np.maximum(d2 * d2 - r * r, 0.0)))
     beta1 = np.arctan2(t1, r)
     beta2 = np.arctan2(t2, r)
     arc = gamma - beta1 - beta2

@@ -77,7 +77,7 @@ from eomopt.errors import EomoptError, SweepSpecError
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.mechanics.orientation import Orientation, listing_roll
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
-from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash, resolve_problem
+from eomopt.model.problem_file import bundled_problems, load_problem, problem_hash, resolve_problem
 
 log = logging.getLogger(__name__)
 
@@ -479,7 +479,7 @@ def _resolve_problem(value, spec_dir: Path, file, key):
     try:
         return resolve_problem(value).resolve()
     except EomoptError:
-        bundled = ", ".join(sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml")))
+        bundled = ", ".join(bundled_problems())
         _fail(f"problem file {value!r} not found (looked in {spec_dir} and the bundled problems: {bundled})",
               file, key)
 
