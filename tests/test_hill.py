@@ -1,11 +1,13 @@
 """Thelen force-length curves and the Hill force bounds."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from eomopt.mechanics.hill import active_force_length, hill_bounds, optimal_lengths, passive_force_length
 from eomopt.mechanics.orientation import Orientation
-from eomopt.mechanics.paths import muscle_geometry
+from eomopt.mechanics.paths import muscle_geometry, path_lengths
 
 
 def test_active_curve_peaks_at_optimal_length():
@@ -57,3 +59,37 @@ def test_capacity_mode_bounds_are_physical_tensions(kim):
     """In capacity mode the bounds on F are F0 times the curves."""
     model = kim.replace(strength_mode="capacity")
     assert np.allclose(hill_bounds(model).upper, model.f0)
+
+
+def test_tendon_slack_length_takes_its_share_of_the_path(kim):
+    """With a tendon slack length l_s the fibres take l − l_s: the bounds follow l~ = (l − l_s) / l_opt."""
+    muscles = tuple(dataclasses.replace(m, tendon_slack_length=0.005, optimal_length=0.035) for m in kim.muscles)
+    model = kim.replace(muscles=muscles)
+    lengths = path_lengths(model, (20, 0, 0))
+    l_norm = (lengths - 0.005) / 0.035
+    bounds = hill_bounds(model, (20, 0, 0))
+    scale = model.f0 / model.tension_scale
+    np.testing.assert_allclose(bounds.lower, scale * passive_force_length(l_norm), rtol=1e-15)
+    np.testing.assert_allclose(bounds.upper, scale * (active_force_length(l_norm) + passive_force_length(l_norm)),
+                               rtol=1e-15)
+
+
+def test_pennation_keeps_the_fibre_height(kim):
+    """With pennation α₀ the fibre is √((l_opt sin α₀)² + (l − l_s)²) long and pulls with cos α along the tendon."""
+    alpha0 = np.radians(20)
+    muscles = tuple(dataclasses.replace(m, pennation_angle=alpha0, optimal_length=0.04) for m in kim.muscles)
+    model = kim.replace(muscles=muscles)
+    along = path_lengths(model)
+    fibre = np.hypot(0.04 * np.sin(alpha0), along)
+    l_norm, cos_a = fibre / 0.04, along / fibre
+    bounds = hill_bounds(model)
+    scale = model.f0 / model.tension_scale * cos_a
+    np.testing.assert_allclose(bounds.upper, scale * (active_force_length(l_norm) + passive_force_length(l_norm)),
+                               rtol=1e-14)
+
+
+def test_a_path_shorter_than_its_tendon_carries_no_force(kim):
+    """l ≤ l_s: the rigid tendon is slack, both bounds are zero."""
+    muscles = tuple(dataclasses.replace(m, tendon_slack_length=0.2) for m in kim.muscles)
+    bounds = hill_bounds(kim.replace(muscles=muscles), lengths=[0.05] * 6, l_opt=[0.04] * 6)
+    assert (bounds.lower == 0).all() and (bounds.upper == 0).all()

@@ -10,8 +10,8 @@ from eomopt.analysis.simulate import simulate
 from eomopt.analysis.sweep import load_spec, run_sweep
 from eomopt.cli.main import main
 from eomopt.formulations.problem import force_problem
-from eomopt.mechanics.paths import moment_arms
 from eomopt.mechanics.orientation import Orientation
+from eomopt.mechanics.paths import fick_axes, moment_arms
 from eomopt.model import load_problem
 from eomopt.solvers.engine import ForceSolver
 
@@ -35,8 +35,6 @@ def test_activation_is_static_optimisation_with_ideal_force_generators():
     sol = ForceSolver("activation", "clarabel").solve(problem)
     # OpenSim's static optimisation works on generalised forces τ = Jᵀ T about the coordinates
     R = moment_arms(model, orientation)  # (3, 6): −∂l/∂q
-    from eomopt.mechanics.paths import fick_axes
-
     tau = fick_axes(Orientation.from_fick(*orientation).rotation)[0].T @ problem.torque
     cons = {"type": "eq", "fun": lambda a: R @ (a * model.f0) - tau}
     best = minimize(lambda a: a @ a, np.full(6, 0.01), constraints=[cons], bounds=[(0, 1)] * 6, method="SLSQP",

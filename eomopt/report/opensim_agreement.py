@@ -302,8 +302,19 @@ def agreement_figure(result: Agreement, path, *, model: str = "upat-v1", wrap: s
     return path
 
 
+#: Differences below this (m) are at the level of rounding and are reported as "< 1e-12"
+#: (in the CSV as 1e-12), so that the report does not change with the machine's last digits.
+RESOLUTION_M = 1e-12
+
+
 def _fmt(v: float) -> str:
-    return f"{v:.1e}"
+    return f"< {RESOLUTION_M:.0e}" if v < RESOLUTION_M else f"{v:.1e}"
+
+
+def _stable(values: np.ndarray) -> np.ndarray:
+    """Two significant digits, at least RESOLUTION_M."""
+    v = np.maximum(np.asarray(values, dtype=float), RESOLUTION_M)
+    return np.array([float(f"{x:.1e}") for x in v])
 
 
 def write_opensim_agreement(out_dir="reports", *, live: bool | None = None) -> tuple[str, list[Path]]:
@@ -318,7 +329,9 @@ def write_opensim_agreement(out_dir="reports", *, live: bool | None = None) -> t
     """
     out = Path(out_dir)
     result = compute_agreement(live)
-    csv = write_csv(OPENSIM_AGREEMENT.validate(result.table), out / "opensim-agreement.csv")
+    table = result.table.assign(max_length_diff_m=_stable(result.table["max_length_diff_m"]),
+                                max_moment_arm_diff_m=_stable(result.table["max_moment_arm_diff_m"]))
+    csv = write_csv(OPENSIM_AGREEMENT.validate(table), out / "opensim-agreement.csv")
     png = agreement_figure(result, out / "figures" / "opensim-moment-arms.png")
     t = result.table
     worst = {w: (t[t["wrap"] == w]["max_length_diff_m"].max(), t[t["wrap"] == w]["max_moment_arm_diff_m"].max())
@@ -356,7 +369,7 @@ def write_opensim_agreement(out_dir="reports", *, live: bool | None = None) -> t
         "Before eomopt followed OpenSim's `WrapSphere`, it took an insertion off the sphere radially onto it. "
         "The UPAT insertions lie 0–1 mm outside their 12 mm sphere; on the same grid the difference between "
         "the two paths (upat-v1) is:", "",
-        "| muscle | |insertion| (mm) | max abs Δ length (m) | max abs Δ moment arm (m) | max relative Δ moment arm |",
+        "| muscle | insertion radius (mm) | max abs Δ length (m) | max abs Δ moment arm (m) | max relative Δ moment arm |",
         "|---|---|---|---|---|",
         *(f"| {r.muscle} | {r.insertion_radius_mm:.3f} | {_fmt(r.max_length_diff_m)} | "
           f"{_fmt(r.max_moment_arm_diff_m)} | {r.max_moment_arm_rel:.1%} |" for r in proj.itertuples()),
