@@ -195,3 +195,60 @@ def test_write_sto_and_solve_sto_module_functions(tmp_path):
                            **{f"force_{m}_N": 0.001 for m in MUSCLES}}])
     _, table = _table(solve_sto(frame, model, tmp_path / "b.sto"))
     assert table.getNumRows() == 1 and table.getNumColumns() == 21
+
+
+# --- OpenSim's StaticOptimization against eomopt's activation formulation --------------------------
+def _static_optimization(tmp_path, alpha):
+    """OpenSim's StaticOptimization (ideal force generators, Σ a²) on a yaw motion q = ½ α t², 0.1 s."""
+    src = prepare("upat-v1", "sphere", tmp_path)
+    t = np.linspace(0.0, 0.1, 101)
+    q = 0.5 * alpha * t**2
+    mot = tmp_path / "adduction.mot"
+    mot.write_text("adduction\nversion=1\nnRows=101\nnColumns=4\ninDegrees=no\nendheader\n"
+                   "time\tr_eye_add_abd\tr_eye_sup_inf\tr_eye_inc_exc\n"
+                   + "".join(f"{a:.17g}\t{b:.17g}\t0\t0\n" for a, b in zip(t, q)))
+    model = opensim.Model(str(src))
+    state = model.initSystem()
+    tool = opensim.AnalyzeTool(model)
+    tool.setName("so")
+    tool.setStatesFromMotion(state, opensim.Storage(str(mot)), False)
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setInitialTime(0.0)
+    tool.setFinalTime(0.1)
+    tool.setResultsDir(str(tmp_path / "so"))
+    so = opensim.StaticOptimization()
+    so.setUseMusclePhysiology(False)
+    so.setActivationExponent(2)
+    so.setConvergenceCriterion(1e-12)
+    so.setMaxIterations(1000)
+    tool.getAnalysisSet().cloneAndAppend(so)
+    tool.addAnalysisSetToModel()
+    tool.run()
+    forces = pd.read_csv(tmp_path / "so" / "so_StaticOptimization_force.sto", sep=r"\s+", skiprows=14)
+    return forces, model.getMuscles().get(0).getMinControl()
+
+
+def test_activation_equals_opensim_static_optimisation(tmp_path):
+    """eomopt's activation formulation with OpenSim's activation bounds equals StaticOptimization's forces (1e-7 N).
+
+    The muscles must deliver I q̈ + k_p q about yaw (the file's orbital springs act in OpenSim too).
+    OpenSim bounds the Millard muscles' activation below by their minimum control (0.01), so
+    its forces co-contract; eomopt is given the same bounds [a_min F0, F0].
+    """
+    from dataclasses import replace
+
+    from eomopt.formulations.problem import force_problem
+    from eomopt.solvers.engine import ForceSolver
+
+    alpha = 2 * np.radians(10.0) / 0.1**2
+    forces, a_min = _static_optimization(tmp_path, alpha)
+    model = load_problem("upat-v1")
+    solver = ForceSolver("activation", "clarabel")
+    for _, row in forces.iloc[::10].iterrows():
+        q = 0.5 * alpha * row["time"] ** 2
+        torque = np.array([0.0, 0.0, model.inertia * alpha + model.orbital_stiffness * q])
+        problem = replace(force_problem(model, torque=torque, orientation=(np.degrees(q), 0.0, 0.0)),
+                          lower=a_min * model.f0, upper=model.f0)
+        ours = solver.solve(problem).forces
+        theirs = row[[read_osim(model.source).muscle_names[m] for m in MUSCLES]].to_numpy(dtype=float)
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-7)

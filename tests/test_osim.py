@@ -296,12 +296,14 @@ def test_non_opensim_files_raise_problem_error(tmp_path, text, fragment):
         load_problem(path)
 
 
-@pytest.mark.parametrize("command", [["convert", "{p}", "--output", "{o}"], ["geometry", "--problem", "{p}"]])
-def test_cli_refuses_a_malformed_osim_with_one_line(tmp_path, capsys, command):
-    """convert and geometry exit 2 with one line on stderr for a malformed model."""
-    path = _edit("v4", tmp_path, _swap_axes)
+@pytest.mark.parametrize("command", [["convert", "{p}", "--output", "{o}"], ["geometry", "--problem", "{p}"],
+                                     ["solve", "--problem", "{p}", "--motion", "adduction"]])
+@pytest.mark.parametrize("edit, element, fragment", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_cli_refuses_a_malformed_osim_with_one_line(tmp_path, capsys, command, edit, element, fragment):
+    """convert, geometry and solve exit 2 with one line on stderr naming the file for each malformed model."""
+    path = _edit("v4", tmp_path, edit)
     argv = [a.format(p=path, o=tmp_path / "out.toml") for a in command]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Fick order" in err and str(path) in err
+    assert len(err.splitlines()) == 1 and fragment in err and str(path) in err
     assert not (tmp_path / "out.toml").exists()
