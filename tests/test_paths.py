@@ -417,3 +417,11 @@ def test_nearly_collinear_geometry_is_still_continuous(kim):
     b = wrap_paths(P, p + 1e-12 * np.cross(away, P / np.linalg.norm(P)), 0.012)
     assert not a.degenerate and not b.degenerate
     assert np.linalg.norm(a.arms - b.arms) < 1e-4 * 0.012
+
+
+@settings(max_examples=40, deadline=None)
+@given(_angle, _angle, st.floats(-10, 10))
+def test_off_sphere_moment_arms_are_minus_length_derivative_anywhere(upat, yaw, pitch, roll):
+    """Property: with insertions off the sphere, at any orientation of the ±35° field the arms equal −∂l/∂θ."""
+    o = Orientation.from_fick(yaw, pitch, roll)
+    assert np.allclose(muscle_geometry(upat, o).arms, _fd_arms(upat, o), atol=2e-9)

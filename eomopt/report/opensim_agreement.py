@@ -32,7 +32,7 @@ from eomopt.mechanics.paths import batch_geometry
 from eomopt.model.muscles import MUSCLES
 from eomopt.model.osim import OsimImport, read_osim
 from eomopt.model.osim_edit import edit_osim
-from eomopt.model.problem_file import resolve_problem
+from eomopt.model.problem_file import PROBLEMS_DIR, resolve_problem
 from eomopt.tables import OPENSIM_AGREEMENT, OPENSIM_REFERENCE
 
 log = logging.getLogger(__name__)
@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 MODELS = ("upat-v1", "upat-v4")
 WRAPS = ("ellipsoid", "sphere")
 #: The stored reference (OpenSim's numbers on GRID and LINES).
-REFERENCE = Path(__file__).resolve().parents[2] / "problems" / "opensim" / "reference" / "upat-opensim.csv"
+REFERENCE = PROBLEMS_DIR / "opensim" / "reference" / "upat-opensim.csv"
 
 _ANGLES = np.arange(-30.0, 30.1, 10.0)
 #: The comparison grid: Fick yaw and pitch −30…30° in 10° steps, roll −10, 0, 10° (147 orientations).
