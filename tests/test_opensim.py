@@ -252,3 +252,26 @@ def test_activation_equals_opensim_static_optimisation(tmp_path):
         ours = solver.solve(problem).forces
         theirs = row[[read_osim(model.source).muscle_names[m] for m in MUSCLES]].to_numpy(dtype=float)
         np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-7)
+
+
+def test_via_points_equal_opensim(tmp_path):
+    """An extra ground PathPoint between origin and pulley (LR and SO) is a via point: still 1e-9 m from OpenSim."""
+    import xml.etree.ElementTree as ET
+
+    src = prepare("upat-v4", "sphere", tmp_path)
+    tree = ET.parse(src)
+    for muscle in ("r_Lateral_Rectus", "r_Superior_Oblique"):
+        el = next(e for e in tree.getroot().iter("Millard2012EquilibriumMuscle") if e.get("name") == muscle)
+        objects = next(el.iter("PathPointSet")).find("objects")
+        origin, pulley = list(objects)[:2]
+        a, b = (np.array([float(v) for v in p.find("location").text.split()]) for p in (origin, pulley))
+        via = ET.fromstring(ET.tostring(origin))
+        via.set("name", f"{muscle}-via")
+        via.find("location").text = " ".join(repr(float(v)) for v in 0.5 * (a + b) + [0.0, 0.002, 0.0])
+        objects.insert(1, via)
+    path = tmp_path / "via.osim"
+    tree.write(path)
+    imported = read_osim(path)
+    assert len(imported.model.muscles[0].via_points) == 1 and len(imported.model.muscles[4].via_points) == 1
+    dl, da = _worst(path, path, COARSE)
+    assert dl <= 1e-9 and da <= 1e-9, (dl, da)
