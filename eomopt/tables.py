@@ -191,12 +191,37 @@ HILL = Column("hill", "bool", "", "Hill-model force bounds on")
 SUBSET = Column("muscles", "str", "", "muscle set allowed to pull ('all' or e.g. MR+SR+IR)")
 STATUS = Column("status", "str", "", "outcome of the row (see the table's statuses)")
 MESSAGE = Column("message", "str", "", "why the status is what it is")
-FORCES = per_muscle("force_{m}_N", "float", "N", "force F of {m} (the optimisation variable, Eq. 5)")
+FORCES = per_muscle("force_{m}_N", "float", "N",
+                    "scaled force F of {m}, the variable of Eq. 5 (tension / λ in moment strength mode)")
+TENSIONS = per_muscle("tension_{m}_N", "float", "N",
+                      "physical tension of {m}: λ F in moment strength mode, F in capacity mode")
 TARGET = per_axis("target_{a}_Nm", "float", "N·m", "target torque T, {a} component")
+#: Internal loading of the globe (eomopt.mechanics.loading).
+LOADING = (
+    *per_axis("net_force_{a}_N", "float", "N",
+              "net force Σ t_i u_i the muscles put on the globe (the orbit bears it), {a} component"),
+    Column("net_force_N", "float", "N", "magnitude of the net force on the globe"),
+    Column("tension_total_N", "float", "N", "total tension Σ t_i"),
+    Column("cocontraction_torque", "float", "1",
+           "1 − |Σ τ_i| / Σ |τ_i|: share of the muscle moments that cancel (0 = pure load sharing)"),
+    Column("cocontraction_force", "float", "1",
+           "1 − |Σ t_i u_i| / Σ t_i: share of the tensions that cancel in the net force"),
+    Column("exceeds_f0", "bool", "", "some tension exceeds its muscle's F0 (a warning is logged; the status "
+                                     "is unchanged)"),
+)
+#: Which problem file and bytes produced the row (eomopt.model.source).
+SOURCE = (
+    Column("problem_path", "str", "", "problem file (bundled ones relative to the package root); empty for a "
+                                      "model changed in memory"),
+    Column("problem_sha256", "str", "", "SHA-256 of the problem file's bytes (empty with problem_path)"),
+)
 
 #: Names of the shared groups, for code that indexes frames.
 ORIENTATION_COLUMNS = [c.name for c in ORIENTATION]
 FORCE_COLUMNS = [c.name for c in FORCES]
+TENSION_COLUMNS = [c.name for c in TENSIONS]
+LOADING_COLUMNS = [c.name for c in LOADING]
+SOURCE_COLUMNS = [c.name for c in SOURCE]
 TARGET_COLUMNS = [c.name for c in TARGET]
 TORQUE_COLUMNS = [f"torque_{a}_Nm" for a in _AXES]
 
@@ -209,6 +234,7 @@ SOLVE = Table(
         Column("solver", "str", "", "solver name (clarabel, qpsolvers:daqp, numpy, ...)"),
         STATUS,
         *FORCES,
+        *TENSIONS,
         *per_axis("torque_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *TARGET,
         Column("residual_Nm", "float", "N·m", "|G F − T|, recomputed by eomopt"),
@@ -217,10 +243,12 @@ SOLVE = Table(
         Column("support", "str", "", "muscles with non-zero force (e.g. MR+SR+IR)"),
         Column("support_size", "int", "", "number of muscles in the support"),
         Column("objective", "float", "", "the formulation's objective, recomputed from F in SI units"),
+        *LOADING,
         Column("build_time_s", "float", "s", "time to build the solver's problem (0 when re-used)"),
         Column("solve_time_s", "float", "s", "time inside the solver call"),
         Column("solver_version", "str", "", "version of the package that carries the solver"),
         Column("solver_status", "str", "", "the solver's own status string"),
+        *SOURCE,
         MESSAGE,
     ),
     keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles", "formulation", "solver"),
@@ -248,13 +276,14 @@ SEARCH = Table(
         *per_axis("residual_{a}_Nm", "float", "N·m", "G F − T, {a} component"),
         Column("offaxis_deg", "float", "deg", "off-axis rotation the residual causes over 0.1 s"),
         *per_axis("offaxis_{a}_deg", "float", "deg", "off-axis rotation about {a}"),
-        *per_muscle("force_{m}_N", "float", "N", "l2 force of {m} (balanced sets) or nnls force (unbalanced)"),
-        *per_muscle("force_l1_{m}_N", "float", "N", "l1 force of {m} (balanced sets)"),
+        *per_muscle("force_{m}_N", "float", "N", "scaled l2 force F of {m} (balanced sets) or nnls force (unbalanced)"),
+        *per_muscle("force_l1_{m}_N", "float", "N", "scaled l1 force F of {m} (balanced sets)"),
         *per_axis("certificate_{a}", "float", "1", "unit certificate vector y, {a} component (unbalanced sets)"),
         Column("certificate_gap_Nm", "float", "N·m", "y·T − h_S(y), a proven lower bound on |G F − T|"),
         Column("certificate_ok", "bool", "", "the certificate passed its independent check"),
         Column("lp_solver", "str", "", "solver of the balance test"),
         Column("qp_solver", "str", "", "solver of the row's forces"),
+        *SOURCE,
         MESSAGE,
     ),
     keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"),
@@ -273,6 +302,7 @@ HISTORY = Table(
         *per_axis("off_axis_{a}_deg", "float", "deg", "off-axis rotation about {a}"),
         *per_axis("omega_{a}_rad_s", "float", "rad/s", "angular velocity, {a} component"),
         *FORCES,
+        *TENSIONS,
         *(c for m in MUSCLES for c in per_axis(f"torque_{m}_{{a}}_Nm", "float", "N·m",
                                                f"torque of {m}, {{a}} component")),
         *per_muscle("length_{m}_m", "float", "m", "path length of {m}"),
@@ -281,8 +311,10 @@ HISTORY = Table(
         *per_axis("delivered_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *per_axis("residual_{a}_Nm", "float", "N·m", "G F − T, {a} component"),
         *per_axis("load_{a}_Nm", "float", "N·m", "orbital load torque, {a} component"),
+        *LOADING,
         Column("status", "str", "", "status of the step's force solve"),
         Column("forces_from", "str", "", "formulation whose forces moved the eye at this step"),
+        *SOURCE,
     ),
     keys=("t_s",),
     doc="one row per output time of a simulation (eomopt simulate --output)",

@@ -401,3 +401,29 @@ def test_study_reports_from_tiny_sweeps(tmp_path):
     assert "1e-06" in md and "CLARABEL: tol_gap_abs=1e-10" in md
     daqp = table[(table["formulation"] == "l2") & (table["solver"] == "qpsolvers:daqp")].iloc[0]
     assert daqp["success_rate"] == 1.0 and daqp["max_deviation"] < 1e-6 and daqp["median_time_ms"] > 0
+
+
+def test_sweep_rows_carry_tensions_and_the_problem_source(tiny, tmp_path):
+    """Solve sweep rows carry λ F tensions, loading and the problem file's path and SHA-256."""
+    import hashlib
+
+    from eomopt.model.problem_file import DEFAULT_PROBLEM
+    from eomopt.model.source import file_source
+
+    spec, data = tiny
+    path = tmp_path / "t.csv"
+    path.write_bytes(data)
+    frame = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    assert (frame["problem_path"] == "problems/kim2020.toml").all()
+    assert (frame["problem_sha256"] == hashlib.sha256(DEFAULT_PROBLEM.read_bytes()).hexdigest()).all()
+    lam = {m.name: m.strength for m in _model_of(spec).muscles}
+    for m, s in lam.items():
+        assert (frame[f"tension_{m}_N"] - s * frame[f"force_{m}_N"]).abs().max() <= 1e-15
+    assert frame["net_force_N"].notna().all() and not frame["exceeds_f0"].any()
+    assert file_source("kim2020").sha256 == frame["problem_sha256"].iloc[0]
+
+
+def _model_of(spec):
+    from eomopt.model.problem_file import load_problem
+
+    return load_problem(spec.problems[0])

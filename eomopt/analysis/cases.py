@@ -10,15 +10,29 @@ import numpy as np
 
 from eomopt.formulations.base import get_formulation
 from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.loading import internal_loading, warn_if_exceeds_f0
 from eomopt.mechanics.motions import parse_motions, parse_torque
 from eomopt.mechanics.orientation import as_orientation, parse_orientation
+from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.muscles import parse_muscles, subset_label
 from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
+from eomopt.model.source import ProblemSource, file_source
 from eomopt.solvers.engine import ForceSolver
 
 
-def case_row(problem_name, problem, solution, *, hill, muscles) -> dict:
-    """One tidy row: case keys, then the solution's own fields."""
+def solution_extras(model, problem, solution, *, warn: bool = True) -> dict:
+    """Tensions, internal loading (eomopt.mechanics.loading) and ``exceeds_f0`` of a solution's forces.
+
+    With ``warn`` a tension above F0 is logged as a warning (the row's status is not changed).
+    """
+    loading = internal_loading(model, solution.forces, muscle_geometry(model, problem.orientation))
+    if warn:
+        warn_if_exceeds_f0(loading, f"{model.name} {problem.motion or 'torque'} {solution.formulation}")
+    return loading.row()
+
+
+def case_row(problem_name, problem, solution, *, hill, muscles, model, source=None) -> dict:
+    """One tidy row: case keys, the solution's own fields, its tensions and loading, the problem's source."""
     yaw, pitch, roll = problem.orientation.fick()
     row = {
         "problem": problem_name,
@@ -28,6 +42,8 @@ def case_row(problem_name, problem, solution, *, hill, muscles) -> dict:
         "muscles": "all" if muscles is None else subset_label(muscles),
     }
     row.update(solution.row())
+    row.update(solution_extras(model, problem, solution))
+    row.update((source or ProblemSource()).row())
     return row
 
 
@@ -51,6 +67,7 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
     """
     path = resolve_problem(problem or DEFAULT_PROBLEM)
     model = load_problem(path)
+    source = file_source(path)
     orient = parse_orientation(orientation) if isinstance(orientation, str) or orientation is None \
         else as_orientation(orientation)
     subset = parse_muscles(muscles)
@@ -70,5 +87,6 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         fp = force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset,
                            **settings, **target)
         for fs in solvers:
-            rows.append(case_row(model.name, fp, fs.solve(fp), hill=hill, muscles=subset))
+            rows.append(case_row(model.name, fp, fs.solve(fp), hill=hill, muscles=subset, model=model,
+                                 source=source))
     return rows

@@ -117,6 +117,7 @@ from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.model.source import ProblemSource, problem_source
 from eomopt.solvers.engine import ForceSolver
 from eomopt.tables import FORCE_COLUMNS, SEARCH
 
@@ -235,6 +236,7 @@ class SearchResult:
         subsets: one SubsetResult per tested subset, by size then canonical order.
         elapsed_s: wall time of the search (s).
         lp_solver: balance-LP solver; qp_solver: first solver of the l2/l1/nnls chain.
+        source: the problem file and its SHA-256 (empty for a model changed in memory).
     """
 
     problem: str
@@ -247,6 +249,7 @@ class SearchResult:
     elapsed_s: float = 0.0
     lp_solver: str = DEFAULT_LP_SOLVER
     qp_solver: str = DEFAULT_QP_SOLVER
+    source: ProblemSource = field(default_factory=ProblemSource)
 
     @property
     def torque(self) -> np.ndarray:
@@ -292,7 +295,7 @@ class SearchResult:
             "problem": self.problem, "motion": self.motion or "torque",
             "yaw_deg": float(yaw), "pitch_deg": float(pitch), "roll_deg": float(roll), "hill": bool(self.hill),
             "target_x_Nm": float(self.torque[0]), "target_y_Nm": float(self.torque[1]),
-            "target_z_Nm": float(self.torque[2]),
+            "target_z_Nm": float(self.torque[2]), **self.source.row(),
         }
         out = []
         for s in self.subsets:
@@ -413,7 +416,7 @@ class SubsetSearcher:
         logger.info("searched %d subsets of %s (%s) in %.3f s", len(final), model.name, motion or "torque", elapsed)
         return SearchResult(problem=model.name, motion=base.motion, problem_data=base, hill=bool(hill),
                             inertia=model.inertia, rtol=rtol, subsets=tuple(final), elapsed_s=elapsed,
-                            lp_solver=self.lp_solver, qp_solver=self.qp_solver)
+                            lp_solver=self.lp_solver, qp_solver=self.qp_solver, source=problem_source(model))
 
     def _one(self, base, sub, bounded, lower, upper, rtol, inertia, lp=None) -> SubsetResult:
         """Settle one subset (``lp`` = its (d_S, y) from the block LP, if solved there).

@@ -69,13 +69,15 @@ from eomopt.errors import EomoptError, InputError
 from eomopt.formulations.base import get_formulation
 from eomopt.formulations.problem import ForceProblem
 from eomopt.mechanics.hill import ForceBounds, hill_bounds, optimal_lengths
+from eomopt.mechanics.loading import InternalLoading, pull_directions, tensions, warn_if_exceeds_f0
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, motion_axis
 from eomopt.mechanics.orientation import Orientation, as_orientation
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.model.source import problem_source
 from eomopt.solvers.engine import ForceSolver
-from eomopt.tables import HISTORY
+from eomopt.tables import HISTORY, LOADING_COLUMNS, TENSION_COLUMNS
 
 log = logging.getLogger(__name__)
 
@@ -173,6 +175,7 @@ class _Step:
 
     G: np.ndarray
     lengths: np.ndarray
+    tangent_points: np.ndarray
     forces: np.ndarray
     target: np.ndarray
     delivered: np.ndarray
@@ -262,7 +265,7 @@ class _Dynamics:
         if record:
             self.statuses[status] = self.statuses.get(status, 0) + 1
         delivered = G @ forces
-        return _Step(G, geom.lengths, forces, target, delivered, load, status, source)
+        return _Step(G, geom.lengths, geom.tangent_points, forces, target, delivered, load, status, source)
 
     def derivative(self, step: _Step, y: np.ndarray) -> np.ndarray:
         """d(q, ω)/dt from an evaluated step."""
@@ -483,7 +486,10 @@ def simulate(
         integrator = f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}" + (
             f", max_step={max_step:g} s" if max_step is not None else "")
 
-    history = _history(ts, ys, records, axis, start_o)
+    history = _history(ts, ys, records, axis, start_o, model)
+    if history["exceeds_f0"].any():
+        first = int(np.argmax(history["exceeds_f0"].to_numpy()))
+        warn_if_exceeds_f0(_loading(model, records[first]), f"{model.name} simulation at t = {ts[first]:.4g} s")
     final_rel = (Rotation.from_quat(ys[-1, :4]) * start_o.rotation.inv()).as_rotvec()
     along = float(final_rel @ axis)
     off = final_rel - along * axis
@@ -533,7 +539,14 @@ def simulate(
     return SimulationResult(history=history, summary=summary, active=active)
 
 
-def _history(ts, ys, records, axis, start: Orientation) -> pd.DataFrame:
+def _loading(model, record: _Step) -> InternalLoading:
+    """Internal loading of one step: the step's G (frozen or not) and the eye's actual tangent points."""
+    forces = np.asarray(record.forces, dtype=float)
+    directions = pull_directions(model, record.tangent_points)
+    return InternalLoading(tensions(model, forces), directions, record.G * forces[None, :], model.f0)
+
+
+def _history(ts, ys, records, axis, start: Orientation, model) -> pd.DataFrame:
     """The history table (columns :data:`HISTORY_COLUMNS`)."""
     rots = Rotation.from_quat(ys[:, :4])
     fick = np.degrees(rots.as_euler("ZXY")) + 0.0
@@ -557,6 +570,9 @@ def _history(ts, ys, records, axis, start: Orientation) -> pd.DataFrame:
         cols[f"omega_{a}_rad_s"] = ys[:, 4 + k]
     for i, m in enumerate(MUSCLES):
         cols[f"force_{m}_N"] = forces[:, i]
+    loads = [_loading(model, r).row() for r in records]
+    for c in TENSION_COLUMNS:
+        cols[c] = [row[c] for row in loads]
     for i, m in enumerate(MUSCLES):
         for k, a in enumerate(_AXES):
             cols[f"torque_{m}_{a}_Nm"] = comps[:, k, i]
@@ -574,7 +590,10 @@ def _history(ts, ys, records, axis, start: Orientation) -> pd.DataFrame:
         cols[f"residual_{a}_Nm"] = res[:, k]
     for k, a in enumerate(_AXES):
         cols[f"load_{a}_Nm"] = load[:, k]
+    for c in LOADING_COLUMNS:
+        cols[c] = [row[c] for row in loads]
     cols["status"] = [r.status for r in records]
     cols["forces_from"] = [r.forces_from for r in records]
+    cols.update({k: [v] * len(ts) for k, v in problem_source(model).row().items()})
     frame = pd.DataFrame(cols)
     return frame[HISTORY_COLUMNS]

@@ -11,16 +11,7 @@ import numpy as np
 from eomopt.errors import FormulationError
 from eomopt.formulations.base import Formulation, register
 from eomopt.model.muscles import N_MUSCLES, PAPER_TO_CANONICAL
-
-#: Table 4 of the paper, [A] in the paper's order (SR, SO, LR, MR, IR, IO); α = 0.
-TABLE4_PAPER = {
-    "elevation": [[0, 1, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]],
-    "depression": [[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 1]],
-    "adduction": [[0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 1]],
-    "abduction": [[1, 0, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]],
-    "extorsion": [[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0]],
-    "intorsion": [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]],
-}
+from eomopt.model.paper_data import TABLE4_PAPER  # [A] of Table 4 (paper order, α = 0)
 
 
 def table4_matrix(motion: str) -> np.ndarray:
@@ -58,11 +49,17 @@ def _selected(A) -> np.ndarray | None:
 
 
 def augmented_solution(G, torque, A, alpha, e) -> np.ndarray:
-    """Eq. 9: F = B⁺ (T; α) + (I − B⁺ B) e with B = (G; A).
+    """Eq. 9 with [A] enforced: (G; A) F = (T; α) read as "A F = α exactly, G F ≈ T".
 
-    When [A] only selects muscles (rows e_iᵀ, as in Table 4) the same solution is
-    computed on the reduced system, F_A = α and F_S = G_S⁺ (T − G_A α) +
-    (I − G_S⁺ G_S) e_S, so that switched-off muscles carry exactly α, not α plus rounding.
+    When [A] only selects muscles (rows e_iᵀ, as in Table 4) this computes the reduced
+    system, F_A = α and F_S = G_S⁺ (T − G_A α) + (I − G_S⁺ G_S) e_S: switched-off
+    muscles carry exactly α, and the others are the least-squares (minimum-norm) solution
+    of the torque rows. That is the literal F = B⁺ (T; α) + (I − B⁺ B) e, B = (G; A),
+    only when (G; A) F = (T; α) is consistent, e.g. Table 4's three-muscle sets (B square
+    and invertible). When it is not (a two-muscle set: seven equations, six unknowns) the
+    literal B⁺ is a least-squares compromise between the torque rows (N·m) and the [A]
+    rows (N): it lets switched-off muscles carry force, and its answer changes with the
+    units (``eomopt paper`` reports both readings). Other [A] use the literal formula.
     """
     G, torque, e = np.asarray(G), np.asarray(torque), np.asarray(e)
     sel = _selected(A)
@@ -86,8 +83,9 @@ class Pinv(Formulation):
     r"""The paper's Eq. 6: F = G⁺ T + (I − G⁺ G) e (e = 0 by default).
 
     The minimum-norm solution of G F = T with no sign constraint. With a muscle subset
-    the columns of the excluded muscles are removed first (equivalently Eq. 9 with the
-    matching [A]); bounds are not enforced, only checked.
+    the columns of the excluded muscles are removed first (Eq. 9 with the matching [A] in
+    its reduced reading, see :func:`augmented_solution`); bounds are not enforced, only
+    checked.
     """
 
     name, kind = "pinv", "closed-form"
@@ -110,7 +108,10 @@ class PinvAugmented(Formulation):
 
     [A] and α come from Table 4 for the problem's motion (the paper's order SR, SO, LR,
     MR, IR, IO is mapped to LR, MR, SR, IR, SO, IO), or from the problem's muscle subset
-    when one is given: each excluded muscle adds a row e_iᵀ with α_i = 0.
+    when one is given: each excluded muscle adds a row e_iᵀ with α_i = 0. Computed by
+    :func:`augmented_solution`, which enforces [A] F = α exactly; for a set of fewer than
+    three muscles that differs from the literal B⁺ (a unit-dependent least-squares
+    compromise).
     """
 
     name, kind = "pinv-augmented", "closed-form"

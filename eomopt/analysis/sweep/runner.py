@@ -67,11 +67,13 @@ import numpy as np
 import pandas as pd
 
 from eomopt.analysis import search
+from eomopt.analysis.cases import solution_extras
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
 from eomopt.analysis.sweep.engines import make_engine
 from eomopt.errors import EomoptError, InputError, ProblemError, SweepSpecError
 from eomopt.files import write_csv, write_text_atomic
 from eomopt.model.muscles import MUSCLES
+from eomopt.model.source import file_source
 from eomopt.solvers.result import DEFAULT_RTOL
 from eomopt.tables import (
     CASE_KEYS,
@@ -247,6 +249,8 @@ def _solve_case(payload, case: Case, model, keys, schema):
     sol = force_solver(formulation, solver, spec.options["rtol"]).solve(fp)
     row = schema.blank()
     row.update({k: v for k, v in sol.row().items() if k in row})
+    row.update({k: v for k, v in solution_extras(model, fp, sol, warn=False).items() if k in row})
+    row.update(file_source(spec.problems[case.problem]).row())  # the sample column says if it was perturbed
     row.update(keys)
     row["message"] = _clean(row["message"], payload)
     return [row], {"build_time_s": sol.build_time_s, "solve_time_s": sol.solve_time_s}
@@ -268,10 +272,11 @@ def _search_case(payload, case: Case, model, keys, schema):
         row.update(search_summary(result.rows()))
         row.update(keys)
         return [row], {}
+    source = file_source(payload["spec"].problems[case.problem]).row()  # the sample column says if perturbed
     for r in result.rows():
         row = schema.blank()
         row.update({k: v for k, v in r.items() if k in row})
-        row.update(keys, muscles=r["muscles"])
+        row.update(keys, muscles=r["muscles"], **source)
         if "status" not in r:
             row["status"] = "ok"
         rows.append(row)
