@@ -438,8 +438,70 @@ OPENSIM_AGREEMENT = Table(
         "(reports/opensim-agreement.csv)",
 )
 
+
+# --- the paper report (eomopt paper) -----------------------------------------------------------
+_ANATOMY = (
+    Column("anatomy", "str", "", "the anatomy (problem name)"),
+    Column("variant", "str", "", "'as given', or which unsigned pulley heights were negated"),
+    Column("LR_pulley_z_mm", "float", "mm", "LR pulley height in this variant"),
+    Column("MR_pulley_z_mm", "float", "mm", "MR pulley height in this variant"),
+)
+PAPER_CLAIMS = Table(
+    "paper-claims",
+    (
+        Column("claim", "str", "", "claim identifier"),
+        Column("group", "str", "", "report section"),
+        Column("text", "str", "", "the claim as the paper makes it"),
+        Column("where", "str", "", "where the paper makes it"),
+        *_ANATOMY,
+        Column("verdict", "str", "", "holds, holds only partly, fails or not testable"),
+        Column("marginal", "bool", "", "the verdict rests on a moment component below 5 % of the main one"),
+        Column("counted", "bool", "", "the claim is the paper's own (False: a view it cites and rejects)"),
+        Column("amplitude", "str", "", "how the claim depends on the assumed amplitude"),
+        Column("short", "str", "", "the deciding numbers, briefly"),
+        Column("detail", "str", "", "the numbers behind the verdict"),
+        Column("rule", "str", "", "how the verdict is decided"),
+    ),
+    keys=("claim", "anatomy", "variant"),
+    doc="one row per claim of the paper and anatomy variant (eomopt paper: paper-claims.csv)",
+)
+PAPER_SETS = Table(
+    "paper-sets",
+    (
+        *_ANATOMY,
+        Column("motion", "str", "", "primitive motion"),
+        Column("minimal_sets", "str", "", "minimal balancing sets by increasing l2 cost, joined by ';'"),
+        Column("gained", "str", "", "minimal sets this variant has and the anatomy as given has not"),
+        Column("lost", "str", "", "minimal sets of the anatomy as given this variant has not"),
+    ),
+    keys=("anatomy", "variant", "motion"),
+    doc="one row per anatomy variant and primitive motion (eomopt paper: paper-sets.csv)",
+)
+PAPER_LOADING = Table(
+    "paper-loading",
+    (
+        Column("anatomy", "str", "", "the anatomy (problem name), as given"),
+        Column("motion", "str", "", "primitive motion"),
+        Column("set", "str", "", "muscle set"),
+        Column("role", "str", "", "Table 4 (Eq. 9 tensions) or the cheapest minimal set (l2 tensions)"),
+        Column("tension_total_N", "float", "N", "total tension Σ t_i"),
+        *per_axis("net_force_{a}_N", "float", "N", "net force on the globe, {a} component"),
+        Column("net_over_total", "float", "1", "|net force| / Σ t_i"),
+        Column("cocontraction_torque", "float", "1", "1 − |Σ τ_i| / Σ |τ_i|"),
+        Column("cocontraction_force", "float", "1", "1 − |Σ t_i u_i| / Σ t_i"),
+        Column("stiffness_min_Nm_per_rad", "float", "N·m/rad", "smallest eigenvalue of the tension stiffness K"),
+        Column("stiffness_max_Nm_per_rad", "float", "N·m/rad", "largest eigenvalue of K"),
+        Column("margin", "float", "1", "torque margin of the set (NaN: it does not balance)"),
+        Column("negative", "bool", "", "some tension is negative (the set needs a muscle to push)"),
+    ),
+    keys=("anatomy", "motion", "role"),
+    doc="internal loading of Table 4's set and of the cheapest minimal set per motion (eomopt paper: "
+        "paper-loading.csv), 10° in 0.1 s",
+)
+
 #: Every table, for the generated column reference.
-TABLES = (SOLVE, SEARCH, HISTORY, SEARCH_SUMMARY, SIMULATE_SUMMARY, GEOMETRY, OPENSIM_REFERENCE, OPENSIM_AGREEMENT)
+TABLES = (SOLVE, SEARCH, HISTORY, SEARCH_SUMMARY, SIMULATE_SUMMARY, GEOMETRY, OPENSIM_REFERENCE,
+          OPENSIM_AGREEMENT, PAPER_CLAIMS, PAPER_SETS, PAPER_LOADING)
 
 
 def markdown() -> str:

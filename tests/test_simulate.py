@@ -225,11 +225,29 @@ def test_figure_is_written(so_ir, tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
 
 
-def test_paper_section_reports_so_ir_residual(model):
-    """The paper section gives SO+IR's residual with its sign and a verdict against 0.86°."""
-    from eomopt.report.paper_simulation import simulation_section
+@pytest.mark.parametrize("frozen, rtol", [(True, 1e-6), (False, 0.05)], ids=["frozen", "moving"])
+def test_off_axis_rotation_scales_with_the_amplitude(model, frozen, rtol):
+    """SO+IR depression: doubling the amplitude doubles the off-axis rotation, exactly with frozen geometry."""
+    kw = dict(motion="depression", muscles="SO,IR", formulation="nnls", output_points=2, freeze_geometry=frozen)
+    small, large = (_off_axis_rad(simulate(model, angle_deg=a, **kw)) for a in (5.0, 10.0))
+    np.testing.assert_allclose(large[1:] / small[1:], 2.0, rtol=rtol)
 
-    text = simulation_section({"kim2020": model})
-    assert "clockwise about z" in text
-    assert "its size is 0.86°" in text
-    assert "**holds**" in text or "**fails**" in text
+
+def test_history_carries_tensions_and_the_net_force(model, so_ir):
+    """tension = λ F, net_force_N = |net force|, and the problem file with its SHA-256 on every row."""
+    from eomopt.model.source import file_source
+
+    h = so_ir.history
+    for m, lam in zip(("LR", "MR", "SR", "IR", "SO", "IO"), model.strengths):
+        np.testing.assert_allclose(h[f"tension_{m}_N"], lam * h[f"force_{m}_N"], rtol=1e-15, atol=1e-30)
+    vec = h[["net_force_x_N", "net_force_y_N", "net_force_z_N"]].to_numpy()
+    np.testing.assert_allclose(h["net_force_N"], np.linalg.norm(vec, axis=1), rtol=1e-14)
+    assert not h["exceeds_f0"].any()
+    assert (h["problem_sha256"] == file_source("kim2020").sha256).all()
+
+
+def test_history_of_a_model_changed_in_memory_has_no_source(model):
+    """A model changed after loading is not reported as its file."""
+    heavier = model.replace(mass=model.mass * 1.01)
+    res = simulate(heavier, motion="adduction", muscles="SR,MR,IR", output_points=2)
+    assert set(res.history["problem_path"]) == {""}

@@ -384,7 +384,7 @@ def test_study_reports_from_tiny_sweeps(tmp_path):
     run = run_sweep(load_spec(_write(tmp_path, search, "g.toml")), tmp_path / "g.csv", workers=1, progress=False)
     frame = studies.read_sweep(run.output)
     md, figures = studies.gaze_field_report(run.output, tmp_path / "fig")
-    assert "| kim2020 | adduction |" in md and all(p.exists() and p.suffix == ".png" for p in figures)
+    assert "| kim2020 | adduction |" in md and all(p.exists() and p.suffix in (".png", ".csv") for p in figures)
     table = studies.robustness_table(frame[(frame["yaw_deg"] == -10) & (frame["pitch_deg"] == 0)])
     assert (table["n"] == 3).all() and ((table["ci_low"] <= table["p_balanced"])
                                         & (table["p_balanced"] <= table["ci_high"])).all()

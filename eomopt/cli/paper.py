@@ -1,21 +1,26 @@
-"""``eomopt paper``: write the Markdown report of the paper's claims against the model."""
+"""``eomopt paper``: the Markdown report (and CSV tables) of the paper's claims against the model."""
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
-from eomopt.report.paper import DEFAULT_OUTPUT, DEFAULT_PROBLEMS, write_paper_report
+from eomopt.paper.evaluation import DEFAULT_PROBLEMS
+
+#: Default output file of ``eomopt paper``.
+DEFAULT_OUTPUT = Path("reports") / "paper-claims.md"
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
-        "paper", help="check the paper's claims on the bundled anatomies (Markdown report)",
-        description="Evaluate every claim of Kim, Imran & Yi (2020) (Tables 1, 3, 4, the worked examples, "
-                    "'three muscles'), with the model's numbers and a verdict per anatomy, plus the "
-                    "search's minimal sets and their sensitivity to the LR/MR pulley heights.")
+        "paper", help="check the paper's claims on the bundled anatomies (Markdown report and CSV tables)",
+        description="Evaluate every claim of Kim, Imran & Yi (2020) (Tables 1, 3, 4, Eq. 6-9, the simulated cases, "
+                    "the muscle count, internal loading) on each anatomy under the four sign choices of the two "
+                    "pulley heights the paper lost, with the model's numbers and a verdict; writes FILE.md and "
+                    "paper-claims.csv, paper-sets.csv, paper-loading.csv next to it.")
     p.add_argument("--problem", default=None,
-                   help="problem file or bundled name, or several separated by commas "
+                   help="problem file or bundled name, or several separated by commas, the paper's own first "
                         f"(default {','.join(DEFAULT_PROBLEMS)})")
     p.add_argument("--output", default=str(DEFAULT_OUTPUT), metavar="FILE.md",
                    help=f"Markdown file to write (default {DEFAULT_OUTPUT})")
@@ -23,8 +28,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    problems = DEFAULT_PROBLEMS if args.problem is None else args.problem
+    from eomopt.paper.evaluation import evaluate_paper
+    from eomopt.paper.markdown import write_report
+
     start = time.perf_counter()
-    path = write_paper_report(args.output, problems)
-    print(f"wrote {path} in {time.perf_counter() - start:.1f} s")
+    results = evaluate_paper(DEFAULT_PROBLEMS if args.problem is None else args.problem)
+    paths = write_report(results, args.output)
+    print(f"wrote {', '.join(str(p) for p in paths)} in {time.perf_counter() - start:.1f} s")
     return 0

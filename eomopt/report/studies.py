@@ -1,20 +1,26 @@
 """Tables and figures of the bundled sweep studies (problems/sweeps/*.toml).
 
 * Gaze field (search task, ``rows = "summary"``): heat maps over (yaw, pitch) of the best
-  minimal set of each motion (lowest l2 cost) and of its margin, and a Markdown table of
-  where each set is best. :func:`gaze_field_report`.
+  minimal set of each motion (lowest l2 cost), with the paper's Table 4 set marked where it
+  is best (hatched) and where it balances (dot), and of the best set's margin, with the
+  boundaries between best sets drawn; a short Markdown table per motion and the full table
+  as CSV. :func:`gaze_field_report`.
 * Anatomical robustness (search task on perturbed anatomies): for each problem, motion
   and minimal set, the probability that the set balances the motion over the perturbed
-  samples, with a 95 % Wilson interval (:func:`scipy.stats.binomtest`); a table and a
-  plot. :func:`robustness_report`.
+  samples, with a 95 % Wilson interval (:func:`scipy.stats.binomtest`); a short table of
+  the paper's set and the most robust set per motion, the full table as CSV, and a plot
+  that marks the paper's set. :func:`robustness_report`.
 * Formulation comparison (solve task, every formulation × installed solver): success
   rate, median and worst solve time, worst recomputed residual and bound violation,
-  deviation from the reference solver's forces, support size; one Markdown table in the
-  style of a solver benchmark, stating tolerances and solver settings.
-  :func:`formulation_report`.
+  deviation from the reference solver's forces, support size; a short table per
+  formulation and the full benchmark-style table as CSV, stating tolerances and solver
+  settings. :func:`formulation_report`.
 
 Every function reads the sweep's CSV (and its ``.timing.csv`` sidecar where times are
-needed) and returns Markdown; figures are PNG files written with matplotlib (Agg).
+needed) and returns Markdown; figures are PNG files drawn with matplotlib's object API
+(imported inside the functions; importing this module changes no global state). Axes are
+those of the right eye (docs/conventions.md): gaze yaw + = adduction (towards the nose),
+pitch + = up; the maps are drawn in those angles, not as seen by an observer facing the eye.
 """
 
 from __future__ import annotations
@@ -22,17 +28,14 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from scipy.stats import binomtest
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
-from scipy.stats import binomtest  # noqa: E402
-
-from eomopt.mechanics.motions import MOTIONS  # noqa: E402
-from eomopt.tables import FORCE_COLUMNS  # noqa: E402
+from eomopt.formulations.closed_form import table4_active
+from eomopt.mechanics.motions import MOTIONS
+from eomopt.model.muscles import subset_label
+from eomopt.tables import FORCE_COLUMNS
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +43,14 @@ log = logging.getLogger(__name__)
 CONFIDENCE = 0.95
 #: Reference solver of each formulation kind in the formulation comparison.
 REFERENCE_SOLVER = {"qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs", "closed-form": "numpy"}
+#: Gaze-map axis labels (right eye).
+YAW_LABEL = "gaze yaw (deg; + = adduction, towards the nose)"
+PITCH_LABEL = "gaze pitch (deg; + = up)"
+
+
+def paper_set(motion: str) -> str:
+    """The paper's Table 4 set of a primitive motion (canonical label), '' for other targets."""
+    return subset_label(table4_active(motion)) if motion in MOTIONS else ""
 
 
 def read_sweep(path) -> pd.DataFrame:
@@ -77,15 +88,47 @@ def _grid(sub: pd.DataFrame, value: str):
 
 def _label_gaze_axes(ax, motion: str):
     """Title and gaze-angle labels of one heat-map panel."""
-    ax.set_title(motion)
-    ax.set_xlabel("gaze yaw (deg, + = adduction)")
-    ax.set_ylabel("gaze pitch (deg, + = up)")
+    ax.set_title(f"{motion} (Table 4: {paper_set(motion)})" if paper_set(motion) else motion, fontsize=10)
+    ax.set_xlabel(YAW_LABEL, fontsize=8)
+    ax.set_ylabel(PITCH_LABEL, fontsize=8)
 
 
 def _hide_unused(axes, used: int):
     """Switch off the panels of a grid beyond the first ``used``."""
     for ax in list(axes.flat)[used:]:
         ax.axis("off")
+
+def _boundaries(ax, codes: np.ndarray, yaws, pitches, **style):
+    """Draw the cell edges between neighbouring gazes with different best sets."""
+    dy = (yaws[1] - yaws[0]) if len(yaws) > 1 else 1.0
+    dp = (pitches[1] - pitches[0]) if len(pitches) > 1 else 1.0
+    for i in range(codes.shape[0]):
+        for j in range(codes.shape[1]):
+            if j + 1 < codes.shape[1] and codes[i, j] != codes[i, j + 1]:
+                x = yaws[j] + dy / 2
+                ax.plot([x, x], [pitches[i] - dp / 2, pitches[i] + dp / 2], **style)
+            if i + 1 < codes.shape[0] and codes[i, j] != codes[i + 1, j]:
+                y = pitches[i] + dp / 2
+                ax.plot([yaws[j] - dy / 2, yaws[j] + dy / 2], [y, y], **style)
+
+
+def _paper_marks(ax, sub: pd.DataFrame, motion: str, yaws, pitches):
+    """Hatch the gazes where Table 4's set is the best set; dot those where it balances but is not best."""
+    from matplotlib.patches import Rectangle
+
+    target = paper_set(motion)
+    if not target:
+        return
+    dy = (yaws[1] - yaws[0]) if len(yaws) > 1 else 1.0
+    dp = (pitches[1] - pitches[0]) if len(pitches) > 1 else 1.0
+    for _, row in sub.iterrows():
+        balanced = target in str(row["balanced_sets"]).split(";")
+        if row["best_set"] == target:
+            ax.add_patch(Rectangle((row["yaw_deg"] - dy / 2, row["pitch_deg"] - dp / 2), dy, dp, fill=False,
+                                   hatch="///", edgecolor="k", lw=0))
+        elif balanced:
+            ax.plot(row["yaw_deg"], row["pitch_deg"], "o", ms=2.2, color="k")
+
 
 def _extent(yaws, pitches):
     dy = (yaws[1] - yaws[0]) if len(yaws) > 1 else 1.0
@@ -101,6 +144,12 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         folder: where to write ``{stem}-{problem}-best-set.png`` and ``…-margin.png``.
         stem: file name prefix.
     """
+    import matplotlib
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -111,31 +160,34 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         # best set: one categorical colour per set, shared by every panel
         sets = sorted(s for s in pframe["best_set"].unique() if s)
         codes = {s: i for i, s in enumerate(sets)}
-        palette = plt.get_cmap("tab20", max(len(sets), 1))
+        palette = matplotlib.colormaps["tab20"].resampled(max(len(sets), 1))
         cmap = ListedColormap([palette(i) for i in range(max(len(sets), 1))]).with_extremes(bad="white")
         norm = BoundaryNorm(np.arange(-0.5, max(len(sets), 1) + 0.5), cmap.N)
-        fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.2 * nrows + 1.2), squeeze=False,
-                                 constrained_layout=True)
+        fig = Figure(figsize=(4.8 * ncols, 4.3 * nrows + 1.8), layout="constrained")
+        axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False))
+        grids = {}
         for ax, motion in zip(axes.flat, motions):
             sub = pframe[pframe["motion"] == motion].copy()
             sub["code"] = [codes.get(s, np.nan) for s in sub["best_set"]]
             yaws, pitches, table = _grid(sub, "code")
-            ax.imshow(np.ma.masked_invalid(table.to_numpy(dtype=float)), origin="lower", cmap=cmap, norm=norm,
+            grids[motion] = (yaws, pitches, table.to_numpy(dtype=float))
+            ax.imshow(np.ma.masked_invalid(grids[motion][2]), origin="lower", cmap=cmap, norm=norm,
                       extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
+            _paper_marks(ax, sub, motion, yaws, pitches)
             _label_gaze_axes(ax, motion)
         _hide_unused(axes, len(motions))
-        handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(codes[s])) for s in sets]
-        fig.legend(handles, sets, loc="lower center", ncol=min(6, max(len(sets), 1)), frameon=False,
-                   title="best minimal set (lowest l2 cost); white: no set balances")
-        fig.suptitle(f"{problem}: best minimal muscle set over the gaze field (Listing's law)")
-        fig.get_layout_engine().set(rect=(0, 0.1, 1, 0.9))
+        handles = [Patch(color=cmap(codes[s]), label=s) for s in sets]
+        handles += [Patch(facecolor="white", edgecolor="k", hatch="///", label="Table 4's set is the best set"),
+                    Line2D([], [], ls="", marker="o", ms=3, color="k", label="Table 4's set balances (not best)")]
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(6, len(handles)), frameon=False,
+                   title="best minimal set (lowest l2 cost); white: no set balances", fontsize=9)
+        fig.suptitle(f"{problem}, right eye: best minimal muscle set over the gaze field (Listing's law)")
         path = folder / f"{stem}-{problem}-best-set.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        fig.savefig(path, dpi=100)
         paths.append(path)
 
-        fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.2 * nrows), squeeze=False,
-                                 constrained_layout=True)
+        fig = Figure(figsize=(4.8 * ncols, 4.3 * nrows + 0.8), layout="constrained")
+        axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False))
         finite = pframe["best_margin"].replace([np.inf, -np.inf], np.nan)
         vmax = float(np.nanmax(finite)) if finite.notna().any() else 1.0
         image = None
@@ -144,15 +196,16 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
             yaws, pitches, table = _grid(sub, "best_margin")
             image = ax.imshow(table.to_numpy(dtype=float), origin="lower", cmap="viridis", vmin=0, vmax=vmax,
                               extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
+            _boundaries(ax, grids[motion][2], yaws, pitches, color="w", lw=1.6)
             _label_gaze_axes(ax, motion)
         _hide_unused(axes, len(motions))
         if image is not None:
             fig.colorbar(image, ax=axes, shrink=0.8,
                          label="margin of the best set (distance of T to the boundary of its cone / |T|)")
-        fig.suptitle(f"{problem}: balance margin of the best minimal set")
+        fig.suptitle(f"{problem}, right eye: balance margin of the best minimal set (white lines: where the best "
+                     "set changes)")
         path = folder / f"{stem}-{problem}-margin.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        fig.savefig(path, dpi=100)
         paths.append(path)
     return paths
 
@@ -178,24 +231,62 @@ def gaze_field_table(frame: pd.DataFrame) -> pd.DataFrame:
     return out.sort_values(["problem", "_m", "_g", "best set"]).drop(columns=["_m", "_g"])
 
 
+def gaze_field_summary(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per (problem, motion): where the paper's Table 4 set is best and balances, and the most common best set."""
+    rows = []
+    for (problem, motion), sub in frame.groupby(["problem", "motion"], sort=False):
+        target = paper_set(motion)
+        n = len(sub)
+        counts = sub["best_set"].replace("", "(none balances)").value_counts()
+        balances = sub["balanced_sets"].map(lambda s: target in str(s).split(";")).mean() if target else np.nan
+        rows.append({"problem": problem, "motion": motion, "Table 4 set": target or "—",
+                     "Table 4 set best at": f"{(sub['best_set'] == target).mean():.0%}" if target else "—",
+                     "Table 4 set balances at": f"{balances:.0%}" if target else "—",
+                     "most common best set": f"{counts.index[0]} ({counts.iloc[0] / n:.0%})",
+                     "best sets": len(counts), "gazes": n})
+    return pd.DataFrame(rows)
+
+
 def gaze_field_report(csv, folder, *, stem="gaze-field", link=lambda p: p.name) -> tuple[str, list[Path]]:
-    """Markdown section and figures of the gaze-field study."""
+    """Markdown section, figures and the full table (CSV) of the gaze-field study."""
+    from eomopt.files import write_csv
+
     frame = read_sweep(csv)
     figures = gaze_field_figures(frame, folder, stem=stem)
+    table_csv = write_csv(gaze_field_table(frame), Path(folder) / f"{stem}-best-sets.csv")
     yaws, pitches = np.sort(frame["yaw_deg"].unique()), np.sort(frame["pitch_deg"].unique())
     n_fail = int((frame["status"] != "ok").sum())
     lines = [
         f"Gaze yaw {yaws[0]:g}…{yaws[-1]:g}° and pitch {pitches[0]:g}…{pitches[-1]:g}° "
-        f"({len(yaws)}×{len(pitches)} gazes, Listing's-law torsion), {frame['motion'].nunique()} motions, "
-        f"{len(frame)} searches ({n_fail} with a failed subset). *Best set*: the minimal balancing set with "
-        "the lowest l2 cost ‖F‖²; *margin*: distance of the target torque from the boundary of the set's cone "
-        "of torques, relative to |T| (eomopt.analysis.search).",
+        f"({len(yaws)}×{len(pitches)} gazes, Listing's-law torsion, right eye), {frame['motion'].nunique()} motions, "
+        f"{len(frame)} searches ({n_fail} with a failed subset). *Best set*: the minimal balancing set with the "
+        "lowest l2 cost ‖F‖²; *margin*: distance of the target torque from the boundary of the set's cone of "
+        "torques, relative to |T| (eomopt.analysis.search). Where each set is best, with its margins and costs: "
+        f"[{table_csv.name}]({link(table_csv)}).",
         "",
-        _md_table(gaze_field_table(frame)),
+        _md_table(gaze_field_summary(frame)),
         "",
     ]
-    lines += [f"![{p.stem}]({link(p)})" for p in figures]
-    return "\n".join(lines), figures
+    captions = {"best-set": "Best minimal set at each gaze (colour); hatched where it is the paper's Table 4 set, a "
+                            "dot where Table 4's set balances without being the cheapest. Right eye; axes are gaze "
+                            "angles (yaw + = adduction, pitch + = up).",
+                "margin": "Torque margin of the best set at each gaze; white lines separate regions with different "
+                          "best sets. A margin near 0 means a small error of the torque or the geometry breaks the "
+                          "set."}
+    for p in figures:
+        kind = "best-set" if p.stem.endswith("best-set") else "margin"
+        lines += [f"![{p.stem}]({link(p)})", "", f"*{captions[kind]}*", ""]
+    return "\n".join(lines), [table_csv, *figures]
+
+
+def gaze_field_findings(frame: pd.DataFrame) -> list[str]:
+    """One sentence per problem: where the paper's sets are best and balance over the field."""
+    out = []
+    for problem, sub in gaze_field_summary(frame).groupby("problem", sort=False):
+        parts = [f"{r['motion']} {r['Table 4 set']} best at {r['Table 4 set best at']}, balances at "
+                 f"{r['Table 4 set balances at']}" for _, r in sub.iterrows()]
+        out.append(f"{problem}: " + "; ".join(parts))
+    return out
 
 
 # --- robustness ------------------------------------------------------------------------------
@@ -246,14 +337,23 @@ def robustness_table(frame: pd.DataFrame) -> pd.DataFrame:
         .drop(columns="_m").reset_index(drop=True)
 
 
-def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0) -> Path:
-    """One panel per motion: P(set balances) with its Wilson interval, one colour per problem."""
+def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0, sigma_mm: float | None = None) -> Path:
+    """One panel per motion: P(set balances) with its Wilson interval, one colour per problem.
+
+    The paper's Table 4 set of each motion is labelled "(Table 4)" and drawn with a black edge.
+    """
+    import matplotlib
+    from matplotlib.figure import Figure
+
     motions = [m for m in MOTIONS if m in set(table["motion"])]
     problems = list(dict.fromkeys(table["problem"]))
-    colors = {p: plt.get_cmap("tab10")(i) for i, p in enumerate(problems)}
-    fig, axes = plt.subplots(2, 3, figsize=(16, 10), constrained_layout=True, squeeze=False)
+    colors = {p: matplotlib.colormaps["tab10"](i) for i, p in enumerate(problems)}
+    fig = Figure(figsize=(16, 10.5), layout="constrained")
+    axes = fig.subplots(2, 3, squeeze=False)
     for ax, motion in zip(axes.flat, motions):
-        sub = table[(table["motion"] == motion) & ((table["p_balanced"] >= min_p) | table["nominal_minimal"])]
+        target = paper_set(motion)
+        sub = table[(table["motion"] == motion) & ((table["p_balanced"] >= min_p) | table["nominal_minimal"]
+                                                   | (table["set"] == target))]
         sets = sorted(sub["set"].unique(), key=lambda s: -sub.loc[sub["set"] == s, "p_balanced"].max())
         y = np.arange(len(sets))
         h = 0.8 / max(len(problems), 1)
@@ -263,24 +363,47 @@ def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0) -> Path:
             lo = np.array([ps["ci_low"].get(s, np.nan) for s in sets], dtype=float)
             hi = np.array([ps["ci_high"].get(s, np.nan) for s in sets], dtype=float)
             ax.barh(y + (j - (len(problems) - 1) / 2) * h, vals, height=h, color=colors[problem],
-                    xerr=np.vstack([vals - lo, hi - vals]), capsize=2, label=problem,
-                    error_kw={"elinewidth": 0.8})
-        ax.set_yticks(y, sets)
+                    xerr=np.vstack([vals - lo, hi - vals]), capsize=2, label=problem, error_kw={"elinewidth": 0.8},
+                    edgecolor=["k" if s == target else "none" for s in sets], linewidth=1.2)
+        ax.set_yticks(y, [f"{s} (Table 4)" if s == target else s for s in sets], fontsize=8)
+        for tick, s in zip(ax.get_yticklabels(), sets):
+            if s == target:
+                tick.set_fontweight("bold")
         ax.invert_yaxis()
         ax.set_xlim(0, 1.02)
-        ax.set_xlabel(f"P(set balances the motion), {CONFIDENCE:.0%} Wilson interval")
+        ax.set_xlabel(f"P(set balances the motion), {CONFIDENCE:.0%} Wilson interval", fontsize=9)
         ax.set_title(motion)
     for ax in list(axes.flat)[len(motions):]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(problems), title="anatomy", frameon=False)
     n = int(table["n"].max()) if len(table) else 0
-    fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise (up to {n} samples per anatomy)")
+    sigma = f"σ = {sigma_mm:g} mm on every origin, pulley and insertion coordinate, " if sigma_mm is not None else ""
+    fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise ({sigma}n = {n} valid samples per "
+                 "anatomy); bold, black edge: the paper's Table 4 set")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
+
+
+def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (problem, motion): P(balances) of the paper's Table 4 set and of the most robust nominal minimal set."""
+    rows = []
+    for (problem, motion), sub in table.groupby(["problem", "motion"], sort=False):
+        target = paper_set(motion)
+        paper = sub[sub["set"] == target]
+        nominal = sub[sub["nominal_minimal"]].sort_values(["p_balanced", "set"], ascending=[False, True])
+        ci = lambda r: f"{r['p_balanced']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"  # noqa: E731
+        rows.append({
+            "problem": problem, "motion": motion, "Table 4 set": target,
+            "P(Table 4 set balances) [95% CI]": ci(paper.iloc[0]) if len(paper) else "0 (minimal in no sample)",
+            "Table 4 set minimal for the nominal anatomy": "yes" if len(paper) and paper.iloc[0]["nominal_minimal"]
+            else "no",
+            "most robust nominal minimal set": (f"{nominal.iloc[0]['set']}: {ci(nominal.iloc[0])}" if len(nominal)
+                                                else "none"),
+            "n": int(sub["n"].max()), "excluded": int(sub["excluded"].max())})
+    return pd.DataFrame(rows)
 
 
 def robustness_report(csv, folder, *, stem="robustness", link=lambda p: p.name) -> tuple[str, list[Path]]:
@@ -291,33 +414,37 @@ def robustness_report(csv, folder, *, stem="robustness", link=lambda p: p.name) 
     from eomopt.files import write_csv
 
     table_csv = write_csv(table, folder / f"{stem}-probabilities.csv")
-    figure = robustness_figure(table, folder / f"{stem}.png")
     sigma = frame.loc[frame["sample"] > 0, "sigma_mm"]
+    sigma_mm = float(sigma.iloc[0]) if len(sigma) else 0.0
+    figure = robustness_figure(table, folder / f"{stem}.png", sigma_mm=sigma_mm)
     n_samples = int(frame["sample"].max())
-    shown = table[table["nominal_minimal"] | (table["p_minimal"] >= 0.05)].copy()
-    view = pd.DataFrame({
-        "problem": shown["problem"], "motion": shown["motion"], "set": shown["set"],
-        "nominal minimal": shown["nominal_minimal"].map({True: "yes", False: ""}),
-        "P(balances)": shown["p_balanced"].map(lambda v: f"{v:.3f}"),
-        f"{CONFIDENCE:.0%} Wilson CI": [f"[{a:.3f}, {b:.3f}]" for a, b in zip(shown["ci_low"], shown["ci_high"])],
-        "P(minimal)": shown["p_minimal"].map(lambda v: f"{v:.3f}"),
-        "n": shown["n"], "excluded": shown["excluded"],
-    })
     excluded = frame[(frame["sample"] > 0) & (frame["status"] != "ok")]
     lines = [
-        f"{n_samples} perturbed anatomies per problem (σ = {sigma.iloc[0] if len(sigma) else 0:g} mm on every "
-        "origin, pulley and insertion coordinate, seeded), six motions at primary position. For each set that is "
-        "minimal for the nominal anatomy or for at least 5 % of the samples: the probability that it still "
-        f"balances the motion, with a {CONFIDENCE:.0%} Wilson interval (n = valid samples). "
-        f"{len(excluded)} sample searches were excluded (perturbed anatomy invalid, e.g. a pulley moved inside "
-        "the globe, or a failed subset). Full table: "
-        f"[{table_csv.name}]({link(table_csv)}).",
+        f"{n_samples} perturbed anatomies per problem (σ = {sigma_mm:g} mm on every origin, pulley and insertion "
+        "coordinate, seeded), six motions at primary position. For each set: the probability that it still "
+        f"balances the motion, with a {CONFIDENCE:.0%} Wilson interval (n = valid samples). {len(excluded)} sample "
+        "searches were excluded (perturbed anatomy invalid, e.g. a pulley moved inside the globe, or a failed "
+        "subset). Below, the paper's Table 4 set and the most robust of the nominal anatomy's minimal sets; every "
+        f"set that is minimal for the nominal anatomy or some sample: [{table_csv.name}]({link(table_csv)}).",
         "",
-        _md_table(view),
+        _md_table(robustness_summary(table)),
         "",
         f"![{figure.stem}]({link(figure)})",
+        "",
+        f"*P(set balances the motion) over the perturbed anatomies, {CONFIDENCE:.0%} Wilson intervals, one colour per "
+        "anatomy; the paper's Table 4 set in bold with a black edge. Sets shown: the nominal minimal sets and "
+        "Table 4's.*",
     ]
     return "\n".join(lines), [table_csv, figure]
+
+
+def robustness_findings(table: pd.DataFrame) -> list[str]:
+    """One sentence per problem: how often the paper's Table 4 sets balance under anatomical noise."""
+    out = []
+    for problem, sub in robustness_summary(table).groupby("problem", sort=False):
+        out.append(f"{problem}: " + "; ".join(f"{r['motion']} {r['Table 4 set']} {r['P(Table 4 set balances) [95% CI]']}"
+                                              for _, r in sub.iterrows()))
+    return out
 
 
 # --- formulation comparison ---------------------------------------------------------------
@@ -379,8 +506,34 @@ def _g(v, fmt=".2g"):
     return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
 
-def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6) -> tuple[str, pd.DataFrame]:
-    """Markdown benchmark table of the formulation comparison, with tolerances and settings."""
+def formulation_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per formulation: how many solvers succeed everywhere, the fastest of them, and the failures."""
+    rows = []
+    for formulation, sub in table.groupby("formulation", sort=False):
+        full = sub[sub["success_rate"] == 1.0]
+        fastest = full.sort_values("median_time_ms").iloc[0] if len(full) else None
+        failing = sub[sub["success_rate"] < 1.0]
+        rows.append({
+            "formulation": formulation, "kind": sub["kind"].iloc[0], "solvers": len(sub),
+            "solvers with 100 % success": len(full),
+            "fastest of those (median ms)": (f"{fastest['solver']} ({_g(fastest['median_time_ms'], '.3g')})"
+                                             if fastest is not None else "—"),
+            "worst ‖GF−T‖/‖T‖ of those": _g(full["worst_residual_rel"].max()) if len(full) else "—",
+            "below 100 %": ", ".join(f"{r['solver']} {100 * r['success_rate']:.1f} % ({r['failures']})"
+                                     for _, r in failing.iterrows()) or "none"})
+    return pd.DataFrame(rows)
+
+
+def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=None) -> tuple[str, pd.DataFrame]:
+    """Markdown of the formulation comparison: settings, a short table per formulation, the full table as CSV.
+
+    Args:
+        csv: the sweep's table; timing_csv: its timing sidecar.
+        rtol: the sweep's tolerance (stated in the text).
+        table_csv: where to write the full benchmark table (CSV); None: not written, the full
+            table is then shown in the Markdown.
+    """
+    from eomopt.files import write_csv
     from eomopt.solvers import cvxpy_backend, qpsolvers_backend
     from eomopt.solvers.registry import solver_versions
 
@@ -407,6 +560,8 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6) -> tuple[str
                          for k, v in cvxpy_backend.SOLVER_OPTIONS.items())
     qsettings = "; ".join(f"qpsolvers:{k}: {', '.join(f'{a}={b}' for a, b in v.items())}"
                           for k, v in qpsolvers_backend.SOLVER_OPTIONS.items())
+    if table_csv is not None:
+        table_csv = write_csv(view, table_csv)
     lines = [
         f"{n_targets} torque targets (six motions × {len(yaws)}×{len(pitches)} gazes from {yaws[0]:g}° to "
         f"{yaws[-1]:g}°, Listing's law, problem {', '.join(frame['problem'].unique())}) × every formulation × "
@@ -428,6 +583,23 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6) -> tuple[str
         "forces differ in the last digits between runs for about 1 % of its cases (the table's numbers do "
         "not change at the precision shown).",
         "",
-        _md_table(view),
     ]
+    if table_csv is not None:
+        lines += [f"Per formulation (every formulation × solver, with times, residuals and deviations: "
+                  f"[{Path(table_csv).name}]({Path(table_csv).name})):", "", _md_table(formulation_summary(table))]
+    else:
+        lines.append(_md_table(view))
     return "\n".join(lines), table
+
+
+def formulation_findings(table: pd.DataFrame) -> list[str]:
+    """One sentence: which (formulation, solver) pairs failed some case."""
+    bad = table[(table["success_rate"] < 1.0) & ~table["kind"].eq("closed-form")]
+    closed = table[table["kind"].eq("closed-form")]
+    text = (f"{int((table['success_rate'] == 1.0).sum())} of {len(table)} formulation × solver pairs pass eomopt's "
+            "own checks on every case; " + (", ".join(f"{r['formulation']}/{r['solver']} "
+                                                       f"{100 * r['success_rate']:.1f} %" for _, r in bad.iterrows())
+                                            or "no optimiser fails") + "; the paper's closed forms "
+            + ", ".join(f"{r['formulation']} {100 * r['success_rate']:.1f} %" for _, r in closed.iterrows())
+            + " (they ignore F ≥ 0)")
+    return [text]

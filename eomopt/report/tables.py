@@ -1,4 +1,8 @@
-"""Readable console tables of solve results (files are written by :mod:`eomopt.files`)."""
+"""Readable console tables of solve results (files are written by :mod:`eomopt.files`).
+
+The forces shown are the paper's scaled variable F of Eq. 5 (mN); the physical tension is
+λ F in the default ``moment`` strength mode (columns ``tension_*_N`` of the CSV).
+"""
 
 from __future__ import annotations
 
@@ -32,4 +36,9 @@ def print_forces_table(frame: pd.DataFrame, stream) -> None:
     print(f"problem {first['problem']}, orientation (yaw, pitch, roll) = "
           f"({first['yaw_deg']:.2f}, {first['pitch_deg']:.2f}, {first['roll_deg']:.2f}) deg, "
           f"hill bounds {'on' if first['hill'] else 'off'}, muscles {first['muscles']}", file=stream)
+    print("forces F of Eq. 5 in mN (tension = λ·F in moment strength mode; tensions in the CSV)", file=stream)
     print(forces_table(frame).to_string(index=False), file=stream)
+    if "exceeds_f0" in frame and frame["exceeds_f0"].any():
+        over = frame[frame["exceeds_f0"]]
+        print(f"warning: {len(over)} case(s) need a tension above the muscle's F0 (status unchanged): "
+              + ", ".join(f"{r['motion']} {r['formulation']}" for _, r in over.iterrows()), file=stream)

@@ -1,0 +1,112 @@
+"""One anatomy under one choice of the two unsigned pulley heights, and its cached computations.
+
+Every claim is checked on an :class:`Anatomy`. The searches, the paper's Eq. 9 solutions
+and the simulated cases are computed once, on first use, and shared by every claim, the
+Markdown report and ``eomopt reproduce`` (which writes the simulation histories and
+figures from the same results: each case is simulated once).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from eomopt.analysis.search import SearchResult, search_subsets
+from eomopt.analysis.simulate import SimulationResult
+from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG
+from eomopt.model.eye import EyeModel
+from eomopt.model.muscles import MUSCLES
+from eomopt.paper.amplitude import CASE, AmplitudeStudy, amplitude_study
+from eomopt.paper.simulation import as_case, simulate_case
+from eomopt.solvers.engine import ForceSolver
+
+
+@dataclass
+class Anatomy:
+    """A model and the computations the claims share (lazy, cached).
+
+    Args:
+        label: name shown in the report, e.g. ``kim2020`` or ``kim2020 (LR z +0.33)``.
+        model: the eye model.
+        base: name of the anatomy before any sign change (the problem's name).
+        variant: ``as given`` or which pulley heights were negated (e.g. ``LR z flipped``).
+        hill: apply the Hill bounds in the searches.
+        amplitude_from: another Anatomy whose amplitude study this one shares (the sign
+            variants share their base's: the SO+IR case involves neither LR nor MR).
+    """
+
+    label: str
+    model: EyeModel
+    base: str = ""
+    variant: str = "as given"
+    hill: bool = False
+    amplitude_from: "Anatomy | None" = field(default=None, repr=False)
+    _amplitude: AmplitudeStudy | None = field(default=None, repr=False)
+    _searches: dict = field(default_factory=dict, repr=False)
+    _eq9: dict = field(default_factory=dict, repr=False)
+    _sims: dict = field(default_factory=dict, repr=False)
+    _solvers: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        self.base = self.base or self.model.name
+
+    @property
+    def as_given(self) -> bool:
+        """True for the anatomy as its problem file gives it."""
+        return self.variant == "as given"
+
+    def pulley_z_mm(self, muscle: str) -> float:
+        """Pulley height z of a muscle (mm)."""
+        return float(self.model.muscles[MUSCLES.index(muscle)].pulley[2] * 1e3)
+
+    @property
+    def signs_label(self) -> str:
+        """``LR z −0.33, MR z +0.14`` (mm)."""
+        return ", ".join(f"{m} z {self.pulley_z_mm(m):+.2f}".replace("-", "−") for m in ("LR", "MR"))
+
+    @property
+    def G(self) -> np.ndarray:
+        """Moment matrix at primary position (N·m per unit F)."""
+        return self.search("elevation").G
+
+    def search(self, motion: str) -> SearchResult:
+        """The full subset search of a primitive motion at primary position (cached)."""
+        if motion not in self._searches:
+            self._searches[motion] = search_subsets(self.model, motion=motion, hill=self.hill)
+        return self._searches[motion]
+
+    def solver(self, formulation: str) -> ForceSolver:
+        """One ForceSolver per formulation, built once."""
+        if formulation not in self._solvers:
+            self._solvers[formulation] = ForceSolver(formulation)
+        return self._solvers[formulation]
+
+    def eq9(self, motion: str, muscles=None):
+        """The paper's Eq. 9 on Table 4's set (or on ``muscles``): (Solution, ForceProblem), cached."""
+        key = (motion, None if muscles is None else str(muscles))
+        if key not in self._eq9:
+            problem = force_problem(self.model, motion=motion, muscles=muscles)
+            self._eq9[key] = (self.solver("pinv-augmented").solve(problem), problem)
+        return self._eq9[key]
+
+    def simulation(self, case, formulation: str = "nnls", *, angle_deg: float = DEFAULT_ANGLE_DEG) -> SimulationResult:
+        """A simulated paper case (see :mod:`eomopt.paper.simulation`), simulated once and cached."""
+        key = (as_case(case).key, formulation, float(angle_deg))
+        if key not in self._sims:
+            self._sims[key] = simulate_case(self.model, case, formulation, angle_deg=angle_deg)
+        return self._sims[key]
+
+    def amplitude(self) -> AmplitudeStudy:
+        """The SO+IR depression residual as a function of the amplitude (cached; see eomopt.paper.amplitude)."""
+        if self.amplitude_from is not None:
+            return self.amplitude_from.amplitude()
+        if self._amplitude is None:
+            known = {DEFAULT_ANGLE_DEG: self.simulation(CASE, "nnls")}
+            self._amplitude = amplitude_study(self.model, known=known)
+        return self._amplitude
+
+    def simulations(self) -> dict:
+        """Every simulation run so far: {(case key, formulation, angle_deg): SimulationResult}."""
+        return dict(self._sims)

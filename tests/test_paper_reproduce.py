@@ -1,0 +1,144 @@
+"""Smoke test of eomopt.paper.reproduce.reproduce (tiny studies, few claims) and of ``eomopt reproduce``'s errors."""
+
+from __future__ import annotations
+
+import re
+import textwrap
+
+import pytest
+
+from eomopt.cli.main import main
+from eomopt.errors import InputError
+from eomopt.model.paper_data import PAPER_CASES
+from eomopt.paper import evaluation
+from eomopt.paper import reproduce as rep
+from eomopt.paper.claims import claim
+
+GAZE = """\
+[sweep]
+name = "tiny-gaze"
+task = "search"
+description = "tiny gaze field."
+[axes]
+problems = ["kim2020"]
+motions = ["adduction"]
+[axes.orientation]
+mode = "listing"
+yaw_deg = [-10, 10]
+pitch_deg = [0]
+[search]
+max_size = 3
+rows = "summary"
+"""
+ROBUST = """\
+[sweep]
+name = "tiny-robust"
+task = "search"
+description = "2 perturbed anatomies (sigma = 0.5 mm)."
+[axes]
+problems = ["kim2020"]
+motions = ["depression"]
+[perturbation]
+samples = 2
+sigma_mm = 0.5
+seed = 1
+include_nominal = true
+[search]
+max_size = 3
+rows = "summary"
+"""
+FORMS = """\
+[sweep]
+name = "tiny-forms"
+task = "solve"
+description = "l2 by two solvers."
+[axes]
+problems = ["kim2020"]
+motions = ["adduction"]
+formulations = ["l2"]
+solvers = ["clarabel", "qpsolvers:daqp"]
+[solve]
+rtol = 1e-6
+"""
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """reproduce() on kim2020 with three claims and three tiny studies, counting the case simulations."""
+    folder = tmp_path_factory.mktemp("repro")
+    specs = {}
+    for name, text in (("gaze", GAZE), ("robust", ROBUST), ("forms", FORMS)):
+        specs[name] = folder / f"{name}.toml"
+        specs[name].write_text(textwrap.dedent(text), encoding="utf-8")
+    studies = (rep.Study("Gaze field", specs["gaze"], specs["gaze"], "gaze"),
+               rep.Study("Robustness", specs["robust"], specs["robust"], "robustness"),
+               rep.Study("Formulations", specs["forms"], specs["forms"], "formulations"))
+    mp = pytest.MonkeyPatch()
+    real = evaluation.evaluate_paper
+    mp.setattr(rep, "evaluate_paper", lambda problems: real(
+        problems, variants=False, claims=[claim("t4-adduction"), claim("sim-so-ir-mr"), claim("load-disturbance")]))
+    calls = []
+    from eomopt.paper import anatomy
+
+    original = anatomy.simulate_case
+
+    def counting(model, case, formulation="nnls", **kw):
+        calls.append((getattr(case, "key", case), formulation, kw.get("angle_deg")))
+        return original(model, case, formulation, **kw)
+
+    mp.setattr(anatomy, "simulate_case", counting)
+    out = folder / "reports"
+    try:
+        result = rep.reproduce(out, problems=("kim2020",), studies=studies, workers=1)
+    finally:
+        mp.undo()
+    return result, calls
+
+
+def test_returns_what_it_ran(run):
+    """The result names the steps run, the report written and the paper's three simulated cases."""
+    result, _ = run
+    assert [s.name for s in result.steps] == ["paper", "simulations", "gaze", "robustness", "formulations"]
+    assert result.report.exists() and result.paper is not None
+    assert set(result.simulations) == {c.key for c in PAPER_CASES}
+
+
+def test_every_linked_file_exists_and_is_listed(run):
+    """Every file REPORT.md links exists, and every file it lists is linked."""
+    result, _ = run
+    text = result.report.read_text(encoding="utf-8")
+    links = set(re.findall(r"\]\(([^)#]+\.(?:csv|png|md))\)", text))
+    for link in links:
+        if not link.startswith("../"):
+            assert (result.output_dir / link).exists(), link
+    assert {p.relative_to(result.output_dir).as_posix() for p in result.files} <= links
+
+
+def test_report_opens_with_a_summary_and_captions_every_figure(run):
+    """REPORT.md starts with the summary of findings; every embedded figure is followed by a caption."""
+    result, _ = run
+    text = result.report.read_text(encoding="utf-8")
+    assert text.index("## Summary of findings") < text.index("## Provenance")
+    lines = text.splitlines()
+    for k, line in enumerate(lines):
+        if line.startswith("!["):
+            assert lines[k + 2].startswith("*"), line
+
+
+def test_each_case_is_simulated_once(run):
+    """The nnls case at the assumed 10° is simulated once although claims, report and figures use it."""
+    _, calls = run
+    for case in PAPER_CASES:
+        assert calls.count((case.key, "nnls", 10.0)) == 1, case.key
+
+
+def test_unknown_step_is_an_input_error(tmp_path):
+    """reproduce(skip=...) refuses an unknown step before any work."""
+    with pytest.raises(InputError, match="unknown step"):
+        rep.reproduce(tmp_path, skip=["nope"])
+
+
+def test_cli_unknown_step_exits_2(tmp_path, capsys):
+    """'eomopt reproduce --skip nope' exits 2 with one line."""
+    assert main(["reproduce", "--output-dir", str(tmp_path), "--skip", "nope"]) == 2
+    assert "unknown step" in capsys.readouterr().err
