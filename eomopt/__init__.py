@@ -4,7 +4,8 @@ The layers, bottom up: ``model`` (eye anatomy from problem files, SI units) →
 ``mechanics`` (orientation, muscle paths, moment matrix G, Hill bounds, motions) →
 ``formulations`` (what is optimised) → ``solvers`` (cvxpy, qpsolvers, closed forms; one
 checked Solution record) → ``analysis`` (muscle-set search, simulation, sweeps) →
-``report`` (tables, figures, Markdown) → ``cli``.
+``report`` (console tables, figures, study reports) → ``paper`` (the paper's claims checked,
+``reproduce``) → ``cli``.
 """
 
 __version__ = "0.1.0"

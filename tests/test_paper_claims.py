@@ -7,7 +7,7 @@ import pytest
 
 from eomopt.analysis.search import search_subsets
 from eomopt.analysis.simulate import simulate
-from eomopt.formulations.closed_form import augmented_solution, selection_matrix, table4_active
+from eomopt.formulations.closed_form import table4_active
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.loading import pull_directions, tension_stiffness
 from eomopt.mechanics.motions import MOTIONS
@@ -91,12 +91,9 @@ def test_table1_sr_row_follows_its_column(anat):
 def test_table4_fails_exactly_when_eq9_needs_a_push(kim, anat, motion):
     """Table 4's row fails iff the reduced Eq. 9 (computed here) gives a tension ≤ 0 on its set."""
     problem = force_problem(kim, motion=motion)
-    sub = table4_active(motion)
-    active = np.zeros(6, bool)
-    active[list(sub)] = True
-    A = selection_matrix(active)
-    forces = augmented_solution(problem.G, problem.torque, A, np.zeros(len(A)), np.zeros(6))
-    negative = bool(np.any(forces[list(sub)] <= 0))
+    sub = list(table4_active(motion))
+    forces = np.linalg.solve(problem.G[:, sub], problem.torque)  # three muscles: B square, one solution
+    negative = bool(np.any(forces <= 0))
     assert (checks_tables.table4_check(motion)(anat).verdict == FAILS) == negative
 
 
@@ -112,7 +109,7 @@ def test_eq6_holds_when_the_pseudo_inverse_pushes(kim, anat):
 def test_eq9_literal_reading_depends_on_the_units(kim):
     """For SO+IR the literal B⁺ in SI and in mm/mg differ, and neither equals the exact-[A] reduced system."""
     problem = force_problem(kim, motion="depression", muscles="SO,IR")
-    A = selection_matrix(problem.active)
+    A = np.eye(6)[~problem.active]
     B = np.vstack([problem.G, A])
     rhs = np.concatenate([problem.torque, np.zeros(len(A))])
     si = np.linalg.pinv(B) @ rhs

@@ -55,6 +55,12 @@ def translation_check(motion: str, muscles: str, axis: int, *, forces_from: str)
             forces, how = anat.search(motion).get(sub).forces, "nnls"
         b = axis_balance(anat.model, forces, axis, sub)
         load = b["loading"]
+        pushing = [MUSCLES[i] for i in sub if load.tensions_N[i] < 0]
+        if pushing:
+            return Finding(FAILS, f"{how} needs {', '.join(pushing)} to push: no physical loading",
+                           f"{how} tensions {', '.join(f'{MUSCLES[i]} {signed(load.tensions_N[i] * 1e3)}' for i in sub)}"
+                           " mN: a muscle would have to push, so there is no internal loading to judge",
+                           values={"pushing": pushing})
         comps = ", ".join(f"{MUSCLES[i]} {signed(b['components_N'][i] * 1e3)}" for i in sub)
         detail = (f"{how} tensions; pulls along {name} (mN): {comps}; net {name} {signed(b['net_N'] * 1e3)} mN = "
                   f"{pct(b['net_fraction'])} of the total tension {load.tension_total_N * 1e3:.3f} mN; net force "

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from eomopt.analysis.balance import offaxis_rotation
-from eomopt.formulations.closed_form import selection_matrix, table4_active
+from eomopt.formulations.closed_form import table4_active
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
@@ -178,11 +178,11 @@ def literal_augmented(G, torque, A, alpha) -> np.ndarray:
 
 def eq9_readings(model, motion="depression", muscles="SO,IR") -> dict[str, dict]:
     """Eq. 9 on a muscle set in its three readings: {reading: {forces_N, leak_N, residual_rel, offaxis_deg}}."""
-    from eomopt.formulations.closed_form import augmented_solution
+    from eomopt.solvers.engine import ForceSolver
 
     problem = force_problem(model, motion=motion, muscles=muscles)
     G, T = problem.G, problem.torque
-    A = selection_matrix(problem.active)
+    A = np.eye(6)[~problem.active]  # one row e_iᵀ per switched-off muscle
     alpha = np.zeros(len(A))
     u = PAPER_UNITS
     f_units = u["force_N"]
@@ -190,7 +190,7 @@ def eq9_readings(model, motion="depression", muscles="SO,IR") -> dict[str, dict]
         "literal B⁺, SI (N, N·m)": literal_augmented(G, T, A, alpha),
         "literal B⁺, the paper's units (mg·mm/s², mg·mm²/s²)": literal_augmented(
             G / u["length_m"], T / u["torque_Nm"], A, alpha) * f_units,
-        "reduced: [A] F = α exactly (eomopt)": augmented_solution(G, T, A, alpha, np.zeros(6)),
+        "reduced: [A] F = α exactly (eomopt)": ForceSolver("pinv-augmented").solve(problem).forces,
     }
     out = {}
     for name, F in readings.items():

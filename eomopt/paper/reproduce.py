@@ -240,7 +240,7 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
         body, files = studies.robustness_report(csv, figures_dir, stem=spec.name, link=link)
         table = studies.robustness_table(studies.read_sweep(csv))
         findings = [f"Anatomical noise ({spec.description.split('(')[0].strip()}): P(Table 4's set balances) "
-                    "[95 % CI]: " + " / ".join(studies.robustness_findings(table))]
+                    "[95 % CI] on " + studies.robustness_findings(table)[0] + " (the other anatomies in the section)"]
     elif study.kind == "formulations":
         body, table = studies.formulation_report(csv, timing_csv=run.timing, rtol=spec.options["rtol"],
                                                  table_csv=out / f"{spec.name}-by-solver.csv")

@@ -116,7 +116,7 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
         ax_res.plot(t_ms, h[f"residual_{a}_Nm"] * 1e6, color=_AXIS_COLORS[a], lw=2, label=f"{a}")
     ax_res.axhline(0, color="0.6", lw=0.8)
     _symmetric_small(ax_res, h[["residual_x_Nm", "residual_y_Nm", "residual_z_Nm"]].to_numpy() * 1e6, 0.01)
-    ax_res.set(title="residual torque G F − T (turns the eye off-axis)", xlabel="time (ms)",
+    ax_res.set(title="residual torque G F − T", xlabel="time (ms)",
                ylabel="residual (µN·m)")
     ax_res.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=8, frameon=False)
 

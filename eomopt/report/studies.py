@@ -163,7 +163,8 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         palette = matplotlib.colormaps["tab20"].resampled(max(len(sets), 1))
         cmap = ListedColormap([palette(i) for i in range(max(len(sets), 1))]).with_extremes(bad="white")
         norm = BoundaryNorm(np.arange(-0.5, max(len(sets), 1) + 0.5), cmap.N)
-        fig = Figure(figsize=(4.8 * ncols, 4.3 * nrows + 1.8), layout="constrained")
+        fig = Figure(figsize=(4.8 * ncols, 4.9 * nrows + 1.8), layout="constrained")
+        fig.get_layout_engine().set(h_pad=0.12, hspace=0.04)
         axes = np.atleast_2d(fig.subplots(nrows, ncols, squeeze=False))
         grids = {}
         for ax, motion in zip(axes.flat, motions):
@@ -379,8 +380,8 @@ def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0, sigma_mm
     fig.legend(handles, labels, loc="outside lower center", ncol=len(problems), title="anatomy", frameon=False)
     n = int(table["n"].max()) if len(table) else 0
     sigma = f"σ = {sigma_mm:g} mm on every origin, pulley and insertion coordinate, " if sigma_mm is not None else ""
-    fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise ({sigma}n = {n} valid samples per "
-                 "anatomy); bold, black edge: the paper's Table 4 set")
+    fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise\n({sigma}n = {n} valid samples per "
+                 "anatomy; bold, black edge: the paper's Table 4 set)")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
