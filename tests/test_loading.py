@@ -149,3 +149,9 @@ def test_antisymmetric_part_of_the_torque_jacobian_is_half_the_torque(kim, adduc
     tau = geom.G @ forces
     cross = np.array([[0, -tau[2], tau[1]], [tau[2], 0, -tau[0]], [-tau[1], tau[0], 0]])
     np.testing.assert_allclose(0.5 * (J - J.T), 0.5 * cross, atol=1e-6 * np.abs(tau).max())
+
+
+def test_pull_directions_agree_with_the_geometry(kim, adduction):
+    """pull_directions equals the unit pull directions MuscleGeometry reports."""
+    _, geom = adduction
+    np.testing.assert_allclose(pull_directions(kim, geom.tangent_points), geom.directions, rtol=1e-12, atol=1e-15)

@@ -39,35 +39,40 @@ VIEWS = {
 _LABELS = {0: "x (mm, + temporal)", 1: "y (mm, + anterior)", 2: "z (mm, + superior)"}
 
 
-def _arc(start: np.ndarray, end: np.ndarray, n: int = 40) -> np.ndarray:
-    """Points on the great circle from ``start`` to ``end`` (same centre, the origin), radius interpolated."""
+def _arc(start: np.ndarray, end: np.ndarray, centre=None, n: int = 40) -> np.ndarray:
+    """Points on the great circle from ``start`` to ``end`` about ``centre`` (default the origin)."""
+    c = np.zeros(3) if centre is None else np.asarray(centre, dtype=float)
+    start, end = start - c, end - c
     a, b = np.linalg.norm(start), np.linalg.norm(end)
     ua, ub = start / a, end / b
     omega = np.arccos(np.clip(ua @ ub, -1.0, 1.0))
     s = np.linspace(0.0, 1.0, n)
     if omega < 1e-9:
-        return np.outer(1 - s, start) + np.outer(s, end)
+        return c + np.outer(1 - s, start) + np.outer(s, end)
     w1 = np.sin((1 - s) * omega) / np.sin(omega)
     w2 = np.sin(s * omega) / np.sin(omega)
-    return (np.outer(w1, ua) + np.outer(w2, ub)) * ((1 - s) * a + s * b)[:, None]
+    return c + (np.outer(w1, ua) + np.outer(w2, ub)) * ((1 - s) * a + s * b)[:, None]
 
 
 def muscle_paths(model, orientation=None) -> dict[str, dict[str, np.ndarray]]:
     """Path of each muscle at an orientation (m): ``{name: {origin, pulley, tangent, insertion, polyline}}``.
 
-    ``polyline`` runs origin → pulley → tangent point → (arc) → insertion, shape (k, 3).
-    Works with geometries that also give ``arc_starts`` (where the arc meets the
-    insertion's side), drawing the arc to that point and a straight piece to the insertion.
+    ``polyline`` runs origin → via points → pulley → tangent point → (arc about the wrap
+    sphere's centre) → insertion, shape (k, 3). With ``arc_starts`` (where the arc meets the
+    insertion's side) the arc ends there and a straight piece reaches the insertion.
     """
-    geom = muscle_geometry(model, orientation)
+    rot = as_orientation(orientation).rotation
+    geom = muscle_geometry(model, rot)
     starts = getattr(geom, "arc_starts", None)
+    centres = rot.apply(model.wrap_centres) if hasattr(model, "wrap_centres") else np.zeros((6, 3))
     out = {}
     for i, m in enumerate(model.muscles):
         E, p = geom.tangent_points[i], geom.insertions[i]
         S = p if starts is None else np.asarray(starts[i])
-        pieces = [m.origin[None, :], m.pulley[None, :], E[None, :]]
+        vias = np.asarray(getattr(m, "via_points", np.zeros((0, 3))), dtype=float).reshape(-1, 3)
+        pieces = [m.origin[None, :], vias, m.pulley[None, :], E[None, :]]
         if geom.wrapping[i]:
-            pieces.append(_arc(E, S)[1:])
+            pieces.append(_arc(E, S, centres[i])[1:])
             if np.linalg.norm(S - p) > 1e-12:
                 pieces.append(p[None, :])
         else:
