@@ -112,8 +112,8 @@ def disturbance_check(anat) -> Finding:
     if robust or all(definite):
         return Finding(PARTLY, f"smallest margin {margins[small]:.3f} ({small}); K definite: {all(definite)}",
                        detail, values=values)
-    return Finding(FAILS, f"margin {margins[small]:.3f} ({small}); K indefinite, ≤ {pct(ratio, 2)} of k_p",
-                   detail, values=values)
+    weakest = (f"{small}'s set does not balance" if margins[small] == 0 else f"margin {margins[small]:.3f} ({small})")
+    return Finding(FAILS, f"{weakest}; K indefinite, ≤ {pct(ratio, 2)} of k_p", detail, values=values)
 
 
 def stability_check(anat) -> Finding:

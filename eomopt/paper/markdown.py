@@ -32,7 +32,7 @@ from eomopt.paper.checks_loading import loading_rows
 from eomopt.paper.checks_tables import eq9_readings
 from eomopt.paper.claims import GROUPS
 from eomopt.paper.sensitivity import minimal_set_changes
-from eomopt.paper.text import md_escape, pct, signed
+from eomopt.paper.text import md_escape, num, pct, signed
 from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, UNTESTABLE
 from eomopt.solvers.registry import solver_versions
 from eomopt.tables import PAPER_CLAIMS, PAPER_LOADING, PAPER_SETS
@@ -283,7 +283,7 @@ def _eq9_section(results) -> list[str]:
     for base in results.bases:
         for name, r in eq9_readings(results.anatomy(base).model).items():
             t = r["tensions_N"]
-            rows.append([base, name, ", ".join(f"{m} {t[i] * 1e3:.4f}" for i, m in enumerate(MUSCLES)),
+            rows.append([base, name, ", ".join(f"{m} {num(t[i] * 1e3, 4)}" for i, m in enumerate(MUSCLES)),
                          f"{r['leak_N'] * 1e3:.2e}", pct(r["residual_rel"], 3),
                          f"{signed(r['offaxis_deg'][2], 4)} / {signed(r['offaxis_deg'][1], 4)}"])
     lines += _table(["anatomy", "reading", "tensions (mN)", "largest switched-off tension (mN)", "|GF−T| / |T|",

@@ -8,8 +8,8 @@ from eomopt.model.muscles import MUSCLES
 
 
 def num(x: float, digits: int = 3) -> str:
-    """``1.234`` / ``−1.234`` (a true minus sign)."""
-    return f"{x:.{digits}f}".replace("-", "−")
+    """``1.234`` / ``−1.234`` (a true minus sign; no ``−0.000`` for a value that rounds to zero)."""
+    return f"{round(float(x), digits) + 0.0:.{digits}f}".replace("-", "−")
 
 
 def mN(values, subset=None, digits: int = 3) -> str:
