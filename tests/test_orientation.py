@@ -38,8 +38,9 @@ def test_fick_sequence_is_yaw_then_pitch_about_rotated_x():
 @settings(max_examples=50, deadline=None)
 @given(angles, angles, angles)
 def test_fick_round_trip(yaw, pitch, roll):
-    """Fick angles survive a round trip through the rotation."""
-    assert np.allclose(Orientation.from_fick(yaw, pitch, roll).fick(), [yaw, pitch, roll], atol=1e-9)
+    """Fick angles survive a round trip through the rotation (computed, not the stored ones)."""
+    rotation = Orientation.from_fick(yaw, pitch, roll).rotation
+    assert np.allclose(Orientation(rotation).fick(), [yaw, pitch, roll], atol=1e-9)
 
 
 def test_listing_example_of_the_data_sheet():
@@ -54,7 +55,7 @@ def test_listing_rotation_vector_has_no_torsion(yaw, pitch):
     """Under Listing's law the rotation vector has no y (torsional) component."""
     o = Orientation.listing(yaw, pitch)
     assert abs(o.rotvec[1]) < 1e-12
-    assert o.fick()[2] == pytest.approx(listing_roll(yaw, pitch), abs=1e-9)
+    assert np.allclose(Orientation(o.rotation).fick(), [yaw, pitch, listing_roll(yaw, pitch)], atol=1e-9)
 
 
 def test_from_gaze_points_the_line_of_sight():
@@ -91,3 +92,71 @@ def test_zero_gaze_is_rejected():
     """A zero gaze vector raises InputError."""
     with pytest.raises(InputError):
         Orientation.from_gaze([0, 0, 0])
+
+
+# --- one rule for the Fick angles ---------------------------------------------------------
+@pytest.mark.parametrize("angles", [(0, 90, 0), (0, -90, 0), (1e9, 0, 0), (0, 0, 90), (-90, 0, 0)])
+def test_gimbal_lock_and_huge_angles_are_refused_without_a_warning(angles):
+    """Pitch ±90° (gimbal lock) and |angle| >= 90° are refused with the rule, and no scipy warning leaks."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match="strictly between -90 and 90 deg"):
+            Orientation.from_fick(*angles)
+
+
+def test_cli_refuses_what_sweeps_refuse(capsys):
+    """--orientation 1e9,0,0 and 0,90,0 exit 2 with the same rule that sweep specs state."""
+    from eomopt.cli.main import main
+    from eomopt.mechanics.fick import FICK_RULE
+
+    for text in ("1e9,0,0", "0,90,0"):
+        assert main(["solve", "--motion", "adduction", "--orientation", text]) == 2
+        err = capsys.readouterr().err
+        assert FICK_RULE in err and "--orientation" in err
+
+
+def test_sweep_spec_error_states_the_same_rule(tmp_path):
+    """A sweep spec with pitch 90 is refused with the rule of eomopt.mechanics.fick."""
+    from eomopt.analysis.sweep import load_spec
+    from eomopt.errors import SweepSpecError
+    from eomopt.mechanics.fick import FICK_RULE
+
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nname = "s"\ntask = "solve"\n[axes]\nproblems = ["kim2020"]\n'
+                    'motions = ["adduction"]\n[axes.orientation]\nmode = "fick"\npitch_deg = [90]\n')
+    with pytest.raises(SweepSpecError) as info:
+        load_spec(spec)
+    assert FICK_RULE in str(info.value) and "axes.orientation.pitch_deg" in str(info.value)
+
+
+@pytest.mark.parametrize("command", ["solve", "search", "simulate"])
+def test_help_states_the_fick_rule(command, capsys):
+    """The --help of every command taking Fick angles states the rule."""
+    from eomopt.cli.main import main
+    from eomopt.mechanics.fick import FICK_RULE
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    assert " ".join(FICK_RULE.split()) in " ".join(capsys.readouterr().out.split())
+
+
+def test_orientation_keeps_the_angles_it_was_given():
+    """fick() returns the given angles exactly, also where the rotation's own angles would differ."""
+    o = Orientation.from_fick(30, 89.9999, 20)
+    assert tuple(o.fick()) == (30.0, 89.9999, 20.0)
+    assert o.fick_deg == (30.0, 89.9999, 20.0)
+    assert Orientation.listing(20, 20).fick_deg[:2] == (20.0, 20.0)
+
+
+def test_a_rotation_at_gimbal_lock_reports_angles_without_a_warning():
+    """An Orientation from a rotation at pitch 90° (e.g. reached in a simulation) gives angles silently."""
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        angles = Orientation(Rotation.from_euler("ZXY", [0, 90, 0], degrees=True)).fick()
+    assert angles[1] == pytest.approx(90.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from eomopt.mechanics.fick import FICK_RULE
+
 
 def add_case_arguments(p, *, muscles: bool = True):
     """Arguments shared by the commands that set up a torque target at one orientation."""
@@ -11,7 +13,7 @@ def add_case_arguments(p, *, muscles: bool = True):
     target.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="torque vector (N·m)")
     p.add_argument("--magnitude", type=float, default=None, metavar="NM",
                    help="torque magnitude (N·m); default I·α for 10° in 0.1 s")
-    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help="Fick angles (deg), default 0,0,0")
+    p.add_argument("--orientation", default=None, metavar="YAW,PITCH,ROLL", help=f"Fick angles (deg), default 0,0,0; {FICK_RULE}")
     if muscles:
         p.add_argument("--muscles", default=None, metavar="LR,MR,...", help="muscles allowed to pull (default all)")
     p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from eomopt.errors import InputError
 from eomopt.files import write_text_atomic
+from eomopt.mechanics.fick import FICK_RULE
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -35,7 +36,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",
                    help="angular acceleration instead of --angle (rad/s²)")
     p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
-    p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help="start orientation, Fick angles (deg)")
+    p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help=f"start orientation, Fick angles (deg); {FICK_RULE}")
     p.add_argument("--orbital-load", action="store_true",
                    help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5; a model read from "
                         "OpenSim brings its own k_p, k_v)")
@@ -56,13 +57,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def _parse_start(text):
     if text is None:
         return None
-    from eomopt.mechanics.orientation import as_orientation
+    from eomopt.mechanics.orientation import parse_orientation
 
-    try:
-        angles = [float(p) for p in str(text).split(",")]
-    except ValueError:
-        raise InputError(f"--start expects YAW,PITCH,ROLL in degrees, got {text!r}") from None
-    return as_orientation(angles)
+    return parse_orientation(text, "--start")
 
 
 def format_summary(summary: dict) -> str:

@@ -3,20 +3,25 @@
 Fick angles as in SEE++: yaw θ about z first, then pitch φ about the rotated x, then
 roll ψ about the rotated y (intrinsic z-x'-y''). Positive yaw = adduction, positive pitch =
 elevation, positive roll = extorsion (right eye). All rotations are scipy ``Rotation``s.
+
+Every Fick angle given as input lies strictly between −90° and 90° (the one rule of
+:mod:`eomopt.mechanics.fick`). An :class:`Orientation` made from Fick angles keeps them as
+given, and tables record those, not angles recomputed from the rotation.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from eomopt.errors import InputError
+from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE, check_fick_angles  # noqa: F401 - re-exported
 
 _FICK_SEQ = "ZXY"  # upper case: intrinsic rotations
 _Y = np.array([0.0, 1.0, 0.0])
-
 
 @dataclass(frozen=True)
 class Orientation:
@@ -24,15 +29,21 @@ class Orientation:
 
     Args:
         rotation: the rotation taking primary-position (globe) coordinates to orbit ones.
+        given_fick_deg: the Fick angles (deg) the orientation was made from, if any: what
+            :meth:`fick` returns and tables record. Made by :meth:`from_fick` and
+            :meth:`listing`; None for a rotation given otherwise.
     """
 
     rotation: Rotation
+    given_fick_deg: tuple[float, float, float] | None = field(default=None, compare=False)
 
     def __post_init__(self):
         if not isinstance(self.rotation, Rotation) or not self.rotation.single:
             raise InputError("Orientation needs a single scipy Rotation")
         if not np.all(np.isfinite(self.rotation.as_quat())):
             raise InputError("orientation is not finite")
+        if self.given_fick_deg is not None:
+            object.__setattr__(self, "given_fick_deg", check_fick_angles(self.given_fick_deg))
 
     @classmethod
     def primary(cls) -> "Orientation":
@@ -41,11 +52,17 @@ class Orientation:
 
     @classmethod
     def from_fick(cls, yaw: float, pitch: float, roll: float = 0.0, *, degrees: bool = True) -> "Orientation":
-        """From Fick angles (yaw, pitch, roll), in degrees unless ``degrees=False`` (rad)."""
+        """From Fick angles (yaw, pitch, roll), in degrees unless ``degrees=False`` (rad).
+
+        Raises:
+            InputError: an angle that is not finite or breaks :data:`FICK_RULE`.
+        """
         angles = np.array([yaw, pitch, roll], dtype=float)
         if not np.all(np.isfinite(angles)):
             raise InputError(f"Fick angles must be finite numbers, got {tuple(float(a) for a in angles)}")
-        return cls(Rotation.from_euler(_FICK_SEQ, angles, degrees=degrees))
+        deg = angles if degrees else np.degrees(angles)
+        given = check_fick_angles(deg)
+        return cls(Rotation.from_euler(_FICK_SEQ, deg, degrees=True), given)
 
     @classmethod
     def from_rotvec(cls, rotvec) -> "Orientation":
@@ -77,13 +94,33 @@ class Orientation:
 
     @classmethod
     def listing(cls, yaw: float, pitch: float, *, degrees: bool = True) -> "Orientation":
-        """Listing's-law orientation for the gaze of Fick yaw and pitch (roll follows the law)."""
-        gaze = Rotation.from_euler("ZX", [yaw, pitch], degrees=degrees).apply(_Y)
-        return cls.from_gaze(gaze)
+        """Listing's-law orientation for the gaze of Fick yaw and pitch (roll follows the law).
+
+        Its :meth:`fick` angles are the given yaw and pitch and the roll of :func:`listing_roll`.
+        """
+        yp = np.array([yaw, pitch], dtype=float)
+        deg = yp if degrees else np.degrees(yp)
+        yaw_d, pitch_d = check_fick_angles(deg, "Listing orientation")
+        gaze = Rotation.from_euler("ZX", [yaw_d, pitch_d], degrees=True).apply(_Y)
+        return cls(cls.from_gaze(gaze).rotation, (yaw_d, pitch_d, listing_roll(yaw_d, pitch_d) + 0.0))
 
     def fick(self, *, degrees: bool = True) -> np.ndarray:
-        """Fick angles (yaw, pitch, roll), degrees by default."""
-        return self.rotation.as_euler(_FICK_SEQ, degrees=degrees) + 0.0  # no "-0"
+        """Fick angles (yaw, pitch, roll), degrees by default: as given, else computed from the rotation.
+
+        Computed angles of a rotation at gimbal lock (pitch ±90°) are one valid choice of
+        yaw and roll (scipy sets roll to 0 there); its warning is not passed on.
+        """
+        if self.given_fick_deg is not None:
+            out = np.array(self.given_fick_deg)
+            return (out if degrees else np.radians(out)) + 0.0
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Gimbal lock detected")
+            return self.rotation.as_euler(_FICK_SEQ, degrees=degrees) + 0.0  # no "-0"
+
+    @property
+    def fick_deg(self) -> tuple[float, float, float]:
+        """Fick angles (deg) as a tuple of floats (see :meth:`fick`)."""
+        return tuple(float(a) for a in self.fick())
 
     @property
     def rotvec(self) -> np.ndarray:
@@ -128,14 +165,14 @@ def as_orientation(value) -> Orientation:
     return Orientation.from_fick(*angles)
 
 
-def parse_orientation(text: str | None) -> Orientation:
-    """Parse ``"YAW,PITCH,ROLL"`` (degrees) from the command line."""
+def parse_orientation(text: str | None, what: str = "--orientation") -> Orientation:
+    """Parse ``"YAW,PITCH,ROLL"`` (degrees) from the command line; the angles follow :data:`FICK_RULE`."""
     if text is None:
         return Orientation.primary()
     try:
         parts = [float(p) for p in str(text).split(",")]
     except ValueError:
-        raise InputError(f"--orientation expects YAW,PITCH,ROLL in degrees, got {text!r}") from None
+        raise InputError(f"{what} expects YAW,PITCH,ROLL in degrees, got {text!r}") from None
     if len(parts) != 3:
-        raise InputError(f"--orientation expects 3 numbers YAW,PITCH,ROLL in degrees, got {text!r}")
-    return as_orientation(parts)
+        raise InputError(f"{what} expects 3 numbers YAW,PITCH,ROLL in degrees, got {text!r}")
+    return Orientation.from_fick(*check_fick_angles(parts, what))

@@ -74,6 +74,7 @@ import numpy as np
 
 from eomopt import __version__
 from eomopt.errors import EomoptError, SweepSpecError
+from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.mechanics.orientation import Orientation, listing_roll
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
@@ -244,8 +245,8 @@ class OrientationAxis:
                 _fail("empty axis: give at least one angle", f, key)
             for v in values:
                 v = _number(v, f, key)
-                if abs(v) >= 90:
-                    _fail(f"angles must lie strictly between -90 and 90 deg, got {v:g}", f, key)
+                if abs(v) >= FICK_LIMIT_DEG:
+                    _fail(f"{FICK_RULE} (pitch ±90 is gimbal lock); got {v:g}", f, key)
             _unique(values, f, key)
         if self.mode == "listing" and tuple(self.roll_deg) != (0.0,):
             _fail("roll follows Listing's law in mode 'listing'; use mode = 'fick' to set it",
@@ -485,7 +486,7 @@ def _resolve_problem(value, spec_dir: Path, file, key):
 
 
 def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
-    from eomopt.formulations.base import formulation_names, get_formulation
+    from eomopt.formulations import formulation_names, get_formulation
     from eomopt.solvers.registry import DEFAULT_SOLVER, available_solvers, resolve_solver
 
     known = formulation_names()
