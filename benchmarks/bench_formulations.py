@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from eomopt import __version__  # noqa: E402
-from eomopt.formulations.base import formulation_names, get_formulation  # noqa: E402
+from eomopt.formulations import formulation_names, get_formulation  # noqa: E402
 from eomopt.formulations.problem import force_problem  # noqa: E402
 from eomopt.mechanics.motions import MOTIONS  # noqa: E402
 from eomopt.mechanics.orientation import Orientation  # noqa: E402

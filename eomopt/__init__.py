@@ -11,7 +11,7 @@ checked Solution record) → ``analysis`` (muscle-set search, simulation, sweeps
 __version__ = "0.1.0"
 
 from eomopt.errors import EomoptError, FormulationError, InputError, ProblemError, SolverNotFoundError  # noqa: E402
-from eomopt.formulations.base import formulation_names, get_formulation  # noqa: E402
+from eomopt.formulations import formulation_names, get_formulation  # noqa: E402
 from eomopt.formulations.problem import ForceProblem, force_problem  # noqa: E402
 from eomopt.mechanics.hill import hill_bounds  # noqa: E402
 from eomopt.mechanics.motions import MOTIONS, motion_torque  # noqa: E402

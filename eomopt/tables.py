@@ -238,11 +238,17 @@ SOLVE = Table(
         *per_axis("torque_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *TARGET,
         Column("residual_Nm", "float", "N·m", "|G F − T|, recomputed by eomopt"),
-        Column("residual_rel", "float", "1", "|G F − T| / |T|"),
+        Column("residual_rel", "float", "1", "|G F − T| / |T| (for T = 0: relative to Σ |g_i| |F_i|, 0 for F = 0)"),
         Column("bound_violation_N", "float", "N", "largest violation of the force bounds and of the muscle set"),
         Column("support", "str", "", "muscles with non-zero force (e.g. MR+SR+IR)"),
         Column("support_size", "int", "", "number of muscles in the support"),
         Column("objective", "float", "", "the formulation's objective, recomputed from F in SI units"),
+        Column("certified", "bool", "", "optimality certified by eomopt's own duality gap (False for "
+               "mixed-integer formulations: optimal by the solver's word)"),
+        Column("optimality_gap", "float", "1", "(objective − eomopt's dual bound) / max(1, |objective|) in the "
+               "solver's scaled units; NaN when not computed"),
+        Column("certificate_gap_Nm", "float", "N·m", "infeasible rows: y·T − h(y) of the Farkas certificate, a "
+               "proven lower bound on |G F − T|"),
         *LOADING,
         Column("build_time_s", "float", "s", "time to build the solver's problem (0 when re-used)"),
         Column("solve_time_s", "float", "s", "time inside the solver call"),

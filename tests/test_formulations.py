@@ -5,7 +5,7 @@ import pytest
 from conftest import QP_SOLVERS
 
 from eomopt.errors import FormulationError, InputError
-from eomopt.formulations.base import formulation_names, get_formulation
+from eomopt.formulations import formulation_names, get_formulation
 from eomopt.formulations.closed_form import TABLE4_PAPER, table4_active, table4_matrix
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import MOTIONS
@@ -59,7 +59,7 @@ def test_augmented_general_matrix_matches_the_selection_shortcut(kim):
 def test_pinv_augmented_needs_motion_or_muscles(kim):
     """A bare torque without a muscle set is an error for pinv-augmented."""
     with pytest.raises(FormulationError, match="muscle subset"):
-        get_formulation("pinv-augmented").forces(force_problem(kim, torque=[1e-5, 0, 0]))
+        get_formulation("pinv-augmented").program(force_problem(kim, torque=[1e-5, 0, 0]))
 
 
 def test_pinv_is_the_minimum_norm_solution(kim):
@@ -165,7 +165,7 @@ def test_nnls_forces_stay_bounded(kim):
 
 def test_cardinality_respects_k(kim):
     """The MIQP with k = 3 uses at most three muscles, and is no better than l2."""
-    sol = solve(kim, motion="extorsion", formulation="cardinality", max_muscles=3)
+    sol = solve(kim, motion="extorsion", formulation="cardinality", k=3)
     l2 = solve(kim, motion="extorsion", formulation="l2")
     assert len(sol.support) <= 3 and sol.objective >= l2.objective * (1 - 1e-9)
 
@@ -258,3 +258,80 @@ def test_six_muscles_balance_any_torque_direction(kim, direction, yaw, pitch):
     problem = force_problem(kim, torque=direction, magnitude=1.5e-5, orientation=Orientation.listing(yaw, pitch))
     sol = ForceSolver("l2").solve(problem)
     assert sol.status == "optimal" and sol.forces.min() >= -1e-12
+
+
+# --- formulation objects ------------------------------------------------------------------
+def test_formulations_carry_their_parameters():
+    """L1(weights), Elastic(rho), Cardinality(k), Pinv(null_vector) hold validated parameters with defaults."""
+    from eomopt.formulations.catalog import FORMULATIONS
+
+    assert FORMULATIONS["elastic"]().rho == 1e-3 and FORMULATIONS["cardinality"]().k == 3
+    assert FORMULATIONS["l1"]().weights is None and FORMULATIONS["pinv"]().null_vector is None
+    assert get_formulation("cardinality", k=2).k == 2
+
+
+def test_formulations_compare_and_hash_by_parameters():
+    """Two formulations are equal when their class and parameters are; the repr shows them."""
+    a, b = get_formulation("l1", weights=[1, 2, 1, 1, 1, 1]), get_formulation("l1", weights=[1.0, 2, 1, 1, 1, 1])
+    assert a == b and hash(a) == hash(b) and a != get_formulation("l1")
+    assert {a, b} == {a}
+    assert repr(a) == "L1(weights=[1.0, 2.0, 1.0, 1.0, 1.0, 1.0])" and repr(get_formulation("l2")) == "L2()"
+    assert repr(get_formulation("elastic")) == "Elastic(rho=0.001)"
+    assert (get_formulation("l2").name, get_formulation("l2").kind) == ("l2", "qp")
+
+
+def test_formulations_are_immutable():
+    """A parameter cannot be changed in place; with_params makes a new formulation."""
+    e = get_formulation("elastic")
+    with pytest.raises(AttributeError, match="immutable"):
+        e.rho = 2.0
+    assert e.with_params(rho=2.0).rho == 2.0 and e.rho == 1e-3
+    assert get_formulation(e, rho=3.0) == get_formulation("elastic", rho=3.0)
+
+
+@pytest.mark.parametrize("name,params,needle", [
+    ("elastic", dict(rho=-1), "Elastic: rho must be a finite number >= 0 (N)"),
+    ("cardinality", dict(k=0), "Cardinality: k must be an integer >= 1 and <= 6"),
+    ("l1", dict(weights=[1, 1, 1, 1, 1, -1]), "L1: weights must be positive"),
+    ("pinv", dict(null_vector=[0, 0, np.nan, 0, 0, 0]), "Pinv: null_vector must be finite numbers"),
+    ("l2", dict(rho=1), "L2: unknown parameter 'rho'"),
+])
+def test_bad_parameters_are_refused_with_the_formulation_and_parameter(name, params, needle):
+    """A bad parameter raises FormulationError naming the formulation, the parameter and the rule."""
+    with pytest.raises(FormulationError) as info:
+        get_formulation(name, **params)
+    assert needle in str(info.value)
+
+
+@pytest.mark.parametrize("name", formulation_names())
+def test_every_program_passes_the_public_validation(kim, name):
+    """Each formulation's program, rebuilt through Program(...) (which validates), is the same program."""
+    from dataclasses import fields
+
+    from eomopt.formulations.program import Program
+
+    prob = force_problem(kim, motion="adduction", hill=True, orientation=(-20, 5, 0), muscles="MR,SR,IR,SO")
+    prog = get_formulation(name).program(prob)
+    again = Program(**{f.name: getattr(prog, f.name) for f in fields(prog)})
+    assert again.kind == get_formulation(name).kind and again.n == get_formulation(name).shape().n
+
+
+def test_programs_have_the_documented_math(kim):
+    """l2: ½‖√2 F‖² = ‖F‖²; activation: Σ (F/F0)²; l1: wᵀF; nnls: ‖GF − T‖² + tie-break (checked at a point)."""
+    prob = force_problem(kim, motion="adduction")
+    F = np.linspace(1e-4, 6e-4, 6)
+    assert get_formulation("l2").program(prob).objective(F) == pytest.approx(F @ F)
+    assert get_formulation("activation").program(prob).objective(F) == pytest.approx(np.sum((F / prob.f0) ** 2))
+    w = np.arange(1.0, 7.0)
+    assert get_formulation("l1", weights=w).program(prob).objective(F) == pytest.approx(w @ F)
+    r = prob.G @ F - prob.torque
+    g = np.abs(prob.G).max()
+    assert get_formulation("nnls").program(prob).objective(F) == pytest.approx(r @ r + 1e-9 * g**2 * F @ F)
+    assert get_formulation("elastic", rho=0.1).program(prob).objective(F) == pytest.approx(F @ F + 0.1 * F.sum())
+
+
+def test_no_registration_side_effects():
+    """The catalogue is a plain mapping: importing eomopt.formulations.base alone registers nothing."""
+    import eomopt.formulations.base as base
+
+    assert not hasattr(base, "_REGISTRY") and not hasattr(base, "_ensure_loaded")

@@ -155,16 +155,16 @@ def test_orbital_load_does_not_change_balanced_trajectory(model):
 # --- built once ------------------------------------------------------------------------
 def test_force_problem_is_built_once(model, monkeypatch):
     """One simulation builds its cvxpy problem once and re-solves it at every step."""
-    from eomopt.solvers import cvxpy_backend
+    from eomopt.solvers.backends import cvxpy_
 
     builds = []
-    original = cvxpy_backend.CvxpyBuild.__init__
+    original = cvxpy_._Build.__init__
 
     def counting(self, *args, **kwargs):
         builds.append(1)
         original(self, *args, **kwargs)
 
-    monkeypatch.setattr(cvxpy_backend.CvxpyBuild, "__init__", counting)
+    monkeypatch.setattr(cvxpy_._Build, "__init__", counting)
     res = simulate(model, motion="adduction", muscles="SR,MR,IR", n_steps=3)
     assert len(builds) == 1 and res.summary["solves"] == 13
 

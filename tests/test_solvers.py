@@ -1,15 +1,14 @@
-"""Solver registry, the result record and eomopt's own checks."""
+"""Solver registry, the settings table and the result record (eomopt.solvers.registry, .settings, .result)."""
 
 import numpy as np
 import pytest
 
 from eomopt.errors import FormulationError, SolverNotFoundError
-from eomopt.formulations.base import get_formulation
 from eomopt.formulations.problem import force_problem
-from eomopt.solvers import cvxpy_backend
 from eomopt.solvers.engine import ForceSolver
-from eomopt.solvers.registry import available_solvers, resolve_solver, solver_versions
-from eomopt.solvers.result import check_solution
+from eomopt.solvers.registry import DEFAULT_SOLVER, available_solvers, resolve_solver, solver_versions
+from eomopt.solvers.result import STATUSES, Solution, feasibility, safe_norm, support_of
+from eomopt.solvers.settings import SOLVER_SETTINGS, Settings, settings_table
 
 
 def test_available_solvers_lists_the_design_card():
@@ -38,15 +37,26 @@ def test_default_solvers_per_kind():
     assert ForceSolver("cardinality").solver_name == "scip"
     assert ForceSolver("fewest-muscles").solver_name == "highs"
     assert ForceSolver("pinv").solver_name == "numpy"
+    assert DEFAULT_SOLVER == {"closed-form": "numpy", "qp": "clarabel", "lp": "clarabel", "miqp": "scip",
+                              "milp": "highs"}
 
 
 @pytest.mark.parametrize("formulation,solver", [("cardinality", "qpsolvers:daqp"), ("cardinality", "clarabel"),
                                                 ("pinv", "clarabel"), ("l2", "numpy"), ("l2", "scipy"),
-                                                ("l1", "qpsolvers:quadprog"), ("l1", "qpsolvers:ecos")])
+                                                ("l1", "qpsolvers:quadprog"), ("l1", "qpsolvers:ecos"),
+                                                ("cardinality", "highs")])
 def test_incompatible_solver_is_refused(formulation, solver):
-    """A solver that cannot handle the formulation's kind raises FormulationError naming usable ones."""
+    """A solver that cannot handle the formulation's program raises FormulationError naming usable ones."""
     with pytest.raises(FormulationError, match="use one of"):
         ForceSolver(formulation, solver)
+
+
+@pytest.mark.parametrize("kind,solver,ok", [("qp", "clarabel", True), ("lp", "qpsolvers:quadprog", False),
+                                            ("milp", "highs", True), ("miqp", "highs", False),
+                                            ("closed-form", "numpy", True), ("qp", "numpy", False)])
+def test_supports_answers_per_kind(kind, solver, ok):
+    """SolverSpec.supports(kind) follows each backend's capability declaration."""
+    assert resolve_solver(solver).supports(kind) is ok
 
 
 def test_versions_are_reported(kim):
@@ -56,66 +66,53 @@ def test_versions_are_reported(kim):
     assert {"cvxpy", "qpsolvers", "clarabel"} <= set(solver_versions())
 
 
-def test_problem_is_built_once_and_reused(kim, monkeypatch):
-    """Re-solving other torques and orientations never rebuilds the cvxpy problem."""
-    built = []
-    original = cvxpy_backend.CvxpyBuild.__init__
-
-    def counting(self, *args, **kwargs):
-        built.append(1)
-        original(self, *args, **kwargs)
-
-    monkeypatch.setattr(cvxpy_backend.CvxpyBuild, "__init__", counting)
-    solver = ForceSolver("l2")
-    for motion in ("elevation", "adduction", "intorsion"):
-        for fick in ((0, 0, 0), (10, -5, 0)):
-            assert solver.solve(force_problem(kim, motion=motion, orientation=fick)).ok
-    assert len(built) == 1
+def test_one_settings_row_serves_cvxpy_and_qpsolvers():
+    """The PIQP row (with its duality-gap tolerances) is the options of PIQP through either backend."""
+    row = SOLVER_SETTINGS["piqp"].options
+    assert row["eps_duality_gap_abs"] == 1e-12 and row["eps_duality_gap_rel"] == 1e-12
+    assert ForceSolver("l2", "piqp").settings.options == ForceSolver("l2", "qpsolvers:piqp").settings.options
+    assert dict(ForceSolver("l2", "piqp", options={"eps_abs": 1e-9}).settings.options)["eps_abs"] == 1e-9
 
 
-def test_build_time_is_reported_once(kim):
-    """The first solve reports the build time, later ones zero."""
-    solver = ForceSolver("l1")
-    first = solver.solve(force_problem(kim, motion="elevation"))
-    second = solver.solve(force_problem(kim, motion="depression"))
-    assert first.build_time_s > 0 and second.build_time_s == 0
+def test_only_silent_solvers_skip_the_fd1_redirection():
+    """DAQP is called without silencing fd 1; HiGHS and unknown solvers are silenced."""
+    assert not Settings.for_solver("daqp").quiet
+    assert Settings.for_solver("highs").quiet and Settings.for_solver("nosuch").quiet
+    assert not Settings.for_solver("highs", {"verbose": True}).quiet
+    assert ("clarabel", "tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-08") in settings_table()
 
 
-def test_solver_exception_becomes_an_error_status(kim, monkeypatch):
-    """A solver that raises gives status 'error' with the message, not an exception."""
-    def boom(*args, **kwargs):
-        raise RuntimeError("solver exploded")
-
-    monkeypatch.setattr(cvxpy_backend.CvxpyBuild, "solve", boom)
-    sol = ForceSolver("l2").solve(force_problem(kim, motion="elevation"))
-    assert sol.status == "error" and "exploded" in sol.message and np.isnan(sol.forces).all()
+def test_statuses_are_the_documented_vocabulary():
+    """The status vocabulary: each status has a meaning, and 'unbounded' is gone."""
+    assert set(STATUSES) == {"optimal", "inaccurate", "infeasible", "not_converged", "error", "torque_not_met",
+                             "bounds_violated"}
+    with pytest.raises(ValueError, match="unknown status"):
+        Solution("l2", "s", "0", "unbounded", np.zeros(6), np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, ())
 
 
-def test_checks_catch_a_solver_that_lies(kim):
-    """Forces claimed optimal but off the torque are downgraded to 'inaccurate'."""
-    problem = force_problem(kim, motion="elevation")
-    good = ForceSolver("l2").solve(problem).forces
-    sol = check_solution(problem, good * 1.01, formulation=get_formulation("l2"), solver="fake",
-                         solver_version="0", claimed="optimal")
-    assert sol.status == "inaccurate" and "G F - T" in sol.message
+def test_safe_norm_neither_overflows_nor_underflows():
+    """|(1e160, 1e160, 0)| = √2·1e160 and |(1e-200, 0, 0)| = 1e-200, where np.linalg.norm gives inf and 0."""
+    assert safe_norm([1e160, 1e160, 0.0]) == pytest.approx(np.sqrt(2) * 1e160)
+    assert safe_norm([1e-200, 0.0, 0.0]) == pytest.approx(1e-200)
 
 
-def test_checks_catch_negative_forces(kim):
-    """Forces with a negative entry that meet the torque are 'inaccurate' for an optimiser."""
-    problem = force_problem(kim, motion="elevation")
-    pinv = np.linalg.pinv(problem.G) @ problem.torque
-    sol = check_solution(problem, pinv, formulation=get_formulation("l2"), solver="fake",
-                         solver_version="0", claimed="optimal")
-    assert sol.status == "inaccurate" and sol.bound_violation_N > 0
+def test_zero_torque_residual_is_relative_to_the_torque_the_forces_make(kim):
+    """For T = 0 the relative residual is |G F| / Σ |g_i| |F_i|, and 0 for F = 0."""
+    prob = force_problem(kim, torque=[0.0, 0.0, 0.0])
+    F = np.array([1e-3, 0, 0, 0, 0, 0])
+    feas = feasibility(prob, F)
+    assert feas.residual_rel == pytest.approx(1.0)
+    assert feasibility(prob, np.zeros(6)).residual_rel == 0.0
 
 
-def test_objective_is_recomputed_not_taken_from_the_solver(kim):
-    """The objective of an l2 solution is ‖F‖² of the returned forces (N²)."""
-    sol = ForceSolver("l2").solve(force_problem(kim, motion="abduction"))
-    assert sol.objective == pytest.approx(float(sol.forces @ sol.forces))
+def test_support_is_empty_for_zero_and_non_finite_forces():
+    """No force, no support; NaN forces, no support."""
+    assert support_of(np.zeros(6)) == () and support_of(np.full(6, np.nan)) == ()
+    assert support_of(np.array([1.0, 0, 1e-7, 2e-6, 0, 0])) == (0, 3)
 
 
 def test_row_has_unit_carrying_columns(kim):
-    """Solution.row() carries units in the column names."""
+    """Solution.row() carries units in the column names and the certification fields."""
     row = ForceSolver("l2").solve(force_problem(kim, motion="abduction")).row()
-    assert {"force_LR_N", "torque_z_Nm", "residual_Nm", "solve_time_s"} <= set(row)
+    assert {"force_LR_N", "torque_z_Nm", "residual_Nm", "solve_time_s", "certified", "optimality_gap",
+            "certificate_gap_Nm"} <= set(row)

@@ -23,7 +23,7 @@ from eomopt.analysis.sweep import SweepSchema, load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
 from eomopt.cli.main import main
 from eomopt.errors import SweepSpecError
-from eomopt.solvers.engine import ForceSolver
+from eomopt.solvers.backends.cvxpy_ import CvxpyBackend
 from eomopt.tables import FORCE_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -191,14 +191,14 @@ def test_resume_refuses_checkpoints_of_another_spec(tmp_path):
 
 def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tiny, tmp_path, monkeypatch):
     spec, data = tiny
-    real = ForceSolver._dispatch
+    real = CvxpyBackend.solve
 
-    def flaky(self, problem):
-        if problem.motion == "depression" and self.formulation.name == "l1":
+    def flaky(self, program, settings):
+        if program.kind == "lp" and program.b[0] < 0:  # l1 on depression (torque along -x)
             raise RuntimeError("solver exploded")
-        return real(self, problem)
+        return real(self, program, settings)
 
-    monkeypatch.setattr(ForceSolver, "_dispatch", flaky)
+    monkeypatch.setattr(CvxpyBackend, "solve", flaky)
     runner_mod._LOCAL.__dict__.clear()  # fresh solvers in this thread
     out = tmp_path / "flaky.csv"
     run = run_sweep(spec, out, workers=1, progress=False)
@@ -398,7 +398,7 @@ def test_study_reports_from_tiny_sweeps(tmp_path):
                             "f.toml"))
     run = run_sweep(spec, tmp_path / "f.csv", workers=1, progress=False)
     md, table = studies.formulation_report(run.output, timing_csv=run.timing)
-    assert "1e-06" in md and "CLARABEL: tol_gap_abs=1e-10" in md
+    assert "1e-06" in md and "clarabel: tol_gap_abs=1e-10" in md
     daqp = table[(table["formulation"] == "l2") & (table["solver"] == "qpsolvers:daqp")].iloc[0]
     assert daqp["success_rate"] == 1.0 and daqp["max_deviation"] < 1e-6 and daqp["median_time_ms"] > 0
 

@@ -1,14 +1,20 @@
 """Solve a batch of cases (motions × formulations) and return tidy rows.
 
 Shared by ``eomopt solve`` and the ``solve`` task of sweeps: every row follows
-:data:`eomopt.tables.SOLVE`.
+:data:`eomopt.tables.SOLVE`. Bad input (an unknown name, a formulation that cannot apply
+to a case, such as ``pinv-augmented`` on a bare torque) is refused before any solve; once
+solving, each (case, formulation) is its own row, and a failure of one is that row's
+status, never an abort of the others.
 """
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
-from eomopt.formulations.base import get_formulation
+from eomopt.errors import EomoptError, InputError
+from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.loading import internal_loading, warn_if_exceeds_f0
 from eomopt.mechanics.motions import parse_motions, parse_torque
@@ -18,6 +24,9 @@ from eomopt.model.muscles import parse_muscles, subset_label
 from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
 from eomopt.model.source import ProblemSource, file_source
 from eomopt.solvers.engine import ForceSolver
+from eomopt.solvers.result import failed_solution
+
+log = logging.getLogger(__name__)
 
 
 def solution_extras(model, problem, solution, *, warn: bool = True) -> dict:
@@ -32,8 +41,9 @@ def solution_extras(model, problem, solution, *, warn: bool = True) -> dict:
 
 
 def case_row(problem_name, problem, solution, *, hill, muscles, model, source=None) -> dict:
-    """One tidy row: case keys, the solution's own fields, its tensions and loading, the problem's source."""
-    yaw, pitch, roll = problem.orientation.fick()
+    """One tidy row: case keys (the Fick angles as given), the solution's own fields, its tensions and
+    loading, the problem's source."""
+    yaw, pitch, roll = problem.fick_deg
     row = {
         "problem": problem_name,
         "motion": problem.motion or "torque",
@@ -45,6 +55,13 @@ def case_row(problem_name, problem, solution, *, hill, muscles, model, source=No
     row.update(solution_extras(model, problem, solution))
     row.update((source or ProblemSource()).row())
     return row
+
+
+def formulation_params(name, *, weights=None, rho=None, max_muscles=None, null_vector=None) -> dict:
+    """The given settings that formulation ``name`` declares as parameters (k is ``max_muscles``)."""
+    given = {"weights": weights, "rho": rho, "k": max_muscles, "null_vector": null_vector}
+    declared = get_formulation(name).parameters
+    return {k: v for k, v in given.items() if v is not None and k in declared}
 
 
 def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orientation=None, muscles=None,
@@ -60,10 +77,14 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         orientation: Fick angles (deg) as a sequence or ``"YAW,PITCH,ROLL"``.
         muscles: muscle subset (``"MR,SR,IR"`` or names), default all.
         hill: apply Hill bounds.
-        formulations: one name, a comma list or a list of names.
+        formulations: one name, a comma list or a list of names (or Formulation objects).
         solver: solver name, default per formulation.
-        weights, rho, max_muscles, null_vector: formulation settings, see
-            :func:`eomopt.formulations.problem.force_problem`.
+        weights: l1 weights (6,); rho: elastic-net ρ (N); max_muscles: k of
+            ``cardinality``; null_vector: e (N) of the pseudo-inverses. Each goes to the
+            formulations that declare it.
+
+    Raises:
+        EomoptError: bad input, before any case is solved.
     """
     path = resolve_problem(problem or DEFAULT_PROBLEM)
     model = load_problem(path)
@@ -72,21 +93,31 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         else as_orientation(orientation)
     subset = parse_muscles(muscles)
     if isinstance(formulations, str):
-        formulations = [f.strip() for f in formulations.split(",") if f.strip()]
-    solvers = [ForceSolver(get_formulation(f), solver) for f in formulations]
+        formulations = [f.strip() for f in formulations.split(",")]
+        if not all(formulations):
+            raise InputError("--formulation: give formulation names separated by commas, e.g. l2,l1; "
+                              "see 'eomopt solve --list'")
+    settings = dict(weights=weights, rho=rho, max_muscles=max_muscles, null_vector=null_vector)
+    solvers = [ForceSolver(get_formulation(f, **formulation_params(f, **settings)) if isinstance(f, str) else f,
+                           solver) for f in formulations]
     if torque is not None:
         vec = parse_torque(torque) if isinstance(torque, str) else np.asarray(torque, dtype=float)
         targets = [dict(torque=vec)]
     else:
         targets = [dict(motion=m) for m in parse_motions(motion or "all")]
-    settings = dict(weights=weights, max_muscles=max_muscles, null_vector=null_vector)
-    if rho is not None:
-        settings["rho"] = rho
-    rows = []
-    for target in targets:
-        fp = force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset,
-                           **settings, **target)
+    problems = [force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset, **t)
+                for t in targets]
+    for fp in problems:  # refuse what cannot apply before any work
         for fs in solvers:
-            rows.append(case_row(model.name, fp, fs.solve(fp), hill=hill, muscles=subset, model=model,
-                                 source=source))
+            fs.formulation.check(fp)
+    rows = []
+    for fp in problems:
+        for fs in solvers:
+            try:
+                sol = fs.solve(fp)
+            except EomoptError as exc:  # this case's failure is its row
+                log.warning("%s on %s: %s", fs.formulation.name, fp.motion or "torque", exc)
+                sol = failed_solution(fp, formulation=fs.formulation.name, solver=fs.solver_name,
+                                      solver_version=fs.spec.version, status="error", message=str(exc))
+            rows.append(case_row(model.name, fp, sol, hill=hill, muscles=subset, model=model, source=source))
     return rows

@@ -113,6 +113,7 @@ from eomopt.analysis.balance import (  # noqa: F401 - part of this module's publ
     verify_certificate,
 )
 from eomopt.errors import InputError
+from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
@@ -559,8 +560,8 @@ def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, o
 
 
 # --- mixed-integer cross-check ------------------------------------------------------
-def _cached_solver(formulation: str, solver: str | None) -> ForceSolver:
-    """This thread's ForceSolver for (formulation, solver), built once."""
+def _cached_solver(formulation, solver: str | None) -> ForceSolver:
+    """This thread's ForceSolver for (formulation name or object, solver), built once."""
     cache = getattr(_LOCAL, "mip", None)
     if cache is None:
         cache = _LOCAL.mip = {}
@@ -607,10 +608,9 @@ def cross_check(result: SearchResult, *, miqp_solver: str | None = None, milp_so
     minimal = {s.subset for s in result.minimal_sets()}
     min_size = result.min_size()
     msgs = []
-    miqp = _cached_solver("cardinality", miqp_solver)
     miqp_support, miqp_k, miqp_cost = (), None, float("nan")
     for k in range(1, N_MUSCLES + 1):
-        sol = miqp.solve(dataclasses.replace(base, max_muscles=k))
+        sol = _cached_solver(get_formulation("cardinality", k=k), miqp_solver).solve(base)
         if sol.ok:
             miqp_support, miqp_k, miqp_cost = tuple(sol.support), k, float(sol.objective)
             break

@@ -66,7 +66,7 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from eomopt.errors import EomoptError, InputError
-from eomopt.formulations.base import get_formulation
+from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem
 from eomopt.mechanics.hill import ForceBounds, hill_bounds, optimal_lengths
 from eomopt.mechanics.loading import InternalLoading, pull_directions, tensions, warn_if_exceeds_f0

@@ -1,101 +1,133 @@
-"""Formulation base class, the registry of formulations, and problem scaling.
+"""The Formulation base class: what is optimised, with its own parameters.
 
-A formulation says *what* is optimised (its math, in its docstring), never *how*: solvers
-live in :mod:`eomopt.solvers`. Every formulation recomputes its own objective from the
-forces in SI units, so that solvers can be compared on equal terms.
+A formulation says *what* is optimised (its math, in its docstring), never *how*:
+solvers live in :mod:`eomopt.solvers`. It carries its parameters (scikit-learn style:
+declared once in :attr:`Formulation.parameters`, validated by
+:func:`~eomopt.formulations.params.validate_params` in the constructor), turns a
+:class:`~eomopt.formulations.problem.ForceProblem` into one canonical
+:class:`~eomopt.formulations.program.Program` in SI units (:meth:`Formulation.program`),
+reads the forces back from the program's solution (:meth:`Formulation.forces`) and
+recomputes its own objective from the forces in SI units (:meth:`Formulation.objective`),
+so that solvers are compared on equal terms.
 
-Scaling. Moment arms are ~1e-2 m and forces ~1e-3 N, far from the unit scale solvers are
-tuned for, so solvers see x = F / f_s with Ĝ = G / g_s, T̂ = T / (g_s f_s), where g_s is
-the largest |G_ij| and f_s = max(|T| / g_s, max lower bound). The constraints are
-equivalent; objectives are rescaled by positive constants, so minimisers are unchanged.
+Formulations compare equal, and hash, by class and parameters; their repr shows them:
+``L1(weights=None)``, ``Elastic(rho=0.001)``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from eomopt.errors import FormulationError
+from eomopt.formulations.params import Param, validate_params
+from eomopt.formulations.program import ProgramShape
+from eomopt.model.muscles import MUSCLES, N_MUSCLES
 
-#: Upper bound (in scaled units, x = F / f_s) standing for "no upper bound".
-FREE_UPPER = 1e6
-#: Big-M bound (scaled units) of the mixed-integer formulations when no Hill bound is set.
+#: Big-M bound of the mixed-integer formulations without Hill bounds, in units of the
+#: problem's force scale (see :func:`force_scale`).
 BIG_M = 1e3
 
+#: Forces below this fraction of the largest force count as zero in a support.
+SUPPORT_RTOL = 1e-6
 
-@dataclass(frozen=True)
-class Scaling:
-    """Scale factors g_s (m) and f_s (N) of a problem."""
+#: Variable labels of the forces.
+FORCE_LABELS = tuple(f"F_{m}" for m in MUSCLES)
 
-    g: float
-    f: float
 
-    @classmethod
-    def of(cls, problem) -> "Scaling":
-        """Scaling of a ForceProblem (see module docstring)."""
-        g = float(np.max(np.abs(problem.G[:, problem.active]))) or 1.0
-        f = max(float(np.linalg.norm(problem.torque)) / g, float(np.max(problem.effective_lower)))
-        return cls(g, f if f > 0 else 1e-3)
-
-    def data(self, problem, *, upper_cap: float = FREE_UPPER) -> dict:
-        """Scaled arrays: Gh (3,6), Th (3,), lb (6,), ub (6,)."""
-        ub = problem.effective_upper / self.f
-        return {
-            "Gh": problem.G / self.g,
-            "Th": problem.torque / (self.g * self.f),
-            "lb": problem.effective_lower / self.f,
-            "ub": np.minimum(np.where(np.isfinite(ub), ub, upper_cap), upper_cap),
-        }
+def force_scale(problem) -> float:
+    """A force (N) typical of the problem (see :attr:`ForceProblem.force_scale`)."""
+    return problem.force_scale
 
 
 class Formulation:
-    """Base class. Subclasses set ``name``, ``kind`` and implement :meth:`objective`.
+    """Base class. Subclasses set :attr:`name`, :attr:`kind`, :attr:`parameters` and implement
+    :meth:`program` and :meth:`objective`.
 
     Attributes:
-        name: registry name (``l2``, ``pinv``, ...).
-        kind: ``closed-form``, ``qp``, ``lp``, ``miqp`` or ``milp``.
+        name: the catalogue name (``l2``, ``pinv``, ...).
+        kind: ``closed-form``, ``qp``, ``lp``, ``miqp`` or ``milp`` (the kind of its program).
         exact_torque: True when G F = T is a constraint (False for ``nnls``).
+        parameters: the declared parameters, name → :class:`~eomopt.formulations.params.Param`.
+        polish: name of the formulation whose forces replace this one's on the support
+            it chose (``l2`` for ``fewest-muscles``), or None.
     """
 
     name: str = ""
     kind: str = ""
     exact_torque: bool = True
+    parameters: dict[str, Param] = {}
+    polish: str | None = None
 
-    def objective(self, problem, forces: np.ndarray) -> float:  # pragma: no cover - abstract
-        """Objective value at F (SI units)."""
-        raise NotImplementedError
+    def __init__(self, **params):
+        for key, value in validate_params(type(self).__name__, self.parameters, params).items():
+            object.__setattr__(self, key, value)
+
+    def __setattr__(self, key, value):
+        raise AttributeError(f"{type(self).__name__} is immutable; make a new one with other parameters")
+
+    # --- parameters ----------------------------------------------------------------
+    def get_params(self) -> dict:
+        """The parameters, name → value."""
+        return {k: getattr(self, k) for k in self.parameters}
+
+    def with_params(self, **params) -> "Formulation":
+        """A new formulation of the same class with some parameters changed."""
+        return type(self)(**{**self.get_params(), **params})
+
+    def _key(self) -> tuple:
+        return (type(self),) + tuple(
+            (k, tuple(v.tolist()) if isinstance(v, np.ndarray) else v) for k, v in self.get_params().items())
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Formulation) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
 
     def __repr__(self) -> str:
-        return f"<formulation {self.name} ({self.kind})>"
+        def show(v):
+            return repr(v.tolist()) if isinstance(v, np.ndarray) else repr(v)
+
+        return f"{type(self).__name__}({', '.join(f'{k}={show(v)}' for k, v in self.get_params().items())})"
+
+    # --- the program -----------------------------------------------------------------
+    def check(self, problem) -> None:
+        """Raise FormulationError when this formulation cannot apply to ``problem`` (default: it can)."""
+
+    def program(self, problem):  # pragma: no cover - abstract
+        """The canonical Program of ``problem`` in SI units (forces in N, torque rows in N·m)."""
+        raise NotImplementedError
+
+    def shape(self) -> ProgramShape:
+        """The structure of this formulation's program for six active muscles (for capability checks)."""
+        return ProgramShape(kind=self.kind, n=N_MUSCLES, n_eq=3 if self.exact_torque else 0)
+
+    def force_boxes(self, problem) -> list[tuple[np.ndarray, np.ndarray]] | None:
+        """The force boxes (lower, upper in N) whose union holds every admissible F.
+
+        The problem is infeasible exactly when no box reaches T; eomopt proves that with
+        one Farkas certificate per box. None when the formulation cannot be infeasible
+        (``nnls``) or reports otherwise (the closed forms say ``torque_not_met``).
+        """
+        if not self.exact_torque or self.kind == "closed-form":
+            return None
+        return [(problem.effective_lower, problem.effective_upper)]
+
+    def forces(self, problem, x) -> np.ndarray:
+        """The forces F (N), shape (6,), from the program's solution x (default: the first six variables)."""
+        return np.asarray(x[:N_MUSCLES], dtype=float)
+
+    def objective(self, problem, forces) -> float:  # pragma: no cover - abstract
+        """The formulation's objective at F, in SI units."""
+        raise NotImplementedError
 
 
-_REGISTRY: dict[str, Formulation] = {}
+def bounds_of(problem, *, free: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on F (N) for a program: the problem's box (inactive muscles fixed at 0).
 
-
-def register(cls):
-    """Class decorator adding one instance of a formulation to the registry."""
-    _REGISTRY[cls.name] = cls()
-    return cls
-
-
-def get_formulation(name: str | Formulation) -> Formulation:
-    """Look up a formulation by name; the error lists the known ones."""
-    if isinstance(name, Formulation):
-        return name
-    _ensure_loaded()
-    key = str(name).strip().lower()
-    if key not in _REGISTRY:
-        raise FormulationError(f"unknown formulation '{name}'; expected one of {', '.join(_REGISTRY)}")
-    return _REGISTRY[key]
-
-
-def formulation_names() -> list[str]:
-    """Names of all formulations, in registration order."""
-    _ensure_loaded()
-    return list(_REGISTRY)
-
-
-def _ensure_loaded():
-    # Importing the modules registers their formulations.
-    from eomopt.formulations import closed_form, convex, mixed_integer  # noqa: F401
+    With ``free=True`` (closed forms) active muscles are unbounded: the formula does not
+    enforce F >= 0, the checks report it.
+    """
+    if free:
+        on = problem.active
+        return np.where(on, -np.inf, 0.0), np.where(on, np.inf, 0.0)
+    return problem.effective_lower, problem.effective_upper

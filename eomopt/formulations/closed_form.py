@@ -1,15 +1,21 @@
 """The paper's closed-form baselines (Kim, Imran & Yi 2020, Eq. 6–9 and Table 4).
 
 Neither formula knows that muscles only pull: their forces may be negative, and the
-result record then says ``bounds_violated``; eomopt never clips them.
+result record then says ``bounds_violated``; eomopt never clips them. Both are
+least-distance programs, min ½‖F − e‖² s.t. G F = T over the muscles they use, of kind
+``closed-form``: the ``numpy`` backend solves them by the formula.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from eomopt.errors import FormulationError
-from eomopt.formulations.base import Formulation, register
+from eomopt.formulations.base import FORCE_LABELS, Formulation
+from eomopt.formulations.params import Optional_, Param, Vector
+from eomopt.formulations.program import Program
 from eomopt.model.muscles import N_MUSCLES, PAPER_TO_CANONICAL
 from eomopt.model.paper_data import TABLE4_PAPER  # [A] of Table 4 (paper order, α = 0)
 
@@ -78,29 +84,48 @@ def augmented_solution(G, torque, A, alpha, e) -> np.ndarray:
     return B_pinv @ rhs + (np.eye(N_MUSCLES) - B_pinv @ B) @ e
 
 
-@register
+_SQRT2 = math.sqrt(2.0)
+
+
+def _least_distance_program(problem, active, null_vector) -> Program:
+    """min ‖F − e‖² s.t. G F = T with the muscles outside ``active`` fixed at 0 (closed form)."""
+    on = np.asarray(active, dtype=bool)
+    e = np.zeros(N_MUSCLES) if null_vector is None else null_vector
+    return Program(q=np.zeros(N_MUSCLES), A=problem.G, b=problem.torque, lower=np.where(on, -np.inf, 0.0),
+                   upper=np.where(on, np.inf, 0.0), R=_SQRT2 * np.eye(N_MUSCLES), r=_SQRT2 * e,
+                   kind="closed-form", labels=FORCE_LABELS)
+
+
+_NULL_VECTOR = Param(Optional_(Vector(N_MUSCLES)), None, "N",
+                     "e of the null-space term (I − B⁺B) e, LR, MR, SR, IR, SO, IO (default 0)")
+
+
 class Pinv(Formulation):
     r"""The paper's Eq. 6: F = G⁺ T + (I − G⁺ G) e (e = 0 by default).
 
-    The minimum-norm solution of G F = T with no sign constraint. With a muscle subset
-    the columns of the excluded muscles are removed first (Eq. 9 with the matching [A] in
-    its reduced reading, see :func:`augmented_solution`); bounds are not enforced, only
-    checked.
+    The minimum-norm solution of G F = T with no sign constraint: F minimises ‖F − e‖²
+    subject to G F = T (when T is in the range of G; otherwise G⁺ T is the least-squares
+    torque). With a muscle subset the columns of the excluded muscles are removed first
+    (Eq. 9 with the matching [A] in its reduced reading, see :func:`augmented_solution`);
+    bounds are not enforced, only checked. Program (closed form): min ‖F − e‖² s.t.
+    G F = T, inactive muscles fixed at 0.
+
+    Args:
+        null_vector: e (N), shape (6,); None for zeros.
     """
 
     name, kind = "pinv", "closed-form"
+    parameters = {"null_vector": _NULL_VECTOR}
+
+    def program(self, problem):
+        return _least_distance_program(problem, problem.active, self.null_vector)
 
     def objective(self, problem, forces):
         """‖F‖² (N²)."""
-        return float(forces @ forces)
-
-    def forces(self, problem) -> np.ndarray:
-        """Closed-form forces (N)."""
-        A = selection_matrix(problem.active)
-        return augmented_solution(problem.G, problem.torque, A, np.zeros(len(A)), problem.null_vector)
+        with np.errstate(over="ignore", under="ignore"):
+            return float(np.dot(forces, forces))
 
 
-@register
 class PinvAugmented(Formulation):
     r"""The paper's load-distribution algorithm, Eq. 8–9:
 
@@ -108,32 +133,36 @@ class PinvAugmented(Formulation):
 
     [A] and α come from Table 4 for the problem's motion (the paper's order SR, SO, LR,
     MR, IR, IO is mapped to LR, MR, SR, IR, SO, IO), or from the problem's muscle subset
-    when one is given: each excluded muscle adds a row e_iᵀ with α_i = 0. Computed by
-    :func:`augmented_solution`, which enforces [A] F = α exactly; for a set of fewer than
+    when one is given: each excluded muscle adds a row e_iᵀ with α_i = 0. Every such [A]
+    only selects muscles, so the forces are computed on the reduced system (see
+    :func:`augmented_solution`), which enforces [A] F = α exactly; for a set of fewer than
     three muscles that differs from the literal B⁺ (a unit-dependent least-squares
-    compromise).
+    compromise). The program is that of ``pinv`` on the muscles [A] keeps.
+
+    Args:
+        null_vector: e (N), shape (6,); None for zeros.
     """
 
     name, kind = "pinv-augmented", "closed-form"
+    parameters = {"null_vector": _NULL_VECTOR}
 
-    def objective(self, problem, forces):
-        """‖F‖² (N²)."""
-        return float(forces @ forces)
-
-    def constraint(self, problem) -> tuple[np.ndarray, np.ndarray]:
-        """([A], α) used for this problem."""
-        if not problem.active.all():
-            A = selection_matrix(problem.active)
-        elif problem.motion is not None:
-            A = table4_matrix(problem.motion)
-        else:
+    def check(self, problem):
+        if problem.active.all() and problem.motion is None:
             raise FormulationError(
                 "pinv-augmented needs a primitive motion (Table 4) or a muscle subset (--muscles)"
             )
+
+    def constraint(self, problem) -> tuple[np.ndarray, np.ndarray]:
+        """([A], α) used for this problem."""
+        self.check(problem)
+        A = selection_matrix(problem.active) if not problem.active.all() else table4_matrix(problem.motion)
         return A, np.zeros(len(A))
 
-    def forces(self, problem) -> np.ndarray:
-        """Closed-form forces (N)."""
-        A, alpha = self.constraint(problem)
-        return augmented_solution(problem.G, problem.torque, A, alpha, problem.null_vector)
+    def program(self, problem):
+        A, _ = self.constraint(problem)
+        return _least_distance_program(problem, A.sum(axis=0) == 0, self.null_vector)
 
+    def objective(self, problem, forces):
+        """‖F‖² (N²)."""
+        with np.errstate(over="ignore", under="ignore"):
+            return float(np.dot(forces, forces))

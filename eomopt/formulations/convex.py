@@ -1,148 +1,147 @@
-"""Convex formulations: QPs and LPs over F >= 0 (or Hill bounds) with G F = T.
+"""Convex formulations: QPs and LPs over the force box (F >= 0 or Hill bounds) with G F = T.
 
-Each class gives its objective three ways: in SI (:meth:`objective`, to check solvers),
-as a cvxpy expression of the scaled variable x (:meth:`cvxpy_objective`), and as the
-(P, q) of ½ xᵀ P x + qᵀ x (:meth:`qp_objective`) for qpsolvers. Parameters ``w`` (weights
-normalised to max 1) and ``rho`` (ρ / f_s) are cvxpy Parameters, so one built problem
-serves every torque, orientation, bound and weight.
+Each class gives its objective twice: as the canonical program of its problem
+(:meth:`program`, SI units, ½‖R F − r‖² + qᵀF) and recomputed from the forces in SI units
+(:meth:`objective`, to check solvers). Switched-off muscles are fixed at F_i = 0 by their
+bounds, and removed before a backend sees the program.
 """
 
 from __future__ import annotations
 
-import cvxpy as cp
+import math
+
 import numpy as np
 
-from eomopt.formulations.base import Formulation, register
+from eomopt.formulations.base import FORCE_LABELS, Formulation, bounds_of
+from eomopt.formulations.params import Interval, Optional_, Param, Vector
+from eomopt.formulations.program import Program, ProgramShape
+from eomopt.model.muscles import N_MUSCLES
+
+_SQRT2 = math.sqrt(2.0)
 
 
-class ConvexFormulation(Formulation):
-    """Shared helpers of the QP/LP formulations."""
-
-    def weights(self, problem) -> np.ndarray:
-        """Normalised per-muscle weights handed to the solver (dimensionless, max 1)."""
-        return np.ones(6)
-
-    def rho(self, problem, scaling) -> float:
-        """Scaled linear weight handed to the solver."""
-        return 0.0
+def _sum_squares(v) -> float:
+    """Σ v_i² (overflows to inf, or underflows to 0, only when the value itself is out of range)."""
+    with np.errstate(over="ignore", under="ignore"):
+        return float(np.dot(v, v))
 
 
-@register
-class L2(ConvexFormulation):
+def _torque_program(problem, *, R=None, r=None, q=None, kind="qp") -> Program:
+    """The program with G F = T and the problem's force box."""
+    lower, upper = bounds_of(problem)
+    return Program(q=np.zeros(N_MUSCLES) if q is None else q, A=problem.G, b=problem.torque, lower=lower,
+                   upper=upper, R=R, r=r, kind=kind, labels=FORCE_LABELS)
+
+
+class L2(Formulation):
     r"""Least-squares forces: min ‖F‖² s.t. G F = T, lower <= F <= upper.
 
     The non-negative counterpart of the paper's pseudo-inverse (which is the same problem
-    without F >= 0).
+    without F >= 0). Program: R = √2 I.
     """
 
     name, kind = "l2", "qp"
 
+    def program(self, problem):
+        return _torque_program(problem, R=_SQRT2 * np.eye(N_MUSCLES))
+
     def objective(self, problem, forces):
         """‖F‖² (N²)."""
-        return float(forces @ forces)
-
-    def cvxpy_objective(self, x, par):
-        return cp.sum_squares(x)
-
-    def qp_objective(self, data, w, rho):
-        return 2.0 * np.eye(6), np.zeros(6)
+        return _sum_squares(forces)
 
 
-@register
-class Activation(ConvexFormulation):
+class Activation(Formulation):
     r"""OpenSim static optimisation: min Σ (F_i / F0_i)² s.t. G F = T, bounds.
 
-    F0_i is the maximal isometric force in units of F, so F_i / F0_i is the activation
-    of a muscle at optimal length (exponent 2, OpenSim's default).
+    F0_i (the problem's ``f0``, N) is the maximal isometric force in units of F, so
+    F_i / F0_i is the activation of a muscle at optimal length (exponent 2, OpenSim's
+    default). Program: R = √2 diag(1 / F0).
     """
 
     name, kind = "activation", "qp"
 
+    def program(self, problem):
+        return _torque_program(problem, R=_SQRT2 * np.diag(1.0 / problem.f0))
+
     def objective(self, problem, forces):
         """Σ (F_i / F0_i)² (dimensionless)."""
-        return float(np.sum((forces / problem.f0) ** 2))
-
-    def weights(self, problem):
-        w = 1.0 / problem.f0
-        return w / w.max()
-
-    def cvxpy_objective(self, x, par):
-        return cp.sum_squares(cp.multiply(par["w"], x))
-
-    def qp_objective(self, data, w, rho):
-        return 2.0 * np.diag(w**2), np.zeros(6)
+        return _sum_squares(np.asarray(forces) / problem.f0)
 
 
-@register
-class L1(ConvexFormulation):
-    r"""Weighted total force: min Σ w_i F_i s.t. G F = T, bounds (an LP; weights default 1).
+class L1(Formulation):
+    r"""Weighted total force: min Σ w_i F_i s.t. G F = T, bounds (an LP).
 
     Sparse by construction: a vertex of the feasible polytope has at most 3 non-zero
     forces when only F >= 0 binds.
+
+    Args:
+        weights: w (dimensionless, positive), shape (6,); None for all ones.
     """
 
     name, kind = "l1", "lp"
+    parameters = {"weights": Param(Optional_(Vector(N_MUSCLES, positive=True)), None, "1",
+                                   "per-muscle weights w_i, LR, MR, SR, IR, SO, IO (default all 1)")}
+
+    @property
+    def w(self) -> np.ndarray:
+        """The weights in use (dimensionless)."""
+        return np.ones(N_MUSCLES) if self.weights is None else self.weights
+
+    def program(self, problem):
+        return _torque_program(problem, q=self.w, kind="lp")
 
     def objective(self, problem, forces):
         """Σ w_i F_i (N)."""
-        return float(problem.weights @ forces)
-
-    def weights(self, problem):
-        return problem.weights / problem.weights.max()
-
-    def cvxpy_objective(self, x, par):
-        return par["w"] @ x
-
-    def qp_objective(self, data, w, rho):
-        return np.zeros((6, 6)), w.copy()
+        with np.errstate(over="ignore", under="ignore"):
+            return float(self.w @ np.asarray(forces))
 
 
-@register
-class Elastic(ConvexFormulation):
-    r"""Elastic net: min ‖F‖² + ρ Σ F_i s.t. G F = T, bounds (ρ in N, default 1e-3 N).
+class Elastic(Formulation):
+    r"""Elastic net: min ‖F‖² + ρ Σ F_i s.t. G F = T, bounds.
 
-    Interpolates between ``l2`` (ρ = 0) and ``l1`` (ρ → ∞).
+    Interpolates between ``l2`` (ρ = 0) and ``l1`` (ρ → ∞). Program: R = √2 I, q = ρ 1.
+
+    Args:
+        rho: ρ (N), >= 0; default 1e-3 N, comparable to the forces of a 10°/0.1 s saccade.
     """
 
     name, kind = "elastic", "qp"
+    parameters = {"rho": Param(Interval(0.0, None), 1e-3, "N", "weight ρ of the linear term Σ F_i")}
+
+    def program(self, problem):
+        return _torque_program(problem, R=_SQRT2 * np.eye(N_MUSCLES), q=np.full(N_MUSCLES, self.rho))
 
     def objective(self, problem, forces):
         """‖F‖² + ρ Σ F_i (N²)."""
-        return float(forces @ forces + problem.rho * np.sum(forces))
-
-    def rho(self, problem, scaling):
-        return problem.rho / scaling.f
-
-    def cvxpy_objective(self, x, par):
-        return cp.sum_squares(x) + par["rho"] * cp.sum(x)
-
-    def qp_objective(self, data, w, rho):
-        return 2.0 * np.eye(6), np.full(6, rho)
+        with np.errstate(over="ignore", under="ignore"):
+            return _sum_squares(forces) + self.rho * float(np.sum(forces))
 
 
-@register
-class NNLS(ConvexFormulation):
+class Nnls(Formulation):
     r"""Soft torque: min ‖G F − T‖² s.t. bounds (no torque equality).
 
     Its optimum is the residual torque a muscle set cannot deliver: zero exactly when the
     set balances T. The minimiser is not unique (F may move in the null space of G), so
-    the solver sees ‖Ĝx − T̂‖² + ε‖x‖² with ε = 1e-9 in scaled units: the least-norm
-    minimiser, with a residual changed by O(ε) relative.
+    the program adds a tie-break ε g_s² ‖F‖² with ε = 1e-9 and g_s = max |G_ij| over the
+    active columns (ε ‖x‖² in the scaled units of the solvers): the least-norm minimiser,
+    with a residual changed by O(ε) relative. Program: R = √2 (G; √ε g_s I), r = √2 (T; 0).
     """
 
     name, kind = "nnls", "qp"
     exact_torque = False
+    #: ε of the tie-break (dimensionless).
+    tie_break = 1e-9
+
+    def shape(self):
+        return ProgramShape(kind="qp", n=N_MUSCLES, n_eq=0, separable=False)
+
+    def program(self, problem):
+        g = float(np.max(np.abs(problem.G[:, problem.active])))
+        R = _SQRT2 * np.vstack([problem.G, math.sqrt(self.tie_break) * g * np.eye(N_MUSCLES)])
+        r = _SQRT2 * np.concatenate([problem.torque, np.zeros(N_MUSCLES)])
+        lower, upper = bounds_of(problem)
+        return Program(q=np.zeros(N_MUSCLES), lower=lower, upper=upper, R=R, r=r, kind="qp", labels=FORCE_LABELS)
 
     def objective(self, problem, forces):
         """‖G F − T‖² ((N·m)²)."""
-        r = problem.G @ forces - problem.torque
-        return float(r @ r)
-
-    tie_break = 1e-9
-
-    def cvxpy_objective(self, x, par):
-        return cp.sum_squares(par["Gh"] @ x - par["Th"]) + self.tie_break * cp.sum_squares(x)
-
-    def qp_objective(self, data, w, rho):
-        Gh, Th = data["Gh"], data["Th"]
-        return 2.0 * (Gh.T @ Gh + self.tie_break * np.eye(6)), -2.0 * Gh.T @ Th
+        return _sum_squares(problem.G @ np.asarray(forces) - problem.torque)

@@ -1,14 +1,18 @@
-"""The numeric data of one force-distribution problem, independent of any solver.
+"""The physics of one force-distribution problem, independent of any formulation or solver.
 
 A :class:`ForceProblem` holds the moment matrix G (N·m per unit F), the target torque
-T (N·m), bounds on F, the muscles allowed to pull and the formulation's weights. It is
-built from an eye model by :func:`force_problem`; formulations read it, solvers never
-modify it. All arrays are in the canonical muscle order LR, MR, SR, IR, SO, IO.
+T (N·m), bounds on F (N), the muscles allowed to pull, the maximal isometric forces F0
+(N, the physics behind the activation cost) and where the problem comes from (motion,
+orientation with its Fick angles as given). What is optimised, and with which weights,
+ρ, k or null vector, belongs to the formulation (:mod:`eomopt.formulations`). It is built
+from an eye model by :func:`force_problem`; formulations read it, solvers never modify it.
+All arrays are in the canonical muscle order LR, MR, SR, IR, SO, IO.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -19,9 +23,6 @@ from eomopt.mechanics.orientation import Orientation, as_orientation
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import N_MUSCLES, parse_muscles, subset_mask
-
-#: Default elastic-net weight ρ (N): comparable to the forces of a 10°/0.1 s saccade.
-DEFAULT_RHO_N = 1e-3
 
 
 def _vec(name, value, n):
@@ -41,13 +42,10 @@ class ForceProblem:
         lower: lower bounds on F (N), shape (6,); 0 without Hill bounds.
         upper: upper bounds on F (N), shape (6,); +inf without Hill bounds.
         active: muscles allowed to carry force, bool shape (6,).
-        weights: l1 weights w_i (dimensionless), shape (6,).
         f0: maximal isometric force in units of F (N), for the activation cost.
-        rho: elastic-net weight ρ (N).
-        max_muscles: k of the cardinality formulation.
-        null_vector: e of the pseudo-inverse null-space term (I − B⁺B) e (N), shape (6,).
         motion: name of the primitive motion, if the torque is one.
-        orientation: eye orientation the matrix was computed at.
+        orientation: eye orientation the matrix was computed at (it keeps the Fick angles
+            it was given, see :attr:`fick_deg`).
     """
 
     G: np.ndarray
@@ -55,11 +53,7 @@ class ForceProblem:
     lower: np.ndarray = field(default_factory=lambda: np.zeros(N_MUSCLES))
     upper: np.ndarray = field(default_factory=lambda: np.full(N_MUSCLES, np.inf))
     active: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES, dtype=bool))
-    weights: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES))
     f0: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES))
-    rho: float = DEFAULT_RHO_N
-    max_muscles: int = 3
-    null_vector: np.ndarray = field(default_factory=lambda: np.zeros(N_MUSCLES))
     motion: str | None = None
     orientation: Orientation = field(default_factory=Orientation.primary)
 
@@ -81,31 +75,43 @@ class ForceProblem:
         if active.shape != (N_MUSCLES,) or not active.any():
             raise InputError("at least one muscle must be active")
         object.__setattr__(self, "active", active)
-        weights, f0 = _vec("weights", self.weights, N_MUSCLES), _vec("f0", self.f0, N_MUSCLES)
-        if np.any(~np.isfinite(weights)) or np.any(weights <= 0):
-            raise InputError("l1 weights must be positive and finite")
+        f0 = _vec("f0", self.f0, N_MUSCLES)
         if np.any(~np.isfinite(f0)) or np.any(f0 <= 0):
             raise InputError("f0 must be positive and finite")
-        object.__setattr__(self, "weights", weights)
         object.__setattr__(self, "f0", f0)
-        if not (np.isfinite(self.rho) and self.rho >= 0):
-            raise InputError(f"rho must be a non-negative number of N, got {self.rho!r}")
-        null = _vec("null_vector", self.null_vector, N_MUSCLES)
-        if not np.all(np.isfinite(null)):
-            raise InputError("null_vector must be finite")
-        object.__setattr__(self, "null_vector", null)
-        if not (1 <= int(self.max_muscles) <= N_MUSCLES):
-            raise InputError(f"max_muscles must be between 1 and 6, got {self.max_muscles!r}")
+        if self.motion is not None and not isinstance(self.motion, str):
+            raise InputError(f"motion must be a name or None, got {self.motion!r}")
+        object.__setattr__(self, "orientation", as_orientation(self.orientation))
 
-    @property
+    @cached_property
     def effective_lower(self) -> np.ndarray:
         """Lower bounds with inactive muscles forced to zero (N)."""
         return np.where(self.active, self.lower, 0.0)
 
-    @property
+    @cached_property
     def effective_upper(self) -> np.ndarray:
         """Upper bounds with inactive muscles forced to zero (N)."""
         return np.where(self.active, self.upper, 0.0)
+
+    @cached_property
+    def force_scale(self) -> float:
+        """A force (N) typical of the problem: |T|∞ / max |G_ij| over the active columns, or the largest
+        lower bound if larger; 0 for a zero torque without passive forces. No square is formed, so it
+        neither overflows nor underflows."""
+        G = self.G if self.active.all() else self.G[:, self.active]
+        g = float(np.abs(G).max())
+        t = float(np.abs(self.torque).max())
+        return max(t / g if g > 0 else 0.0, float(self.effective_lower.max()))
+
+    @cached_property
+    def torque_norm(self) -> float:
+        """|T| (N·m), without overflow or underflow of the squares."""
+        return float(np.hypot.reduce(self.torque))
+
+    @property
+    def fick_deg(self) -> tuple[float, float, float]:
+        """Fick angles (yaw, pitch, roll) in degrees, as given when the orientation was made."""
+        return self.orientation.fick_deg
 
     def with_torque(self, torque) -> "ForceProblem":
         """Same problem, another target torque (N·m)."""
@@ -121,10 +127,6 @@ def force_problem(
     orientation=None,
     hill: bool = False,
     muscles=None,
-    weights=None,
-    rho: float = DEFAULT_RHO_N,
-    max_muscles: int = 3,
-    null_vector=None,
 ) -> ForceProblem:
     """Build the ForceProblem of a motion or a torque at an orientation.
 
@@ -137,10 +139,9 @@ def force_problem(
         orientation: Orientation or Fick angles (deg); default primary position.
         hill: apply the Hill force bounds at this orientation.
         muscles: the muscle subset allowed to pull (names or indices); default all.
-        weights: l1 weights (6,), default ones.
-        rho: elastic-net weight ρ (N).
-        max_muscles: k for the cardinality formulation.
-        null_vector: e (N) for the pseudo-inverse null-space term, default zeros.
+
+    Formulation settings (l1 weights, ρ, k, the null vector e) are parameters of the
+    formulation: ``get_formulation("l1", weights=...)``.
     """
     if (motion is None) == (torque is None):
         raise InputError("give exactly one of a motion or a torque vector")
@@ -153,7 +154,7 @@ def force_problem(
         if target.shape != (3,) or not np.all(np.isfinite(target)):
             raise InputError(f"torque must be 3 finite numbers (N·m), got {torque!r}")
         if magnitude is not None:
-            norm = np.linalg.norm(target)
+            norm = float(np.hypot.reduce(target))  # |T| without overflow or underflow of the squares
             if norm == 0:
                 raise InputError("cannot rescale a zero torque to a magnitude")
             target = target / norm * float(magnitude)
@@ -171,11 +172,7 @@ def force_problem(
         lower=bounds.lower,
         upper=bounds.upper,
         active=active,
-        weights=np.ones(N_MUSCLES) if weights is None else weights,
         f0=model.f0 / model.tension_scale,
-        rho=rho,
-        max_muscles=max_muscles,
-        null_vector=np.zeros(N_MUSCLES) if null_vector is None else null_vector,
-        motion=motion,
+        motion=None if motion is None else str(motion).strip().lower(),
         orientation=orient,
     )

@@ -461,7 +461,7 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
     formulation solved by its reference solver, :data:`REFERENCE_SOLVER`),
     ``median_support``.
     """
-    from eomopt.formulations.base import get_formulation
+    from eomopt.formulations import get_formulation
 
     keys = ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"]
     frame = frame.copy()
@@ -535,8 +535,8 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=No
             table is then shown in the Markdown.
     """
     from eomopt.files import write_csv
-    from eomopt.solvers import cvxpy_backend, qpsolvers_backend
     from eomopt.solvers.registry import solver_versions
+    from eomopt.solvers.settings import settings_table
 
     frame = read_sweep(csv)
     timing = pd.read_csv(timing_csv) if timing_csv is not None and Path(timing_csv).exists() else None
@@ -557,10 +557,7 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=No
     })
     yaws, pitches = np.sort(frame["yaw_deg"].unique()), np.sort(frame["pitch_deg"].unique())
     n_targets = frame.groupby(["motion", "yaw_deg", "pitch_deg"]).ngroups
-    settings = "; ".join(f"{k}: {', '.join(f'{a}={b}' for a, b in v.items())}"
-                         for k, v in cvxpy_backend.SOLVER_OPTIONS.items())
-    qsettings = "; ".join(f"qpsolvers:{k}: {', '.join(f'{a}={b}' for a, b in v.items())}"
-                          for k, v in qpsolvers_backend.SOLVER_OPTIONS.items())
+    settings = "; ".join(f"{k}: {v}" for k, v in settings_table())
     if table_csv is not None:
         table_csv = write_csv(view, table_csv)
     lines = [
@@ -579,7 +576,7 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=No
         "cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i| against the same formulation by its "
         "reference solver (Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP). `l1` and `nnls` "
         "can have several optimal F, so a deviation there is not necessarily an error.",
-        f"* **Solver settings** (cvxpy): {settings}. (qpsolvers): {qsettings}. Others: solver defaults.",
+        f"* **Solver settings** (one table for cvxpy and qpsolvers alike): {settings}. Others: solver defaults.",
         "* **Reproducibility**: every solver here returns the same bits run after run except ProxQP, whose "
         "forces differ in the last digits between runs for about 1 % of its cases (the table's numbers do "
         "not change at the precision shown).",

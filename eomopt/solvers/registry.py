@@ -1,9 +1,10 @@
-"""Which solvers are installed, their versions, and which formulation each can solve.
+"""Which solvers are installed, their versions, and which formulations each can solve.
 
 Names: ``numpy`` (closed-form formulas), any solver cvxpy reports as installed, in lower
 case (``clarabel``, ``scip``, ``highs``, ``osqp``, ...), and ``qpsolvers:<name>`` for every
-backend qpsolvers discovered (``qpsolvers:daqp``, ``qpsolvers:quadprog``, ...).
-Discovery happens once, at first use, and is listed by :func:`available_solvers`.
+backend qpsolvers discovered (``qpsolvers:daqp``, ``qpsolvers:quadprog``, ...). Each name is
+served by one backend family of :data:`BACKENDS`; discovery happens once, at first use,
+and is listed by :func:`available_solvers`.
 """
 
 from __future__ import annotations
@@ -13,45 +14,34 @@ from dataclasses import dataclass
 from importlib import metadata
 
 from eomopt.errors import FormulationError, SolverNotFoundError
+from eomopt.formulations.program import ProgramShape
+from eomopt.solvers.backends.cvxpy_ import CvxpyBackend
+from eomopt.solvers.backends.numpy_ import NumpyBackend
+from eomopt.solvers.backends.qpsolvers_ import QpsolversBackend
+
+#: Backend families, in the order names are looked up. The exact engine's adapter is added
+#: here when it lands (see :mod:`eomopt.solvers.backends`).
+BACKENDS = {"numpy": NumpyBackend, "cvxpy": CvxpyBackend, "qpsolvers": QpsolversBackend}
 
 #: Default solver of each formulation kind. cvxpy's own default for QPs is OSQP; ours is Clarabel.
 DEFAULT_SOLVER = {"closed-form": "numpy", "qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs"}
 
-#: Python package that carries each solver, for its version.
-_PACKAGES = {
-    "clarabel": "clarabel", "scs": "scs", "ecos": "ecos", "ecos_bb": "ecos", "osqp": "osqp",
-    "scip": "PySCIPOpt", "highs": "highspy", "scipy": "scipy", "piqp": "piqp", "proxqp": "proxsuite",
-    "daqp": "daqp", "quadprog": "quadprog", "cvxopt": "cvxopt", "gurobi": "gurobipy", "mosek": "Mosek",
-    "qpalm": "qpalm", "qpoases": "qpoases", "hpipm": "hpipm", "qpswift": "qpSWIFT", "kvxopt": "kvxopt",
-    "numpy": "numpy", "jaxopt_osqp": "jaxopt", "sip": "sip-python",
+#: A representative program of each kind (six forces, three torque rows) for :meth:`SolverSpec.supports`.
+_SHAPES = {
+    "closed-form": ProgramShape("closed-form", 6, 3, lower_bounded=False),
+    "qp": ProgramShape("qp", 6, 3), "lp": ProgramShape("lp", 6, 3),
+    "miqp": ProgramShape("miqp", 12, 3, 7, upper_bounded=True), "milp": ProgramShape("milp", 12, 3, 6, upper_bounded=True),
 }
-#: cvxpy solvers that accept integer variables.
-_MIP_CAPABLE = {"scip", "highs", "ecos_bb", "gurobi", "mosek", "cbc", "glpk_mi", "cplex", "xpress", "copt", "scipy"}
-#: cvxpy solvers that take only linear objectives (LP / MILP).
-_NO_QP = {"glpk", "glpk_mi", "cbc", "scipy"}
-#: qpsolvers backends that need a positive-definite P, hence no LP (P = 0).
-_NEEDS_PD = {"quadprog", "ecos"}
-
-
-def _version(package: str) -> str:
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 @functools.cache
-def _cvxpy_solvers() -> tuple[str, ...]:
-    import cvxpy as cp
-
-    return tuple(s.lower() for s in cp.installed_solvers())
-
-
-@functools.cache
-def _qpsolvers_solvers() -> tuple[str, ...]:
-    import qpsolvers
-
-    return tuple(qpsolvers.available_solvers)
+def _names() -> dict[str, str]:
+    """Every installed solver name → its backend family."""
+    out = {}
+    for family, cls in BACKENDS.items():
+        for name in cls.names():
+            out.setdefault(name, family)
+    return out
 
 
 @dataclass(frozen=True)
@@ -60,8 +50,8 @@ class SolverSpec:
 
     Attributes:
         name: the name as eomopt writes it (``clarabel``, ``qpsolvers:daqp``, ``numpy``).
-        backend: ``numpy``, ``cvxpy`` or ``qpsolvers``.
-        native: the backend's own name (``CLARABEL``, ``daqp``).
+        backend: the backend family, ``numpy``, ``cvxpy`` or ``qpsolvers``.
+        native: the solver's own lower-case name (``clarabel``, ``daqp``).
         version: version of the package that carries the solver.
     """
 
@@ -70,59 +60,77 @@ class SolverSpec:
     native: str
     version: str
 
-    def supports(self, kind: str) -> bool:
-        """Whether this solver can solve a formulation of the given kind."""
-        if kind == "closed-form":
-            return self.backend == "numpy"
-        if self.backend == "numpy":
-            return False
-        if kind in ("miqp", "milp"):
-            if self.backend != "cvxpy" or self.name not in _MIP_CAPABLE:
-                return False
-            return kind == "milp" or self.name not in ("highs", "scipy", "glpk_mi", "cbc")
-        if self.backend == "cvxpy" and kind == "qp" and self.name in _NO_QP:
-            return False
-        if self.backend == "qpsolvers" and kind == "lp" and self.native in _NEEDS_PD:
-            return False
-        return True
+    def make(self):
+        """A new backend adapter for this solver (it owns its builds)."""
+        return BACKENDS[self.backend].from_name(self.name)
+
+    def refuses(self, formulation_or_shape) -> str | None:
+        """Why this solver cannot solve a formulation (or a program shape), or None when it can."""
+        shape = formulation_or_shape if isinstance(formulation_or_shape, ProgramShape) \
+            else formulation_or_shape.shape()
+        return _probe(self).refuses(shape)
+
+    def supports(self, kind_or_formulation) -> bool:
+        """Whether this solver can solve a formulation, or any formulation of a kind (``qp``, ``milp``, ...)."""
+        if isinstance(kind_or_formulation, str):
+            return self.refuses(_SHAPES[kind_or_formulation]) is None
+        return self.refuses(kind_or_formulation) is None
+
+
+@functools.cache
+def _probe(spec: SolverSpec):
+    """An adapter used only to read capabilities (never to solve)."""
+    return spec.make()
 
 
 def available_solvers() -> list[str]:
     """Every solver name eomopt can use on this machine."""
-    return ["numpy", *_cvxpy_solvers(), *(f"qpsolvers:{s}" for s in _qpsolvers_solvers())]
+    return list(_names())
 
 
 def resolve_solver(name: str) -> SolverSpec:
     """Resolve a solver name; raises SolverNotFoundError listing the installed ones."""
     key = str(name).strip().lower()
-    if key == "numpy":
-        return SolverSpec("numpy", "numpy", "numpy", _version("numpy"))
-    if key.startswith("qpsolvers:"):
-        native = key.split(":", 1)[1]
-        if native in _qpsolvers_solvers():
-            return SolverSpec(key, "qpsolvers", native, _version(_PACKAGES.get(native, native)))
-    elif key in _cvxpy_solvers():
-        return SolverSpec(key, "cvxpy", key.upper(), _version(_PACKAGES.get(key, key)))
-    raise SolverNotFoundError(name, available_solvers())
+    family = _names().get(key)
+    if family is None:
+        raise SolverNotFoundError(name, available_solvers())
+    native = key.split(":", 1)[1] if ":" in key else key
+    return SolverSpec(key, family, native, _probe_version(family, key))
+
+
+@functools.cache
+def _probe_version(family: str, name: str) -> str:
+    return BACKENDS[family].from_name(name).version
 
 
 def solver_for(formulation, solver: str | None) -> SolverSpec:
-    """The solver to use for a formulation: the given one (checked) or the default."""
+    """The solver to use for a formulation: the given one (checked) or the default of its kind.
+
+    Raises:
+        SolverNotFoundError: an unknown or uninstalled solver.
+        FormulationError: a solver that cannot solve the formulation; names the usable ones.
+    """
     spec = resolve_solver(solver or DEFAULT_SOLVER[formulation.kind])
-    if not spec.supports(formulation.kind):
-        usable = [s for s in available_solvers() if resolve_solver(s).supports(formulation.kind)]
+    why = spec.refuses(formulation)
+    if why is not None:
+        usable = [s for s in available_solvers() if resolve_solver(s).refuses(formulation) is None]
         raise FormulationError(
-            f"solver '{spec.name}' cannot solve the {formulation.kind} formulation '{formulation.name}'; "
-            f"use one of: {', '.join(usable)}"
+            f"solver '{spec.name}' cannot solve the {formulation.kind} formulation '{formulation.name}' "
+            f"({why}); use one of: {', '.join(usable)}"
         )
     return spec
 
 
 def solver_versions() -> dict[str, str]:
     """Versions of cvxpy, qpsolvers and every installed solver, for provenance headers."""
-    out = {"cvxpy": _version("cvxpy"), "qpsolvers": _version("qpsolvers"), "numpy": _version("numpy"),
-           "scipy": _version("scipy")}
+    def version(package):
+        try:
+            return metadata.version(package)
+        except metadata.PackageNotFoundError:
+            return "unknown"
+
+    out = {"cvxpy": version("cvxpy"), "qpsolvers": version("qpsolvers"), "numpy": version("numpy"),
+           "scipy": version("scipy")}
     for name in available_solvers():
-        spec = resolve_solver(name)
-        out[spec.name] = spec.version
+        out[name] = resolve_solver(name).version
     return out

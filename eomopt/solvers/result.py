@@ -1,33 +1,44 @@
-"""The one result record of every solve, and the checks eomopt makes itself.
+"""The one result record of every solve, and the checks that settle its status.
 
-A solver's status is never trusted alone: :func:`check_solution` recomputes the achieved
-torque G F, the torque residual, the bound violation and the formulation's objective from
-the returned forces and downgrades the status when they fail the tolerances.
+A solver's status is never trusted alone. From the returned forces eomopt recomputes the
+achieved torque G F, the torque residual, the bound violation and the formulation's
+objective; it certifies optimality by a duality gap it computes itself and proves
+infeasibility by a Farkas certificate (:mod:`eomopt.solvers.certificates`). Every check
+is relative (scale-invariant): |G F − T| against |T|, bound violations against the
+problem's force scale, the gap in the scaled units of the program.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from eomopt.formulations.base import SUPPORT_RTOL
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, subset_label
 
-#: Statuses a Solution can carry.
-STATUSES = (
-    "optimal",          # solved and every recomputed check passed
-    "infeasible",       # no F satisfies the constraints (solver certificate)
-    "unbounded",
-    "inaccurate",       # the solver claimed success but a recomputed check failed
-    "torque_not_met",   # closed form: G F != T (T outside the range of the columns used)
-    "bounds_violated",  # closed form: F breaks F >= 0 or the Hill bounds
-    "error",            # the solver raised or returned nothing
-)
+#: Statuses a Solution can carry, with their meanings.
+STATUSES = {
+    "optimal": "feasible to rtol and optimal: a duality gap <= rtol certifies it (certified = True); for "
+               "mixed-integer programs feasibility and integrality are checked and optimality is the solver's "
+               "word (certified = False)",
+    "inaccurate": "the solver's answer failed a recomputed check: torque, bounds, integrality or optimality gap",
+    "infeasible": "proven: a Farkas certificate shows that no admissible forces reach the torque "
+                  "(certificate_gap_Nm is a proven lower bound on |G F - T|)",
+    "not_converged": "the solver stopped without a usable answer (no solution, iteration limit, or an "
+                     "infeasibility claim that eomopt could not prove)",
+    "error": "the solver raised, or returned malformed values (NaN, inf, a wrong shape)",
+    "torque_not_met": "closed form: G F != T (T outside the range of the columns used)",
+    "bounds_violated": "closed form: F breaks F >= 0 or the Hill bounds (reported, never clipped)",
+}
 
-#: Relative tolerance on |G F - T| / |T| and on bound violations / force scale.
+#: Relative tolerance on |G F - T| / |T|, on bound violations / force scale and on the duality gap.
 DEFAULT_RTOL = 1e-6
-#: Forces below this fraction of the largest force count as zero in the support.
-SUPPORT_RTOL = 1e-6
+
+
+def safe_norm(v) -> float:
+    """Euclidean norm without overflow or underflow of the squares (|(1e160, 0, 0)| = 1e160)."""
+    return float(np.hypot.reduce(np.ravel(v))) if np.size(v) else 0.0
 
 
 @dataclass(frozen=True)
@@ -43,9 +54,19 @@ class Solution:
         torque_target: T (N·m), shape (3,).
         torque_achieved: G F (N·m), shape (3,).
         residual_Nm: |G F − T| (N·m).
+        residual_rel: |G F − T| / |T|; for T = 0, relative to the torque the forces could
+            make (Σ |g_i| |F_i|), and 0 for F = 0.
         bound_violation_N: largest violation of lower <= F <= upper and of the subset (N).
-        objective: the formulation's objective recomputed from F (SI units).
+        objective: the formulation's objective recomputed from F (SI units; inf only when
+            its value is beyond double precision).
         support: indices of the muscles with non-zero force.
+        certified: optimality was certified by eomopt's duality gap (False for
+            mixed-integer programs, whose optimality is the solver's word).
+        optimality_gap: (f(x) − dual bound) / max(1, |f|) in the program's scaled units;
+            NaN when no answer was checked.
+        certificate_gap_Nm: for ``infeasible``, y·T − h(y) > 0 of the Farkas certificate
+            (N·m), a proven lower bound on |G F − T|; NaN otherwise.
+        certificate: the certificate's unit direction y (infeasible only), else None.
         build_time_s: time to build the problem (s), 0 when it was re-used.
         solve_time_s: time inside the solver call (s).
         solver_status: the solver's own status string.
@@ -63,6 +84,11 @@ class Solution:
     bound_violation_N: float
     objective: float
     support: tuple[int, ...]
+    residual_rel: float = float("nan")
+    certified: bool = False
+    optimality_gap: float = float("nan")
+    certificate_gap_Nm: float = float("nan")
+    certificate: np.ndarray | None = field(default=None, repr=False)
     build_time_s: float = 0.0
     solve_time_s: float = 0.0
     solver_status: str = ""
@@ -70,7 +96,7 @@ class Solution:
 
     def __post_init__(self):
         if self.status not in STATUSES:
-            raise ValueError(f"unknown status {self.status!r}")
+            raise ValueError(f"unknown status {self.status!r}; expected one of {', '.join(STATUSES)}")
 
     @property
     def ok(self) -> bool:
@@ -78,18 +104,12 @@ class Solution:
         return self.status == "optimal"
 
     @property
-    def residual_rel(self) -> float:
-        """|G F − T| / |T| (dimensionless; absolute when T = 0)."""
-        norm = float(np.linalg.norm(self.torque_target))
-        return self.residual_Nm / norm if norm > 0 else self.residual_Nm
-
-    @property
     def support_label(self) -> str:
         """Support as ``MR+SR+IR`` (empty string when no force)."""
         return subset_label(self.support)
 
     def row(self) -> dict:
-        """Flat dict with unit-carrying keys, for tables and CSV."""
+        """Flat dict with unit-carrying keys, for tables and CSV (see :data:`eomopt.tables.SOLVE`)."""
         out = {
             "formulation": self.formulation,
             "solver": self.solver,
@@ -109,6 +129,9 @@ class Solution:
             support=self.support_label,
             support_size=len(self.support),
             objective=self.objective,
+            certified=bool(self.certified),
+            optimality_gap=float(self.optimality_gap),
+            certificate_gap_Nm=float(self.certificate_gap_Nm),
             build_time_s=self.build_time_s,
             solve_time_s=self.solve_time_s,
             solver_status=self.solver_status,
@@ -117,81 +140,74 @@ class Solution:
         return out
 
 
+# --- recomputed checks ----------------------------------------------------------------
+@dataclass(frozen=True)
+class Feasibility:
+    """The recomputed feasibility of forces F for a ForceProblem.
+
+    Attributes:
+        achieved: G F (N·m); residual_Nm: |G F − T|; residual_rel: see :class:`Solution`.
+        violation_N: largest bound violation (N); violation_rel: over the force scale.
+    """
+
+    achieved: np.ndarray
+    residual_Nm: float
+    residual_rel: float
+    violation_N: float
+    violation_rel: float
+
+    def torque_ok(self, rtol: float) -> bool:
+        """|G F − T| within rtol (relative)."""
+        return self.residual_rel <= rtol
+
+    def bounds_ok(self, rtol: float) -> bool:
+        """Bound violation within rtol of the force scale."""
+        return self.violation_rel <= rtol
+
+
 def bound_violation(problem, forces: np.ndarray) -> float:
     """Largest violation (N) of lower <= F <= upper, with inactive muscles bounded to 0."""
-    lo, hi = problem.effective_lower, problem.effective_upper
-    viol = np.maximum(lo - forces, 0.0)
-    viol = np.maximum(viol, np.where(np.isfinite(hi), forces - hi, 0.0))
-    return float(np.max(viol))
+    with np.errstate(invalid="ignore"):
+        viol = max(float((problem.effective_lower - forces).max()), float((forces - problem.effective_upper).max()))
+    return max(viol, 0.0)
+
+
+def feasibility(problem, forces) -> Feasibility:
+    """Recompute G F, the torque residual and the bound violation, all scale-invariant."""
+    with np.errstate(over="ignore", under="ignore"):
+        achieved = problem.G @ forces
+        residual = float(np.hypot.reduce(achieved - problem.torque))
+        tnorm = problem.torque_norm
+        if tnorm > 0:
+            rel = residual / tnorm
+        else:  # T = 0: relative to the torque the forces could make
+            made = float(np.hypot.reduce(problem.G, axis=0) @ np.abs(forces))
+            rel = residual / made if made > 0 else (0.0 if residual == 0 else np.inf)
+        violation = bound_violation(problem, forces)
+        scale = max(float(np.abs(forces).max()), problem.force_scale)
+        vrel = violation / scale if scale > 0 else (0.0 if violation == 0 else np.inf)
+    return Feasibility(achieved, residual, float(rel), violation, float(vrel))
 
 
 def support_of(forces: np.ndarray) -> tuple[int, ...]:
-    """Muscles whose force exceeds SUPPORT_RTOL times the largest force."""
-    if not np.all(np.isfinite(forces)):
+    """Muscles whose force exceeds SUPPORT_RTOL times the largest force (none when F = 0)."""
+    mags = np.abs(forces)
+    top = float(mags.max())
+    if not np.isfinite(top) or top == 0:
         return ()
-    top = float(np.max(np.abs(forces)))
-    if top == 0:
-        return ()
-    return tuple(int(i) for i in np.flatnonzero(np.abs(forces) > SUPPORT_RTOL * top))
+    return tuple(np.flatnonzero(mags > SUPPORT_RTOL * top).tolist())
 
 
-def check_solution(
-    problem,
-    forces,
-    *,
-    formulation,
-    solver: str,
-    solver_version: str,
-    claimed: str,
-    solver_status: str = "",
-    build_time_s: float = 0.0,
-    solve_time_s: float = 0.0,
-    rtol: float = DEFAULT_RTOL,
-    closed_form: bool = False,
-    message: str = "",
-) -> Solution:
-    """Recompute torque, residual, bounds and objective, and settle the final status.
-
-    Args:
-        problem: the ForceProblem solved.
-        forces: F returned by the solver (N) or None.
-        formulation: the Formulation object (for its objective and exact-torque flag).
-        claimed: the status the solver reported, mapped to :data:`STATUSES`.
-        rtol: relative tolerance on the torque residual and on the bounds.
-        closed_form: the forces come from a formula, not an optimiser.
-    """
-    target = problem.torque
-    if forces is None or claimed not in ("optimal",):
-        nan = np.full(N_MUSCLES, np.nan)
-        return Solution(
-            formulation=formulation.name, solver=solver, solver_version=solver_version,
-            status=claimed if claimed != "optimal" else "error", forces=nan, torque_target=target,
-            torque_achieved=np.full(3, np.nan), residual_Nm=float("nan"), bound_violation_N=float("nan"),
-            objective=float("nan"), support=(), build_time_s=build_time_s, solve_time_s=solve_time_s,
-            solver_status=solver_status, message=message or f"solver returned {solver_status or claimed}",
-        )
-    forces = np.asarray(forces, dtype=float).reshape(N_MUSCLES)
-    achieved = problem.G @ forces
-    residual = float(np.linalg.norm(achieved - target))
-    tnorm = float(np.linalg.norm(target))
-    violation = bound_violation(problem, forces)
-    gmax = float(np.max(np.abs(problem.G)))
-    # Force scale: the largest force, or the force a unit moment arm needs for |T|.
-    scale = max(float(np.max(np.abs(forces))), tnorm / gmax if gmax > 0 else 0.0, 1e-300)
-    # Torque scale: |T|, or for T = 0 the torque the force scale could make.
-    torque_ok = residual <= rtol * (tnorm if tnorm > 0 else scale * gmax)
-    bounds_ok = violation <= rtol * scale
-    status, why = "optimal", message
-    if formulation.exact_torque and not torque_ok:
-        status = "torque_not_met" if closed_form else "inaccurate"
-        why = f"|G F - T| / |T| = {residual / max(tnorm, 1e-300):.2e} > {rtol:.0e}"
-    elif not bounds_ok:
-        status = "bounds_violated" if closed_form else "inaccurate"
-        why = f"bound violation {violation:.3e} N > {rtol:.0e} x force scale"
+def failed_solution(problem, *, formulation: str, solver: str, solver_version: str, status: str,
+                    solver_status: str = "", message: str = "", build_time_s: float = 0.0,
+                    solve_time_s: float = 0.0, certificate=None) -> Solution:
+    """The record of a solve without forces (NaN forces): infeasible, not_converged or error."""
+    nan = np.full(N_MUSCLES, np.nan)
     return Solution(
-        formulation=formulation.name, solver=solver, solver_version=solver_version, status=status,
-        forces=forces, torque_target=target, torque_achieved=achieved, residual_Nm=residual,
-        bound_violation_N=violation, objective=float(formulation.objective(problem, forces)),
-        support=support_of(forces), build_time_s=build_time_s, solve_time_s=solve_time_s,
-        solver_status=solver_status, message=why,
+        formulation=formulation, solver=solver, solver_version=solver_version, status=status, forces=nan,
+        torque_target=problem.torque, torque_achieved=np.full(3, np.nan), residual_Nm=float("nan"),
+        bound_violation_N=float("nan"), objective=float("nan"), support=(),
+        certificate_gap_Nm=float("nan") if certificate is None else certificate.gap_Nm,
+        certificate=None if certificate is None else certificate.y,
+        build_time_s=build_time_s, solve_time_s=solve_time_s, solver_status=solver_status, message=message[:300],
     )
