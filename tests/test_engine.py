@@ -166,11 +166,14 @@ def test_tiny_torque_gives_tiny_l2_forces(kim):
     assert sol.status == "optimal" and sol.certified and 1e-200 < sol.forces.max() < 1e-196
 
 
+@pytest.mark.parametrize("muscles", [None, "MR,SR,IR", "SO"])
 @pytest.mark.parametrize("formulation", ALL)
-def test_zero_torque_gives_zero_forces_for_every_formulation(kim, formulation):
+def test_zero_torque_gives_zero_forces_for_every_formulation(kim, formulation, muscles):
     """T = 0 without passive forces: F = 0 exactly, empty support, residual_rel 0, certified."""
     form = get_formulation(formulation)
-    prob = force_problem(kim, torque=[0.0, 0.0, 0.0], muscles=None if formulation != "pinv-augmented" else "MR,SR,IR")
+    if formulation == "pinv-augmented" and muscles is None:
+        muscles = "MR,SR,IR"
+    prob = force_problem(kim, torque=[0.0, 0.0, 0.0], muscles=muscles)
     sol = ForceSolver(form).solve(prob)
     assert sol.status == "optimal" and np.all(sol.forces == 0.0)
     assert sol.support == () and sol.residual_rel == 0.0 and sol.objective == 0.0

@@ -20,6 +20,17 @@ from eomopt.model.muscles import N_MUSCLES
 _SQRT2 = math.sqrt(2.0)
 
 
+def _constant(arr) -> np.ndarray:
+    """A read-only array shared by every program that uses it."""
+    arr.setflags(write=False)
+    return arr
+
+
+#: ½‖√2 F‖² = ‖F‖², and no linear term: the same arrays for every problem.
+_R_L2 = _constant(_SQRT2 * np.eye(N_MUSCLES))
+_ZEROS = _constant(np.zeros(N_MUSCLES))
+
+
 def _sum_squares(v) -> float:
     """Σ v_i² (overflows to inf, or underflows to 0, only when the value itself is out of range)."""
     with np.errstate(over="ignore", under="ignore"):
@@ -29,7 +40,7 @@ def _sum_squares(v) -> float:
 def _torque_program(problem, *, R=None, r=None, q=None, kind="qp") -> Program:
     """The program with G F = T and the problem's force box."""
     lower, upper = bounds_of(problem)
-    return Program(q=np.zeros(N_MUSCLES) if q is None else q, A=problem.G, b=problem.torque, lower=lower,
+    return Program(q=_ZEROS if q is None else q, A=problem.G, b=problem.torque, lower=lower,
                    upper=upper, R=R, r=r, kind=kind, labels=FORCE_LABELS)
 
 
@@ -43,7 +54,7 @@ class L2(Formulation):
     name, kind = "l2", "qp"
 
     def program(self, problem):
-        return _torque_program(problem, R=_SQRT2 * np.eye(N_MUSCLES))
+        return _torque_program(problem, R=_R_L2)
 
     def objective(self, problem, forces):
         """‖F‖² (N²)."""
@@ -109,7 +120,7 @@ class Elastic(Formulation):
     parameters = {"rho": Param(Interval(0.0, None), 1e-3, "N", "weight ρ of the linear term Σ F_i")}
 
     def program(self, problem):
-        return _torque_program(problem, R=_SQRT2 * np.eye(N_MUSCLES), q=np.full(N_MUSCLES, self.rho))
+        return _torque_program(problem, R=_R_L2, q=np.full(N_MUSCLES, self.rho))
 
     def objective(self, problem, forces):
         """‖F‖² + ρ Σ F_i (N²)."""

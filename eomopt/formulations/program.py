@@ -25,6 +25,7 @@ mixed-integer program adds one binary per muscle), and the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,9 +49,21 @@ def _vector(name, value, n, fill=0.0) -> np.ndarray:
     if value is None:
         return np.full(n, fill)
     arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, dtype=float)
-    if arr.shape != (n,):
-        raise FormulationError(f"program: {name} must have shape ({n},), got {arr.shape}")
+    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+        raise FormulationError(f"program: {name} must have shape ({'n' if n is None else n},), got {arr.shape}")
     return arr
+
+
+_NO_INTEGERS: dict[int, np.ndarray] = {}
+
+
+def _no_integers(n: int) -> np.ndarray:
+    """A shared read-only all-False integrality mask of length n."""
+    mask = _NO_INTEGERS.get(n)
+    if mask is None:
+        mask = _NO_INTEGERS[n] = np.zeros(n, dtype=bool)
+        mask.setflags(write=False)
+    return mask
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,33 +99,39 @@ class Program:
     labels: tuple[str, ...] = field(default=())
 
     def __post_init__(self):
-        q = np.asarray(self.q, dtype=float)
-        if q.ndim != 1:
-            raise FormulationError(f"program: q must be a vector, got shape {q.shape}")
+        q = _vector("q", self.q, None)
         n = q.shape[0]
         A = _matrix("A", self.A, n)
         R = _matrix("R", self.R, n)
         C = _matrix("C", self.C, n)
-        values = {
-            "q": q, "A": A, "b": _vector("b", self.b, A.shape[0]), "R": R, "r": _vector("r", self.r, R.shape[0]),
-            "C": C, "d": _vector("d", self.d, C.shape[0]),
-            "lower": _vector("lower", self.lower, n, -np.inf), "upper": _vector("upper", self.upper, n, np.inf),
-        }
-        for name in ("q", "A", "b", "R", "r", "C", "d"):
-            if values[name].size and not np.isfinite(values[name]).all():
-                raise FormulationError(f"program: {name} must be finite")
-        lo, hi = values["lower"], values["upper"]
-        if not ((lo <= hi).all() and (lo < np.inf).all() and (hi > -np.inf).all()):  # NaN fails lo <= hi
+        b = _vector("b", self.b, A.shape[0])
+        r = _vector("r", self.r, R.shape[0])
+        d = _vector("d", self.d, C.shape[0])
+        lo = _vector("lower", self.lower, n, -np.inf)
+        hi = _vector("upper", self.upper, n, np.inf)
+        values = {"q": q, "A": A, "b": b, "R": R, "r": r, "C": C, "d": d, "lower": lo, "upper": hi}
+        # One sum says "all finite" unless it overflows; only then is each array checked.
+        total = sum(float(np.add.reduce(v, axis=None)) for v in (q, A, b, R, r, C, d) if v.size)
+        if not math.isfinite(total):
+            for name in ("q", "A", "b", "R", "r", "C", "d"):
+                if not np.isfinite(values[name]).all():
+                    raise FormulationError(f"program: {name} must be finite")
+        if not ((lo <= hi).all() and float(np.maximum.reduce(lo, initial=-np.inf)) < np.inf
+                and float(np.minimum.reduce(hi, initial=np.inf)) > -np.inf):  # NaN fails lo <= hi
             raise FormulationError("program: bounds must satisfy lower <= upper, lower < inf, upper > -inf")
-        integ = np.zeros(n, dtype=bool) if self.integrality is None else np.asarray(self.integrality, dtype=bool)
-        if integ.shape != (n,):
-            raise FormulationError(f"program: integrality must have shape ({n},), got {integ.shape}")
-        if not np.isfinite(self.constant):
+        if self.integrality is None:
+            integ, mixed_vars = _no_integers(n), False
+        else:
+            integ = np.asarray(self.integrality, dtype=bool)
+            if integ.shape != (n,):
+                raise FormulationError(f"program: integrality must have shape ({n},), got {integ.shape}")
+            mixed_vars = bool(integ.any())
+        if not math.isfinite(self.constant):
             raise FormulationError("program: the constant must be finite")
         if self.kind not in KINDS:
             raise FormulationError(f"program: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         mixed = self.kind in ("miqp", "milp")
-        if integ.any() != mixed:
+        if mixed_vars != mixed:
             raise FormulationError(f"program: a {self.kind} program {'needs' if mixed else 'has no'} integer variables")
         if self.kind in ("lp", "milp") and R.shape[0]:
             raise FormulationError(f"program: a {self.kind} program has no quadratic term")
@@ -123,14 +142,11 @@ class Program:
                     or np.isfinite(lo[free]).any() or np.isfinite(hi[free]).any():
                 raise FormulationError("program: a closed-form program is min ½‖c x − r‖² s.t. A x = b "
                                        "(R = c I with c > 0, no inequality, no bound but fixed variables)")
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "integrality", integ)
-        object.__setattr__(self, "constant", float(self.constant))
         labels = tuple(self.labels) if self.labels else tuple(f"x{i}" for i in range(n))
         if len(labels) != n:
             raise FormulationError(f"program: {n} variables need {n} labels, got {len(labels)}")
-        object.__setattr__(self, "labels", labels)
+        values.update(integrality=integ, constant=float(self.constant), labels=labels)
+        self.__dict__.update(values)
 
     @classmethod
     def trusted(cls, **fields) -> "Program":

@@ -40,6 +40,7 @@ a proven lower bound on |G F − T| over B.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,11 +66,11 @@ class DualBound:
 
 def _box_min_separable(p, c, lo, hi) -> float:
     """Σ_j min over [lo_j, hi_j] of ½ p_j x² + c_j x (p_j >= 0); -inf when unbounded below."""
-    c = np.where(np.abs(c) <= ZERO_RTOL * max(float(np.abs(c).max()), 1.0), 0.0, c)
     quad = p > 0
-    if quad.all():
-        x = np.clip(-c / p, lo, hi)
-        return float((0.5 * p * x * x + c * x).sum())
+    if quad.all():  # no linear coordinate: rounding of c cannot reach an infinite bound
+        x = np.minimum(np.maximum(-c / p, lo), hi)
+        return float(x @ (0.5 * p * x + c))
+    c = np.where(np.abs(c) <= ZERO_RTOL * max(float(np.abs(c).max()), 1.0), 0.0, c)
     total = 0.0
     if quad.any():
         x = np.clip(-c[quad] / p[quad], lo[quad], hi[quad])
@@ -96,7 +97,7 @@ def _least_squares(M, v) -> np.ndarray:
 
 def _multipliers(program, x, grad, duals):
     """Candidate ν, lazily: the backend's equality duals, then stationarity on the coordinates
-    strictly inside their bounds (two thresholds)."""
+    strictly inside their bounds (two thresholds); with none inside, ν = 0 and least squares."""
     if not program.n_eq:
         yield np.zeros(0)
         return
@@ -112,7 +113,8 @@ def _multipliers(program, x, grad, duals):
         if inside.any():
             tried = True
             yield _least_squares(program.A[:, inside].T, -grad[inside])
-    if not tried:
+    if not tried:  # every coordinate at a bound (x = 0 of a homogeneous program): ν = 0 first
+        yield np.zeros(program.n_eq)
         yield _least_squares(program.A.T, -grad)
 
 
@@ -128,10 +130,15 @@ def dual_bound(program, x, duals=None) -> DualBound:
         duals: the backend's :class:`~eomopt.solvers.raw.Duals` of this program, or None.
     """
     x = np.asarray(x, dtype=float)
-    value = program.objective(x)
     qt = program.q_total
     ct = program.constant + (0.5 * float(program.r @ program.r) if program.r.size else 0.0)
-    grad = (program.p_diagonal * x if program.separable else program.P @ x) + qt
+    if program.separable:
+        half = 0.5 * program.p_diagonal * x
+        value = float(x @ (half + qt)) + ct  # ½ xᵀPx + q̃ᵀx + c̃
+        grad = half + half + qt
+    else:
+        value = program.objective(x)
+        grad = program.P @ x + qt
     lam = None
     if program.n_ineq:
         lam = np.zeros(program.n_ineq)
@@ -172,8 +179,8 @@ def dual_bound(program, x, duals=None) -> DualBound:
 
 
 def _gap(value: float, bound: float) -> float:
-    if not np.isfinite(bound):
-        return np.inf
+    if not math.isfinite(bound):
+        return math.inf
     return max(value - bound, 0.0) / max(1.0, abs(value), abs(bound))
 
 

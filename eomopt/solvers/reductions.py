@@ -37,6 +37,7 @@ data are still not finite is refused with an InputError.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -155,7 +156,8 @@ class ScaleData:
     """What :meth:`Scale.invert` needs, and the scales themselves.
 
     Attributes:
-        D: per-variable scale (f_s for continuous variables, 1 for integers).
+        D: per-variable scale (f_s for continuous variables, 1 for integers; the number f_s
+            when there is no integer variable).
         force: f_s (units of x, N for forces).
         eq_scale: t_s, the divisor of the equality rows (units of b, N·m).
         ineq_scale: the divisor of each inequality row.
@@ -180,6 +182,20 @@ def _max_abs(a) -> float:
     return float(np.abs(a).max()) if a.size else 0.0
 
 
+_EMPTY = np.zeros(0)
+
+
+def _check_finite(A=_EMPTY, b=_EMPTY, R=_EMPTY, r=_EMPTY, q=_EMPTY, constant=0.0, C=_EMPTY, d=_EMPTY):
+    """Refuse scaled data that are not finite (one sum first: only an overflow of it looks further)."""
+    if math.isfinite(sum(float(np.add.reduce(v, axis=None)) for v in (A, b, R, r, q, C, d) if v.size) + constant):
+        return
+    for name, arr in (("A", A), ("b", b), ("R", R), ("r", r), ("q", q), ("C", C), ("d", d),
+                      ("constant", np.array([constant]))):
+        if not np.isfinite(arr).all():
+            raise InputError(f"the scaled problem has non-finite {name}: its magnitudes span more than "
+                             "double precision can hold; give torques, moment arms and forces of sane magnitude")
+
+
 def _check_scale(name: str, value: float) -> float:
     if not (_TINY <= value <= _HUGE):
         raise InputError(f"the problem's {name} scale is {value:.3g}, outside the range of double precision "
@@ -192,30 +208,72 @@ class Scale(Reduction):
 
     def apply(self, program):
         integ = program.integrality
-        mixed = bool(integ.any())
-        A, R, lower = program.A, program.R, program.lower
-        if mixed:
-            cont = ~integ
-            A_c, R_c, lower = A[:, cont], R[:, cont], lower[cont]
-        else:
-            A_c, R_c = A, R
+        if integ.any():
+            return self._apply_mixed(program)
+        # No integer variable: every scale is one number, and each array is multiplied by one ratio.
+        lower, A, R, q = program.lower, program.A, program.R, program.q
         finite = np.abs(lower)
         f = float(finite.max(where=finite < np.inf, initial=0.0))
-        g = _max_abs(A_c)
+        g = _max_abs(A)
         if g > 0:
             f = max(f, _max_abs(program.b) / g)
-        gr = _max_abs(R_c)
+        gr = _max_abs(R)
         if gr > 0:
             f = max(f, _max_abs(program.r) / gr)
         f = _check_scale("force", f) if f > 0 else 1.0
-        # D = f_s for continuous variables, 1 for integers (a scalar when there are none).
-        D = np.where(integ, 1.0, f) if mixed else f
+        # Scalars are Python floats (their overflow is a silent inf that _check_scale catches); each array
+        # is multiplied by one of them, and no product can leave double precision (see below).
+        if g > 0:
+            t = _check_scale("torque", _check_scale("moment", g) * f)
+            A, b = A * (1.0 / g), program.b * (1.0 / t)
+        else:
+            A, b, t = A.copy(), program.b.copy(), 1.0
+        sigma = max(gr * f / _SQRT2, math.sqrt(_max_abs(q) * f)) or 1.0
+        _check_scale("objective", sigma)
+        ratio = f / sigma
+        R, r = R * ratio, program.r * (1.0 / sigma)
+        q = q * (ratio / sigma)
+        constant = (program.constant / sigma) / sigma
+        lo = lower * (1.0 / f)
+        hi = program.upper  # all +inf unless some bound is finite
+        if program.upper_bounded:
+            with np.errstate(over="ignore"):  # a bound beyond f_s·1e308 becomes +inf: no bound, as it is
+                hi = hi * (1.0 / f)
+        C, d, s = program.C, program.d, _EMPTY
+        if program.n_ineq:
+            with np.errstate(over="ignore", invalid="ignore"):
+                CD = C * f
+                s = np.max(np.abs(CD), axis=1)
+                s = np.where(s > 0, s, 1.0)
+                C, d = CD / s[:, None], d / s
+        # By the choice of f_s and σ every scaled entry of A, b, R, r and q is at most √2 in size, so
+        # only the constant and the inequality rows can leave double precision.
+        _check_finite(constant=constant, C=C, d=d)
+        scaled = Program.trusted(q=q, A=A, b=b, lower=lo, upper=hi, R=R, r=r, C=C, d=d,
+                                 integrality=integ, constant=constant, kind=program.kind, labels=program.labels)
+        scaled.__dict__["_sep"] = program.separable  # scaling keeps the sparsity of R
+        return scaled, ScaleData(f, f, t, s, (sigma, sigma))
+
+    def _apply_mixed(self, program):
+        """The same with integer variables, which keep their scale (D = 1 for them)."""
+        integ = program.integrality
+        cont = ~integ
+        A, R, lower = program.A, program.R, program.lower[cont]
+        finite = np.abs(lower)
+        f = float(finite.max(where=finite < np.inf, initial=0.0))
+        g = _max_abs(A[:, cont])
+        if g > 0:
+            f = max(f, _max_abs(program.b) / g)
+        gr = _max_abs(R[:, cont])
+        if gr > 0:
+            f = max(f, _max_abs(program.r) / gr)
+        f = _check_scale("force", f) if f > 0 else 1.0
+        D = np.where(integ, 1.0, f)
         with np.errstate(over="ignore", under="ignore", invalid="ignore"):
             if g > 0:
-                _check_scale("moment", g)
-                A = A * (np.where(integ, 1.0 / f, 1.0) / g) if mixed else A / g
-                b = (program.b / g) / f
-                t = g * f
+                t = _check_scale("torque", _check_scale("moment", g) * f)
+                A = A * (np.where(integ, 1.0 / f, 1.0) / g)
+                b = program.b * (1.0 / t)
             else:
                 A, b, t = A.copy(), program.b.copy(), 1.0
             if program.n_ineq:
@@ -224,7 +282,7 @@ class Scale(Reduction):
                 s = np.where(s > 0, s, 1.0)
                 C, d = CD / s[:, None], program.d / s
             else:
-                C, d, s = program.C, program.d, np.zeros(0)
+                C, d, s = program.C, program.d, _EMPTY
             RD, qD = R * D, program.q * D
             # σ² = o_s: the larger of the quadratic scale ρ_s² and the linear scale max|q D|, compared
             # as ρ_s against √max|q D| so that neither square is formed.
@@ -234,16 +292,10 @@ class Scale(Reduction):
             q = (qD / sigma) / sigma
             constant = (program.constant / sigma) / sigma
             lo, hi = program.lower / D, program.upper / D
-        for name, arr in (("A", A), ("b", b), ("C", C), ("d", d), ("R", R), ("r", r), ("q", q)):
-            if not np.isfinite(arr).all():
-                raise InputError(f"the scaled problem has non-finite {name}: its magnitudes span more than "
-                                 "double precision can hold; give torques, moment arms and forces of sane magnitude")
-        if not np.isfinite(constant):
-            raise InputError("the scaled problem's objective constant is not finite; give torques, moment arms "
-                             "and forces of sane magnitude")
+        _check_finite(A, b, R, r, q, constant, C, d)
         scaled = Program.trusted(q=q, A=A, b=b, lower=lo, upper=hi, R=R, r=r, C=C, d=d, integrality=integ,
                                  constant=constant, kind=program.kind, labels=program.labels)
-        scaled.__dict__["_sep"] = program.separable  # column scaling keeps the sparsity of R
+        scaled.__dict__["_sep"] = program.separable
         return scaled, ScaleData(D, f, t, s, (sigma, sigma))
 
     def invert(self, raw, inv: ScaleData):
@@ -252,8 +304,8 @@ class Scale(Reduction):
         if duals is not None:
             a, b = inv.obj_factors
             with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-                eq = None if duals.eq is None else (duals.eq * (a / inv.eq_scale)) * b
+                eq = None if duals.eq is None else duals.eq * ((a / inv.eq_scale) * b)
                 ineq = None if duals.ineq is None else (duals.ineq * (a / inv.ineq_scale)) * b
                 bound = None if duals.bound is None else (duals.bound * (a / inv.D)) * b
             duals = Duals(eq=eq, ineq=ineq, bound=bound)
-        return replace(raw, x=x, duals=duals)
+        return RawResult(x, raw.status, raw.raw_status, duals, raw.time_s, raw.build_time_s, raw.message)

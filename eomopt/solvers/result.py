@@ -10,6 +10,7 @@ problem's force scale, the gap in the scaled units of the program.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -167,26 +168,28 @@ class Feasibility:
 
 def bound_violation(problem, forces: np.ndarray) -> float:
     """Largest violation (N) of lower <= F <= upper, with inactive muscles bounded to 0."""
-    with np.errstate(invalid="ignore"):
-        viol = max(float((problem.effective_lower - forces).max()), float((forces - problem.effective_upper).max()))
+    viol = max(float((problem.effective_lower - forces).max()), float((forces - problem.effective_upper).max()))
     return max(viol, 0.0)
 
 
 def feasibility(problem, forces) -> Feasibility:
-    """Recompute G F, the torque residual and the bound violation, all scale-invariant."""
-    with np.errstate(over="ignore", under="ignore"):
-        achieved = problem.G @ forces
-        residual = float(np.hypot.reduce(achieved - problem.torque))
-        tnorm = problem.torque_norm
-        if tnorm > 0:
-            rel = residual / tnorm
-        else:  # T = 0: relative to the torque the forces could make
-            made = float(np.hypot.reduce(problem.G, axis=0) @ np.abs(forces))
-            rel = residual / made if made > 0 else (0.0 if residual == 0 else np.inf)
-        violation = bound_violation(problem, forces)
-        scale = max(float(np.abs(forces).max()), problem.force_scale)
-        vrel = violation / scale if scale > 0 else (0.0 if violation == 0 else np.inf)
-    return Feasibility(achieved, residual, float(rel), violation, float(vrel))
+    """Recompute G F, the torque residual and the bound violation, all scale-invariant.
+
+    Forces and torques within double precision cannot overflow here: |G F| is at most the
+    torque the forces make, and the norms are taken with hypot.
+    """
+    achieved = problem.G @ forces
+    residual = float(np.hypot.reduce(achieved - problem.torque))
+    tnorm = problem.torque_norm
+    if tnorm > 0:
+        rel = residual / tnorm
+    else:  # T = 0: relative to the torque the forces could make
+        made = float(np.hypot.reduce(problem.G, axis=0) @ np.abs(forces))
+        rel = residual / made if made > 0 else (0.0 if residual == 0 else math.inf)
+    violation = bound_violation(problem, forces)
+    scale = max(float(np.abs(forces).max()), problem.force_scale)
+    vrel = violation / scale if scale > 0 else (0.0 if violation == 0 else math.inf)
+    return Feasibility(achieved, residual, rel, violation, vrel)
 
 
 def support_of(forces: np.ndarray) -> tuple[int, ...]:

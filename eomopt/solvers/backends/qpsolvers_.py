@@ -58,11 +58,10 @@ class QpsolversBackend(Backend):
 
     def solve(self, program, settings) -> RawResult:
         import qpsolvers
-        from qpsolvers.warnings import SparseConversionWarning
 
         n = program.n
         ub = None
-        if np.isfinite(program.upper).any():
+        if program.upper_bounded:
             ub = np.minimum(program.upper, FREE_UPPER)
         qp = qpsolvers.Problem(
             program.P, program.q_total,
@@ -71,9 +70,14 @@ class QpsolversBackend(Backend):
             lb=program.lower, ub=ub,
         )
         start = time.perf_counter()
-        with warnings.catch_warnings(), quiet_fd1(settings.quiet):
-            # Dense 6x6 matrices converted for sparse-only solvers: harmless at this size.
-            warnings.simplefilter("ignore", SparseConversionWarning)
+        if settings.quiet or self.native not in qpsolvers.dense_solvers:
+            from qpsolvers.warnings import SparseConversionWarning
+
+            with warnings.catch_warnings(), quiet_fd1(settings.quiet):
+                # Dense 6x6 matrices converted for sparse-only solvers: harmless at this size.
+                warnings.simplefilter("ignore", SparseConversionWarning)
+                sol = qpsolvers.solve_problem(qp, solver=self.native, **settings.options)
+        else:  # a silent dense solver (DAQP, quadprog): the fastest path, no redirection, no filters
             sol = qpsolvers.solve_problem(qp, solver=self.native, **settings.options)
         elapsed = time.perf_counter() - start
         if not sol.found or sol.x is None:
@@ -82,4 +86,5 @@ class QpsolversBackend(Backend):
         duals = Duals(eq=_array(sol.y, program.n_eq) if program.n_eq else None,
                       ineq=_array(sol.z, program.n_ineq) if program.n_ineq else None,
                       bound=_array(sol.z_box, n))
-        return RawResult(np.asarray(sol.x, dtype=float), "optimal", "found", duals, elapsed)
+        return RawResult(sol.x if sol.x.dtype == np.float64 else np.asarray(sol.x, dtype=float), "optimal", "found",
+                         duals, elapsed)
