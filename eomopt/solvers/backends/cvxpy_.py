@@ -3,7 +3,8 @@
 Each program *structure* (sizes, which variables are integer, which bounds are finite)
 is built once as a parametric cvxpy problem, DPP, with every array of the program a
 Parameter, and re-solved with new values. The quadratic term is ½ Σ p_j x_j² with
-p = diag(RᵀR) a Parameter when P is diagonal (a compact QP), and ½‖R x − r‖² with R a
+p = diag(RᵀR) a Parameter when P is diagonal (a compact QP; ½‖√p ∘ x‖², one cone, for
+solvers that cvxpy reaches through cones only, such as SCIP), and ½‖R x − r‖² with R a
 Parameter otherwise (``nnls``): changing the torque, the orientation, the bounds or a weight never rebuilds it.
 A different muscle subset is a different number of variables, hence one more build.
 
@@ -47,6 +48,17 @@ def version_of(solver: str) -> str:
         return "unknown"
 
 
+def _quad_objective(native: str) -> bool:
+    """Whether cvxpy hands this solver a quadratic objective (else it reformulates squares as cones)."""
+    from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC, SOLVER_MAP_QP
+
+    name = native.upper()
+    if name in SOLVER_MAP_QP:
+        return True
+    solver = SOLVER_MAP_CONIC.get(name)
+    return bool(solver is not None and getattr(solver, "supports_quad_obj", lambda: False)())
+
+
 def _claim(status: str) -> str:
     if status in ("optimal", "optimal_inaccurate"):
         return "optimal"  # eomopt's own checks decide
@@ -58,50 +70,77 @@ def _claim(status: str) -> str:
 
 
 class _Build:
-    """One parametric cvxpy problem for one program structure."""
+    """One parametric cvxpy problem for one program structure.
 
-    def __init__(self, program):
+    Matrices whose sparsity pattern is not full (the mixed-integer coupling rows, the zero
+    columns of the binaries in G F = T) are built on their pattern only, so the solver sees
+    no explicit zeros; a diagonal quadratic term covers only its non-zero diagonal.
+    """
+
+    def __init__(self, program, quad_objective: bool = True):
         import cvxpy as cp
+        import scipy.sparse as sp
 
         start = time.perf_counter()
         n = program.n
         integer = program.integrality
+        binary = _binaries(program)
         if integer.any():
             # Integer and continuous variables apart (cvxpy's per-index integer attribute fails on
-            # vectors), stacked and put back in the program's order.
+            # vectors), stacked and put back in the program's order. Integers bounded by [0, 1] are
+            # declared boolean: the solver then knows them as binaries, and their bounds are not rows.
             self.order = np.concatenate([np.flatnonzero(~integer), np.flatnonzero(integer)])
+            kind = {"boolean": True} if binary[integer].all() else {"integer": True}
             self.parts = [cp.Variable(int((~integer).sum()), name="x"),
-                          cp.Variable(int(integer.sum()), name="z", integer=True)]
+                          cp.Variable(int(integer.sum()), name="z", **kind)]
+            if "integer" in kind:
+                binary = np.zeros(n, dtype=bool)
             x = cp.hstack(self.parts)[np.argsort(self.order)]
         else:
             self.order = None
             self.parts = [cp.Variable(n, name="x")]
             x = self.parts[0]
-        self.par = {}
+        self.par, self.pattern, self.loaded = {}, {}, {}
 
-        def par(name, shape):
-            self.par[name] = p = cp.Parameter(shape, name=name)
+        def par(name, shape, **kw):
+            self.par[name] = p = cp.Parameter(shape, name=name, **kw)
             return p
 
+        def rows(name, M):
+            """M @ x with M a Parameter, on M's sparsity pattern when it is not full."""
+            mask = M != 0
+            if mask.all():
+                return par(name, M.shape) @ x
+            r, c = np.nonzero(mask)
+            self.pattern[name] = (r, c)
+            S = sp.csr_matrix((np.ones(r.size), (r, np.arange(r.size))), shape=(M.shape[0], r.size))
+            return S @ cp.multiply(par(name, r.size), x[c])
+
         self.separable = program.separable
+        self.sqrt_p = not quad_objective
         if not program.R.shape[0]:
             objective = par("q", n) @ x
         elif self.separable:
-            # ½ Σ p_j x_j² + q̃ᵀx with p = diag(RᵀR) a Parameter: a compact QP, no auxiliary variables.
-            self.par["p"] = p = cp.Parameter(n, nonneg=True, name="p")
-            objective = 0.5 * cp.sum(cp.multiply(p, cp.square(x))) + par("qt", n) @ x
+            # ½ Σ p_j x_j² over the non-zero p = diag(RᵀR), a Parameter: for a solver with a quadratic
+            # objective a compact QP, Σ p_j x_j²; for a conic one, one second-order cone, ‖√p ∘ x‖².
+            self.quad = np.flatnonzero(program.p_diagonal)
+            xq = x[self.quad]
+            weight = par("p", self.quad.size, nonneg=True)
+            quad = cp.sum_squares(cp.multiply(weight, xq)) if self.sqrt_p else cp.sum(cp.multiply(weight, cp.square(xq)))
+            objective = par("qt", n) @ x + 0.5 * quad
         else:
-            objective = par("q", n) @ x + 0.5 * cp.sum_squares(par("R", program.R.shape) @ x - par("r", program.R.shape[0]))
+            objective = par("q", n) @ x + 0.5 * cp.sum_squares(par("R", program.R.shape) @ x
+                                                              - par("r", program.R.shape[0]))
         self.eq = self.ineq = self.lo = self.hi = None
         cons = []
         if program.n_eq:
-            self.eq = par("A", program.A.shape) @ x == par("b", program.n_eq)
+            self.eq = rows("A", program.A) == par("b", program.n_eq)
             cons.append(self.eq)
         if program.n_ineq:
-            self.ineq = par("C", program.C.shape) @ x <= par("d", program.n_ineq)
+            self.ineq = rows("C", program.C) <= par("d", program.n_ineq)
             cons.append(self.ineq)
-        self.lo_idx = np.flatnonzero(np.isfinite(program.lower))
-        self.hi_idx = np.flatnonzero(np.isfinite(program.upper))
+        self.lo_idx = np.flatnonzero(np.isfinite(program.lower) & ~binary)
+        self.hi_idx = np.flatnonzero(np.isfinite(program.upper) & ~binary)
         if self.lo_idx.size:
             self.lo = x[self.lo_idx] >= par("lb", self.lo_idx.size)
             cons.append(self.lo)
@@ -126,16 +165,31 @@ class _Build:
     def load(self, program):
         values = {"q": program.q, "R": program.R, "r": program.r, "A": program.A, "b": program.b,
                   "C": program.C, "d": program.d, "lb": program.lower[self.lo_idx], "ub": program.upper[self.hi_idx]}
-        if self.separable and program.R.shape[0]:
-            values.update(p=np.diag(program.P), qt=program.q_total)
+        if "p" in self.par:
+            p = program.p_diagonal[self.quad]
+            values.update(p=np.sqrt(p) if self.sqrt_p else p, qt=program.q_total)
+        for name, (r, c) in self.pattern.items():
+            values[name] = values[name][r, c]
+        last = self.loaded
         for name, p in self.par.items():
-            p.value = values[name]
+            v = values[name]
+            # cvxpy validates every assignment; a value that did not change (a constant R, q = 0) is skipped.
+            if name not in last or not np.array_equal(last[name], v):
+                p.value = v
+                last[name] = v
+
+
+def _binaries(program) -> np.ndarray:
+    """Integer variables with bounds exactly [0, 1]."""
+    return program.integrality & (program.lower == 0) & (program.upper == 1)
 
 
 def structure(program) -> tuple:
-    """What decides the cvxpy problem's form: sizes, integer variables, finite bounds."""
-    return (program.n, program.n_eq, program.n_ineq, program.R.shape[0], program.separable, program.integrality.tobytes(),
-            np.isfinite(program.lower).tobytes(), np.isfinite(program.upper).tobytes())
+    """What decides the cvxpy problem's form: sizes, integer variables, finite bounds, sparsity patterns."""
+    quad = (program.p_diagonal != 0).tobytes() if program.R.shape[0] and program.separable else b""
+    return (program.n, program.n_eq, program.n_ineq, program.R.shape[0], program.separable,
+            program.integrality.tobytes(), np.isfinite(program.lower).tobytes(), np.isfinite(program.upper).tobytes(),
+            (program.A != 0).tobytes(), (program.C != 0).tobytes(), quad, _binaries(program).tobytes())
 
 
 class CvxpyBackend(Backend):
@@ -155,6 +209,7 @@ class CvxpyBackend(Backend):
                 kinds.add("miqp")
         self.capabilities = (ProgramClass(kinds),)
         self.builds: dict[tuple, _Build] = {}
+        self.quad_objective = _quad_objective(native)
 
     @classmethod
     def names(cls) -> list[str]:
@@ -172,7 +227,7 @@ class CvxpyBackend(Backend):
         build = self.builds.get(key)
         if build is not None:
             return build, 0.0
-        build = self.builds[key] = _Build(program)
+        build = self.builds[key] = _Build(program, self.quad_objective)
         return build, build.build_time_s
 
     def solve(self, program, settings) -> RawResult:
