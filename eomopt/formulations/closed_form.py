@@ -91,7 +91,7 @@ def _least_distance_program(problem, active, null_vector) -> Program:
     """min ‖F − e‖² s.t. G F = T with the muscles outside ``active`` fixed at 0 (closed form)."""
     on = np.asarray(active, dtype=bool)
     e = np.zeros(N_MUSCLES) if null_vector is None else null_vector
-    return Program(q=np.zeros(N_MUSCLES), A=problem.G, b=problem.torque, lower=np.where(on, -np.inf, 0.0),
+    return Program.assemble(q=np.zeros(N_MUSCLES), A=problem.G, b=problem.torque, lower=np.where(on, -np.inf, 0.0),
                    upper=np.where(on, np.inf, 0.0), R=_SQRT2 * np.eye(N_MUSCLES), r=_SQRT2 * e,
                    kind="closed-form", labels=FORCE_LABELS)
 

@@ -40,7 +40,7 @@ def _sum_squares(v) -> float:
 def _torque_program(problem, *, R=None, r=None, q=None, kind="qp") -> Program:
     """The program with G F = T and the problem's force box."""
     lower, upper = bounds_of(problem)
-    return Program(q=_ZEROS if q is None else q, A=problem.G, b=problem.torque, lower=lower,
+    return Program.assemble(q=_ZEROS if q is None else q, A=problem.G, b=problem.torque, lower=lower,
                    upper=upper, R=R, r=r, kind=kind, labels=FORCE_LABELS)
 
 
@@ -151,7 +151,7 @@ class Nnls(Formulation):
         R = _SQRT2 * np.vstack([problem.G, math.sqrt(self.tie_break) * g * np.eye(N_MUSCLES)])
         r = _SQRT2 * np.concatenate([problem.torque, np.zeros(N_MUSCLES)])
         lower, upper = bounds_of(problem)
-        return Program(q=np.zeros(N_MUSCLES), lower=lower, upper=upper, R=R, r=r, kind="qp", labels=FORCE_LABELS)
+        return Program.assemble(q=np.zeros(N_MUSCLES), lower=lower, upper=upper, R=R, r=r, kind="qp", labels=FORCE_LABELS)
 
     def objective(self, problem, forces):
         """‖G F − T‖² ((N·m)²)."""

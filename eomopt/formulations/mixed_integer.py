@@ -44,7 +44,7 @@ def _selection_program(problem, *, R=None, q=None, k: int | None = None, kind: s
         C = np.vstack([C, np.concatenate([np.zeros(n), np.ones(n)])])
         d = np.append(d, float(k))
     on_f = on.astype(float)
-    return Program(
+    return Program.assemble(
         q=np.zeros(2 * n) if q is None else q,
         A=np.hstack([problem.G, np.zeros((3, n))]), b=problem.torque,
         lower=np.concatenate([lower, np.zeros(n)]), upper=np.concatenate([top, on_f]),

@@ -55,6 +55,18 @@ def _vector(name, value, n, fill=0.0) -> np.ndarray:
 
 
 _NO_INTEGERS: dict[int, np.ndarray] = {}
+_EMPTY_ROWS: dict[int, np.ndarray] = {}
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
+
+
+def _empty_rows(n: int) -> np.ndarray:
+    """A shared read-only (0, n) matrix."""
+    rows = _EMPTY_ROWS.get(n)
+    if rows is None:
+        rows = _EMPTY_ROWS[n] = np.zeros((0, n))
+        rows.setflags(write=False)
+    return rows
 
 
 def _no_integers(n: int) -> np.ndarray:
@@ -147,6 +159,29 @@ class Program:
             raise FormulationError(f"program: {n} variables need {n} labels, got {len(labels)}")
         values.update(integrality=integ, constant=float(self.constant), labels=labels)
         self.__dict__.update(values)
+
+    @classmethod
+    def assemble(cls, q, A=None, b=None, lower=None, upper=None, R=None, r=None, C=None, d=None,
+                 integrality=None, constant=0.0, kind="qp", labels=()) -> "Program":
+        """A Program from float arrays of consistent shapes whose values are known to be valid,
+        without the value checks of the constructor (finiteness, bound order).
+
+        For the built-in formulations, whose data come from a validated ForceProblem and validated
+        parameters (a test rebuilds each of their programs through the checking constructor). A
+        formulation of your own should call ``Program(...)``.
+        """
+        n = q.shape[0]
+        empty = _empty_rows(n)
+        A = empty if A is None else A
+        R = empty if R is None else R
+        C = empty if C is None else C
+        return cls.trusted(
+            q=q, A=A, b=_EMPTY if b is None else b, R=R, r=np.zeros(R.shape[0]) if r is None else r,
+            C=C, d=_EMPTY if d is None else d,
+            lower=np.full(n, -np.inf) if lower is None else lower, upper=np.full(n, np.inf) if upper is None else upper,
+            integrality=_no_integers(n) if integrality is None else integrality, constant=float(constant), kind=kind,
+            labels=tuple(labels) if labels else tuple(f"x{i}" for i in range(n)),
+        )
 
     @classmethod
     def trusted(cls, **fields) -> "Program":

@@ -303,9 +303,15 @@ class Scale(Reduction):
         duals = raw.duals
         if duals is not None:
             a, b = inv.obj_factors
-            with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            mixed = not isinstance(inv.D, float)
+            if mixed or duals.ineq is not None:
+                with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+                    eq = None if duals.eq is None else duals.eq * ((a / inv.eq_scale) * b)
+                    ineq = None if duals.ineq is None else (duals.ineq * (a / inv.ineq_scale)) * b
+                    bound = None if duals.bound is None else (duals.bound * (a / inv.D)) * b
+            else:  # one factor per array, formed as Python floats (an overflow there is a silent inf)
                 eq = None if duals.eq is None else duals.eq * ((a / inv.eq_scale) * b)
-                ineq = None if duals.ineq is None else (duals.ineq * (a / inv.ineq_scale)) * b
-                bound = None if duals.bound is None else (duals.bound * (a / inv.D)) * b
+                ineq = None
+                bound = None if duals.bound is None else duals.bound * ((a / inv.D) * b)
             duals = Duals(eq=eq, ineq=ineq, bound=bound)
         return RawResult(x, raw.status, raw.raw_status, duals, raw.time_s, raw.build_time_s, raw.message)
