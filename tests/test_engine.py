@@ -189,12 +189,13 @@ def test_zero_torque_with_hill_bounds_is_solved_not_shortcut(kim):
 
 @pytest.mark.parametrize("strength", [1e9, 1e-12])
 def test_strength_extremes_neither_overflow_nor_mislabel(kim, strength):
-    """A muscle of strength 1e9 or 1e-12 (its column of G scaled): answers are optimal and certified, or honest."""
-    muscles = list(kim.muscles)
-    muscles[2] = dataclasses.replace(muscles[2], strength=strength)
-    model = kim.replace(muscles=tuple(muscles))
+    """SR's column of G scaled by a strength of 1e9 or 1e-12 (problem files refuse such strengths; the
+    solver must not rely on that): answers are optimal and certified, or honestly something else."""
+    base = force_problem(kim, motion="elevation")
+    G = base.G.copy()
+    G[:, 2] *= strength
+    prob = ForceProblem(G=G, torque=base.torque, f0=base.f0)
     for formulation in ("l2", "l1", "activation", "nnls"):
-        prob = force_problem(model, motion="elevation")
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)
             sol = ForceSolver(formulation, "qpsolvers:daqp" if formulation != "l1" else "clarabel").solve(prob)
