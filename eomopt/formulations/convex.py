@@ -38,10 +38,10 @@ def _sum_squares(v) -> float:
 
 
 def _torque_program(problem, *, R=None, r=None, q=None, kind="qp") -> Program:
-    """The program with G F = T and the problem's force box."""
+    """The program with G F = T and the problem's force box (R, if any, diagonal)."""
     lower, upper = bounds_of(problem)
     return Program.assemble(q=_ZEROS if q is None else q, A=problem.G, b=problem.torque, lower=lower,
-                   upper=upper, R=R, r=r, kind=kind, labels=FORCE_LABELS)
+                            upper=upper, R=R, r=r, kind=kind, labels=FORCE_LABELS, separable=True)
 
 
 class L2(Formulation):

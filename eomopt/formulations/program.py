@@ -54,6 +54,17 @@ def _vector(name, value, n, fill=0.0) -> np.ndarray:
     return arr
 
 
+def max_abs(a) -> float:
+    """max |a_i| as a Python float (0 for an empty array).
+
+    Small arrays (the programs here have 3 to 36 entries per array) go through Python
+    floats, which is about twice as fast as numpy's reduction at this size.
+    """
+    if a.size <= 24:
+        return max(map(abs, a.ravel().tolist()), default=0.0)
+    return float(np.abs(a).max())
+
+
 _NO_INTEGERS: dict[int, np.ndarray] = {}
 _EMPTY_ROWS: dict[int, np.ndarray] = {}
 _EMPTY = np.zeros(0)
@@ -162,26 +173,30 @@ class Program:
 
     @classmethod
     def assemble(cls, q, A=None, b=None, lower=None, upper=None, R=None, r=None, C=None, d=None,
-                 integrality=None, constant=0.0, kind="qp", labels=()) -> "Program":
+                 integrality=None, constant=0.0, kind="qp", labels=(), separable=None) -> "Program":
         """A Program from float arrays of consistent shapes whose values are known to be valid,
         without the value checks of the constructor (finiteness, bound order).
 
         For the built-in formulations, whose data come from a validated ForceProblem and validated
         parameters (a test rebuilds each of their programs through the checking constructor). A
-        formulation of your own should call ``Program(...)``.
+        formulation of your own should call ``Program(...)``. ``separable`` states what the
+        formulation knows of its R (diagonal or not), instead of it being computed.
         """
         n = q.shape[0]
         empty = _empty_rows(n)
         A = empty if A is None else A
         R = empty if R is None else R
         C = empty if C is None else C
-        return cls.trusted(
+        program = cls.trusted(
             q=q, A=A, b=_EMPTY if b is None else b, R=R, r=np.zeros(R.shape[0]) if r is None else r,
             C=C, d=_EMPTY if d is None else d,
             lower=np.full(n, -np.inf) if lower is None else lower, upper=np.full(n, np.inf) if upper is None else upper,
             integrality=_no_integers(n) if integrality is None else integrality, constant=float(constant), kind=kind,
             labels=tuple(labels) if labels else tuple(f"x{i}" for i in range(n)),
         )
+        if separable is not None:
+            program.__dict__["_sep"] = bool(separable)
+        return program
 
     @classmethod
     def trusted(cls, **fields) -> "Program":
@@ -241,7 +256,10 @@ class Program:
     @property
     def upper_bounded(self) -> bool:
         """Some upper bound is finite."""
-        return bool((self.upper < np.inf).any())
+        ub = self.__dict__.get("_ub")
+        if ub is None:
+            ub = self.__dict__["_ub"] = bool((self.upper < np.inf).any())
+        return ub
 
     @property
     def p_diagonal(self) -> np.ndarray:

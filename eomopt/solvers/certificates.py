@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eomopt.formulations.program import max_abs
+
 #: Coefficients within this fraction of the largest are rounding towards an infinite bound.
 ZERO_RTOL = 1e-12
 
@@ -101,10 +103,10 @@ def _multipliers(program, x, grad, duals):
     if not program.n_eq:
         yield np.zeros(0)
         return
-    if duals is not None and duals.eq is not None and np.shape(duals.eq) == (program.n_eq,) \
-            and np.isfinite(duals.eq).all():
-        yield np.asarray(duals.eq, dtype=float)
-    width = max(float(np.abs(x).max()), 1.0)
+    eq = None if duals is None else duals.eq
+    if eq is not None and np.shape(eq) == (program.n_eq,) and all(map(math.isfinite, eq.tolist())):
+        yield np.asarray(eq, dtype=float)
+    width = max(max_abs(x), 1.0)
     tried = False
     for tol in (1e-9, 1e-6):
         inside = (x - program.lower > tol * width) & (program.upper - x > tol * width)

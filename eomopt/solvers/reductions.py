@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from eomopt.errors import InputError
-from eomopt.formulations.program import Program
+from eomopt.formulations.program import Program, max_abs
 from eomopt.solvers.raw import Duals, RawResult
 
 _SQRT2 = float(np.sqrt(2.0))
@@ -178,8 +178,7 @@ class ScaleData:
             return float(a * (b * scaled_value))
 
 
-def _max_abs(a) -> float:
-    return float(np.abs(a).max()) if a.size else 0.0
+_max_abs = max_abs
 
 
 _EMPTY = np.zeros(0)
@@ -212,8 +211,7 @@ class Scale(Reduction):
             return self._apply_mixed(program)
         # No integer variable: every scale is one number, and each array is multiplied by one ratio.
         lower, A, R, q = program.lower, program.A, program.R, program.q
-        finite = np.abs(lower)
-        f = float(finite.max(where=finite < np.inf, initial=0.0))
+        f = max((abs(v) for v in lower.tolist() if abs(v) < math.inf), default=0.0)
         g = _max_abs(A)
         if g > 0:
             f = max(f, _max_abs(program.b) / g)
