@@ -17,6 +17,15 @@ order, so the engine never changes the output.
   Problem files are read by the client and shipped to the workers inside the task, so the
   workers need no copy of them. Byte-identical results across machines assume the same
   numpy / solver builds on every worker.
+
+Workers never outlive the process that started them. A local worker (and a LocalCluster's
+worker) asks Linux to SIGKILL it when its parent dies (``prctl(PR_SET_PDEATHSIG)``), and
+on every platform a daemon thread in the worker checks once a second that its parent is
+still there, and exits when it is not. When the parent is killed (SIGKILL, or SIGTERM
+handled like Ctrl-C by the CLI) its workers are gone within about a second, and with them
+the last holders of the pipes of multiprocessing's resource tracker, which then exits too.
+On an interruption (Ctrl-C, SIGTERM, an exception) the local engine terminates its workers
+instead of waiting for their chunks; what was checkpointed is kept.
 """
 
 from __future__ import annotations
@@ -24,6 +33,9 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import sys
+import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from eomopt.errors import InputError
@@ -31,6 +43,48 @@ from eomopt.errors import InputError
 log = logging.getLogger(__name__)
 
 ENGINES = ("local", "dask")
+
+
+#: Seconds between two checks of a worker's watch thread that its parent is alive.
+PARENT_WATCH_INTERVAL_S = 1.0
+#: Linux prctl option: signal to receive when the parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent_linux() -> bool:
+    """Ask the kernel to SIGKILL this process when its parent dies; True if it is set."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int, interval: float) -> None:
+    """Exit this process as soon as its parent is gone (the parent's pid is no longer ours)."""
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)  # nothing to clean up: the parent checkpoints, a lost chunk is recomputed
+        time.sleep(interval)
+
+
+def worker_initializer(parent_pid: int, interval: float = PARENT_WATCH_INTERVAL_S) -> None:
+    """Run in every local worker process (and dask worker) at start-up: die with the parent.
+
+    Args:
+        parent_pid: the pid of the process that starts the worker.
+        interval: seconds between two checks of the watch thread.
+    """
+    _die_with_parent_linux()
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid, interval), name="eomopt-parent-watch",
+                     daemon=True).start()
 
 
 def default_workers() -> int:
@@ -50,9 +104,11 @@ class LocalEngine:
     def __init__(self, workers: int = 1):
         self.workers = int(workers)
         self._pool = None
+        self._interrupted = False
         if self.workers > 1:
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
+                                             mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=worker_initializer, initargs=(os.getpid(),))
 
     def map_unordered(self, fn, payload, tasks):
         """Yield ``fn(payload, *task)`` for every task, in completion order."""
@@ -68,16 +124,39 @@ class LocalEngine:
             pending.add(self._pool.submit(fn, payload, *task))
             if len(pending) >= 2 * self.workers:
                 break
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield fut.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending.add(self._pool.submit(fn, payload, *nxt))
+        finished = False
+        self._interrupted = True
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    yield fut.result()
+                    nxt = next(it, None)
+                    if nxt is not None:
+                        pending.add(self._pool.submit(fn, payload, *nxt))
+            finished = True
+            self._interrupted = False
+        finally:
+            if not finished:  # interrupted (Ctrl-C, SIGTERM, an error): do not wait for running chunks
+                self.terminate()
+
+    def terminate(self):
+        """Stop the worker processes now, without waiting for the chunks they run."""
+        if self._pool is None:
+            return
+        processes = list(getattr(self._pool, "_processes", {}).values())
+        for p in processes:
+            if p.is_alive():
+                p.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        for p in processes:
+            p.join(timeout=5)
+        self._pool = None
 
     def close(self):
-        """Stop the worker processes."""
+        """Stop the worker processes: after their chunks, or at once when a map was interrupted."""
+        if self._interrupted:
+            self.terminate()
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -109,6 +188,8 @@ class DaskEngine:
                 dashboard_address=None, silence_logs=logging.WARNING,
             )
             self.client = Client(self._cluster)
+            # the LocalCluster's worker processes die with this process, like the local engine's
+            self.client.run(worker_initializer, os.getpid())
         self.workers = len(self.client.scheduler_info().get("workers", {})) or (workers or 0)
         log.info("dask client %s, %d workers", self.client.dashboard_link if self._cluster is None else "local",
                  self.workers)
