@@ -2,11 +2,29 @@
 
 >>> from eomopt.analysis.sweep import load_spec, run_sweep
 >>> run = run_sweep(load_spec("problems/sweeps/example.toml"), "out/example.csv")  # doctest: +SKIP
+
+The names below are imported on first use (PEP 562), so that reading a spec does not
+import the solvers.
 """
 
-from eomopt.analysis.sweep.cases import Case, case_keys, expand
-from eomopt.analysis.sweep.runner import SweepRun, SweepSchema, run_sweep, timing_path
-from eomopt.analysis.sweep.spec import SweepSpec, load_spec, spec_from_dict
+import importlib
 
-__all__ = ["Case", "SweepRun", "SweepSchema", "SweepSpec", "case_keys", "expand", "load_spec", "run_sweep",
-           "spec_from_dict", "timing_path"]
+_EXPORTS = {
+    "Case": "cases", "case_keys": "cases", "expand": "cases",
+    "SweepRun": "runner", "SweepSchema": "runner", "run_sweep": "runner", "timing_path": "checkpoints",
+    "SweepSpec": "spec", "load_spec": "spec", "spec_from_dict": "spec",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

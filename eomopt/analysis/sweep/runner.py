@@ -7,8 +7,10 @@ chunk is written to ``FILE.csv.ckpt/chunk-NNNNNN.json`` (temporary file, then re
 next to a manifest holding the spec's fingerprint. When every chunk is there the table
 is assembled *from the checkpoint files* — always, also in an uninterrupted run — in case
 order, validated against the task's schema and written with
-:func:`eomopt.report.tables.write_csv` (temporary file, then rename); the checkpoints are
-then removed. Hence:
+:func:`eomopt.files.write_csv` (temporary file, then rename); the checkpoints are
+then removed. Each chunk carries a digest of its content, checked on resume, and a lock
+keeps a second sweep off the same output (see :mod:`~eomopt.analysis.sweep.checkpoints`).
+Hence:
 
 * killed at any moment (SIGKILL included) and run again with ``resume=True``, a sweep
   re-runs only the chunks with no checkpoint and writes the same bytes as an
@@ -51,11 +53,9 @@ and ``error`` (the task raised; ``message`` holds the exception).
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import math
 import os
-import sys
 import threading
 import time
 import warnings
@@ -69,9 +69,15 @@ import pandas as pd
 from eomopt.analysis import search
 from eomopt.analysis.cases import solution_extras
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
+from eomopt.analysis.sweep.checkpoints import (  # noqa: F401 - SweepLockedError re-exported
+    Checkpoints,
+    OutputLock,
+    SweepLockedError,
+    timing_path,
+)
 from eomopt.analysis.sweep.engines import make_engine
-from eomopt.errors import EomoptError, InputError, ProblemError, SweepSpecError
-from eomopt.files import write_csv, write_text_atomic
+from eomopt.errors import EomoptError, InputError, ProblemError
+from eomopt.files import FULL_PRECISION, write_csv
 from eomopt.model.muscles import MUSCLES
 from eomopt.model.source import file_source
 from eomopt.solvers.result import DEFAULT_RTOL
@@ -430,94 +436,6 @@ def _failed_row(schema, keys, status, exc, payload) -> dict:
     return row
 
 
-# --- checkpoints ----------------------------------------------------------------------------
-class Checkpoints:
-    """The checkpoint folder ``FILE.csv.ckpt`` of an output file.
-
-    Args:
-        output: the sweep's CSV file.
-        fingerprint: the spec's fingerprint.
-        n_chunks: number of chunks.
-        chunk_size: cases per chunk.
-    """
-
-    MANIFEST = "manifest.json"
-
-    def __init__(self, output: Path, fingerprint: str, n_chunks: int, chunk_size: int):
-        self.dir = output.with_name(output.name + ".ckpt")
-        self.manifest = {"fingerprint": fingerprint, "n_chunks": n_chunks, "chunk_size": chunk_size,
-                         "format": 1}
-
-    def path(self, chunk: int) -> Path:
-        return self.dir / f"chunk-{chunk:06d}.json"
-
-    def start(self, resume: bool, spec_file=None) -> set[int]:
-        """Prepare the folder; return the chunks already done (resume) or an empty set."""
-        if self.dir.exists() and not resume:
-            log.info("discarding checkpoints in %s (run with --resume to use them)", self.dir)
-            self.remove()
-        if self.dir.exists():
-            try:
-                found = json.loads((self.dir / self.MANIFEST).read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                found = None
-            if found is not None and found != self.manifest:
-                raise SweepSpecError(
-                    f"the checkpoints in {self.dir} were written for another spec, other problem files or "
-                    f"another eomopt version; run without --resume to start over", file=spec_file)
-            if found is None:
-                self.remove()
-        self.dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.dir.glob(".*.tmp"):
-            stale.unlink(missing_ok=True)
-        if not (self.dir / self.MANIFEST).exists():
-            write_text_atomic(self.dir / self.MANIFEST, json.dumps(self.manifest, sort_keys=True))
-        done = set()
-        for p in self.dir.glob("chunk-*.json"):
-            data = self.read(p)
-            if data is not None and data.get("fingerprint") == self.manifest["fingerprint"]:
-                done.add(int(data["chunk"]))
-        return done
-
-    def write(self, result: dict):
-        write_text_atomic(self.path(result["chunk"]), json.dumps(result, allow_nan=True, separators=(",", ":")))
-
-    @staticmethod
-    def read(path: Path) -> dict | None:
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            log.warning("ignoring unreadable checkpoint %s: %s", path, exc)
-            return None
-
-    def collect(self, chunk_list) -> tuple[list[dict], list]:
-        """Rows and timings of every chunk, in case order; raise if one is missing or corrupt."""
-        rows, timings = [], []
-        for i, cases in enumerate(chunk_list):
-            data = self.read(self.path(i))
-            if data is None or data.get("fingerprint") != self.manifest["fingerprint"] \
-                    or data.get("cases") != [cases[0].index, cases[-1].index]:
-                raise EomoptError(f"checkpoint of chunk {i} in {self.dir} is missing or corrupt; run again "
-                                  "with --resume")
-            seen = [c for c, _ in data["rows"]]
-            if sorted(set(seen)) != [c.index for c in cases] or seen != sorted(seen):
-                raise EomoptError(f"checkpoint of chunk {i} does not hold one or more rows per case, in order")
-            rows += [r for _, r in data["rows"]]
-            timings += data["timings"]
-        return rows, timings
-
-    def remove(self):
-        """Delete the checkpoint files this runner writes, then the folder."""
-        if not self.dir.exists():
-            return
-        for p in [*self.dir.glob("chunk-*.json"), *self.dir.glob(".*.tmp"), self.dir / self.MANIFEST]:
-            p.unlink(missing_ok=True)
-        try:
-            self.dir.rmdir()
-        except OSError:
-            log.warning("left %s in place: it holds files eomopt did not write", self.dir)
-
-
 # --- driver ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SweepRun:
@@ -546,14 +464,9 @@ class SweepRun:
     engine: str
 
 
-def timing_path(output) -> Path:
-    """The timing sidecar of an output file: ``FILE.timing.csv``."""
-    output = Path(output)
-    return output.with_name(output.stem + ".timing" + (output.suffix or ".csv"))
-
-
 def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", workers: int | None = None,
-              scheduler: str | None = None, progress: bool | None = None) -> SweepRun:
+              scheduler: str | None = None, progress: bool | None = None,
+              precision: int = FULL_PRECISION) -> SweepRun:
     """Run a sweep and write its table.
 
     Args:
@@ -563,14 +476,22 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
         engine: ``local`` or ``dask``.
         workers: worker processes (default: number of CPUs, at most one per chunk).
         scheduler: address of an existing dask scheduler (``dask`` engine).
-        progress: show a tqdm progress bar; default when stderr is a terminal.
+        progress: ``False``: none; ``None`` or ``True``: a bar on a terminal or in a
+            notebook, log lines on the ``eomopt.progress`` logger otherwise
+            (:class:`eomopt.progress.Progress`).
+        precision: significant digits of the floats in the CSV (default 17, which
+            round-trips; the checkpoints always keep every bit, so a resumed run equals an
+            uninterrupted one at any precision).
 
     Returns:
         SweepRun.
-    """
-    from tqdm import tqdm
 
+    Raises:
+        SweepLockedError: another sweep is writing the same output.
+        OutputError: the output, its timing sidecar or its checkpoints cannot be written.
+    """
     from eomopt.model.problem_file import load_problem
+    from eomopt.progress import Progress
 
     t0 = time.perf_counter()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -582,34 +503,34 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
     fingerprint = spec.fingerprint()
     ckpt = Checkpoints(output, fingerprint, len(chunk_list), spec.chunk_size)
     output.parent.mkdir(parents=True, exist_ok=True)
-    for stale in output.parent.glob(f".{output.name}.*.tmp"):
-        stale.unlink(missing_ok=True)  # a write_csv killed before its rename
-    done = ckpt.start(resume, spec.file)
-    todo = [i for i in range(len(chunk_list)) if i not in done]
-    payload = {"spec": spec, "fingerprint": fingerprint, "schema": schema,
-               "models": [load_problem(p) for p in spec.problems]}
-    if progress is None:
-        progress = sys.stderr.isatty()
-    done_cases = sum(len(chunk_list[i]) for i in done)
-    description = "in-process"
-    log.info("sweep %s: %d cases in %d chunks, %d already done", spec.name, len(cases), len(chunk_list), len(done))
-    if todo:
-        n_workers = min(workers or os.cpu_count() or 1, len(todo))
-        eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
-        description = eng.describe()
-        try:
-            with tqdm(total=len(cases), initial=done_cases, unit="case", desc=spec.name, disable=not progress,
-                      file=sys.stderr, dynamic_ncols=True, smoothing=0.05) as bar:
-                for result in eng.map_unordered(run_chunk, payload, [(i, chunk_list[i]) for i in todo]):
-                    ckpt.write(result)
-                    bar.update(result["cases"][1] - result["cases"][0] + 1)
-        finally:
-            eng.close()
-    rows, timings = ckpt.collect(chunk_list)
-    frame = schema.frame(rows)
-    write_csv(frame, output, columns=schema.columns)
-    tpath = _write_timings(spec, schema, cases, timings, output, payload)
-    ckpt.remove()
+    with OutputLock(output):
+        for stale in output.parent.glob(f".{output.name}.*.tmp"):
+            stale.unlink(missing_ok=True)  # a write_csv killed before its rename
+        done = ckpt.start(resume, spec.file, chunk_list)
+        todo = [i for i in range(len(chunk_list)) if i not in done]
+        payload = {"spec": spec, "fingerprint": fingerprint, "schema": schema,
+                   "models": [load_problem(p) for p in spec.problems]}
+        done_cases = sum(len(chunk_list[i]) for i in done)
+        description = "in-process"
+        log.info("sweep %s: %d cases in %d chunks, %d already done", spec.name, len(cases), len(chunk_list),
+                 len(done))
+        if todo:
+            n_workers = min(workers or os.cpu_count() or 1, len(todo))
+            eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
+            description = eng.describe()
+            try:
+                with Progress(len(cases), initial=done_cases, unit="cases", desc=spec.name,
+                              enabled=progress) as bar:
+                    for result in eng.map_unordered(run_chunk, payload, [(i, chunk_list[i]) for i in todo]):
+                        ckpt.write(result)
+                        bar.update(result["cases"][1] - result["cases"][0] + 1)
+            finally:
+                eng.close()
+        rows, timings = ckpt.collect(chunk_list)
+        frame = schema.frame(rows)
+        write_csv(frame, output, columns=schema.columns, precision=precision)
+        tpath = _write_timings(spec, schema, cases, timings, output, payload)
+        ckpt.remove()
     statuses = frame["status"].value_counts().sort_index().to_dict()
     run = SweepRun(output, tpath, len(cases), len(frame), {str(k): int(v) for k, v in statuses.items()},
                    len(todo), len(done), time.perf_counter() - t0, description)

@@ -1,0 +1,227 @@
+"""Sweep checkpoints and locks: a damaged chunk is recomputed, never resumed; one sweep per output."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from eomopt.analysis.sweep import load_spec, run_sweep
+from eomopt.analysis.sweep import runner as runner_mod
+from eomopt.analysis.sweep.cases import chunks, expand
+from eomopt.analysis.sweep.checkpoints import Checkpoints, OutputLock, SweepLockedError, chunk_digest, lock_path
+from eomopt.cli.main import main
+from eomopt.errors import EomoptError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SPEC = """\
+[sweep]
+name = "ckpt"
+task = "solve"
+[axes]
+problems = ["kim2020"]
+motions = ["adduction", "depression", "elevation"]
+formulations = ["l2", "l1"]
+muscles = ["all", "MR+SR+IR"]
+[axes.orientation]
+mode = "listing"
+yaw_deg = [-10, 10]
+[run]
+chunk_size = 4
+"""
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The spec and the bytes of its uninterrupted run."""
+    folder = tmp_path_factory.mktemp("ckpt")
+    path = folder / "spec.toml"
+    path.write_text(SPEC, encoding="utf-8")
+    spec = load_spec(path)
+    out = folder / "reference.csv"
+    run_sweep(spec, out, workers=1, progress=False)
+    return spec, out.read_bytes()
+
+
+def _interrupted(spec, out, monkeypatch, n_done=4) -> Path:
+    """Run the sweep until ``n_done`` chunks are checkpointed, then stop it like Ctrl-C; return the folder."""
+    real = runner_mod.run_chunk
+    calls = []
+
+    def stop_after(payload, chunk, cases):
+        if len(calls) == n_done:
+            raise KeyboardInterrupt
+        calls.append(chunk)
+        return real(payload, chunk, cases)
+
+    monkeypatch.setattr(runner_mod, "run_chunk", stop_after)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, workers=1, progress=False)
+    monkeypatch.setattr(runner_mod, "run_chunk", real)
+    ckpt = out.with_name(out.name + ".ckpt")
+    assert len(list(ckpt.glob("chunk-*.json"))) == n_done
+    return ckpt
+
+
+def _edit(path: Path, fn):
+    data = json.loads(path.read_text())
+    fn(data)
+    path.write_text(json.dumps(data, allow_nan=True, separators=(",", ":")))
+
+
+def _change_a_digit(data):
+    row = data["rows"][0][1]
+    text = repr(row["force_MR_N"])  # e.g. 0.0010734...: change its 5th character, a digit
+    assert text[4].isdigit()
+    row["force_MR_N"] = float(text[:4] + str((int(text[4]) + 1) % 10) + text[5:])
+
+
+def _change_a_set_name(data):
+    data["rows"][1][1]["support"] = "LR+SR+IO"
+
+
+def _edit_the_index(data):
+    data["chunk"] = 9
+
+
+def _remove_a_row(data):
+    del data["rows"][2]
+    del data["timings"][2]
+
+
+@pytest.mark.parametrize("damage", [_change_a_digit, _change_a_set_name, _edit_the_index, _remove_a_row],
+                         ids=["changed-digit", "changed-set-name", "edited-index", "removed-row"])
+def test_damaged_chunk_is_recomputed_with_a_warning(reference, tmp_path, monkeypatch, caplog, damage):
+    """A chunk edited inside (a digit, a set name, its index, a row removed) is recomputed on resume, with a warning."""
+    spec, data = reference
+    out = tmp_path / "o.csv"
+    ckpt = _interrupted(spec, out, monkeypatch)
+    _edit(ckpt / "chunk-000001.json", damage)
+    with caplog.at_level(logging.WARNING, logger="eomopt.analysis.sweep.checkpoints"):
+        run = run_sweep(spec, out, resume=True, workers=1, progress=False)
+    assert out.read_bytes() == data
+    assert (run.chunks_resumed, run.chunks_run) == (3, 3)
+    warned = [r.getMessage() for r in caplog.records if "chunk-000001.json" in r.getMessage()]
+    assert warned and "recomputed" in warned[0]
+
+
+def test_chunk_copied_under_another_number_is_recomputed(reference, tmp_path, monkeypatch):
+    """A valid chunk file renamed to another chunk's number (digest intact) is not taken for that chunk."""
+    spec, data = reference
+    out = tmp_path / "o.csv"
+    ckpt = _interrupted(spec, out, monkeypatch, n_done=2)
+    (ckpt / "chunk-000004.json").write_text((ckpt / "chunk-000000.json").read_text())
+    run = run_sweep(spec, out, resume=True, workers=1, progress=False)
+    assert out.read_bytes() == data and run.chunks_resumed == 2
+
+
+def test_truncated_chunk_is_recomputed(reference, tmp_path, monkeypatch):
+    """A half-written chunk (invalid JSON) is recomputed on resume."""
+    spec, data = reference
+    out = tmp_path / "o.csv"
+    ckpt = _interrupted(spec, out, monkeypatch)
+    p = ckpt / "chunk-000002.json"
+    p.write_text(p.read_text()[:100])
+    run_sweep(spec, out, resume=True, workers=1, progress=False)
+    assert out.read_bytes() == data
+
+
+def test_collect_names_the_chunk_and_says_how_to_recover(reference, tmp_path):
+    """A chunk damaged after it was checked makes collect() raise a message naming the chunk and --resume."""
+    spec, _ = reference
+    chunk_list = chunks(expand(spec), spec.chunk_size)
+    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size)
+    ckpt.start(False, chunk_list=chunk_list)
+    result = runner_mod.run_chunk(_payload(spec), 0, chunk_list[0])
+    ckpt.write(result)
+    _edit(ckpt.path(0), _change_a_set_name)
+    with pytest.raises(EomoptError, match=r"chunk 0 .* digest.*--resume to recompute it"):
+        ckpt.collect(chunk_list[:1])
+
+
+def test_chunk_digest_covers_every_value(reference):
+    """The digest changes with any value of a chunk and not with the key order."""
+    data = {"chunk": 0, "rows": [[0, {"a": 1.5, "b": "MR+SR"}]], "cases": [0, 0]}
+    reordered = {"cases": [0, 0], "rows": [[0, {"b": "MR+SR", "a": 1.5}]], "chunk": 0}
+    assert chunk_digest(data) == chunk_digest(reordered)
+    changed = {"chunk": 0, "rows": [[0, {"a": 1.5000000000000002, "b": "MR+SR"}]], "cases": [0, 0]}
+    assert chunk_digest(data) != chunk_digest(changed)
+
+
+def _payload(spec):
+    from eomopt.analysis.sweep.runner import SweepSchema
+    from eomopt.model.problem_file import load_problem
+
+    return {"spec": spec, "fingerprint": spec.fingerprint(), "schema": SweepSchema.of(spec),
+            "models": [load_problem(p) for p in spec.problems]}
+
+
+# --- locks ---------------------------------------------------------------------------------------
+def test_second_sweep_on_the_same_output_is_refused(tmp_path, capsys):
+    """While a sweep holds the output's lock, a second one exits 2 with a clear message and creates nothing."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "o.csv"
+    with OutputLock(out):
+        assert main(["sweep", str(spec), "--output", str(out), "--workers", "1"]) == 2
+        err = capsys.readouterr().err
+        assert "another sweep" in err and str(out) in err and "Nothing was changed" in err
+        assert not out.exists() and not out.with_name("o.csv.ckpt").exists()
+    assert not lock_path(out).exists()  # released and removed
+    assert main(["sweep", str(spec), "--output", str(out), "--workers", "1", "--no-progress"]) == 0
+
+
+def test_lock_of_a_killed_sweep_is_not_stale(tmp_path):
+    """A sweep SIGKILLed while it holds the lock does not block the next run (the kernel releases flock)."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace("chunk_size = 4", "chunk_size = 1"), encoding="utf-8")
+    out = tmp_path / "o.csv"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "eomopt.cli.main", "sweep", str(spec), "--output", str(out),
+                             "--workers", "1"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.with_name("o.csv.ckpt").glob("chunk-*.json")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.01)
+        with pytest.raises(SweepLockedError, match=r"another sweep \(pid \d+\)"):
+            OutputLock(out).acquire()
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert lock_path(out).exists()  # left by the killed run, but not locked
+    run = run_sweep(load_spec(spec), out, resume=True, workers=1, progress=False)
+    assert run.chunks_resumed >= 1 and out.exists() and not lock_path(out).exists()
+
+
+def test_lock_is_exclusive_between_processes(tmp_path):
+    """A lock held by another process refuses this one; it is free again once that process exits."""
+    out = tmp_path / "o.csv"
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {str(ROOT)!r})
+        from eomopt.analysis.sweep.checkpoints import OutputLock
+        with OutputLock({str(out)!r}):
+            print("locked", flush=True)
+            sys.stdin.readline()
+    """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(SweepLockedError):
+            OutputLock(out).acquire()
+    finally:
+        holder.communicate("\n", timeout=30)
+    with OutputLock(out):
+        pass
