@@ -190,8 +190,9 @@ def _table(value, keys: dict, where: str, file, prefix: str) -> dict:
 class Range:
     """Evenly spaced values from ``start`` to ``stop`` (included) by ``step`` (same unit).
 
-    Raises SweepSpecError when ``step <= 0``, ``stop < start`` or the step does not land on
-    ``stop`` (within 1e-9 of a step).
+    Raises SweepSpecError when ``step <= 0``, ``stop < start``, the step does not land on
+    ``stop`` (within 1e-9 of a step) or the range holds more than :data:`MAX_CASES` values;
+    the number of values is computed arithmetically, never by expanding the range.
     """
 
     start: float
@@ -209,13 +210,19 @@ class Range:
         if self.stop < self.start:
             _fail(f"bad range: stop ({self.stop:g}) is below start ({self.start:g})", f, f"{k}.stop")
         n = (self.stop - self.start) / self.step
+        if not math.isfinite(n) or n + 1 > MAX_CASES:
+            _fail(f"bad range: {n + 1:.3g} values from {self.start:g} to {self.stop:g} by {self.step:g}, more than "
+                  f"{MAX_CASES} (a sweep's limit); use a larger step", f, f"{k}.step")
         if abs(n - round(n)) > 1e-9:
             _fail(f"bad range: (stop - start) / step = {n:g} is not a whole number", f, f"{k}.step")
 
+    def count(self) -> int:
+        """Number of values (``start`` and ``stop`` included), without expanding the range."""
+        return int(round((self.stop - self.start) / self.step)) + 1
+
     def values(self) -> tuple[float, ...]:
         """The values, rounded to 12 decimals so that 0.1 steps give 0.3, not 0.30000000000000004."""
-        n = int(round((self.stop - self.start) / self.step))
-        return tuple(round(self.start + i * self.step, 12) + 0.0 for i in range(n + 1))
+        return tuple(round(self.start + i * self.step, 12) + 0.0 for i in range(self.count()))
 
 
 @dataclass(frozen=True)
@@ -251,6 +258,11 @@ class OrientationAxis:
         if self.mode == "listing" and tuple(self.roll_deg) != (0.0,):
             _fail("roll follows Listing's law in mode 'listing'; use mode = 'fick' to set it",
                   f, "axes.orientation.roll_deg")
+
+    def count(self) -> int:
+        """Number of orientations, without listing them."""
+        n = len(self.yaw_deg) * len(self.pitch_deg)
+        return n if self.mode == "listing" else n * len(self.roll_deg)
 
     def angles(self) -> list[tuple[float, float, float]]:
         """(yaw, pitch, roll) in degrees of every orientation, in sweep order."""
@@ -432,11 +444,17 @@ class SweepSpec:
         """Sample numbers per problem (0 = the file's anatomy)."""
         return (0,) if self.perturbation is None else self.perturbation.sample_ids()
 
+    def _sample_range(self) -> tuple[int, int]:
+        p = self.perturbation
+        return (0 if p.include_nominal else 1), p.samples + 1
+
     @property
     def n_cases(self) -> int:
-        """Number of cases the spec expands to."""
-        n = (len(self.problems) * len(self.samples) * len(self.target_labels()) * len(self.magnitudes_Nm)
-             * len(self.orientation.angles()) * len(self.hill))
+        """Number of cases the spec expands to, counted from the axes' lengths (nothing is expanded)."""
+        n_samples = 1 if self.perturbation is None else len(range(*self._sample_range()))
+        n_targets = len(self.motions) if self.motions is not None else len(self.torques)
+        n = (len(self.problems) * n_samples * n_targets * len(self.magnitudes_Nm)
+             * self.orientation.count() * len(self.hill))
         if self.task in ("solve", "simulate"):
             n *= len(self.muscles) * len(self.pairs)
         return n
@@ -568,11 +586,35 @@ def _task_options(task, data, file) -> dict:
     return opts
 
 
+def bundled_specs() -> list[str]:
+    """Names of the bundled sweep specs (``problems/sweeps/*.toml``)."""
+    return sorted(p.stem for p in (PROBLEMS_DIR / "sweeps").glob("*.toml"))
+
+
+def resolve_spec(spec: str | os.PathLike) -> Path:
+    """Find a sweep spec: a path to an existing file, or a bundled spec's name (``gaze-field``).
+
+    Raises:
+        SweepSpecError: neither exists; the message lists the bundled specs.
+    """
+    path = Path(spec)
+    if str(spec).strip() == "":
+        raise SweepSpecError("no sweep spec given; give a TOML file or a bundled name: " + ", ".join(bundled_specs()))
+    if path.is_file():
+        return path
+    if path.parent == Path(".") and not path.exists():
+        bundled = PROBLEMS_DIR / "sweeps" / f"{path.name.removesuffix('.toml')}.toml"
+        if bundled.is_file():
+            return bundled
+    what = "is not a file" if path.exists() else "not found"
+    raise SweepSpecError(f"sweep spec {what}; bundled specs: {', '.join(bundled_specs())}", file=str(spec))
+
+
 def load_spec(path: str | os.PathLike) -> SweepSpec:
     """Read and validate a sweep spec (TOML).
 
     Args:
-        path: the spec file.
+        path: the spec file, or the name of a bundled spec (see :func:`resolve_spec`).
 
     Returns:
         The validated :class:`SweepSpec`; every problem file it names has been loaded once.
@@ -580,10 +622,8 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     Raises:
         SweepSpecError: the file is missing or invalid; the message names the key.
     """
-    path = Path(path)
+    path = resolve_spec(path)
     file = str(path)
-    if not path.is_file():
-        raise SweepSpecError("sweep spec not found", file=file)
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -591,6 +631,8 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         raise SweepSpecError(f"invalid TOML: {exc}", file=file) from None
     except UnicodeDecodeError as exc:
         raise SweepSpecError(f"not UTF-8 text: {exc}", file=file) from None
+    except OSError as exc:
+        raise SweepSpecError(f"cannot read it: {exc.strerror or exc}", file=file) from None
     return spec_from_dict(data, file=file, base=path.parent)
 
 
