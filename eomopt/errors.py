@@ -71,3 +71,22 @@ class SweepSpecError(EomoptError, ValueError):
         self.key = key
         where = ", ".join(p for p in (self.file, f"key '{key}'" if key else None) if p)
         super().__init__(f"{where or 'sweep spec'}: {message}")
+
+
+class OutputError(EomoptError):
+    """An output path cannot be written (not a regular file, read-only, disk full, ...).
+
+    Args:
+        message: what failed and why (the operating system's reason).
+        path: the file or folder concerned.
+        what: how the path was given (``--output``, ``checkpoint``, ...).
+        exit_code: the CLI's exit code: 2 for a path that cannot be used (checked before
+            any work), 1 for a fault while writing (disk full, file-size limit).
+    """
+
+    def __init__(self, message: str, *, path=None, what: str = "output", exit_code: int = 2):
+        self.path = None if path is None else str(path)
+        self.what = what
+        self.exit_code = exit_code
+        where = f"{what} {self.path!r}" if self.path is not None else what
+        super().__init__(f"{where}: {message}")

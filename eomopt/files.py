@@ -1,14 +1,55 @@
-"""Writing files: atomic text and CSV writers shared by every command and report.
+"""Writing files: checked, atomic writers shared by every command, report and checkpoint.
 
 Low in the stack (it imports only pandas, lazily): the analyses write their checkpoints
 and tables through it without importing ``report``.
+
+What every writer here guarantees:
+
+* only **regular files** are written. A path that exists as anything else (a directory,
+  ``/dev/null``, ``/dev/full``, a FIFO, a socket) is refused with an
+  :class:`~eomopt.errors.OutputError`, and is never replaced: the new content goes to a
+  temporary file in the same folder that is renamed over the target, and the rename
+  happens only onto a regular file or onto nothing. A symbolic link is followed: its
+  target is written, the link stays;
+* a write is **atomic**: readers see the old file or the new one, never half of one; a
+  failure (disk full, a file-size limit, a read-only file system, ...) leaves the old file
+  (or none) and no temporary file, and becomes one ``OutputError`` naming the file and the
+  operating system's reason;
+* :func:`check_output_file` and :func:`check_output_dir` test a path *before* any work
+  (the CLI calls them on every output path it is given): the path's nearest existing
+  ancestor must be a directory in which a file can really be created. The check creates
+  and deletes a probe file instead of asking ``os.access``, which says "yes" to root on a
+  read-only mount.
+
+Floats in CSV files are written with ``precision`` significant digits: 17 (the default,
+``%.17g``) round-trips every double, so equal inputs give byte-identical files and a
+resumed sweep equals an uninterrupted one; the committed reports use
+:data:`REPORT_PRECISION` (10) so that last-bit differences between machines do not change
+their bytes.
 """
 
 from __future__ import annotations
 
+import errno
+import io
 import os
+import stat
 import tempfile
 from pathlib import Path
+
+from eomopt.errors import OutputError
+
+#: Significant digits of floats in sweep outputs, checkpoints and solve / search tables (round trip).
+FULL_PRECISION = 17
+#: Significant digits of floats in the CSV files of ``reports/`` (byte-stable across machines).
+REPORT_PRECISION = 10
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
+
+
+#: errno values that are faults of the machine during a write, not of the path (exit code 1).
+_WRITE_FAULTS = {errno.EFBIG, errno.ENOSPC, errno.EIO, errno.EDQUOT}
 
 
 def _umask() -> int:
@@ -17,34 +58,170 @@ def _umask() -> int:
     return mask
 
 
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically: a temporary file in the same folder, then a rename.
+def _kind(mode: int) -> str:
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "not a regular file"
 
-    Readers never see a half-written file, and a crash leaves the old file (or none).
-    """
+
+def _reason(exc: OSError) -> str:
+    """The operating system's reason for an error, in words (with a hint for the common ones)."""
+    text = exc.strerror or str(exc)
+    hints = {errno.EFBIG: " (the file-size limit, ulimit -f, was reached)", errno.ENOSPC: " (the disk is full)",
+             errno.EROFS: "", errno.EDQUOT: " (disk quota exceeded)"}
+    return text + hints.get(exc.errno, "")
+
+
+def _target(path, what: str) -> Path:
+    """The file a write to ``path`` lands in (a symbolic link's target); refuse a non-regular file."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if str(path) == "":
+        raise OutputError("the output path is empty", path="", what=what)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        if path.is_symlink():
+            path = Path(os.path.realpath(path))
+        st = os.stat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise OutputError(f"cannot use it: {_reason(exc)}", path=path, what=what) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise OutputError(f"it is {_kind(st.st_mode)}; eomopt writes regular files only "
+                          "(give a file name, e.g. out/result.csv)", path=path, what=what)
     return path
 
 
-def write_csv(frame, path, *, columns=None) -> Path:
-    """Write ``frame`` to ``path`` atomically (see :func:`write_text_atomic`).
+def _existing_ancestor(path: Path, what: str) -> Path:
+    """The nearest ancestor of ``path`` that exists; it must be a directory."""
+    parent = path.parent if str(path.parent) else Path(".")
+    while not os.path.lexists(parent):
+        if parent == parent.parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{parent} is not a directory", path=path, what=what)
+    return parent
 
-    Floats are written with 17 significant digits (``%.17g``) so that equal inputs give
-    byte-identical files.
+
+def _probe(directory: Path, path: Path, what: str) -> None:
+    """Create and delete a file in ``directory``: the honest test that a write there can succeed."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".eomopt-probe.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise OutputError(f"cannot create files in {directory}: {_reason(exc)}", path=path, what=what) from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_output_file(path, *, what: str = "output") -> Path:
+    """Check, before any work, that ``path`` can be written as a regular file.
+
+    Args:
+        path: the file to be written (it may exist; its folders may not exist yet).
+        what: how the path was given, for the message (e.g. ``--output``).
+
+    Returns:
+        The path that will be written (a symbolic link resolved).
+
+    Raises:
+        OutputError: the path exists and is not a regular file, a parent is not a folder,
+            or no file can be created in the folder (read-only, permissions, ...).
     """
+    target = _target(path, what)
+    _probe(_existing_ancestor(target, what), target, what)
+    return target
+
+
+def check_output_dir(path, *, what: str = "output directory") -> Path:
+    """Check, before any work, that ``path`` is (or can become) a folder files can be written into.
+
+    Raises:
+        OutputError: ``path`` exists and is not a folder, or files cannot be created in it
+            (or in its nearest existing ancestor, when it does not exist yet).
+    """
+    path = Path(path)
+    if str(path) == "":
+        raise OutputError("the output directory is empty", path="", what=what)
+    if os.path.lexists(path) and not path.is_dir():
+        try:
+            kind = _kind(os.stat(path).st_mode) if not path.is_file() else "a file"
+        except OSError:
+            kind = "a broken link"
+        raise OutputError(f"it is {kind}, not a directory", path=path, what=what)
+    directory = path if path.is_dir() else _existing_ancestor(path / "x", what)
+    _probe(directory, path, what)
+    return path
+
+
+def write_bytes_atomic(path, data: bytes, *, what: str = "output") -> Path:
+    """Write ``data`` to ``path`` atomically: a temporary file in the same folder, then a rename.
+
+    Readers never see a half-written file, and a failure leaves the old file (or none).
+    An existing file keeps its permissions; a new one gets ``0666 & ~umask``.
+
+    Raises:
+        OutputError: ``path`` exists and is not a regular file, or the operating system
+            refused a step (the message names the file and the reason).
+    """
+    path = _target(path, what)
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        mode = 0o666 & ~_umask()
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)  # mkstemp makes 0600
+        _target(path, what)  # nothing turned the target into a device or folder meanwhile
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as exc:
+        # a fault of the machine while writing (exit 1), or a path that cannot be written (exit 2)
+        code = 1 if exc.errno in _WRITE_FAULTS else 2
+        raise OutputError(f"could not write it: {_reason(exc)}; any previous file is unchanged",
+                          path=path, what=what, exit_code=code) from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    return path
+
+
+def write_text_atomic(path, text: str, *, what: str = "output") -> Path:
+    """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically; see :func:`write_bytes_atomic`."""
+    return write_bytes_atomic(path, text.encode("utf-8"), what=what)
+
+
+def write_csv(frame, path, *, columns=None, precision: int = FULL_PRECISION) -> Path:
+    """Write ``frame`` to ``path`` atomically (see :func:`write_bytes_atomic`).
+
+    Args:
+        frame: the table.
+        path: the CSV file.
+        columns: columns to write, in order (default all).
+        precision: significant digits of floats (``%.{precision}g``). The default, 17,
+            round-trips every double, so equal inputs give byte-identical files;
+            :data:`REPORT_PRECISION` for files compared across machines.
+    """
+    if isinstance(precision, bool) or not isinstance(precision, int) or not 1 <= precision <= 17:
+        raise ValueError(f"precision must be an integer from 1 to 17 significant digits, got {precision!r}")
     if columns is not None:
         frame = frame[list(columns)]
-    text = frame.to_csv(index=False, float_format="%.17g", lineterminator="\n")
+    text = frame.to_csv(index=False, float_format=f"%.{precision}g", lineterminator="\n")
     return write_text_atomic(path, text)
+
+
+def save_figure(fig, path, **kwargs) -> Path:
+    """Save a matplotlib figure atomically (format from the suffix); ``kwargs`` go to ``savefig``."""
+    path = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=kwargs.pop("format", None) or (path.suffix.lstrip(".") or "png"), **kwargs)
+    return write_bytes_atomic(path, buf.getvalue())

@@ -1,7 +1,16 @@
-"""Command-line arguments shared by several commands."""
+"""Command-line arguments shared by several commands, and the checks every command runs first.
+
+Everything here is light (no numpy, solvers or pandas at import): the commands call these
+checks before they import the heavy libraries, so that bad arguments and unusable output
+paths are reported at once, before any work.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import math
+
+from eomopt.errors import InputError
 from eomopt.mechanics.fick import FICK_RULE
 
 
@@ -17,3 +26,107 @@ def add_case_arguments(p, *, muscles: bool = True):
     if muscles:
         p.add_argument("--muscles", default=None, metavar="LR,MR,...", help="muscles allowed to pull (default all)")
     p.add_argument("--hill", action="store_true", help="apply Hill force bounds at the orientation")
+
+
+def check_outputs(*files, dirs=(), what: str = "--output") -> None:
+    """Pre-flight check of every output path a command was given, before any work.
+
+    Args:
+        files: files the command will write (``None`` entries are skipped).
+        dirs: folders the command will write into.
+        what: the option that named them, for the message.
+
+    Raises:
+        OutputError: a path is not (or cannot become) a regular file, or a folder, that can
+            be written (see :func:`eomopt.files.check_output_file`).
+    """
+    from eomopt.files import check_output_dir, check_output_file
+
+    for path in files:
+        if path is not None:
+            check_output_file(path, what=what)
+    for path in dirs:
+        if path is not None:
+            check_output_dir(path, what=what)
+
+
+def split_list(text, option: str, *, allowed=None, what: str = "value") -> list[str]:
+    """Split a comma-separated option value; refuse empty lists, empty items and duplicates.
+
+    Args:
+        text: the option's value.
+        option: the option's name (``--formulation``), named in every message.
+        allowed: the valid items, if known; an unknown item is refused with the list.
+        what: what an item is, for the message (``formulation``).
+
+    Returns:
+        The items, stripped of surrounding spaces, in the order given.
+
+    Raises:
+        InputError: naming the option, the value and what was expected.
+    """
+    expected = f"; expected one or more of {', '.join(allowed)}" if allowed else ""
+    raw = str(text)
+    if not raw.strip().strip(","):
+        raise InputError(f"{option} {raw!r}: no {what} given{expected}")
+    items = [part.strip() for part in raw.split(",")]
+    for i, item in enumerate(items, 1):
+        if not item:
+            raise InputError(f"{option} {raw!r}: {what} {i} of {len(items)} is empty (a stray comma?)")
+    seen = set()
+    for item in items:
+        if item in seen:
+            raise InputError(f"{option} {raw!r}: {what} {item!r} is listed twice")
+        seen.add(item)
+        if allowed is not None and item not in allowed:
+            raise InputError(f"{option} {raw!r}: unknown {what} {item!r}{expected}")
+    return items
+
+
+def check_number(value, option: str, *, unit: str = "", positive: bool = False, nonneg: bool = False):
+    """Refuse a non-finite (or non-positive / negative) number given to ``option``; None passes."""
+    if value is None:
+        return None
+    unit = f" {unit}" if unit else ""
+    if not math.isfinite(value):
+        raise InputError(f"{option} expects a finite number{unit}, got {value!r}")
+    if positive and not value > 0:
+        raise InputError(f"{option} expects a positive number{unit}, got {value!r}")
+    if nonneg and value < 0:
+        raise InputError(f"{option} expects a number >= 0{unit}, got {value!r}")
+    return value
+
+
+def check_positive_int(value, option: str, *, maximum: int | None = None):
+    """Refuse a non-positive integer (or one above ``maximum``) given to ``option``; None passes."""
+    if value is None:
+        return None
+    if value < 1 or (maximum is not None and value > maximum):
+        limit = f" from 1 to {maximum}" if maximum is not None else " >= 1"
+        raise InputError(f"{option} expects an integer{limit}, got {value}")
+    return value
+
+
+def load_problem_arg(text, option: str = "--problem"):
+    """Resolve and load the problem a command names (default kim2020); errors name the option.
+
+    Returns:
+        The validated :class:`~eomopt.model.eye.EyeModel`.
+    """
+    from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
+
+    if text is not None and not str(text).strip():
+        raise InputError(f"{option} {text!r}: no problem given; give a problem file or a bundled name (kim2020, seekid, "
+                         "volkmann)")
+    return load_problem(resolve_problem(DEFAULT_PROBLEM if text is None else text))
+
+
+@contextlib.contextmanager
+def naming(option: str, value):
+    """Prefix an :class:`InputError` raised inside with the option and its value, unless it names them."""
+    try:
+        yield
+    except InputError as exc:
+        if str(exc).startswith(option):
+            raise
+        raise InputError(f"{option} {value!r}: {exc}") from None

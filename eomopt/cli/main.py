@@ -1,8 +1,17 @@
 """The ``eomopt`` command: a thin argparse layer over the library.
 
 Each sub-command lives in its own module of this package with ``add_parser(sub)`` and
-``run(args) -> int``. Errors eomopt raises on purpose become one line on stderr and
-exit code 2; nothing the user typed produces a traceback.
+``run(args) -> int``. Only the module of the command being run is imported (the others
+get a one-line entry from :data:`COMMANDS`), and the command modules import the heavy
+libraries (cvxpy, scipy, pandas, matplotlib, dask) inside ``run``, so that ``--help`` and
+errors in the arguments come back at once.
+
+Exit codes: 0 success; 1 a fault of the machine while writing an output (disk full, a
+file-size limit) or any other operating-system error, one line; 2 bad input (arguments,
+problem files, sweep specs, an output path that cannot be written, a sweep already
+running on the same output), one line naming the input, checked before any work where it
+can be; 130 interrupted by SIGINT (Ctrl-C), 143 terminated by SIGTERM. Nothing the user
+typed produces a traceback.
 """
 
 from __future__ import annotations
@@ -11,46 +20,119 @@ import argparse
 import importlib
 import logging
 import os
+import signal
 import sys
+import threading
 
 from eomopt import __version__
 from eomopt.errors import EomoptError
 
-COMMANDS = ("solve", "search", "paper", "simulate", "sweep", "reproduce", "geometry", "convert")
+#: Sub-commands and their one-line help, in the order ``eomopt --help`` lists them.
+COMMANDS = {
+    "solve": "muscle forces for a motion or torque",
+    "search": "which muscle sets balance a motion (all 63 subsets, with certificates)",
+    "paper": "check the paper's claims on the bundled anatomies (Markdown report)",
+    "simulate": "simulate a motion: force, torque and length histories, residual rotation",
+    "sweep": "run a sweep spec (TOML) into one CSV",
+    "reproduce": "run the paper report, simulations and studies into reports/",
+    "geometry": "path lengths, moment arms and wrap state of each muscle at an orientation",
+    "convert": "convert an OpenSim model (.osim) into a problem file (.toml)",
+}
+
+#: Exit code of a run stopped by SIGTERM (128 + 15, the shell's convention).
+EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (workers stopped, files kept)."""
+
+
+def _verbosity_parent() -> argparse.ArgumentParser:
+    """``-v`` accepted after the sub-command too (``eomopt solve -v``); added to the one before it."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument("-v", "--verbose", action="count", default=0, dest="verbose_after",
+                        help="more log output (-vv for debug)")
+    return parent
+
+
+def _command_of(argv) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is not an option), if any."""
+    for token in argv:
+        if token == "--":
+            return None
+        if not token.startswith("-"):
+            return token
+    return None
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The argument parser.
+
+    Args:
+        argv: the arguments about to be parsed; only the sub-command they name gets its
+            full parser (its module is imported). ``None``: every sub-command's.
+    """
     parser = argparse.ArgumentParser(
         prog="eomopt",
         description="Extraocular muscle forces by optimisation (six muscles, three torque axes).",
+        epilog="Exit codes: 0 done; 1 a fault while writing (disk full, file-size limit) or another "
+               "operating-system error; 2 bad input or an output path that cannot be written; "
+               "130 interrupted (Ctrl-C); 143 terminated (SIGTERM).",
     )
     parser.add_argument("--version", action="version", version=f"eomopt {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    chosen = None if argv is None else _command_of(argv)
+    parent = _verbosity_parent()
+    for name, summary in COMMANDS.items():
+        if argv is not None and name != chosen:
+            sub.add_parser(name, help=summary, add_help=False)
+            continue
         module = importlib.import_module(f"eomopt.cli.{name}")
-        sp = module.add_parser(sub)
+        sp = module.add_parser(_WithParents(sub, parent))
         sp.set_defaults(_run=module.run)
     return parser
 
 
+class _WithParents:
+    """The sub-parsers action, adding the shared ``-v`` option to every parser a command module adds."""
+
+    def __init__(self, sub, parent):
+        self._sub, self._parent = sub, parent
+
+    def add_parser(self, name, **kwargs):
+        kwargs["parents"] = [*kwargs.get("parents", ()), self._parent]
+        return self._sub.add_parser(name, **kwargs)
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     """Entry point; returns the exit code."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
+    verbose = args.verbose + getattr(args, "verbose_after", 0)
     logging.basicConfig(
-        level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+        level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)],
         format="%(levelname)s %(name)s: %(message)s",
     )
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    previous = None
+    if threading.current_thread() is threading.main_thread():  # handlers can only be set there
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         return int(args._run(args) or 0)
     except EomoptError as exc:
         print(f"eomopt {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return int(getattr(exc, "exit_code", 2))
+    except Terminated:
+        print(f"eomopt {args.command}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print(f"eomopt {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -59,6 +141,14 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:
+        # the machine, not the input: a file that vanished, a device error ... one line, no traceback
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"eomopt {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,23 +11,11 @@ import argparse
 import sys
 import time
 
-import numpy as np
-import pandas as pd
-
-from eomopt.analysis.search import DEFAULT_RTOL, search_subsets
-from eomopt.cli.common import add_case_arguments
+from eomopt.cli.common import add_case_arguments, check_number, check_outputs, check_positive_int
 from eomopt.errors import InputError
-from eomopt.files import write_csv
-from eomopt.mechanics.motions import parse_motions, parse_torque
-from eomopt.mechanics.orientation import parse_orientation
-from eomopt.model.muscles import MUSCLES
-from eomopt.model.problem_file import (
-    DEFAULT_PROBLEM,
-    load_problem,
-    problem_hash,
-    resolve_problem,
-)
-from eomopt.tables import SEARCH
+
+#: Shown in --help; equals :data:`eomopt.analysis.search.DEFAULT_RTOL` (tested), which is not imported here.
+DEFAULT_RTOL_TEXT = "1e-9"
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -38,18 +26,32 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     "every unbalanced set gets a checked Farkas certificate.")
     add_case_arguments(p, muscles=False)
     p.add_argument("--max-size", type=int, default=6, metavar="K", help="largest subset size tested (1-6, default 6)")
-    p.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
-                   help=f"relative tolerance of the balance test (default {DEFAULT_RTOL:g})")
+    p.add_argument("--rtol", type=float, default=None,
+                   help=f"relative tolerance of the balance test (default {DEFAULT_RTOL_TEXT})")
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per subset")
     return p
 
 
 def run(args) -> int:
+    from eomopt.cli.solve import check_case_arguments
+
+    check_outputs(args.output)
+    check_positive_int(args.max_size, "--max-size", maximum=6)
+    check_number(args.rtol, "--rtol", positive=True)
+    model = check_case_arguments(args, muscles=False)
+
+    import numpy as np
+
+    from eomopt.analysis.search import DEFAULT_RTOL, search_subsets
+    from eomopt.files import write_csv
+    from eomopt.mechanics.motions import parse_motions, parse_torque
+    from eomopt.mechanics.orientation import parse_orientation
+    from eomopt.model.problem_file import DEFAULT_PROBLEM, problem_hash, resolve_problem
+    from eomopt.tables import SEARCH
+
+    rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     path = resolve_problem(args.problem or DEFAULT_PROBLEM)
-    model = load_problem(path)
     orientation = parse_orientation(args.orientation)
-    if not (1 <= args.max_size <= 6):
-        raise InputError(f"--max-size must be from 1 to 6, got {args.max_size}")
     if args.torque is not None:
         vec = parse_torque(args.torque)
         if not np.linalg.norm(vec) > 0:
@@ -61,12 +63,12 @@ def run(args) -> int:
     yaw, pitch, roll = orientation.fick()
     print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
           f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
-          f"{'on' if args.hill else 'off'}, rtol {args.rtol:g}", file=out)
+          f"{'on' if args.hill else 'off'}, rtol {rtol:g}", file=out)
     rows = []
     start = time.perf_counter()
     for target in targets:
         result = search_subsets(model, orientation=orientation, hill=args.hill, max_size=args.max_size,
-                                rtol=args.rtol, magnitude=args.magnitude, **target)
+                                rtol=rtol, magnitude=args.magnitude, **target)
         rows.extend(result.rows())
         _print_result(result, out)
     elapsed = time.perf_counter() - start
@@ -79,6 +81,11 @@ def run(args) -> int:
 
 def _print_result(result, out) -> None:
     """Summary line and the ranked minimal sets of one target."""
+    import numpy as np
+    import pandas as pd
+
+    from eomopt.model.muscles import MUSCLES
+
     t = result.torque
     name = result.motion or f"torque ({t[0]:.3e}, {t[1]:.3e}, {t[2]:.3e}) N·m"
     n_bal = sum(s.balanced for s in result.subsets)

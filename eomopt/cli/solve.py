@@ -5,14 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-import pandas as pd
-
-from eomopt.analysis.cases import solve_cases
-from eomopt.cli.common import add_case_arguments
+from eomopt.cli.common import add_case_arguments, check_number, check_outputs, load_problem_arg, naming, split_list
 from eomopt.errors import InputError
-from eomopt.files import write_csv
-from eomopt.report.tables import print_forces_table
-from eomopt.tables import SOLVE
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -35,7 +29,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def parse_vector6(text, option):
-    """Parse six comma-separated numbers (muscle order LR, MR, SR, IR, SO, IO), or None."""
+    """Parse six comma-separated finite numbers (muscle order LR, MR, SR, IR, SO, IO), or None."""
     if text is None:
         return None
     try:
@@ -44,7 +38,39 @@ def parse_vector6(text, option):
         values = []
     if len(values) != 6:
         raise InputError(f"{option} expects 6 numbers (LR, MR, SR, IR, SO, IO), got {text!r}")
+    for v in values:
+        check_number(v, option)
     return values
+
+
+def check_case_arguments(args, *, muscles: bool = True):
+    """Check the case arguments (problem, target, orientation, muscles) before any solver is imported.
+
+    Returns:
+        The loaded model (its problem file resolved and validated).
+    """
+    from eomopt.mechanics.motions import MOTIONS, parse_motions, parse_torque
+    from eomopt.mechanics.orientation import parse_orientation
+    from eomopt.model.muscles import parse_muscles
+
+    model = load_problem_arg(args.problem)
+    if args.torque is not None:
+        with naming("--torque", args.torque):
+            parse_torque(args.torque)
+    else:
+        if args.motion is not None and args.motion.strip().lower() != "all":
+            split_list(args.motion.lower(), "--motion", allowed=tuple(MOTIONS) + ("all",), what="motion")
+        with naming("--motion", args.motion):
+            parse_motions(args.motion if args.motion is not None else "all")
+    check_number(args.magnitude, "--magnitude", unit="(N·m)", positive=True)
+    with naming("--orientation", args.orientation):
+        parse_orientation(args.orientation)
+    if muscles and args.muscles is not None:
+        with naming("--muscles", args.muscles):
+            if not str(args.muscles).strip(" ,+"):
+                raise InputError("no muscle given; name one or more of LR, MR, SR, IR, SO, IO")
+            parse_muscles(args.muscles)
+    return model
 
 
 def run(args) -> int:
@@ -54,12 +80,30 @@ def run(args) -> int:
         print("formulations:", ", ".join(formulation_names()))
         print("solvers:", ", ".join(available_solvers()))
         return 0
+    check_outputs(args.output)
+    formulations = split_list(args.formulation, "--formulation", what="formulation")
+    if args.solver is not None and not args.solver.strip():
+        raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
+    check_number(args.rho, "--rho", unit="(N)", nonneg=True)
+    weights = parse_vector6(args.weights, "--weights")
+    null_vector = parse_vector6(args.null_vector, "--null-vector")
+    check_case_arguments(args)
+
+    import pandas as pd
+
+    from eomopt.analysis.cases import solve_cases
+    from eomopt.files import write_csv
+    from eomopt.formulations.base import formulation_names
+    from eomopt.report.tables import print_forces_table
+    from eomopt.tables import SOLVE
+
+    known = formulation_names()
+    split_list(args.formulation.lower(), "--formulation", allowed=known, what="formulation")
     solutions = solve_cases(
         problem=args.problem, motion=args.motion, torque=args.torque, magnitude=args.magnitude,
         orientation=args.orientation, muscles=args.muscles, hill=args.hill,
-        formulations=args.formulation, solver=args.solver,
-        weights=parse_vector6(args.weights, "--weights"), rho=args.rho, max_muscles=args.max_muscles,
-        null_vector=parse_vector6(args.null_vector, "--null-vector"),
+        formulations=formulations, solver=args.solver,
+        weights=weights, rho=args.rho, max_muscles=args.max_muscles, null_vector=null_vector,
     )
     frame = SOLVE.validate(pd.DataFrame(solutions))
     print_forces_table(frame, sys.stdout)

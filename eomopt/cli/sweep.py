@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from eomopt.analysis.sweep.engines import ENGINES
+from eomopt.cli.common import check_outputs, check_positive_int
+
+#: The sweep engines (equal to :data:`eomopt.analysis.sweep.engines.ENGINES`, tested; not imported here).
+ENGINES = ("local", "dask")
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -12,12 +15,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "sweep", help="run a sweep spec (TOML) into one CSV",
         description="Cross the axes of a sweep spec (problems/sweeps/*.toml) and write one row per case. "
                     "Work is checkpointed in FILE.csv.ckpt/; after an interruption run the same command "
-                    "with --resume: the CSV is byte-identical to an uninterrupted run. Timings go to "
-                    "FILE.timing.csv. On a real cluster: start 'dask scheduler' on one machine and "
-                    "'dask worker tcp://HOST:8786 --nthreads 1' on the others (same eomopt installed), then "
-                    "pass --engine dask --scheduler tcp://HOST:8786.",
+                    "with --resume: the CSV is byte-identical to an uninterrupted run, and a damaged "
+                    "checkpoint is recomputed with a warning. Timings go to FILE.timing.csv. A second sweep "
+                    "on the same --output is refused while the first runs (lock FILE.csv.lock). "
+                    "Progress: a bar on a terminal, a log line every 10 s otherwise. On a real cluster: start "
+                    "'dask scheduler' on one machine and 'dask worker tcp://HOST:8786 --nthreads 1' on the "
+                    "others (same eomopt installed), then pass --engine dask --scheduler tcp://HOST:8786.",
     )
-    p.add_argument("spec", metavar="SPEC.toml", help="sweep specification")
+    p.add_argument("spec", metavar="SPEC.toml", help="sweep specification (a file, or a bundled spec's name "
+                                                     "such as gaze-field)")
     p.add_argument("--output", required=True, metavar="FILE.csv", help="CSV file to write")
     p.add_argument("--resume", action="store_true", help="re-use the checkpoints of an interrupted run")
     p.add_argument("--engine", choices=ENGINES, default="local",
@@ -26,11 +32,23 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="dask scheduler address (tcp://host:8786); default: start a LocalCluster")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes (default: number of CPUs)")
-    p.add_argument("--no-progress", action="store_true", help="never show the progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     return p
 
 
 def run(args) -> int:
+    from pathlib import Path
+
+    from eomopt.analysis.sweep.checkpoints import checkpoint_dir, lock_path, timing_path
+    from eomopt.errors import InputError
+
+    check_positive_int(args.workers, "--workers")
+    if args.scheduler is not None and args.engine != "dask":
+        raise InputError("--scheduler needs --engine dask")
+    output = Path(args.output)
+    check_outputs(output, timing_path(output), lock_path(output))
+    check_outputs(dirs=[checkpoint_dir(output)])
+
     from eomopt.analysis.sweep import load_spec, run_sweep
 
     spec = load_spec(args.spec)
