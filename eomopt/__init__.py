@@ -6,33 +6,45 @@ The layers, bottom up: ``model`` (eye anatomy from problem files, SI units) →
 checked Solution record) → ``analysis`` (muscle-set search, simulation, sweeps) →
 ``report`` (console tables, figures, study reports) → ``paper`` (the paper's claims checked,
 ``reproduce``) → ``cli``.
+
+The public names below are imported on first use (PEP 562): ``import eomopt`` itself
+loads no solver, scipy, pandas or matplotlib, so the command line starts at once.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
-from eomopt.errors import EomoptError, FormulationError, InputError, ProblemError, SolverNotFoundError  # noqa: E402
-from eomopt.formulations import formulation_names, get_formulation  # noqa: E402
-from eomopt.formulations.problem import ForceProblem, force_problem  # noqa: E402
-from eomopt.mechanics.hill import hill_bounds  # noqa: E402
-from eomopt.mechanics.motions import MOTIONS, motion_torque  # noqa: E402
-from eomopt.mechanics.orientation import Orientation  # noqa: E402
-from eomopt.mechanics.paths import (  # noqa: E402
-    batch_geometry,
-    moment_arms,
-    moment_matrix,
-    muscle_geometry,
-    path_lengths,
-    wrap_paths,
-)
-from eomopt.model import DEFAULT_PROBLEM, MUSCLES, EyeModel, Muscle, load_problem  # noqa: E402
-from eomopt.solvers.engine import ForceSolver, solve  # noqa: E402
-from eomopt.solvers.registry import available_solvers  # noqa: E402
-from eomopt.solvers.result import Solution  # noqa: E402
+#: Public name -> module that defines it.
+_EXPORTS = {
+    "EomoptError": "eomopt.errors", "FormulationError": "eomopt.errors", "InputError": "eomopt.errors",
+    "OutputError": "eomopt.errors", "ProblemError": "eomopt.errors", "SolverNotFoundError": "eomopt.errors",
+    "formulation_names": "eomopt.formulations", "get_formulation": "eomopt.formulations",
+    "ForceProblem": "eomopt.formulations.problem", "force_problem": "eomopt.formulations.problem",
+    "hill_bounds": "eomopt.mechanics.hill",
+    "MOTIONS": "eomopt.mechanics.motions", "motion_torque": "eomopt.mechanics.motions",
+    "Orientation": "eomopt.mechanics.orientation",
+    "batch_geometry": "eomopt.mechanics.paths", "moment_arms": "eomopt.mechanics.paths",
+    "moment_matrix": "eomopt.mechanics.paths", "muscle_geometry": "eomopt.mechanics.paths",
+    "path_lengths": "eomopt.mechanics.paths", "wrap_paths": "eomopt.mechanics.paths",
+    "DEFAULT_PROBLEM": "eomopt.model", "MUSCLES": "eomopt.model", "EyeModel": "eomopt.model",
+    "Muscle": "eomopt.model", "load_problem": "eomopt.model",
+    "ForceSolver": "eomopt.solvers.engine", "solve": "eomopt.solvers.engine",
+    "available_solvers": "eomopt.solvers.registry",
+    "Solution": "eomopt.solvers.result",
+}
 
-__all__ = [
-    "DEFAULT_PROBLEM", "MOTIONS", "MUSCLES", "EomoptError", "EyeModel", "ForceProblem", "ForceSolver",
-    "FormulationError", "InputError", "Muscle", "Orientation", "ProblemError", "Solution",
-    "SolverNotFoundError", "available_solvers", "batch_geometry", "force_problem", "formulation_names",
-    "get_formulation", "hill_bounds", "load_problem", "moment_arms", "moment_matrix", "motion_torque",
-    "muscle_geometry", "path_lengths", "solve", "wrap_paths",
-]
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'eomopt' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

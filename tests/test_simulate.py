@@ -193,9 +193,9 @@ def test_bad_input_raises_clear_error(model, kwargs, message):
 
 # --- command line and figures -----------------------------------------------------------
 def test_cli_bad_input_exits_2(capsys):
-    """`eomopt simulate` with a negative duration exits 2 with a one-line error."""
+    """`eomopt simulate` with a negative duration exits 2 with a one-line error naming --duration."""
     assert main(["simulate", "--motion", "adduction", "--duration", "-1"]) == 2
-    assert "duration must be a positive" in capsys.readouterr().err
+    assert "--duration expects a positive number" in capsys.readouterr().err
 
 
 def test_cli_set_that_cannot_move_exits_2(capsys):

@@ -95,6 +95,10 @@ DEFAULT_OUTPUT_POINTS = 101
 _AXES = "xyz"
 #: solve_ivp methods accepted by :func:`simulate`.
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: Most fixed RK4 steps (and output points, and duration / max_step) a simulation accepts:
+#: each step costs four solves (about 10 ms with Clarabel), so 100 000 steps already take
+#: some 15 minutes; more is almost surely a typo, refused before any work.
+MAX_STEPS = 100_000
 
 #: Columns of :attr:`SimulationResult.history`, declared in :data:`eomopt.tables.HISTORY`.
 HISTORY_COLUMNS: list[str] = HISTORY.names
@@ -122,11 +126,11 @@ class SimulationResult:
         text = f"{s['problem']}-{s['motion']}-{s['muscles']}-{s['formulation']}"
         return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
 
-    def write_csv(self, path) -> Path:
-        """Write the history to ``path`` (atomic, 17 significant digits)."""
+    def write_csv(self, path, *, precision: int = 17) -> Path:
+        """Write the history to ``path`` (atomic; floats with ``precision`` significant digits)."""
         from eomopt.files import write_csv
 
-        return write_csv(self.history, path, columns=HISTORY_COLUMNS)
+        return write_csv(self.history, path, columns=HISTORY_COLUMNS, precision=precision)
 
 
 # --------------------------------------------------------------------------------------
@@ -280,7 +284,7 @@ class _Dynamics:
 # --------------------------------------------------------------------------------------
 # integrators
 # --------------------------------------------------------------------------------------
-def _rk4(dyn: _Dynamics, y0: np.ndarray, duration: float, n_steps: int):
+def _rk4(dyn: _Dynamics, y0: np.ndarray, duration: float, n_steps: int, progress=None):
     """Classical RK4 with n_steps fixed steps; returns times, states and the step records."""
     h = duration / n_steps
     ts = np.linspace(0.0, duration, n_steps + 1)
@@ -298,13 +302,20 @@ def _rk4(dyn: _Dynamics, y0: np.ndarray, duration: float, n_steps: int):
         y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         y[:4] /= np.linalg.norm(y[:4])
         ys.append(y)
+        if progress is not None:
+            progress.update(1)
     records.append(dyn.evaluate(ts[-1], y, record=True))
     return ts, np.array(ys), records, 4 * n_steps
 
 
-def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, output_points):
+def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, output_points, progress=None):
     ts = np.linspace(0.0, duration, output_points)
-    sol = solve_ivp(dyn.rhs, (0.0, duration), y0, method=method, t_eval=ts, rtol=rtol, atol=atol,
+    rhs = dyn.rhs
+    if progress is not None:  # progress in simulated time (ms): the furthest time evaluated so far
+        def rhs(t, y):
+            progress.set(1e3 * min(t, duration))
+            return dyn.rhs(t, y)
+    sol = solve_ivp(rhs, (0.0, duration), y0, method=method, t_eval=ts, rtol=rtol, atol=atol,
                     max_step=max_step)
     if not sol.success:
         raise EomoptError(f"integration failed: {sol.message}")
@@ -386,6 +397,7 @@ def simulate(
     output_points: int = DEFAULT_OUTPUT_POINTS,
     fallback: str | None = "nnls",
     force_solver: ForceSolver | None = None,
+    progress: bool | None = False,
 ) -> SimulationResult:
     """Simulate a constant-acceleration eye motion from rest (see the module docstring).
 
@@ -418,6 +430,9 @@ def simulate(
             (``None``: raise InputError there).
         force_solver: an already built ForceSolver to re-use (e.g. one per sweep worker);
             its formulation and solver replace ``formulation`` and ``solver``.
+        progress: ``False`` (default): none; ``True`` or ``None``: after 2 s, a bar on a
+            terminal or in a notebook, log lines otherwise (:class:`eomopt.progress.Progress`),
+            in steps (``n_steps``) or in simulated milliseconds, with an estimate of the time left.
 
     Returns:
         SimulationResult. ``summary`` keys include ``final_angle_deg`` (about the motion
@@ -427,8 +442,9 @@ def simulate(
         ``max_residual_Nm``, ``statuses``, ``fallback_solves``, ``solves`` and ``wall_time_s``.
 
     Raises:
-        InputError: bad input (negative duration or step, a motion and an axis both given,
-            a muscle set that cannot move the eye at all, ...).
+        InputError: bad input (negative duration or step, more than :data:`MAX_STEPS`
+            steps, a motion and an axis both given, a muscle set that cannot move the eye at
+            all, ...).
     """
     t_wall = time.perf_counter()
     if isinstance(model, (str, Path)):
@@ -443,14 +459,21 @@ def simulate(
             raise InputError(f"number of steps must be a positive integer, got {n_steps!r}")
         if max_step is not None:
             raise InputError("give a maximal step (adaptive) or a number of fixed steps, not both")
+        if n_steps > MAX_STEPS:
+            raise InputError(f"{n_steps} fixed steps asked, at most {MAX_STEPS} are allowed ({4 * n_steps:.3g} "
+                             f"solves would take hours); use fewer steps or the adaptive integrator")
     if max_step is not None:
         max_step = _positive_number(max_step, "time step", "seconds")
+        if duration / max_step > MAX_STEPS:
+            raise InputError(f"max_step {max_step:g} s over {duration:g} s allows {duration / max_step:.3g} steps, "
+                             f"more than {MAX_STEPS}; use a larger max_step")
     rtol = _positive_number(rtol, "rtol")
     atol = _positive_number(atol, "atol")
     if method not in _METHODS:
         raise InputError(f"unknown integration method {method!r}; expected one of {', '.join(_METHODS)}")
-    if isinstance(output_points, bool) or not isinstance(output_points, (int, np.integer)) or output_points < 2:
-        raise InputError(f"output_points must be an integer >= 2, got {output_points!r}")
+    if isinstance(output_points, bool) or not isinstance(output_points, (int, np.integer)) or \
+            not 2 <= output_points <= MAX_STEPS + 1:
+        raise InputError(f"output_points must be an integer from 2 to {MAX_STEPS + 1}, got {output_points!r}")
     subset = parse_muscles(muscles) if muscles is None or isinstance(muscles, str) or \
         all(isinstance(m, str) for m in muscles) else tuple(sorted(int(i) for i in muscles))
     active = subset_mask(subset)
@@ -476,13 +499,20 @@ def simulate(
     _check_can_move(model, dyn, start_o, motion_label)
 
     y0 = np.concatenate([start_o.rotation.as_quat(), np.zeros(3)])
+    from eomopt.progress import Progress
+
+    total, unit = (int(n_steps), "steps") if n_steps is not None else (1e3 * duration, "simulated ms")
+    with Progress(total, desc=f"simulate {motion or 'torque'}", unit=unit, enabled=progress is not False,
+                  delay_s=2.0) as bar:
+        if n_steps is not None:
+            ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps), progress=bar)
+        else:
+            ts, ys, records, n_rhs = _adaptive(dyn, y0, duration, method=method, rtol=rtol, atol=atol,
+                                               max_step=np.inf if max_step is None else max_step,
+                                               output_points=int(output_points), progress=bar)
     if n_steps is not None:
-        ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps))
         integrator = f"RK4, {int(n_steps)} fixed steps"
     else:
-        ts, ys, records, n_rhs = _adaptive(dyn, y0, duration, method=method, rtol=rtol, atol=atol,
-                                           max_step=np.inf if max_step is None else max_step,
-                                           output_points=int(output_points))
         integrator = f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}" + (
             f", max_step={max_step:g} s" if max_step is not None else "")
 

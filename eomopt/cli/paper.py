@@ -28,11 +28,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from eomopt.cli.common import check_outputs, split_list
+
+    check_outputs(args.output)
+    problems = DEFAULT_PROBLEMS if args.problem is None else split_list(args.problem, "--problem", what="problem")
+
     from eomopt.paper.evaluation import evaluate_paper
     from eomopt.paper.markdown import write_report
 
     start = time.perf_counter()
-    results = evaluate_paper(DEFAULT_PROBLEMS if args.problem is None else args.problem)
+    results = evaluate_paper(problems)
     paths = write_report(results, args.output)
     print(f"wrote {', '.join(str(p) for p in paths)} in {time.perf_counter() - start:.1f} s")
     return 0

@@ -30,13 +30,20 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from eomopt.cli.common import check_outputs, check_positive_int, split_list
+
+    skip = split_list(args.skip, "--skip", allowed=("paper", "simulations", "studies"), what="step") \
+        if args.skip else []
+    check_positive_int(args.workers, "--workers")
+    check_outputs(dirs=[args.output_dir], what="--output-dir")
+
     from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem
     from eomopt.paper.markdown import summary_lines
     from eomopt.paper.reproduce import reproduce
     from eomopt.report.headline import headline
 
     result = reproduce(
-        args.output_dir, full=args.full, skip=[s for s in args.skip.split(",") if s.strip()], engine=args.engine,
+        args.output_dir, full=args.full, skip=skip, engine=args.engine,
         workers=args.workers, scheduler=args.scheduler, resume=args.resume,
         progress=lambda title: print(f"reproduce: {title} ...", file=sys.stderr, flush=True),
     )

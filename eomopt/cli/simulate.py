@@ -14,9 +14,13 @@ import argparse
 import json
 from pathlib import Path
 
+from eomopt.cli.common import check_number, check_outputs, check_positive_int, load_problem_arg, naming
 from eomopt.errors import InputError
 from eomopt.files import write_text_atomic
 from eomopt.mechanics.fick import FICK_RULE
+
+#: Most fixed steps accepted (equal to :data:`eomopt.analysis.simulate.MAX_STEPS`, tested; not imported here).
+MAX_STEPS = 100_000
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -42,8 +46,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "OpenSim brings its own k_p, k_v)")
     p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
     p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
-    p.add_argument("--steps", type=int, default=None, metavar="N", help="fixed-step RK4 with N steps")
-    p.add_argument("--max-step", type=float, default=None, metavar="S", help="largest adaptive step (s)")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help=f"fixed-step RK4 with N steps (at most {MAX_STEPS:,}; each step costs 4 solves, about "
+                        "10 ms with Clarabel)")
+    p.add_argument("--max-step", type=float, default=None, metavar="S",
+                   help=f"largest adaptive step (s; duration / S at most {MAX_STEPS:,})")
     p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive integrator")
     p.add_argument("--method", default="RK45",
                    help="solve_ivp method (default RK45; Radau or BDF for the stiff case of an unbalanced "
@@ -51,10 +58,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--output", default=None, metavar="DIR", help="write the CSV, the figure and the summary here")
     p.add_argument("--sto", default=None, metavar="FILE.sto",
                    help="also write the history as an OpenSim storage file (tensions N, activations F/F0, lengths m)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress (by default a run longer than 2 s shows a bar on a terminal, a log line "
+                        "every 10 s otherwise, with an estimate of the time left)")
     return p
 
 
 def _parse_start(text):
+    """``--start YAW,PITCH,ROLL``: three finite Fick angles (deg), or None."""
     if text is None:
         return None
     from eomopt.mechanics.orientation import parse_orientation
@@ -93,21 +104,49 @@ def _write_json(obj, path: Path):
 
 
 def run(args) -> int:
-    from eomopt.analysis.simulate import simulate
-    from eomopt.model.problem_file import DEFAULT_PROBLEM
-
     if args.motion is None and args.torque_axis is None:
         raise InputError("give --motion M (or --torque-axis X,Y,Z)")
+    if args.output is not None:
+        check_outputs(dirs=[args.output])
+    check_outputs(args.sto, what="--sto")
+    check_positive_int(args.steps, "--steps", maximum=MAX_STEPS)
+    check_number(args.duration, "--duration", unit="(s)", positive=True)
+    check_number(args.max_step, "--max-step", unit="(s)", positive=True)
+    if args.max_step is not None and args.duration / args.max_step > MAX_STEPS:
+        raise InputError(f"--max-step {args.max_step:g}: {args.duration / args.max_step:.3g} steps over "
+                         f"{args.duration:g} s, more than {MAX_STEPS:,}; give a larger step")
+    check_number(args.angle, "--angle", unit="(deg)")
+    check_number(args.accel, "--accel", unit="(rad/s²)")
+    check_number(args.rtol, "--rtol", positive=True)
+    model = load_problem_arg(args.problem)
+    if args.motion is not None:
+        from eomopt.mechanics.motions import motion_axis
+
+        with naming("--motion", args.motion):
+            motion_axis(args.motion)
+    if args.muscles is not None:
+        from eomopt.model.muscles import parse_muscles
+
+        with naming("--muscles", args.muscles):
+            if not args.muscles.strip(" ,+"):
+                raise InputError("no muscle given; name one or more of LR, MR, SR, IR, SO, IO")
+            parse_muscles(args.muscles)
+    with naming("--start", args.start):
+        start = _parse_start(args.start)
+
+    from eomopt.analysis.simulate import simulate
+
     kwargs = {}
     if args.rtol is not None:
         kwargs["rtol"] = args.rtol
         kwargs["atol"] = args.rtol * 1e-3  # the default ratio atol / rtol
     result = simulate(
-        args.problem or DEFAULT_PROBLEM, motion=args.motion, torque_axis=args.torque_axis,
+        model, motion=args.motion, torque_axis=args.torque_axis,
         angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
         solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
-        start=_parse_start(args.start), max_step=args.max_step, n_steps=args.steps,
-        freeze_geometry=args.freeze_geometry, method=args.method, **kwargs,
+        start=start, max_step=args.max_step, n_steps=args.steps,
+        freeze_geometry=args.freeze_geometry, method=args.method, progress=False if args.no_progress else None,
+        **kwargs,
     )
     print(format_summary(result.summary))
     if args.output:
@@ -121,9 +160,8 @@ def run(args) -> int:
         _write_json(result.summary, summary_path)
         print(f"wrote {csv}, {png} and {summary_path}")
     if args.sto:
-        from eomopt.model.problem_file import load_problem
         from eomopt.report.sto import simulation_sto
 
-        simulation_sto(result, load_problem(args.problem or DEFAULT_PROBLEM), args.sto)
+        simulation_sto(result, model, args.sto)
         print(f"wrote {args.sto}")
     return 0

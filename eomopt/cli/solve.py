@@ -50,7 +50,6 @@ def check_case_arguments(args, *, muscles: bool = True):
         The loaded model (its problem file resolved and validated).
     """
     from eomopt.mechanics.motions import MOTIONS, parse_motions, parse_torque
-    from eomopt.mechanics.orientation import parse_orientation
     from eomopt.model.muscles import parse_muscles
 
     model = load_problem_arg(args.problem)
@@ -63,6 +62,8 @@ def check_case_arguments(args, *, muscles: bool = True):
         with naming("--motion", args.motion):
             parse_motions(args.motion if args.motion is not None else "all")
     check_number(args.magnitude, "--magnitude", unit="(N·m)", positive=True)
+    from eomopt.mechanics.orientation import parse_orientation  # scipy: after the cheaper checks
+
     with naming("--orientation", args.orientation):
         parse_orientation(args.orientation)
     if muscles and args.muscles is not None:

@@ -49,9 +49,12 @@ def run(args) -> int:
     check_outputs(output, timing_path(output), lock_path(output))
     check_outputs(dirs=[checkpoint_dir(output)])
 
-    from eomopt.analysis.sweep import load_spec, run_sweep
+    from eomopt.analysis.sweep.spec import load_spec
 
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec)  # every key checked before the solvers are imported
+
+    from eomopt.analysis.sweep.runner import run_sweep
+
     result = run_sweep(spec, args.output, resume=args.resume, engine=args.engine, workers=args.workers,
                        scheduler=args.scheduler, progress=False if args.no_progress else None)
     counts = ", ".join(f"{k} {v}" for k, v in result.statuses.items())

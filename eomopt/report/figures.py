@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eomopt.files import save_figure
 from eomopt.model.muscles import MUSCLES
 from eomopt.report.globe import MUSCLE_COLORS
 
@@ -145,7 +146,7 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
     fig.suptitle(title or simulation_title(s), fontsize=12)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     log.info("wrote %s", path)
     return path
 

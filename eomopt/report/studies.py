@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
+from eomopt.files import save_figure
 from eomopt.formulations.closed_form import table4_active
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.muscles import subset_label
@@ -184,7 +185,7 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
                    title="best minimal set (lowest l2 cost); white: no set balances", fontsize=9)
         fig.suptitle(f"{problem}, right eye: best minimal muscle set over the gaze field (Listing's law)")
         path = folder / f"{stem}-{problem}-best-set.png"
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)
         paths.append(path)
 
         fig = Figure(figsize=(4.8 * ncols, 4.3 * nrows + 0.8), layout="constrained")
@@ -206,7 +207,7 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         fig.suptitle(f"{problem}, right eye: balance margin of the best minimal set (white lines: where the best "
                      "set changes)")
         path = folder / f"{stem}-{problem}-margin.png"
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)
         paths.append(path)
     return paths
 
@@ -384,7 +385,7 @@ def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0, sigma_mm
                  "anatomy; bold, black edge: the paper's Table 4 set)")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     return path
 
 

@@ -69,6 +69,7 @@ import tomllib
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -76,9 +77,11 @@ from eomopt import __version__
 from eomopt.errors import EomoptError, SweepSpecError
 from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE
 from eomopt.mechanics.motions import MOTIONS
-from eomopt.mechanics.orientation import Orientation, listing_roll
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.problem_file import bundled_problems, load_problem, problem_hash, resolve_problem
+
+if TYPE_CHECKING:  # scipy is imported when an orientation is first needed
+    from eomopt.mechanics.orientation import Orientation
 
 log = logging.getLogger(__name__)
 
@@ -267,11 +270,15 @@ class OrientationAxis:
     def angles(self) -> list[tuple[float, float, float]]:
         """(yaw, pitch, roll) in degrees of every orientation, in sweep order."""
         if self.mode == "listing":
+            from eomopt.mechanics.orientation import listing_roll  # scipy, once a spec is used
+
             return [(y, p, listing_roll(y, p) + 0.0) for y in self.yaw_deg for p in self.pitch_deg]
         return [(y, p, r) for y in self.yaw_deg for p in self.pitch_deg for r in self.roll_deg]
 
     def orientation(self, yaw: float, pitch: float, roll: float) -> Orientation:
         """The Orientation of one (yaw, pitch, roll) of :meth:`angles`."""
+        from eomopt.mechanics.orientation import Orientation
+
         if self.mode == "listing":
             return Orientation.listing(yaw, pitch)
         return Orientation.from_fick(yaw, pitch, roll)
