@@ -75,15 +75,18 @@ def _reason(exc: OSError) -> str:
 
 def _target(path, what: str) -> Path:
     """The file a write to ``path`` lands in (a symbolic link's target); refuse a non-regular file."""
+    if isinstance(path, str) and not path.strip():
+        raise OutputError("no file name given", path=path, what=what)
     path = Path(path)
-    if str(path) == "":
-        raise OutputError("the output path is empty", path="", what=what)
     try:
         if path.is_symlink():
             path = Path(os.path.realpath(path))
         st = os.stat(path)
     except FileNotFoundError:
         return path
+    except NotADirectoryError:
+        _existing_ancestor(path, what)  # names the parent that is a file
+        raise OutputError("a parent of it is not a directory", path=path, what=what) from None
     except OSError as exc:
         raise OutputError(f"cannot use it: {_reason(exc)}", path=path, what=what) from None
     if not stat.S_ISREG(st.st_mode):
@@ -140,9 +143,9 @@ def check_output_dir(path, *, what: str = "output directory") -> Path:
         OutputError: ``path`` exists and is not a folder, or files cannot be created in it
             (or in its nearest existing ancestor, when it does not exist yet).
     """
+    if isinstance(path, str) and not path.strip():
+        raise OutputError("no directory given", path=path, what=what)
     path = Path(path)
-    if str(path) == "":
-        raise OutputError("the output directory is empty", path="", what=what)
     if os.path.lexists(path) and not path.is_dir():
         try:
             kind = _kind(os.stat(path).st_mode) if not path.is_file() else "a file"

@@ -57,21 +57,23 @@ class Progress:
             notebook, log lines otherwise.
         initial: units already done (a resumed sweep).
         delay_s: show nothing before this many seconds (short runs stay silent).
-        interval_s: seconds between two log lines.
+        interval_s: seconds between two log lines (default :data:`LOG_INTERVAL_S`).
         clock: the time source (for tests).
     """
 
     def __init__(self, total: float, *, desc: str, unit: str = "it", enabled: bool | None = None,
-                 initial: float = 0, delay_s: float = 0.0, interval_s: float = LOG_INTERVAL_S,
+                 initial: float = 0, delay_s: float = 0.0, interval_s: float | None = None,
                  clock=time.monotonic):
         self.total, self.desc, self.unit = float(total), desc, unit
         self.n = float(initial)
         self._initial = float(initial)
         self._clock = clock
         self._start = clock()
+        interval_s = LOG_INTERVAL_S if interval_s is None else interval_s
         self._last = self._start + max(0.0, delay_s - interval_s)
         self._interval = interval_s
         self._lines = 0
+        self._logged = None
         self._bar = None
         self.mode = "off"
         if enabled is False:
@@ -111,13 +113,14 @@ class Progress:
         log.info("%s: %s/%s %s (%.1f %%), %s elapsed%s", self.desc, _count(self.n), _count(self.total), self.unit,
                  pct, duration_text(elapsed), left)
         self._lines += 1
+        self._logged = self.n
 
     def close(self) -> None:
         """Finish: close the bar, or log the final line if any line was logged."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif self.mode == "log" and self._lines:
+        elif self.mode == "log" and self._lines and self._logged != self.n:
             self._log(self._clock())
         self.mode = "off"
 

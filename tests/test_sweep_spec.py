@@ -193,3 +193,66 @@ def test_perturbation_is_seeded_per_sample():
     np.testing.assert_array_equal(only.points("pulley"), a.points("pulley"))
     np.testing.assert_array_equal(only.points("origin"), model.points("origin"))
     assert Perturbation(samples=5, sigma_mm=0.5, seed=2).apply(model, 3) != a
+
+
+# --- sizes counted before anything is expanded ------------------------------------------------
+_BOUNDED = """\
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30))
+from eomopt.analysis.sweep import load_spec
+from eomopt.errors import SweepSpecError
+try:
+    load_spec(sys.argv[1])
+except SweepSpecError as exc:
+    print(exc)
+"""
+
+
+def _load_bounded(path):
+    """load_spec in a subprocess limited to 3 GiB and 60 s: an expansion would blow either."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    return subprocess.run([sys.executable, "-c", _BOUNDED, str(path)], capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, PYTHONPATH=str(root)))
+
+
+@pytest.mark.parametrize("step", ["1e-300", "5e-324"])
+def test_range_with_a_tiny_step_is_refused_before_expanding(tmp_path, step):
+    """yaw_deg = {start=-30, stop=30, step=1e-300} is refused from its count (6e301 values), in bounded memory."""
+    path = _spec(tmp_path, BASE.replace("yaw_deg = { start = -10, stop = 10, step = 10 }",
+                                        f"yaw_deg = {{ start = -30, stop = 30, step = {step} }}"))
+    proc = _load_bounded(path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "key 'axes.orientation.yaw_deg.step'" in proc.stdout and "use a larger step" in proc.stdout
+
+
+def test_case_count_of_large_axes_is_computed_arithmetically(tmp_path):
+    """Two 600 001-value ranges (3.6e11 cases) are refused from the product of their lengths, in bounded memory."""
+    path = _spec(tmp_path, BASE.replace("yaw_deg = { start = -10, stop = 10, step = 10 }",
+                                        "yaw_deg = { start = -30, stop = 30, step = 0.0001 }")
+                 .replace("pitch_deg = [0, 5]", "pitch_deg = { start = -30, stop = 30, step = 0.0001 }"))
+    proc = _load_bounded(path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    n_cases = 600_001 ** 2 * 2 * 2  # yaw x pitch x motions x formulations
+    assert f"expands to {n_cases} cases, more than 5000000" in proc.stdout
+
+
+def test_range_count_matches_its_values():
+    """Range.count() is the number of values() (both ends included)."""
+    from eomopt.analysis.sweep.spec import Range
+
+    for start, stop, step in [(-30, 30, 5), (0, 0, 1), (0.1, 0.3, 0.1), (-1, 1, 0.25)]:
+        r = Range(start, stop, step)
+        assert r.count() == len(r.values())
+
+
+def test_spec_by_bundled_name(tmp_path, monkeypatch):
+    """load_spec('gaze-field') loads the bundled problems/sweeps/gaze-field.toml; a typo lists the bundled specs."""
+    monkeypatch.chdir(tmp_path)
+    assert load_spec("gaze-field").file == str(PROBLEMS_DIR / "sweeps" / "gaze-field.toml")
+    with pytest.raises(SweepSpecError, match="sweep spec not found; bundled specs: .*gaze-field"):
+        load_spec("gaze-feld")

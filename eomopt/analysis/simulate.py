@@ -99,6 +99,8 @@ _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 #: each step costs four solves (about 10 ms with Clarabel), so 100 000 steps already take
 #: some 15 minutes; more is almost surely a typo, refused before any work.
 MAX_STEPS = 100_000
+#: Seconds before a simulation shows progress (shorter runs stay silent).
+PROGRESS_DELAY_S = 2.0
 
 #: Columns of :attr:`SimulationResult.history`, declared in :data:`eomopt.tables.HISTORY`.
 HISTORY_COLUMNS: list[str] = HISTORY.names
@@ -503,7 +505,7 @@ def simulate(
 
     total, unit = (int(n_steps), "steps") if n_steps is not None else (1e3 * duration, "simulated ms")
     with Progress(total, desc=f"simulate {motion or 'torque'}", unit=unit, enabled=progress is not False,
-                  delay_s=2.0) as bar:
+                  delay_s=PROGRESS_DELAY_S) as bar:
         if n_steps is not None:
             ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps), progress=bar)
         else:

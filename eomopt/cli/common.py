@@ -113,20 +113,29 @@ def load_problem_arg(text, option: str = "--problem"):
     Returns:
         The validated :class:`~eomopt.model.eye.EyeModel`.
     """
+    from eomopt.errors import ProblemError
     from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
 
     if text is not None and not str(text).strip():
         raise InputError(f"{option} {text!r}: no problem given; give a problem file or a bundled name (kim2020, seekid, "
                          "volkmann)")
-    return load_problem(resolve_problem(DEFAULT_PROBLEM if text is None else text))
+    try:
+        path = resolve_problem(DEFAULT_PROBLEM if text is None else text)
+    except ProblemError as exc:
+        raise InputError(f"{option} {text!r}: {exc.reason}") from None
+    return load_problem(path)  # a malformed file: the ProblemError names the file, the muscle and the field
 
 
 @contextlib.contextmanager
-def naming(option: str, value):
-    """Prefix an :class:`InputError` raised inside with the option and its value, unless it names them."""
+def naming(option: str, value, errors=(InputError,)):
+    """Prefix an error raised inside (InputError, or ``errors``) with the option and its value.
+
+    The error becomes an :class:`InputError` ``"--option 'value': message"``; one that
+    already starts with the option's name is left as it is.
+    """
     try:
         yield
-    except InputError as exc:
+    except errors as exc:
         if str(exc).startswith(option):
             raise
         raise InputError(f"{option} {value!r}: {exc}") from None

@@ -119,6 +119,8 @@ def main(argv=None) -> int:
         level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)],
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # progress lines (off a terminal) show by default; each command's --no-progress turns them off
+    logging.getLogger("eomopt.progress").setLevel(logging.INFO)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2

@@ -21,6 +21,8 @@ from eomopt.mechanics.fick import FICK_RULE
 
 #: Most fixed steps accepted (equal to :data:`eomopt.analysis.simulate.MAX_STEPS`, tested; not imported here).
 MAX_STEPS = 100_000
+#: solve_ivp methods (equal to those :func:`eomopt.analysis.simulate.simulate` accepts, tested).
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -52,7 +54,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--max-step", type=float, default=None, metavar="S",
                    help=f"largest adaptive step (s; duration / S at most {MAX_STEPS:,})")
     p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive integrator")
-    p.add_argument("--method", default="RK45",
+    p.add_argument("--method", default="RK45", choices=METHODS,
                    help="solve_ivp method (default RK45; Radau or BDF for the stiff case of an unbalanced "
                         "set with --orbital-load)")
     p.add_argument("--output", default=None, metavar="DIR", help="write the CSV, the figure and the summary here")
@@ -71,6 +73,19 @@ def _parse_start(text):
     from eomopt.mechanics.orientation import parse_orientation
 
     return parse_orientation(text, "--start")
+
+
+def _parse_axis(text):
+    """``--torque-axis X,Y,Z``: three finite numbers, not all zero."""
+    import math
+
+    try:
+        axis = [float(p) for p in str(text).split(",")]
+    except ValueError:
+        axis = []
+    if len(axis) != 3 or not all(math.isfinite(a) for a in axis) or not any(axis):
+        raise InputError(f"--torque-axis expects 3 finite numbers X,Y,Z, not all zero, got {text!r}")
+    return axis
 
 
 def format_summary(summary: dict) -> str:
@@ -115,10 +130,16 @@ def run(args) -> int:
     if args.max_step is not None and args.duration / args.max_step > MAX_STEPS:
         raise InputError(f"--max-step {args.max_step:g}: {args.duration / args.max_step:.3g} steps over "
                          f"{args.duration:g} s, more than {MAX_STEPS:,}; give a larger step")
-    check_number(args.angle, "--angle", unit="(deg)")
-    check_number(args.accel, "--accel", unit="(rad/s²)")
+    check_number(args.angle, "--angle", unit="(deg)", positive=True)
+    check_number(args.accel, "--accel", unit="(rad/s²)", positive=True)
+    if not args.formulation.strip():
+        raise InputError("--formulation '': no formulation given (default l2)")
+    if args.solver is not None and not args.solver.strip():
+        raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
     check_number(args.rtol, "--rtol", positive=True)
     model = load_problem_arg(args.problem)
+    if args.torque_axis is not None:
+        _parse_axis(args.torque_axis)
     if args.motion is not None:
         from eomopt.mechanics.motions import motion_axis
 
@@ -140,14 +161,17 @@ def run(args) -> int:
     if args.rtol is not None:
         kwargs["rtol"] = args.rtol
         kwargs["atol"] = args.rtol * 1e-3  # the default ratio atol / rtol
-    result = simulate(
-        model, motion=args.motion, torque_axis=args.torque_axis,
-        angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
-        solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
-        start=start, max_step=args.max_step, n_steps=args.steps,
-        freeze_geometry=args.freeze_geometry, method=args.method, progress=False if args.no_progress else None,
-        **kwargs,
-    )
+    from eomopt.errors import FormulationError, SolverNotFoundError
+
+    with naming("--formulation", args.formulation, FormulationError), \
+            naming("--solver", args.solver, SolverNotFoundError):
+        result = simulate(
+            model, motion=args.motion, torque_axis=args.torque_axis,
+            angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
+            solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
+            start=start, max_step=args.max_step, n_steps=args.steps, freeze_geometry=args.freeze_geometry,
+            method=args.method, progress=False if args.no_progress else None, **kwargs,
+        )
     print(format_summary(result.summary))
     if args.output:
         from eomopt.report.figures import simulation_figure

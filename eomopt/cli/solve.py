@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from eomopt.cli.common import add_case_arguments, check_number, check_outputs, load_problem_arg, naming, split_list
+from eomopt.cli.common import (
+    add_case_arguments,
+    check_number,
+    check_outputs,
+    check_positive_int,
+    load_problem_arg,
+    naming,
+    split_list,
+)
 from eomopt.errors import InputError
 
 
@@ -86,6 +94,7 @@ def run(args) -> int:
     if args.solver is not None and not args.solver.strip():
         raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
     check_number(args.rho, "--rho", unit="(N)", nonneg=True)
+    check_positive_int(args.max_muscles, "--max-muscles", maximum=6)
     weights = parse_vector6(args.weights, "--weights")
     null_vector = parse_vector6(args.null_vector, "--null-vector")
     check_case_arguments(args)
@@ -100,12 +109,15 @@ def run(args) -> int:
 
     known = formulation_names()
     split_list(args.formulation.lower(), "--formulation", allowed=known, what="formulation")
-    solutions = solve_cases(
-        problem=args.problem, motion=args.motion, torque=args.torque, magnitude=args.magnitude,
-        orientation=args.orientation, muscles=args.muscles, hill=args.hill,
-        formulations=formulations, solver=args.solver,
-        weights=weights, rho=args.rho, max_muscles=args.max_muscles, null_vector=null_vector,
-    )
+    from eomopt.errors import SolverNotFoundError
+
+    with naming("--solver", args.solver, SolverNotFoundError):
+        solutions = solve_cases(
+            problem=args.problem, motion=args.motion, torque=args.torque, magnitude=args.magnitude,
+            orientation=args.orientation, muscles=args.muscles, hill=args.hill,
+            formulations=formulations, solver=args.solver,
+            weights=weights, rho=args.rho, max_muscles=args.max_muscles, null_vector=null_vector,
+        )
     frame = SOLVE.validate(pd.DataFrame(solutions))
     print_forces_table(frame, sys.stdout)
     if args.output:

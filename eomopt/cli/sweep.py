@@ -45,6 +45,7 @@ def run(args) -> int:
     check_positive_int(args.workers, "--workers")
     if args.scheduler is not None and args.engine != "dask":
         raise InputError("--scheduler needs --engine dask")
+    check_outputs(args.output)
     output = Path(args.output)
     check_outputs(output, timing_path(output), lock_path(output))
     check_outputs(dirs=[checkpoint_dir(output)])
