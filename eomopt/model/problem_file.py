@@ -53,8 +53,23 @@ from eomopt.model.eye import EyeModel, Muscle
 
 logger = logging.getLogger(__name__)
 
-#: Folder of the bundled problem files.
-PROBLEMS_DIR: Path = Path(__file__).resolve().parents[2] / "problems"
+def _bundled_dir() -> Path:
+    """The folder of the bundled problems: the package data ``eomopt.problems`` (importlib.resources).
+
+    A wheel carries it as ``eomopt/problems/``; an editable install maps the repository's
+    top-level ``problems/`` onto that name. A plain checkout on ``sys.path`` (no install)
+    falls back to the top-level folder itself.
+    """
+    from importlib import resources
+
+    try:
+        return Path(str(resources.files("eomopt.problems")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "problems"
+
+
+#: Folder of the bundled problem files (and of the bundled sweep specs, in ``sweeps/``).
+PROBLEMS_DIR: Path = _bundled_dir()
 #: The paper's data set (Kim, Imran & Yi 2020, Table 2), signed.
 DEFAULT_PROBLEM: Path = PROBLEMS_DIR / "kim2020.toml"
 
