@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pandas as pd
@@ -27,6 +26,7 @@ from eomopt.mechanics.orientation import Orientation
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model import load_problem
 from eomopt.model.muscles import MUSCLES
+from eomopt.solvers.engine import ForceSolver
 
 BUNDLED = ("kim2020", "seekid", "volkmann")
 CASES = [(p, m) for p in BUNDLED for m in MOTIONS]
@@ -193,12 +193,15 @@ def test_arm_margin_is_not_beaten_by_sampled_directions():
         assert 0 <= s.margin_arms <= 1
 
 
-_ROBUST = [(p, m, s.subset, s.margin_arms) for p in BUNDLED for m in MOTIONS
-           for s in _result(p, m).balanced_sets() if s.margin_arms >= 0.05]
+def _robust_cases() -> list:
+    """(problem, motion, subset, margin) of every balanced set with margin_arms >= 0.05 (searched on first use)."""
+    return [(p, m, s.subset, s.margin_arms) for p in BUNDLED for m in MOTIONS
+            for s in _result(p, m).balanced_sets() if s.margin_arms >= 0.05]
 
 
+# deferred: the 18 searches run when the test runs, not when pytest collects the module
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(_ROBUST), st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))
+@given(st.deferred(lambda: st.sampled_from(_robust_cases())), st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))
 def test_large_margin_sets_survive_small_rotations(case, angles):
     """A set with moment-arm margin >= 0.05 at primary position still balances after a rotation of <= 0.5° per Fick angle."""
     problem, motion, subset, margin = case
@@ -242,13 +245,30 @@ def test_max_size_limits_the_subsets():
     assert len(res.subsets) == 21 and res.min_size() is None
 
 
-def test_search_of_63_subsets_is_fast():
-    """After the first build, searching 63 subsets takes well under a second."""
+def test_search_reuses_its_built_problems(monkeypatch):
+    """After a first search, searching 63 subsets again builds no cvxpy problem and no ForceSolver (no rebuild)."""
+    import cvxpy as cp
+
     model = _model("kim2020")
-    search_subsets(model, motion="elevation")
-    start = time.perf_counter()
-    search_subsets(model, motion="intorsion")
-    assert time.perf_counter() - start < 1.0
+    searcher = SubsetSearcher()
+    search_subsets(model, motion="elevation", searcher=searcher)
+    built = []
+    real_problem, real_solver = cp.Problem.__init__, ForceSolver.__init__
+
+    def counting_problem(self, *args, **kwargs):
+        built.append("cvxpy.Problem")
+        real_problem(self, *args, **kwargs)
+
+    def counting_solver(self, *args, **kwargs):
+        built.append("ForceSolver")
+        real_solver(self, *args, **kwargs)
+
+    monkeypatch.setattr(cp.Problem, "__init__", counting_problem)
+    monkeypatch.setattr(ForceSolver, "__init__", counting_solver)
+    for motion in ("intorsion", "adduction"):
+        res = search_subsets(model, motion=motion, orientation=(10, -5, 0), searcher=searcher)
+        assert len(res.subsets) == 63 and res.minimal_sets()
+    assert built == []
 
 
 def test_solver_failure_becomes_rows_not_a_crash(monkeypatch):
