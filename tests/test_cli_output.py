@@ -45,13 +45,15 @@ def _no_work(monkeypatch):
     import eomopt.analysis.search
     import eomopt.analysis.simulate
     import eomopt.analysis.sweep.runner
-    import eomopt.cli.paper
-    import eomopt.cli.reproduce
+    import eomopt.cli.geometry
+    import eomopt.model.osim
+    import eomopt.paper.evaluation
+    import eomopt.paper.reproduce
 
     for module, name in [(eomopt.analysis.cases, "solve_cases"), (eomopt.analysis.search, "search_subsets"),
                          (eomopt.analysis.simulate, "simulate"), (eomopt.analysis.sweep.runner, "run_sweep"),
-                         (eomopt.cli.paper, "write_paper_report"), (eomopt.cli.reproduce, "_paper"),
-                         (eomopt.cli.reproduce, "_simulations"), (eomopt.cli.reproduce, "_study")]:
+                         (eomopt.paper.evaluation, "evaluate_paper"), (eomopt.paper.reproduce, "reproduce"),
+                         (eomopt.cli.geometry, "geometry_rows"), (eomopt.model.osim, "read_osim")]:
         monkeypatch.setattr(module, name, work)
 
 
@@ -63,10 +65,13 @@ def _argv(command, target, spec):
         "paper": ["paper", "--output", target],
         "simulate": ["simulate", "--motion", "adduction", "--output", target],
         "reproduce": ["reproduce", "--output-dir", target],
+        "geometry": ["geometry", "--output", target],
+        "convert": ["convert", "upat-v1", "--output", target],
+        "simulate --sto": ["simulate", "--motion", "adduction", "--sto", target],
     }[command]
 
 
-FILE_COMMANDS = ("solve", "search", "sweep", "paper")
+FILE_COMMANDS = ("solve", "search", "sweep", "paper", "geometry", "convert", "simulate --sto")
 DIR_COMMANDS = ("simulate", "reproduce")
 
 
@@ -87,7 +92,8 @@ def test_unwritable_output_is_refused_before_any_work(command, target, tmp_path,
     assert main(_argv(command, target, spec)) == 2
     captured = capsys.readouterr()
     err = captured.err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith(f"eomopt {command}: error: --output")
+    option = "--sto" if command.endswith("--sto") else "--output"
+    assert len(err.splitlines()) == 1 and err.startswith(f"eomopt {command.split()[0]}: error: {option}")
     assert repr(target) in err and "Traceback" not in err
     if target.startswith("/dev/"):
         assert "character device" in err and stat.S_ISCHR(os.stat(target).st_mode)

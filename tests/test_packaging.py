@@ -64,7 +64,7 @@ def installed(tmp_path_factory):
 
 
 def test_wheel_carries_the_bundled_problems_and_specs(installed):
-    """The wheel holds problems/*.toml and problems/sweeps/*.toml under eomopt/problems/."""
+    """The wheel holds problems/*.toml, sweeps/*.toml and every file of opensim/ under eomopt/problems/."""
     import zipfile
 
     _, wheel, _ = installed
@@ -73,8 +73,9 @@ def test_wheel_carries_the_bundled_problems_and_specs(installed):
         assert f"eomopt/problems/{p.name}" in names
     for p in (ROOT / "problems" / "sweeps").glob("*.toml"):
         assert f"eomopt/problems/sweeps/{p.name}" in names
-    for p in (ROOT / "problems").glob("opensim/*"):
-        assert f"eomopt/problems/opensim/{p.name}" in names
+    for p in (ROOT / "problems" / "opensim").rglob("*"):
+        if p.is_file():
+            assert f"eomopt/problems/{p.relative_to(ROOT / 'problems').as_posix()}" in names
 
 
 def test_installed_wheel_solves_kim2020_and_runs_a_bundled_sweep(installed):

@@ -114,11 +114,11 @@ def load_problem_arg(text, option: str = "--problem"):
         The validated :class:`~eomopt.model.eye.EyeModel`.
     """
     from eomopt.errors import ProblemError
-    from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
+    from eomopt.model.problem_file import DEFAULT_PROBLEM, bundled_problems, load_problem, resolve_problem
 
     if text is not None and not str(text).strip():
-        raise InputError(f"{option} {text!r}: no problem given; give a problem file or a bundled name (kim2020, seekid, "
-                         "volkmann)")
+        raise InputError(f"{option} {text!r}: no problem given; give a problem file or a bundled name "
+                         f"({', '.join(bundled_problems())})")
     try:
         path = resolve_problem(DEFAULT_PROBLEM if text is None else text)
     except ProblemError as exc:

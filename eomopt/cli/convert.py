@@ -21,6 +21,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from eomopt.cli.common import check_outputs
+
+    check_outputs(args.output)
+
     from eomopt.model.osim import FICK_AXES, read_osim
     from eomopt.model.problem_file import dump_problem, resolve_problem
 

@@ -42,6 +42,10 @@ def geometry_rows(model, orientation) -> list[dict]:
 
 
 def run(args) -> int:
+    from eomopt.cli.common import check_outputs
+
+    check_outputs(args.output)
+
     from eomopt.files import write_csv
     from eomopt.mechanics.orientation import parse_orientation
     from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem

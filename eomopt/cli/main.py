@@ -31,7 +31,7 @@ from eomopt.errors import EomoptError
 COMMANDS = {
     "solve": "muscle forces for a motion or torque",
     "search": "which muscle sets balance a motion (all 63 subsets, with certificates)",
-    "paper": "check the paper's claims on the bundled anatomies (Markdown report)",
+    "paper": "check the paper's claims on the bundled anatomies (Markdown report and CSV tables)",
     "simulate": "simulate a motion: force, torque and length histories, residual rotation",
     "sweep": "run a sweep spec (TOML) into one CSV",
     "reproduce": "run the paper report, simulations and studies into reports/",

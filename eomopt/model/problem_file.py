@@ -281,7 +281,9 @@ def dump_problem(model: EyeModel, path: str | os.PathLike) -> Path:
         if m.wrap_centre is not None:
             lines.append(f"wrap_centre = {vec(m.wrap_centre)}")
     path = Path(path)
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    from eomopt.files import write_text_atomic  # atomic; refuses devices and folders
+
+    write_text_atomic(path, "\n".join(lines) + "\n")
     return path
 
 

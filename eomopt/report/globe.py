@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eomopt.files import save_figure
 from eomopt.mechanics.orientation import as_orientation
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.muscles import MUSCLES
@@ -198,6 +199,6 @@ def globe_figure(model, orientations: dict, path, *, highlight=None, title: str 
     fig.suptitle(title, fontsize=12)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     log.info("wrote %s", path)
     return path

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from eomopt.files import write_csv, write_text_atomic
+from eomopt.files import save_figure, write_csv, write_text_atomic
 from eomopt.mechanics.paths import batch_geometry
 from eomopt.model.muscles import MUSCLES
 from eomopt.model.osim import OsimImport, read_osim
@@ -298,7 +298,7 @@ def agreement_figure(result: Agreement, path, *, model: str = "upat-v1", wrap: s
     fig.suptitle(f"{model} ({wrap} in OpenSim): eomopt (lines) and {result.source} (circles)", fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     return path
 
 

@@ -78,7 +78,7 @@ from eomopt.errors import EomoptError, SweepSpecError
 from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
-from eomopt.model.problem_file import bundled_problems, load_problem, problem_hash, resolve_problem
+from eomopt.model.problem_file import PROBLEMS_DIR, bundled_problems, load_problem, problem_hash, resolve_problem
 
 if TYPE_CHECKING:  # scipy is imported when an orientation is first needed
     from eomopt.mechanics.orientation import Orientation
