@@ -23,13 +23,15 @@ What every writer here guarantees:
 
 Floats in CSV files are written with ``precision`` significant digits: 17 (the default,
 ``%.17g``) round-trips every double, so equal inputs give byte-identical files and a
-resumed sweep equals an uninterrupted one; the committed reports use
-:data:`REPORT_PRECISION` (10) so that last-bit differences between machines do not change
-their bytes.
+resumed sweep equals an uninterrupted one; the committed reports are written inside
+``with float_precision(REPORT_PRECISION)`` (10 digits) so that last-bit differences
+between machines do not change their bytes. The checkpoints (JSON) always keep every bit.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import errno
 import io
 import os
@@ -47,6 +49,8 @@ REPORT_PRECISION = 10
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
 
+
+_PRECISION = contextvars.ContextVar("eomopt_float_precision", default=FULL_PRECISION)
 
 #: errno values that are faults of the machine during a write, not of the path (exit code 1).
 _WRITE_FAULTS = {errno.EFBIG, errno.ENOSPC, errno.EIO, errno.EDQUOT}
@@ -203,19 +207,37 @@ def write_text_atomic(path, text: str, *, what: str = "output") -> Path:
     return write_bytes_atomic(path, text.encode("utf-8"), what=what)
 
 
-def write_csv(frame, path, *, columns=None, precision: int = FULL_PRECISION) -> Path:
+def _check_precision(precision) -> int:
+    if isinstance(precision, bool) or not isinstance(precision, int) or not 1 <= precision <= 17:
+        raise ValueError(f"precision must be an integer from 1 to 17 significant digits, got {precision!r}")
+    return precision
+
+
+@contextlib.contextmanager
+def float_precision(digits: int):
+    """Within the block, :func:`write_csv` writes floats with ``digits`` significant digits by default.
+
+    ``eomopt reproduce`` writes ``reports/`` inside ``with float_precision(REPORT_PRECISION)``.
+    """
+    token = _PRECISION.set(_check_precision(digits))
+    try:
+        yield
+    finally:
+        _PRECISION.reset(token)
+
+
+def write_csv(frame, path, *, columns=None, precision: int | None = None) -> Path:
     """Write ``frame`` to ``path`` atomically (see :func:`write_bytes_atomic`).
 
     Args:
         frame: the table.
         path: the CSV file.
         columns: columns to write, in order (default all).
-        precision: significant digits of floats (``%.{precision}g``). The default, 17,
-            round-trips every double, so equal inputs give byte-identical files;
-            :data:`REPORT_PRECISION` for files compared across machines.
+        precision: significant digits of floats (``%.{precision}g``). Default: 17, which
+            round-trips every double so that equal inputs give byte-identical files, or
+            the digits of an enclosing :func:`float_precision` block.
     """
-    if isinstance(precision, bool) or not isinstance(precision, int) or not 1 <= precision <= 17:
-        raise ValueError(f"precision must be an integer from 1 to 17 significant digits, got {precision!r}")
+    precision = _check_precision(_PRECISION.get() if precision is None else precision)
     if columns is not None:
         frame = frame[list(columns)]
     text = frame.to_csv(index=False, float_format=f"%.{precision}g", lineterminator="\n")

@@ -128,8 +128,8 @@ class SimulationResult:
         text = f"{s['problem']}-{s['motion']}-{s['muscles']}-{s['formulation']}"
         return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
 
-    def write_csv(self, path, *, precision: int = 17) -> Path:
-        """Write the history to ``path`` (atomic; floats with ``precision`` significant digits)."""
+    def write_csv(self, path, *, precision: int | None = None) -> Path:
+        """Write the history to ``path`` (atomic; floats with ``precision`` significant digits, default 17)."""
         from eomopt.files import write_csv
 
         return write_csv(self.history, path, columns=HISTORY_COLUMNS, precision=precision)

@@ -32,7 +32,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from eomopt.errors import InputError
-from eomopt.files import write_text_atomic
+from eomopt.files import REPORT_PRECISION, float_precision, write_text_atomic
 from eomopt.model.paper_data import PAPER_CASES
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash
 from eomopt.paper.anatomy import Anatomy
@@ -290,6 +290,7 @@ def _report_text(out: Path, steps: Sequence[Step], paper: PaperResults | None, f
     return "\n".join(lines) + "\n", files
 
 
+@float_precision(REPORT_PRECISION)  # CSV files byte-stable across machines (10 significant digits)
 def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
               problems: Sequence[str] = DEFAULT_PROBLEMS, skip: Sequence[str] = (),
               studies: Sequence[Study] = STUDIES, engine: str = "local", workers: int | None = None,

@@ -77,7 +77,7 @@ from eomopt.analysis.sweep.checkpoints import (  # noqa: F401 - SweepLockedError
 )
 from eomopt.analysis.sweep.engines import make_engine
 from eomopt.errors import EomoptError, InputError, ProblemError
-from eomopt.files import FULL_PRECISION, write_csv
+from eomopt.files import write_csv
 from eomopt.model.muscles import MUSCLES
 from eomopt.model.source import file_source
 from eomopt.solvers.result import DEFAULT_RTOL
@@ -466,7 +466,7 @@ class SweepRun:
 
 def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", workers: int | None = None,
               scheduler: str | None = None, progress: bool | None = None,
-              precision: int = FULL_PRECISION) -> SweepRun:
+              precision: int | None = None) -> SweepRun:
     """Run a sweep and write its table.
 
     Args:
@@ -480,8 +480,9 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
             notebook, log lines on the ``eomopt.progress`` logger otherwise
             (:class:`eomopt.progress.Progress`).
         precision: significant digits of the floats in the CSV (default 17, which
-            round-trips; the checkpoints always keep every bit, so a resumed run equals an
-            uninterrupted one at any precision).
+            round-trips, or that of an enclosing :func:`eomopt.files.float_precision`); the
+            checkpoints always keep every bit, so a resumed run equals an uninterrupted one
+            at any precision.
 
     Returns:
         SweepRun.
