@@ -53,7 +53,8 @@ def test_public_names_still_resolve():
     ["--help"], ["solve", "--help"], ["sweep", "--help"], ["simulate", "--help"], ["search", "--help"],
     ["solve", "--problem", "no-such-problem"], ["solve", "--motion", "sideways"], ["search", "--motion", "up"],
     ["simulate", "--motion", "sideways"], ["sweep", "no-such-spec.toml", "--output", "/tmp/x.csv"],
-    ["solve", "--output", "/dev/null"],
+    ["solve", "--output", "/dev/null"], ["paper", "--help"], ["reproduce", "--help"], ["geometry", "--help"],
+    ["convert", "--help"], ["geometry", "--problem", "no-such-problem"], ["convert", "no-such.osim", "--output", "x.toml"],
 ], ids=lambda a: " ".join(a))
 def test_help_and_bad_input_import_no_solver(argv):
     """--help and input errors are answered without importing cvxpy, pandas, matplotlib or dask."""
@@ -88,6 +89,10 @@ def test_lazy_constants_equal_the_library_ones():
     assert float(cli_search.DEFAULT_RTOL_TEXT) == search.DEFAULT_RTOL
     assert cli_sweep.ENGINES == engines.ENGINES
     assert cli_simulate.METHODS == simulate._METHODS
+    from eomopt.cli import paper as cli_paper
+    from eomopt.paper import evaluation
+
+    assert cli_paper.DEFAULT_PROBLEMS == evaluation.DEFAULT_PROBLEMS
 
 
 @pytest.mark.parametrize("where", ["before", "after"])

@@ -22,13 +22,18 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from eomopt.cli.common import check_outputs
-
-    check_outputs(args.output)
-
-    from eomopt.model.osim import FICK_AXES, read_osim
+    from eomopt.errors import InputError, ProblemError
     from eomopt.model.problem_file import dump_problem, resolve_problem
 
-    imported = read_osim(resolve_problem(args.model), eye=args.eye)
+    check_outputs(args.output)
+    try:
+        path = resolve_problem(args.model)  # before the reader (and scipy) is imported
+    except ProblemError as exc:
+        raise InputError(f"MODEL.osim {args.model!r}: {exc.reason}") from None
+
+    from eomopt.model.osim import FICK_AXES, read_osim
+
+    imported = read_osim(path, eye=args.eye)
     path = dump_problem(imported.model, args.output)
     names = ", ".join(f"{file} → {code}" for code, file in imported.muscle_names.items())
     coords = ", ".join(f"{axis} = {'+' if s > 0 else '−'}{c}" for (axis, _, _), (c, s)

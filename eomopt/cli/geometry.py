@@ -42,16 +42,15 @@ def geometry_rows(model, orientation) -> list[dict]:
 
 
 def run(args) -> int:
-    from eomopt.cli.common import check_outputs
+    from eomopt.cli.common import check_outputs, load_problem_arg
 
     check_outputs(args.output)
+    model = load_problem_arg(args.problem)  # before scipy is imported: bad input answers at once
 
     from eomopt.files import write_csv
     from eomopt.mechanics.orientation import parse_orientation
-    from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem
     from eomopt.tables import GEOMETRY
 
-    model = load_problem(args.problem or DEFAULT_PROBLEM)
     orientation = parse_orientation(args.orientation)
     frame = GEOMETRY.frame(geometry_rows(model, orientation))
     yaw, pitch, roll = orientation.fick()

@@ -6,7 +6,9 @@ import argparse
 import time
 from pathlib import Path
 
-from eomopt.paper.evaluation import DEFAULT_PROBLEMS
+#: The paper report's anatomies (equal to :data:`eomopt.paper.evaluation.DEFAULT_PROBLEMS`, tested; not
+#: imported here, so that ``eomopt paper --help`` does not load the solvers).
+DEFAULT_PROBLEMS = ("kim2020", "seekid", "volkmann")
 
 #: Default output file of ``eomopt paper``.
 DEFAULT_OUTPUT = Path("reports") / "paper-claims.md"
