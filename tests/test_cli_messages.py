@@ -41,7 +41,7 @@ BAD = [
     (["simulate", "--motion", "adduction", "--steps", "0"], "--steps", "from 1 to 100000"),
     (["simulate", "--motion", "adduction", "--duration", "inf"], "--duration", "finite number"),
     (["simulate", "--motion", "adduction", "--angle", "0"], "--angle", "positive number"),
-    (["simulate", "--motion", "adduction", "--start", "1,2"], "--start", "3 finite numbers"),
+    (["simulate", "--motion", "adduction", "--start", "1,2"], "--start", "3 numbers"),
     (["simulate", "--torque-axis", "0,0,0"], "--torque-axis", "not all zero"),
     (["simulate", "--motion", "adduction", "--muscles", ","], "--muscles ','", "no muscle given"),
     (["sweep", "example", "--output", ""], "--output ''", "no file name given"),

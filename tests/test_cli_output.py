@@ -68,10 +68,11 @@ def _argv(command, target, spec):
         "geometry": ["geometry", "--output", target],
         "convert": ["convert", "upat-v1", "--output", target],
         "simulate --sto": ["simulate", "--motion", "adduction", "--sto", target],
+        "solve --sto": ["solve", "--motion", "adduction", "--sto", target],
     }[command]
 
 
-FILE_COMMANDS = ("solve", "search", "sweep", "paper", "geometry", "convert", "simulate --sto")
+FILE_COMMANDS = ("solve", "search", "sweep", "paper", "geometry", "convert", "simulate --sto", "solve --sto")
 DIR_COMMANDS = ("simulate", "reproduce")
 
 

@@ -16,10 +16,8 @@ Invariants, each checked with numbers this module computes itself from the publi
 
 The profile is fixed for CI (derandomised, no example database, a tuned number of
 examples; the module runs in well under a minute). The realistic campaign (torques of
-1e-9 to 1e-3 N·m) must hold. The extreme one (tiny, huge and zero torques) is marked
-xfail(strict=True) while the scale and zero-torque items of issue 11 are open in the
-formulations/solvers work; the reason lists the failures with their reproducers, and the
-marker must go when that work lands (strict: the test then fails as XPASS).
+1e-9 to 1e-3 N·m) and the extreme one (tiny, huge and zero torques, down to 1e-300 and
+up to 1e200 N·m: the checks here are scale-free, norms taken with math.hypot) both hold.
 """
 
 from __future__ import annotations
@@ -290,12 +288,6 @@ EXTREME = st.one_of(st.just(0.0), st.sampled_from([1e-300, 1e-200, 1e-30, 1e3, 1
                     st.floats(1e-200, 1e-12), st.floats(1e2, 1e200))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 11, 'Scale' and '--torque 0,0,0' items, open in the formulations/solvers work (they pass on its branch): "
-    "on this code `eomopt solve --torque 1e-300,0,0 --formulation activation` is optimal with F = 3e-9 N "
-    "(|G F - T| / |T| = 2e281, shown as 1.9e-19 because |T| underflows to 0), `--formulation cardinality` is "
-    "optimal with F = 0 (residual = |T|), and `--torque 0,0,0 --formulation activation` is optimal with "
-    "F = 3e-9 N in all six muscles instead of F = 0"))
 @settings(PROFILE, max_examples=400)
 @given(cases(EXTREME))
 def test_fuzz_extreme_torques_keep_their_invariants(case):

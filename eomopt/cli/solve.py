@@ -90,6 +90,7 @@ def run(args) -> int:
         print("solvers:", ", ".join(available_solvers()))
         return 0
     check_outputs(args.output)
+    check_outputs(args.sto, what="--sto")
     formulations = split_list(args.formulation, "--formulation", what="formulation")
     if args.solver is not None and not args.solver.strip():
         raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
@@ -102,15 +103,13 @@ def run(args) -> int:
     import pandas as pd
 
     from eomopt.analysis.cases import solve_cases
+    from eomopt.errors import SolverNotFoundError
     from eomopt.files import write_csv
-    from eomopt.formulations.base import formulation_names
+    from eomopt.formulations import formulation_names
     from eomopt.report.tables import print_forces_table
     from eomopt.tables import SOLVE
 
-    known = formulation_names()
-    split_list(args.formulation.lower(), "--formulation", allowed=known, what="formulation")
-    from eomopt.errors import SolverNotFoundError
-
+    split_list(args.formulation.lower(), "--formulation", allowed=formulation_names(), what="formulation")
     with naming("--solver", args.solver, SolverNotFoundError):
         solutions = solve_cases(
             problem=args.problem, motion=args.motion, torque=args.torque, magnitude=args.magnitude,
