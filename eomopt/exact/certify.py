@@ -1,0 +1,317 @@
+r"""KKT certification of every answer, and Farkas certificates of infeasibility.
+
+All figures are computed from the returned point itself, in the normalised units of
+:mod:`eomopt.exact.scaling` (where ‖b‖∞ <= 1, l <= 1 and the columns have max-abs in
+[½, 1)), never taken from the algorithm that produced it.
+
+Equality-constrained problems (QP / LP): min Σ_i ½ p_i x_i² + q_i x_i s.t. A x = b,
+l <= x <= u (u may be +inf), x_i = 0 for inactive i; with multipliers λ (3,) of A x = b
+and the reduced gradient μ = P x + q − Aᵀλ (μ = z_l − z_u, z >= 0 the bound multipliers):
+
+* ``primal_rel``  = ‖A x − b‖₂ / max(‖b‖₂, Σ_i ‖a_i‖ |x_i|)   (cancellation-aware);
+* ``bound_rel``   = max_i violation of l <= x <= u (and of x_i = 0 when inactive) / x_s;
+* ``dual_rel``    = max_{i: u_i = inf} max(0, −μ_i) / m_s  (a bound multiplier z_u would
+  be needed where no upper bound exists);
+* ``compl_rel``   = max_i [max(μ_i, 0)(x_i − l_i) + max(−μ_i, 0)(u_i − x_i)] / (m_s x_s);
+* ``gap_rel``     = (f(x) − φ(λ)) / max(|f|, |φ|, m_s x_s), with the Lagrange dual
+  φ(λ) = bᵀλ + Σ_i min_{l_i<=s<=u_i} (½ p_i s² + (q_i − a_iᵀλ) s): when x is feasible,
+  f(x) − f* <= f(x) − φ(λ), a proven bound on the suboptimality (for the LP, a
+  reduced cost d_i = −μ_i < 0 with u_i = inf would make φ = −inf: φ is evaluated with
+  those d_i set to 0, and their size is what ``dual_rel`` reports);
+
+with x_s = max(1, ‖x‖∞) and m_s = max_i (p_i x_s + |q_i| + ‖a_i‖ ‖λ‖). Box least squares
+(nnls): f = ‖A x − b‖² + Σ ε_i x_i², g = ∇f, the same bound / dual / complementarity
+figures with μ = g, and the gap f − φ equal to the complementarity sum.
+
+A case is ``certified`` when every figure is finite and within its tolerance below.
+
+Infeasibility. {A x = b, x ∈ B} is empty when some y has y·b > h(y) =
+Σ_i max(l_i a_iᵀy, u_i a_iᵀy) (the support function of A·B; +inf when a_iᵀy > 0 and
+u_i = inf). :func:`farkas_check` evaluates this with plain floating-point arithmetic and
+accepts it only when the computed gap exceeds a bound on its own rounding error
+(and a_iᵀy is below minus its rounding bound wherever u_i = inf), so an accepted
+certificate is a proof for the floating-point data as given. The gap / ‖y‖ is then a
+proven lower bound on ‖A x − b‖ over the box.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eomopt.exact.jit import jit
+from eomopt.exact.layout import D_A, D_B, D_L, D_NRM, D_P, D_Q, D_U, IW_PERM, W_N, W_QTB, W_R, W_RHS, W_W3
+from eomopt.exact.linalg import lstsq_small
+
+#: Tolerances of the certificate (relative, see module docstring).
+PRIMAL_RTOL = 1e-12
+BOUND_RTOL = 1e-12
+DUAL_RTOL = 1e-12
+COMPL_RTOL = 1e-12
+GAP_RTOL = 1e-10
+#: Order of the figures in a figures array.
+FIGURES = ("primal_residual_rel", "bound_violation", "dual_infeasibility", "complementarity", "gap")
+
+_EPS = 2.0**-52
+#: Unit-column products below this fraction of |y| count as "touching" (tilted), as in balance._tilt.
+TILT_ZERO = 1e-9
+
+
+@jit
+def within_tolerances(W, figrow):
+    """True when the five figures in W[figrow, 0:5] are finite and within their tolerances."""
+    return (W[figrow, 0] <= PRIMAL_RTOL and W[figrow, 1] <= BOUND_RTOL and W[figrow, 2] <= DUAL_RTOL
+            and W[figrow, 3] <= COMPL_RTOL and abs(W[figrow, 4]) <= GAP_RTOL)
+
+
+@jit
+def kkt_figures(D, W, am, xrow, lrow, lcol, figrow):
+    """KKT figures (module docstring) of x = W[xrow] and λ = W[lrow, lcol:lcol+3] for the
+    problem in D (p = D_P, q = D_Q), into W[figrow, 0:5]; returns certified."""
+    n = D.shape[1]
+    l0, l1, l2 = W[lrow, lcol], W[lrow, lcol + 1], W[lrow, lcol + 2]
+    lnorm = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
+    b0, b1, b2 = D[D_B, 0], D[D_B, 1], D[D_B, 2]
+    bnorm = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    r0, r1, r2 = -b0, -b1, -b2
+    den = 0.0
+    xs = 1.0
+    for i in range(n):
+        xs = max(xs, abs(W[xrow, i]))
+    ms = 0.0
+    for i in range(n):
+        if (am >> i) & 1:
+            xi = W[xrow, i]
+            a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
+            r0 += a0 * xi
+            r1 += a1 * xi
+            r2 += a2 * xi
+            an = D[D_NRM, i]
+            den += an * abs(xi)
+            ms = max(ms, D[D_P, i] * xs + abs(D[D_Q, i]) + an * lnorm)
+    rn = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    den = max(den, bnorm)
+    W[figrow, 0] = rn / den if den > 0.0 else rn
+    if ms == 0.0:
+        ms = 1.0
+    bviol = 0.0
+    dual = 0.0
+    comp = 0.0
+    f = 0.0
+    phi = b0 * l0 + b1 * l1 + b2 * l2
+    for i in range(n):
+        xi = W[xrow, i]
+        if not (am >> i) & 1:
+            bviol = max(bviol, abs(xi))
+            continue
+        li, ui, pi, qi = D[D_L, i], D[D_U, i], D[D_P, i], D[D_Q, i]
+        bviol = max(bviol, max(li - xi, xi - ui))
+        at = D[D_A, i] * l0 + D[D_A + 1, i] * l1 + D[D_A + 2, i] * l2
+        mu = pi * xi + qi - at
+        f += 0.5 * pi * xi * xi + qi * xi
+        if ui == np.inf:
+            dual = max(dual, -mu)
+            cc = max(mu, 0.0) * abs(xi - li)
+        else:
+            cc = max(mu, 0.0) * abs(xi - li) + max(-mu, 0.0) * abs(ui - xi)
+        comp = max(comp, cc)
+        d = qi - at
+        if pi > 0.0:
+            sv = min(max(-d / pi, li), ui)
+            phi += 0.5 * pi * sv * sv + d * sv
+        elif d >= 0.0:
+            phi += d * li
+        elif ui < np.inf:
+            phi += d * ui
+        # else: d < 0 without an upper bound makes φ = -inf; that dual infeasibility is
+        # reported by dual_rel (d = -μ), and φ is evaluated at the projected d = 0
+    W[figrow, 1] = max(bviol, 0.0) / xs
+    W[figrow, 2] = max(dual, 0.0) / ms
+    W[figrow, 3] = comp / (ms * xs)
+    W[figrow, 4] = (f - phi) / max(max(abs(f), abs(phi)), ms * xs)
+    return within_tolerances(W, figrow)
+
+
+@jit
+def lsq_figures(D, W, am, xrow, epsrow, figrow):
+    """Figures of x = W[xrow] for min ‖A x − b‖² + Σ ε x² over the box (ε = D[epsrow]);
+    returns certified. fig[0] (primal) is 0: the problem has no equality constraint."""
+    n = D.shape[1]
+    b0, b1, b2 = D[D_B, 0], D[D_B, 1], D[D_B, 2]
+    bnorm = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    r0, r1, r2 = -b0, -b1, -b2
+    xs = 1.0
+    for i in range(n):
+        xs = max(xs, abs(W[xrow, i]))
+    tot = 0.0
+    amax = 0.0
+    emax = 0.0
+    for i in range(n):
+        if (am >> i) & 1:
+            xi = W[xrow, i]
+            a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
+            r0 += a0 * xi
+            r1 += a1 * xi
+            r2 += a2 * xi
+            an = D[D_NRM, i]
+            tot += an * abs(xi)
+            amax = max(amax, an)
+            emax = max(emax, D[epsrow, i])
+    gs = 2.0 * (amax * max(bnorm, tot) + emax * xs)
+    if gs == 0.0:
+        gs = 1.0
+    f = r0 * r0 + r1 * r1 + r2 * r2
+    bviol = 0.0
+    dual = 0.0
+    comp = 0.0
+    gap = 0.0
+    for i in range(n):
+        xi = W[xrow, i]
+        if not (am >> i) & 1:
+            bviol = max(bviol, abs(xi))
+            continue
+        li, ui, ei = D[D_L, i], D[D_U, i], D[epsrow, i]
+        bviol = max(bviol, max(li - xi, xi - ui))
+        f += ei * xi * xi
+        g = 2.0 * (D[D_A, i] * r0 + D[D_A + 1, i] * r1 + D[D_A + 2, i] * r2 + ei * xi)
+        if ui == np.inf:
+            dual = max(dual, -g)
+            cc = max(g, 0.0) * abs(xi - li)
+        else:
+            cc = max(g, 0.0) * abs(xi - li) + max(-g, 0.0) * abs(ui - xi)
+        comp = max(comp, cc)
+        gap += cc
+    W[figrow, 0] = 0.0
+    W[figrow, 1] = max(bviol, 0.0) / xs
+    W[figrow, 2] = max(dual, 0.0) / gs
+    W[figrow, 3] = comp / (gs * xs)
+    W[figrow, 4] = gap / max(f, gs * xs)
+    return within_tolerances(W, figrow)
+
+
+@jit
+def farkas_check(D, am, y0, y1, y2):
+    """Check y·b > h(y) with a rounding guard (module docstring).
+
+    Returns (valid, gap) with gap = (y·b − h(y)) / ‖y‖ (units of b), a proven lower bound
+    on ‖A x − b‖ over the box when valid; gap is −inf when h(y) = +inf.
+    """
+    n = D.shape[1]
+    ynorm = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    if not (ynorm > 0.0 and ynorm < np.inf):
+        return False, np.nan
+    yb = y0 * D[D_B, 0] + y1 * D[D_B, 1] + y2 * D[D_B, 2]
+    err = abs(y0 * D[D_B, 0]) + abs(y1 * D[D_B, 1]) + abs(y2 * D[D_B, 2])
+    h = 0.0
+    valid = True
+    for i in range(n):
+        if not (am >> i) & 1:
+            continue
+        a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
+        c = a0 * y0 + a1 * y1 + a2 * y2
+        cabs = abs(a0 * y0) + abs(a1 * y1) + abs(a2 * y2)
+        cerr = 4.0 * _EPS * cabs
+        ui = D[D_U, i]
+        if ui == np.inf:
+            if c > 0.0:
+                return False, -np.inf
+            if c > -cerr:
+                valid = False  # touching a column without an upper bound: its sign is not proven
+                continue
+            h += c * D[D_L, i]
+            err += (cabs + abs(c)) * D[D_L, i]
+        else:
+            h += max(c * D[D_L, i], c * ui)
+            err += (cabs + abs(c)) * ui
+    gap = yb - h
+    return bool(valid and gap > 8.0 * _EPS * err), gap / ynorm
+
+
+@jit
+def tilt(D, am, W, IW, y0, y1, y2):
+    """Make y·a_i strictly negative where a_i is touched and has no upper bound (as balance._tilt).
+
+    For K = {i : u_i = inf, a_iᵀy / ‖a_i‖ > −TILT_ZERO ‖y‖}, finds w with
+    a_kᵀw / ‖a_k‖ = −1 (k ∈ K) and returns y + η w, η = 1e-3 × room / ‖w‖, where room is
+    the smallest of ‖y‖, the other columns' −a_iᵀy / ‖a_i‖ and y·b / ‖b‖. Returns
+    (False, y) when K is empty or its equations have no solution.
+    """
+    n = D.shape[1]
+    ynorm = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    b0, b1, b2 = D[D_B, 0], D[D_B, 1], D[D_B, 2]
+    bnorm = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    if not (ynorm > 0.0) or not (bnorm > 0.0):
+        return False, y0, y1, y2
+    room = min(ynorm, (y0 * b0 + y1 * b1 + y2 * b2) / bnorm)
+    nk = 0
+    for i in range(n):
+        if not (am >> i) & 1 or D[D_U, i] < np.inf:
+            continue
+        a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
+        an = D[D_NRM, i]
+        if an == 0.0:
+            continue
+        c = (a0 * y0 + a1 * y1 + a2 * y2) / an
+        if c > -TILT_ZERO * ynorm:
+            W[W_N + nk, 0], W[W_N + nk, 1], W[W_N + nk, 2] = a0 / an, a1 / an, a2 / an
+            W[W_RHS, nk] = -1.0
+            nk += 1
+        else:
+            room = min(room, -c)
+    if nk == 0 or not (room > 0.0):
+        return False, y0, y1, y2
+    lstsq_small(nk, 3, W, W_N, W_RHS, W_W3, W_R, W_QTB, IW, IW_PERM, 1e-12)
+    w0, w1, w2 = W[W_W3, 0], W[W_W3, 1], W[W_W3, 2]
+    for j in range(nk):
+        if abs(W[W_N + j, 0] * w0 + W[W_N + j, 1] * w1 + W[W_N + j, 2] * w2 + 1.0) > 1e-9:
+            return False, y0, y1, y2
+    wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    if not (wn > 0.0):
+        return False, y0, y1, y2
+    eta = 1e-3 * room / wn
+    return True, y0 + eta * w0, y1 + eta * w1, y2 + eta * w2
+
+
+@jit
+def certify_infeasible(D, am, W, IW, y0, y1, y2, outrow, outcol):
+    """A proven Farkas certificate from a candidate y (e.g. the nnls residual b − A x*).
+
+    Tries y itself, then y tilted (:func:`tilt`) by η, η/16, η/256. The accepted
+    certificate, scaled to unit norm, goes to W[outrow, outcol:outcol+3]. Returns
+    (valid, gap) as :func:`farkas_check`.
+    """
+    ok, gap = farkas_check(D, am, y0, y1, y2)
+    if not ok:
+        tilted, t0, t1, t2 = tilt(D, am, W, IW, y0, y1, y2)
+        if tilted:
+            for shrink in range(3):
+                f = 16.0**-shrink
+                z0, z1, z2 = y0 + f * (t0 - y0), y1 + f * (t1 - y1), y2 + f * (t2 - y2)
+                ok, g2 = farkas_check(D, am, z0, z1, z2)
+                if ok:
+                    y0, y1, y2, gap = z0, z1, z2, g2
+                    break
+    if not ok:
+        return False, gap
+    yn = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    W[outrow, outcol], W[outrow, outcol + 1], W[outrow, outcol + 2] = y0 / yn, y1 / yn, y2 / yn
+    return True, gap
+
+
+# --- plain-numpy re-checks (tests, users) ----------------------------------------------
+def support_function(G, y, lower, upper, active=None) -> float:
+    """h(y) = Σ_i max(l_i a_iᵀy, u_i a_iᵀy) over the active columns (numpy; +inf if unbounded)."""
+    c = np.asarray(y, dtype=float) @ np.asarray(G, dtype=float)
+    act = np.ones(c.shape, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+    total = 0.0
+    for ci, li, ui, ai in zip(c, lower, upper, act):
+        if not ai:
+            continue
+        if ci > 0:
+            if not np.isfinite(ui):
+                return float("inf")
+            total += ci * ui
+        elif ci < 0:
+            total += ci * li
+    return float(total)

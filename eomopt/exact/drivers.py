@@ -1,0 +1,156 @@
+"""Batch drivers: for each case, scale → solve → certify → unscale, in one compiled loop.
+
+:func:`solve_cases` processes the cases ``start <= c < stop`` of its arrays, allocates
+its work arrays once (:mod:`eomopt.exact.layout`), releases the GIL
+(:mod:`eomopt.exact.jit`) and writes into preallocated outputs, so
+:mod:`eomopt.exact.parallel` can run chunks on threads. One driver serves every
+formulation (the formulation is a runtime code), so a process compiles it once.
+
+Inputs are SI arrays: G (N, 3, 6) N·m per unit F, T (N, 3) N·m, lower / upper (N, 6) N,
+active (N, 6) bool, f0 / weights (N, 6), rho (N,) N. Outputs (SI): forces (N, 6) N,
+objective (N,), multipliers (N, 3) in objective units per N·m, status (N,) int8
+(:data:`STATUS_NAMES`), certified (N,) bool, figures (N, 5) (the KKT figures of
+:mod:`eomopt.exact.certify`, dimensionless), farkas (N, 3) unit certificate or NaN,
+farkas_gap (N,) N·m (a proven lower bound on ‖G F − T‖ for infeasible cases), residual
+(N, 3) N·m = G F − T, steps (N,) int16 (Newton steps / bases tried / nnls iterations) and
+method (N,) int8 (:data:`eomopt.exact.qp.METHOD_NEWTON` …).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eomopt.exact.certify import lsq_figures
+from eomopt.exact.jit import entry, jit
+from eomopt.exact.layout import D_A, D_B, D_EPS, D_P, D_Q, IW_K, W_FIG, W_LAM, W_X, new_work
+from eomopt.exact.lp import LP_INFEASIBLE, LP_OPTIMAL, lp_case
+from eomopt.exact.lsq import LSQ_OK, bvls
+from eomopt.exact.qp import METHOD_NEWTON, METHOD_NONE, QP_INFEASIBLE, QP_OPTIMAL, qp_case
+from eomopt.exact.scaling import L1, NNLS, SCALE_OK, _pow2, ldexp, objective_coefficients, scale_case
+
+#: Status codes written by the drivers, in code order (eomopt's status vocabulary).
+STATUS_NAMES = ("optimal", "infeasible", "not_converged", "error")
+OPTIMAL, INFEASIBLE, NOT_CONVERGED, ERROR = 0, 1, 2, 3
+
+
+@jit
+def _finish(c, D, W, IW, am, etau, E, fval, infeasible, forces, objective, multipliers, figures, farkas,
+            farkas_gap, residual):
+    """Unscale case c's answer (W rows) into the output arrays; returns False if a force overflowed."""
+    n = D.shape[1]
+    finite = True
+    for i in range(n):
+        xi = W[W_X, i]
+        if (am >> i) & 1:
+            fk = _pow2(IW[IW_K, i])
+            f = xi * fk if fk > 0.0 else math.ldexp(xi, IW[IW_K, i])
+            forces[c, i] = f
+            if not (abs(f) < np.inf) and not math.isnan(xi):
+                finite = False
+        else:
+            forces[c, i] = np.nan if infeasible else 0.0
+    ft, fl = _pow2(etau), _pow2(E - etau)
+    for a in range(3):
+        s = -D[D_B, a]
+        for i in range(n):
+            if (am >> i) & 1:
+                s += D[D_A + a, i] * W[W_X, i]
+        residual[c, a] = s * ft if ft > 0.0 else math.ldexp(s, etau)
+        multipliers[c, a] = W[W_LAM, a] * fl if fl > 0.0 else math.ldexp(W[W_LAM, a], E - etau)
+        farkas[c, a] = W[W_LAM, 3 + a]
+    objective[c] = ldexp(fval, E)
+    for j in range(5):
+        figures[c, j] = W[W_FIG, j]
+    farkas_gap[c] = ldexp(W[W_FIG, 4], etau) if infeasible else np.nan
+    return finite
+
+
+@jit
+def _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap, residual):
+    for i in range(forces.shape[1]):
+        forces[c, i] = np.nan
+    for a in range(3):
+        multipliers[c, a] = np.nan
+        farkas[c, a] = np.nan
+        residual[c, a] = np.nan
+    for j in range(5):
+        figures[c, j] = np.nan
+    objective[c] = np.nan
+    farkas_gap[c] = np.nan
+    status[c] = ERROR
+    certified[c] = False
+
+
+@entry
+def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights, rho, forces, objective,
+                multipliers, status, certified, figures, farkas, farkas_gap, residual, steps, method):
+    """Cases start..stop of one formulation (module docstring): QP for L2 / ACTIVATION /
+    ELASTIC, LP for L1, bounded least squares for NNLS (tie-break ``tie``).
+
+    For nnls the objective written is ‖G F − T‖² ((N·m)², without the tie-break, as
+    eomopt's formulation reports it) and the multipliers are NaN (no equality).
+    """
+    D, W, IW = new_work()
+    n = D.shape[1]
+    for c in range(start, stop):
+        etau, am = scale_case(c, G, T, lower, upper, active, D, IW)
+        sc, E = objective_coefficients(code, c, G, f0, weights, rho, tie, am, D, IW)
+        if sc != SCALE_OK:
+            _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap,
+                        residual)
+            method[c] = METHOD_NONE
+            continue
+        if code == NNLS:
+            res, its = bvls(D, W, IW, am, D_EPS, W_X)
+            ok = lsq_figures(D, W, am, W_X, D_EPS, W_FIG) and res == LSQ_OK
+            for a in range(6):
+                W[W_LAM, a] = np.nan
+            res = QP_OPTIMAL if ok else 2
+            meth = METHOD_NEWTON
+            fval = 0.0
+            for a in range(3):
+                s = -D[D_B, a]
+                for i in range(n):
+                    if (am >> i) & 1:
+                        s += D[D_A + a, i] * W[W_X, i]
+                fval += s * s
+            E = 2 * etau
+        elif code == L1:
+            res, its, meth = lp_case(D, W, IW, am)
+            if res == LP_OPTIMAL:
+                res = QP_OPTIMAL
+            elif res == LP_INFEASIBLE:
+                res = QP_INFEASIBLE
+        else:
+            res, its, meth = qp_case(D, W, IW, am, False)
+        steps[c] = its
+        method[c] = meth
+        infeasible = res == QP_INFEASIBLE
+        if code != NNLS:
+            fval = 0.0
+            if not infeasible:
+                for i in range(n):
+                    if (am >> i) & 1:
+                        xi = W[W_X, i]
+                        fval += 0.5 * D[D_P, i] * xi * xi + D[D_Q, i] * xi
+            else:
+                fval = np.nan
+        finite = _finish(c, D, W, IW, am, etau, E, fval, infeasible, forces, objective, multipliers, figures,
+                         farkas, farkas_gap, residual)
+        if not finite:
+            status[c] = ERROR
+            certified[c] = False
+        elif res == QP_OPTIMAL:
+            status[c] = OPTIMAL
+            certified[c] = True
+        elif infeasible:
+            status[c] = INFEASIBLE
+            certified[c] = True
+        else:
+            status[c] = NOT_CONVERGED
+            certified[c] = False
+
+
+__all__ = ["ERROR", "INFEASIBLE", "L1", "NOT_CONVERGED", "OPTIMAL", "STATUS_NAMES", "solve_cases"]

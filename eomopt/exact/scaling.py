@@ -1,0 +1,236 @@
+r"""Per-case scaling by powers of two: overflow- and underflow-safe, and exact.
+
+Every case is solved in normalised units. With e_i the binary exponent of the largest
+|G_ki| of column i (``math.frexp``), e_τ the exponent of the torque scale
+τ = max(‖T‖∞, max_i l_i 2^{e_i}) and k_i = e_τ − e_i,
+
+.. math::
+
+    \hat a_i = 2^{-e_i} g_i, \qquad \hat b = 2^{-e_\tau} T, \qquad
+    F_i = 2^{k_i} \hat x_i, \qquad \hat l_i = 2^{-k_i} l_i, \quad \hat u_i = 2^{-k_i} u_i,
+
+so that G F = T ⟺ Â x̂ = b̂ with max |Â_ki| in [½, 1) per column and ‖b̂‖∞, l̂_i <= 1.
+Multiplying by a power of two is exact in floating point (barring over/underflow of the
+result), so:
+
+* no norm of a raw SI quantity is ever taken (torques of 1e160 or 1e-200 N·m, strengths
+  of 1e9 or 1e-12 are all mapped to O(1) numbers);
+* a positive column scaling of G (a muscle strength) by a power of two leaves the
+  normalised problem bit-for-bit unchanged, and any other positive factor changes it by
+  rounding only; balance tests and supports are therefore column-scale invariant.
+
+Objectives are rescaled by a positive constant 2^{E} (E returned by
+:func:`objective_coefficients`), which does not change the minimiser: with F = 2^k x̂,
+
+* ``l2``:          Σ F_i² = 2^{2K} Σ ½ p̂_i x̂_i²,  p̂_i = 2·4^{k_i−K}, K = max k_i;
+* ``activation``:  Σ (F_i/F0_i)², the same with k_i replaced by k_i − h_i (F0_i = m_i 2^{h_i});
+* ``elastic``:     Σ F_i² + ρ Σ F_i: p̂ as l2, q̂_i = ρ 2^{k_i − 2K};
+* ``l1``:          Σ w_i F_i = 2^{E} Σ q̂_i x̂_i, q̂_i in (0, 1];
+* ``nnls``:        ‖G F − T‖² + t g_s² ‖F‖² = 4^{e_τ} (‖Â x̂ − b̂‖² + Σ ε̂_i x̂_i²),
+  ε̂_i = t (g_s 2^{−e_i})², with g_s = max |G_ki| over the active columns and t the
+  tie-break of eomopt's ``nnls`` formulation (1e-9: the least-norm minimiser).
+
+A zero (or inactive) column keeps Â_i = 0 and takes the reference exponent of the
+largest active column, so its scales stay in range. An upper bound whose scaled value
+overflows becomes +inf (it could only bind at forces beyond the float range); a
+quadratic weight that underflows to zero (force scales more than 2^500 apart) is
+refused with :data:`SCALE_UNREPRESENTABLE`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eomopt.exact.jit import jit
+from eomopt.exact.layout import D_A, D_B, D_EPS, D_L, D_NRM, D_P, D_Q, D_U, D_ZERO, IW_E, IW_K
+
+#: Formulation codes shared by every kernel.
+L2, ACTIVATION, ELASTIC, L1, NNLS = 0, 1, 2, 3, 4
+#: Names of the formulation codes, in code order.
+FORMULATION_CODES = {"l2": L2, "activation": ACTIVATION, "elastic": ELASTIC, "l1": L1, "nnls": NNLS}
+#: Tie-break t of eomopt's nnls formulation (``eomopt.formulations.convex.NNLS.tie_break``).
+NNLS_TIE_BREAK = 1e-9
+
+#: Return codes of :func:`scale_case` / :func:`objective_coefficients`.
+SCALE_OK = 0
+SCALE_UNREPRESENTABLE = 1
+
+
+_POW2 = np.ldexp(1.0, np.arange(-1022, 1024))
+
+
+@jit
+def _pow2(k):
+    """2^k as a float when it is a normal number (then x × 2^k is exact like ldexp), else 0."""
+    if k < -1022 or k > 1023:
+        return 0.0
+    return _POW2[k + 1022]
+
+
+@jit
+def ldexp(x, k):
+    """x × 2^k (math.ldexp, by a table lookup when 2^k is a normal number)."""
+    f = _pow2(k)
+    return x * f if f > 0.0 else math.ldexp(x, k)
+
+
+@jit
+def scale_case(c, G, T, lower, upper, active, D, IW):
+    """Normalise case c (module docstring) into D rows D_A, D_B, D_L, D_U, D_NRM; e, k into IW_E, IW_K.
+
+    Args:
+        c: case index.
+        G: moment matrices (N·m per unit F), (N, 3, 6).
+        T: torques (N·m), (N, 3).
+        lower, upper: force bounds (N), (N, 6); upper may be +inf.
+        active: muscles allowed to pull, bool (N, 6).
+        D, IW: the case's packed arrays (:mod:`eomopt.exact.layout`).
+
+    Returns:
+        (e_τ, am): the binary exponent of the torque scale and the active bit mask.
+    """
+    n = G.shape[2]
+    am = 0
+    eref = -100000
+    for i in range(n):
+        cmax = 0.0
+        if active[c, i]:
+            am |= 1 << i
+            for r in range(3):
+                cmax = max(cmax, abs(G[c, r, i]))
+        if cmax > 0.0:
+            IW[IW_E, i] = math.frexp(cmax)[1]
+            eref = max(eref, IW[IW_E, i])
+        else:
+            IW[IW_E, i] = -100000
+    if eref == -100000:
+        eref = 0
+    tmax = 0.0
+    for r in range(3):
+        tmax = max(tmax, abs(T[c, r]))
+    etau = -100000
+    if tmax > 0.0:
+        etau = math.frexp(tmax)[1]
+    for i in range(n):
+        if IW[IW_E, i] == -100000:
+            IW[IW_E, i] = eref
+            for r in range(3):
+                D[D_A + r, i] = 0.0
+        else:
+            f = _pow2(-IW[IW_E, i])
+            for r in range(3):
+                D[D_A + r, i] = G[c, r, i] * f if f > 0.0 else math.ldexp(G[c, r, i], -IW[IW_E, i])
+        if (am >> i) & 1 and lower[c, i] > 0.0:
+            etau = max(etau, math.frexp(lower[c, i])[1] + IW[IW_E, i])
+    if etau == -100000:
+        etau = eref
+    ft = _pow2(-etau)
+    for r in range(3):
+        D[D_B, r] = T[c, r] * ft if ft > 0.0 else math.ldexp(T[c, r], -etau)
+        D[D_B, 3 + r] = 0.0
+    for i in range(n):
+        k = etau - IW[IW_E, i]
+        IW[IW_K, i] = k
+        D[D_ZERO, i] = 0.0
+        if (am >> i) & 1:
+            fk = _pow2(-k)
+            if fk > 0.0:
+                D[D_L, i] = lower[c, i] * fk
+                D[D_U, i] = upper[c, i] * fk
+            else:
+                D[D_L, i] = math.ldexp(lower[c, i], -k)
+                D[D_U, i] = math.ldexp(upper[c, i], -k) if upper[c, i] < np.inf else np.inf
+        else:
+            D[D_L, i] = 0.0
+            D[D_U, i] = 0.0
+        D[D_NRM, i] = math.sqrt(D[D_A, i] ** 2 + D[D_A + 1, i] ** 2 + D[D_A + 2, i] ** 2)
+    return etau, am
+
+
+@jit
+def objective_coefficients(code, c, G, f0, weights, rho, tie, am, D, IW):
+    """Scaled objective ½ Σ p̂ x̂² + q̂ᵀx̂ (QP, LP) or the nnls tie-break ε̂ into D rows D_P, D_Q, D_EPS.
+
+    Args:
+        code: formulation code (L2, ACTIVATION, ELASTIC, L1, NNLS).
+        c: case index; G: (N, 3, 6) raw moment matrices (for g_s of nnls).
+        f0: (N, 6) maximal isometric forces (N) (activation); weights: (N, 6) l1 weights;
+        rho: (N,) ρ (N); tie: nnls tie-break t; am: active bit mask.
+        D, IW: packed arrays, with e and k from :func:`scale_case`.
+
+    Returns:
+        (status, E): SCALE_OK or SCALE_UNREPRESENTABLE, and the exponent E with
+        objective_SI = 2^E × scaled objective.
+    """
+    n = G.shape[2]
+    big = -100000
+    for i in range(n):
+        D[D_P, i] = 0.0
+        D[D_Q, i] = 0.0
+        D[D_EPS, i] = 0.0
+    if code == L2 or code == ELASTIC:
+        for i in range(n):
+            if (am >> i) & 1:
+                big = max(big, IW[IW_K, i])
+        for i in range(n):
+            if (am >> i) & 1:
+                D[D_P, i] = ldexp(2.0, 2 * (IW[IW_K, i] - big))
+                if code == ELASTIC:
+                    D[D_Q, i] = ldexp(rho[c], IW[IW_K, i] - 2 * big)
+        E = 2 * big
+    elif code == ACTIVATION:
+        for i in range(n):
+            if (am >> i) & 1:
+                big = max(big, IW[IW_K, i] - math.frexp(f0[c, i])[1])
+        for i in range(n):
+            if (am >> i) & 1:
+                m, h = math.frexp(f0[c, i])
+                D[D_P, i] = ldexp(2.0 / (m * m), 2 * (IW[IW_K, i] - h - big))
+        E = 2 * big
+    elif code == L1:
+        for i in range(n):
+            if (am >> i) & 1:
+                big = max(big, IW[IW_K, i] + math.frexp(weights[c, i])[1])
+        for i in range(n):
+            if (am >> i) & 1:
+                m, h = math.frexp(weights[c, i])
+                D[D_Q, i] = ldexp(m, IW[IW_K, i] + h - big)
+        E = big
+    else:  # NNLS
+        gs = 0.0
+        for i in range(n):
+            if (am >> i) & 1:
+                for r in range(3):
+                    gs = max(gs, abs(G[c, r, i]))
+        if gs == 0.0:
+            gs = 1.0
+        m, h = math.frexp(gs)
+        for i in range(n):
+            if (am >> i) & 1:
+                v = ldexp(m, h - IW[IW_E, i])
+                D[D_EPS, i] = tie * v * v
+        E = 0  # the caller multiplies by 4^{e_tau}
+    for i in range(n):
+        if (am >> i) & 1:
+            if code != L1 and code != NNLS and not (D[D_P, i] > 0.0 and D[D_P, i] < np.inf):
+                return SCALE_UNREPRESENTABLE, E
+            if not (abs(D[D_Q, i]) < np.inf and D[D_EPS, i] < np.inf):
+                return SCALE_UNREPRESENTABLE, E
+    return SCALE_OK, E
+
+
+def scale_numpy(G, T, lower=None, upper=None, active=None):
+    """Normalise one case from Python (tests, docs): returns (A, b, l, u, e, k, e_tau, am)."""
+    from eomopt.exact.layout import new_work
+
+    G = np.ascontiguousarray(G, dtype=float)[None]
+    T = np.ascontiguousarray(T, dtype=float)[None]
+    lower = np.zeros((1, 6)) if lower is None else np.ascontiguousarray(lower, dtype=float).reshape(1, 6)
+    upper = np.full((1, 6), np.inf) if upper is None else np.ascontiguousarray(upper, dtype=float).reshape(1, 6)
+    active = np.ones((1, 6), dtype=bool) if active is None else np.ascontiguousarray(active, dtype=bool).reshape(1, 6)
+    D, _, IW = new_work()
+    etau, am = scale_case(0, G, T, lower, upper, active, D, IW)
+    return (D[D_A:D_A + 3].copy(), D[D_B, :3].copy(), D[D_L].copy(), D[D_U].copy(), IW[IW_E, :6].copy(),
+            IW[IW_K, :6].copy(), int(etau), int(am))
