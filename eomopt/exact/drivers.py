@@ -62,7 +62,7 @@ def _finish(c, D, W, IW, am, etau, E, fval, infeasible, forces, objective, multi
         farkas[c, a] = W[W_LAM, 3 + a]
     objective[c] = ldexp(fval, E)
     for j in range(5):
-        figures[c, j] = W[W_FIG, j]
+        figures[c, j] = W[W_FIG, j] if not infeasible else np.nan
     farkas_gap[c] = ldexp(W[W_FIG, 4], etau) if infeasible else np.nan
     return finite
 

@@ -544,6 +544,18 @@ def qp_case(D, W, IW, am, warm):
             pmin = min(pmin, D[D_P, i])
             pmax = max(pmax, D[D_P, i])
     robust = pmax > FAST_SPREAD * pmin
+    if D[D_B, 0] == 0.0 and D[D_B, 1] == 0.0 and D[D_B, 2] == 0.0:
+        # zero torque, no passive force, q >= 0: F = 0 is the exact answer (λ = 0, μ = q >= 0)
+        trivial = True
+        for i in range(n):
+            if (am >> i) & 1 and (D[D_L, i] != 0.0 or D[D_Q, i] < 0.0):
+                trivial = False
+        if trivial:
+            for i in range(n):
+                W[W_X, i] = 0.0
+            W[W_LAM, 0] = W[W_LAM, 1] = W[W_LAM, 2] = 0.0
+            if kkt_figures(D, W, am, W_X, W_LAM, 0, W_FIG):
+                return QP_OPTIMAL, 0, METHOD_NEWTON
     # rank of the active columns: examined only when the all-free dual matrix is near singular
     r = 3
     working_rows(D, W, 3)

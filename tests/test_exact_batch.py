@@ -1,0 +1,137 @@
+"""Tests of eomopt.exact.batch: the public API, its error paths, solve_one and threads."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from exact_cases import TORQUE_NM, geometry
+
+from eomopt.errors import InputError
+from eomopt.exact import FORMULATIONS, STATUS_NAMES, solve_batch, solve_one
+
+
+def _G(n=4):
+    rng = np.random.default_rng(3)
+    return np.stack([geometry("kim2020", (y, p, 0))[0] for y, p in rng.uniform(-20, 20, (n, 2))])
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_every_formulation_returns_certified_arrays(formulation):
+    """Each formulation gives (N, 6) forces, statuses from eomopt's vocabulary and certificates."""
+    G = _G()
+    T = np.tile([0.0, 0.0, TORQUE_NM], (4, 1))
+    res = solve_batch(G, T, formulation=formulation, fallback=None)
+    assert res.forces.shape == (4, 6) and res.multipliers.shape == (4, 3) and len(res) == 4
+    assert set(res.status) <= set(STATUS_NAMES)
+    assert res.ok.all() and res.certified.all() and not res.fallback.any()
+    np.testing.assert_allclose(res.residual, np.einsum("nij,nj->ni", G, res.forces) - T, atol=1e-20)
+
+
+def test_rows_broadcast():
+    """A (3,) torque and (6,) bounds apply to every case."""
+    G = _G()
+    a = solve_batch(G, [0.0, 0.0, TORQUE_NM], upper=np.full(6, 1.0), fallback=None)
+    b = solve_batch(G, np.tile([0.0, 0.0, TORQUE_NM], (4, 1)), upper=np.ones((4, 6)), fallback=None)
+    np.testing.assert_array_equal(a.forces, b.forces)
+
+
+def test_empty_batch():
+    """N = 0 gives empty arrays."""
+    res = solve_batch(np.zeros((0, 3, 6)), np.zeros((0, 3)))
+    assert len(res) == 0 and res.forces.shape == (0, 6)
+
+
+def test_multipliers_are_the_sensitivity_of_the_objective():
+    """λ = ∂f*/∂T: a small torque change moves the l2 objective by λ·δT (N/m for l2)."""
+    G = _G(1)
+    T = np.array([[2e-6, -3e-6, TORQUE_NM]])
+    res = solve_batch(G, T, fallback=None)
+    d = np.array([[1e-3, -2e-3, 1.5e-3]]) * TORQUE_NM * 1e-3
+    res2 = solve_batch(G, T + d, fallback=None)
+    assert abs((res2.objective[0] - res.objective[0]) - res.multipliers[0] @ d[0]) <= 1e-3 * abs(
+        res.multipliers[0] @ d[0])
+
+
+def test_solve_one_equals_a_batch_of_one():
+    """solve_one gives the batch's row."""
+    G = _G(1)
+    T = np.array([1e-6, 2e-6, TORQUE_NM])
+    one = solve_one(G[0], T, formulation="elastic", rho=1e-4)
+    batch = solve_batch(G, T[None], formulation="elastic", rho=1e-4)
+    np.testing.assert_array_equal(one.forces, batch.forces[0])
+    assert one.status == batch.status[0] and one.certified == batch.certified[0]
+    assert one.objective == batch.objective[0]
+
+
+def test_threads_give_identical_answers():
+    """Two threads and one give bit-identical results on a batch above the parallel threshold."""
+    rng = np.random.default_rng(0)
+    n = 5000
+    G = _G(8)[rng.integers(0, 8, n)]
+    T = rng.normal(size=(n, 3)) * TORQUE_NM
+    a = solve_batch(G, T, threads=1, fallback=None)
+    b = solve_batch(G, T, threads=2, fallback=None)
+    np.testing.assert_array_equal(a.forces, b.forces)
+    np.testing.assert_array_equal(a.status, b.status)
+
+
+# --- error paths ----------------------------------------------------------------------------
+@pytest.mark.parametrize("G,T,match", [
+    (np.zeros((2, 6)), np.zeros((2, 3)), "shape"),
+    (np.zeros((2, 3, 5)), np.zeros((2, 3)), "shape"),
+    (np.zeros((2, 3, 6)), np.zeros((3, 3)), "torque must have shape"),
+    ("abc", np.zeros(3), "numeric"),
+])
+def test_bad_shapes_are_refused(G, T, match):
+    """Wrong shapes raise InputError naming the argument."""
+    with pytest.raises(InputError, match=match):
+        solve_batch(G, T)
+
+
+@pytest.mark.parametrize("field", ["G", "torque"])
+def test_nan_input_is_refused_naming_the_case(field):
+    """NaN in G or the torque raises InputError naming the argument and the case."""
+    G = _G(3)
+    T = np.zeros((3, 3))
+    if field == "G":
+        G[2, 1, 1] = np.nan
+    else:
+        T[2, 0] = np.nan
+    with pytest.raises(InputError, match=f"{field} must be finite; case 2"):
+        solve_batch(G, T)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(lower=-np.ones(6)), "lower bounds"),
+    (dict(lower=np.full(6, np.nan)), "lower bounds"),
+    (dict(upper=np.full(6, -1.0)), "upper bounds"),
+    (dict(upper=np.full(6, np.nan)), "upper bounds"),
+    (dict(active=np.zeros(6, bool)), "at least one muscle"),
+    (dict(formulation="activation", f0=np.zeros(6)), "f0 must be positive"),
+    (dict(formulation="l1", weights=-np.ones(6)), "weights must be positive"),
+    (dict(formulation="elastic", rho=-1.0), "rho must be"),
+    (dict(formulation="elastic", rho=np.nan), "rho must be"),
+    (dict(formulation="pinv"), "solves formulations"),
+    (dict(upper=np.ones(5)), r"upper must have shape"),
+])
+def test_bad_parameters_are_refused(kwargs, match):
+    """Bad bounds, masks, weights, ρ or formulation raise InputError with a clear message."""
+    with pytest.raises(InputError, match=match):
+        solve_batch(_G(2), np.zeros((2, 3)), **kwargs)
+
+
+def test_solve_one_refuses_batch_shapes():
+    """solve_one wants one (3, 6) matrix and one (3,) torque."""
+    with pytest.raises(InputError, match=r"\(3, 6\)"):
+        solve_one(_G(2), np.zeros(3))
+    with pytest.raises(InputError, match=r"\(3,\)"):
+        solve_one(_G(1)[0], np.zeros((1, 3)))
+
+
+def test_unrepresentable_scale_is_an_error_not_a_wrong_answer():
+    """Force scales 2^1200 apart (a tiny torque on a huge moment arm): status error with a message."""
+    G = _G(1)
+    G[0, :, 0] *= 1e300
+    G[0, :, 1] *= 1e-300
+    res = solve_batch(G, np.array([[0.0, 0.0, TORQUE_NM]]), fallback=None)
+    assert res.status[0] == "error" and 0 in res.messages and np.isnan(res.forces[0]).all()

@@ -1,0 +1,180 @@
+"""Tests of eomopt.exact.search against eomopt.analysis.search (LP + QP chain) and plain numpy checks."""
+
+from __future__ import annotations
+
+import functools
+import logging
+
+import numpy as np
+import pytest
+from exact_cases import ANATOMIES, TORQUE_NM, farkas_holds, geometry, model
+
+import eomopt
+from eomopt.analysis.search import search_subsets
+from eomopt.errors import InputError
+from eomopt.exact import solve_batch
+from eomopt.exact.search import SUBSETS, search_batch
+from eomopt.formulations.problem import force_problem
+
+ORIENTATIONS = ((0.0, 0.0, 0.0), (20.0, 10.0, 0.0), (-25.0, -15.0, 2.0))
+
+
+@pytest.fixture(autouse=True)
+def _quiet_solvers():
+    logging.disable(logging.WARNING)
+    yield
+    logging.disable(logging.NOTSET)
+
+
+@functools.cache
+def _batch(name, hill):
+    """The engine's search over the six motions × ORIENTATIONS of one anatomy (one call)."""
+    problems = [force_problem(model(name), motion=m, orientation=o, hill=hill)
+                for m in eomopt.MOTIONS for o in ORIENTATIONS]
+    G = np.stack([p.G for p in problems])
+    T = np.stack([p.torque for p in problems])
+    kw = dict(lower=np.stack([p.lower for p in problems]), upper=np.stack([p.upper for p in problems])) if hill else {}
+    return problems, search_batch(G, T, inertia=model(name).inertia, **kw)
+
+
+CASES = [(name, hill, c) for name in ANATOMIES for hill in (False, True) for c in range(6 * len(ORIENTATIONS))]
+
+
+@pytest.mark.parametrize("name,hill,c", CASES)
+def test_agrees_with_eomopts_search(name, hill, c):
+    """Same balanced and minimal sets as search_subsets; l2 costs, margins to 1e-9; nnls residuals to 1e-6."""
+    problems, res = _batch(name, hill)
+    motion, orientation = list(eomopt.MOTIONS)[c // len(ORIENTATIONS)], ORIENTATIONS[c % len(ORIENTATIONS)]
+    ref = search_subsets(model(name), motion=motion, orientation=orientation, hill=hill)
+    for s, sub in enumerate(SUBSETS):
+        row = ref.get(sub)
+        assert row.balanced == res.balanced[c, s], (sub, row.distance_rel, res.distance[c, s])
+        assert row.minimal == res.minimal[c, s], sub
+        assert res.status_code[c, s] == 0, sub
+        if row.balanced:
+            assert abs(row.cost_l2 - res.cost_l2[c, s]) <= 1e-9 * row.cost_l2, sub
+            for a, b in ((row.margin, res.margin[c, s]), (row.margin_arms, res.margin_arms[c, s])):
+                assert (np.isinf(a) and a == b) or abs(a - b) <= 1e-9 * max(abs(a), 1e-12), (sub, a, b)
+        else:
+            ra, rb = np.linalg.norm(row.residual_Nm), np.linalg.norm(res.residual[c, s])
+            # eomopt's nnls carries a 1e-9 tie-break: agreement to its size, not to rounding
+            assert abs(ra - rb) <= 1e-6 * ra, (sub, ra, rb)
+
+
+@pytest.mark.parametrize("name", ANATOMIES)
+def test_l1_costs_are_the_exact_lp_optimum(name):
+    """The search's l1 cost of every balanced set equals solve_batch('l1') on that set (itself checked vs HiGHS)."""
+    problems, res = _batch(name, False)
+    for c in range(0, len(problems), 5):
+        p = problems[c]
+        bal = np.flatnonzero(res.balanced[c])
+        active = np.zeros((len(bal), 6), bool)
+        for j, s in enumerate(bal):
+            active[j, list(SUBSETS[s])] = True
+        lp = solve_batch(np.repeat(p.G[None], len(bal), 0), p.torque, formulation="l1", active=active, fallback=None)
+        np.testing.assert_allclose(res.cost_l1[c, bal], lp.objective, rtol=1e-12)
+
+
+@pytest.mark.parametrize("hill", [False, True])
+def test_every_certificate_checks_with_plain_numpy(hill):
+    """Each unbalanced set's certificate satisfies y·T > h_S(y), recomputed from G and the bounds here."""
+    for name in ANATOMIES:
+        problems, res = _batch(name, hill)
+        for c, p in enumerate(problems):
+            lower = p.lower if hill else np.zeros(6)
+            upper = p.upper if hill else np.full(6, np.inf)
+            for s in np.flatnonzero(~res.balanced[c]):
+                active = np.zeros(6, bool)
+                active[list(SUBSETS[s])] = True
+                assert res.certificate_ok[c, s], (name, c, SUBSETS[s])
+                assert farkas_holds(p.G, p.torque, res.certificate[c, s], lower, upper, active), (name, c, SUBSETS[s])
+                # the gap is a lower bound on the residual the nnls forces leave
+                assert 0 < res.certificate_gap[c, s] <= np.linalg.norm(res.residual[c, s]) * (1 + 1e-9)
+
+
+def test_l2_forces_balance_and_respect_the_set():
+    """Balanced sets' forces are zero off the set, >= 0 and give G F = T to 1e-12 (relative to Σ|g_i| F_i or |T|)."""
+    problems, res = _batch("kim2020", False)
+    for c, p in enumerate(problems):
+        for s in np.flatnonzero(res.balanced[c]):
+            F = res.forces[c, s]
+            off = np.ones(6, bool)
+            off[list(SUBSETS[s])] = False
+            assert np.all(F[off] == 0) and np.all(F >= 0)
+            scale = max(np.linalg.norm(p.torque), np.linalg.norm(p.G, axis=0) @ F)
+            assert np.linalg.norm(p.G @ F - p.torque) <= 1e-12 * scale
+
+
+def test_offaxis_rotation_matches_balance_offaxis_rotation():
+    """offaxis_deg equals eomopt.analysis.balance.offaxis_rotation of the residual."""
+    from eomopt.analysis.balance import offaxis_rotation
+
+    problems, res = _batch("seekid", False)
+    c, s = 3, 10
+    ref = offaxis_rotation(res.residual[c, s], problems[c].torque, model("seekid").inertia)
+    np.testing.assert_allclose(res.offaxis_deg[c, s], ref, rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("strength", [1e9, 1e-12])
+def test_balanced_sets_do_not_depend_on_a_muscles_strength(strength):
+    """Scaling one column (a muscle's strength) by 1e9 or 1e-12 leaves the balanced sets unchanged (issue 11)."""
+    G = geometry("kim2020", (15, -10, 0))[0]
+    T = eomopt.motion_torque(model("kim2020"), "elevation")
+    G2 = G.copy()
+    G2[:, 2] *= strength
+    a, b = search_batch(G[None], T[None]), search_batch(G2[None], T[None])
+    np.testing.assert_array_equal(a.balanced, b.balanced)
+    np.testing.assert_array_equal(a.minimal, b.minimal)
+    np.testing.assert_allclose(a.margin_arms, b.margin_arms, rtol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e160, 1e-200])
+def test_huge_and_tiny_torques_give_the_same_sets(scale):
+    """T of 1e160 or 1e-200 N·m balances the same sets as T itself, with forces scaled (issue 11)."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    T = np.array([0.0, 0.0, TORQUE_NM])
+    a = search_batch(G[None], T[None])
+    b = search_batch(G[None], (T * scale)[None])
+    np.testing.assert_array_equal(a.balanced, b.balanced)
+    bal = a.balanced[0]
+    np.testing.assert_allclose(b.forces[0, bal] / scale, a.forces[0, bal], rtol=1e-13, atol=1e-30)
+
+
+def test_minimal_sets_have_no_balanced_proper_subset():
+    """Every minimal set is balanced and no proper subset of it is (checked here by enumeration)."""
+    problems, res = _batch("volkmann", True)
+    for c in range(len(problems)):
+        bal = {SUBSETS[s] for s in np.flatnonzero(res.balanced[c])}
+        for s in np.flatnonzero(res.minimal[c]):
+            sub = set(SUBSETS[s])
+            assert SUBSETS[s] in bal and not any(set(o) < sub for o in bal)
+
+
+def test_a_muscle_switched_off_removes_its_sets():
+    """active=False for a muscle marks every set containing it as error, NaN; the others are unchanged."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    T = eomopt.motion_torque(model("kim2020"), "adduction")
+    active = np.ones(6, bool)
+    active[2] = False
+    a = search_batch(G[None], T[None])
+    b = search_batch(G[None], T[None], active=active)
+    for s, sub in enumerate(SUBSETS):
+        if 2 in sub:
+            assert b.status_code[0, s] == 2 and not b.balanced[0, s] and np.isnan(b.forces[0, s]).all()
+        else:
+            assert b.balanced[0, s] == a.balanced[0, s]
+
+
+def test_zero_torque_is_refused():
+    """A zero target torque raises InputError (as search_subsets does)."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    with pytest.raises(InputError, match="torque is zero in case 0"):
+        search_batch(G[None], np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("rtol", [0.0, 1.0, np.nan, "x"])
+def test_bad_rtol_is_refused(rtol):
+    """rtol outside (0, 1) raises InputError."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    with pytest.raises(InputError, match="rtol"):
+        search_batch(G[None], np.ones((1, 3)), rtol=rtol)
