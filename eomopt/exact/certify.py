@@ -261,8 +261,19 @@ def tilt(D, am, W, IW, y0, y1, y2):
             room = min(room, -c)
     if nk == 0 or not (room > 0.0):
         return False, y0, y1, y2
-    lstsq_small(nk, 3, W, W_N, W_RHS, W_W3, W_R, W_QTB, IW, IW_PERM, 1e-12)
-    w0, w1, w2 = W[W_W3, 0], W[W_W3, 1], W[W_W3, 2]
+    if nk == 1:  # least-norm w with n·w = -1
+        w0, w1, w2 = -W[W_N, 0], -W[W_N, 1], -W[W_N, 2]
+    elif nk == 2:  # w = a (n1 + n2), a = -1 / (1 + n1·n2)
+        cc = W[W_N, 0] * W[W_N + 1, 0] + W[W_N, 1] * W[W_N + 1, 1] + W[W_N, 2] * W[W_N + 1, 2]
+        if not (1.0 + cc > 1e-12):
+            return False, y0, y1, y2
+        a = -1.0 / (1.0 + cc)
+        w0 = a * (W[W_N, 0] + W[W_N + 1, 0])
+        w1 = a * (W[W_N, 1] + W[W_N + 1, 1])
+        w2 = a * (W[W_N, 2] + W[W_N + 1, 2])
+    else:
+        lstsq_small(nk, 3, W, W_N, W_RHS, W_W3, W_R, W_QTB, IW, IW_PERM, 1e-12)
+        w0, w1, w2 = W[W_W3, 0], W[W_W3, 1], W[W_W3, 2]
     for j in range(nk):
         if abs(W[W_N + j, 0] * w0 + W[W_N + j, 1] * w1 + W[W_N + j, 2] * w2 + 1.0) > 1e-9:
             return False, y0, y1, y2
@@ -315,3 +326,28 @@ def support_function(G, y, lower, upper, active=None) -> float:
         elif ci < 0:
             total += ci * li
     return float(total)
+
+
+@jit
+def cone_proof_mask(D, am, y0, y1, y2):
+    """For the cone (l = 0, u = inf): the active columns on which y passes the Farkas check,
+    and the check's gap. A set S is proven unbalanced by y iff S ⊆ mask and ``ok``.
+
+    Returns (mask, ok, gap) with gap = y·b / ‖y‖ (h = 0 on the cone) and ok = gap exceeds
+    its rounding guard, exactly as :func:`farkas_check` decides column by column.
+    """
+    ynorm = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    if not (ynorm > 0.0 and ynorm < np.inf):
+        return 0, False, np.nan
+    yb = y0 * D[D_B, 0] + y1 * D[D_B, 1] + y2 * D[D_B, 2]
+    err = abs(y0 * D[D_B, 0]) + abs(y1 * D[D_B, 1]) + abs(y2 * D[D_B, 2])
+    mask = 0
+    for i in range(D.shape[1]):
+        if not (am >> i) & 1:
+            continue
+        a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
+        c = a0 * y0 + a1 * y1 + a2 * y2
+        cabs = abs(a0 * y0) + abs(a1 * y1) + abs(a2 * y2)
+        if c <= 0.0 and not (c > -4.0 * _EPS * cabs):
+            mask |= 1 << i
+    return mask, bool(yb > 8.0 * _EPS * err), yb / ynorm

@@ -62,14 +62,14 @@ from itertools import combinations
 import numpy as np
 
 from eomopt.errors import InputError
-from eomopt.exact.certify import certify_infeasible
+from eomopt.exact.certify import TILT_ZERO, certify_infeasible, cone_proof_mask, tilt
 from eomopt.exact.jit import entry, jit
 from eomopt.exact.layout import D_A, D_B, D_L, D_NRM, D_P, D_Q, D_U, D_ZERO, IW_K, W_LAM, W_X, W_XE, new_work
 from eomopt.exact.lp import LP_OPTIMAL, lp_case
 from eomopt.exact.lsq import bvls
 from eomopt.exact.parallel import run_chunks
 from eomopt.exact.qp import QP_OPTIMAL, qp_case
-from eomopt.exact.scaling import L1, L2, ldexp, objective_coefficients, scale_case
+from eomopt.exact.scaling import L1, L2, _pow2, ldexp, objective_coefficients, scale_case
 from eomopt.exact.validate import bounds, geometry, per_case, positive
 
 #: Default relative tolerance of the balance test (as eomopt.analysis.search.DEFAULT_RTOL).
@@ -97,12 +97,23 @@ _INDEX[_MASKS] = np.arange(63)
 #: Pairs (i, j) and triples (i, j, k) of muscles, by their subset index.
 _PAIRS = np.array([(s[0], s[1]) for s in SUBSETS if len(s) == 2], dtype=np.int64)
 _TRIPLES = np.array([s for s in SUBSETS if len(s) == 3], dtype=np.int64)
+#: The columns each of the 97 arm-margin candidates is built from (see _arm_candidates), and
+#: for each subset the candidates built from its own columns only, padded with -1.
+_OWNERS = np.array([1 << i for i in range(6) for _ in range(2)]
+                   + [(1 << i) | (1 << j) for i, j in _PAIRS for _ in range(3)]
+                   + [(1 << i) | (1 << j) | (1 << k) for i, j, k in _TRIPLES for _ in range(2)], dtype=np.int64)
+_CANDS_IN = np.full((63, 97), -1, dtype=np.int64)
+for _s, _m in enumerate(_MASKS):
+    _c = [c for c in range(97) if _OWNERS[c] & ~_m == 0]
+    _CANDS_IN[_s, :len(_c)] = _c
+
 
 
 # --- per-case geometry: faces, facet normals, arm-margin candidates --------------------------
 @jit
-def _faces(D, U, fx, fres, fvalid):
-    """The 41 faces: coefficients fx (41, 3) on the face's columns, residual vectors fres (41, 3)."""
+def _faces(D, U, fx, fres, fnorm, fvalid):
+    """The 41 faces: coefficients fx (41, 3) on the face's columns, residual vectors fres (41, 3)
+    and their norms fnorm (41,); fvalid: every coefficient > 0."""
     b0, b1, b2 = D[D_B, 0], D[D_B, 1], D[D_B, 2]
     for f in range(41):
         fvalid[f] = False
@@ -157,6 +168,8 @@ def _faces(D, U, fx, fres, fvalid):
             fres[f, 0] = b0 - xi * a0 - xj * c0 - xk * e0
             fres[f, 1] = b1 - xi * a1 - xj * c1 - xk * e1
             fres[f, 2] = b2 - xi * a2 - xj * c2 - xk * e2
+    for f in range(41):
+        fnorm[f] = math.sqrt(fres[f, 0] ** 2 + fres[f, 1] ** 2 + fres[f, 2] ** 2) if fvalid[f] else np.inf
 
 
 @jit
@@ -181,8 +194,10 @@ def _unit_columns(D, U):
 
 
 @jit
-def _facets(U, D, nrm_T, C, NT, valid):
-    """Facet normals of the 15 pairs: C (15, 6) = ν·ĝ_m (tiny ones zeroed), NT (15,) = ν·T̂."""
+def _facets(U, D, nrm_T, C, NT, valid, sgn_mask, tri_ok):
+    """Facet normals of the 15 pairs: C (15, 6) = ν·ĝ_m (tiny ones zeroed), NT (15,) = ν·T̂,
+    sgn_mask (15, 2) the columns with ν·ĝ_m > 0 and < 0; tri_ok (20,) the triples that
+    span R³ (|det| > MARGIN_RANK_RTOL)."""
     for p in range(15):
         i, j = _PAIRS[p, 0], _PAIRS[p, 1]
         n0 = U[1, i] * U[2, j] - U[2, i] * U[1, j]
@@ -190,21 +205,31 @@ def _facets(U, D, nrm_T, C, NT, valid):
         n2 = U[0, i] * U[1, j] - U[1, i] * U[0, j]
         nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
         valid[p] = nn > MARGIN_RANK_RTOL
+        sgn_mask[p, 0] = sgn_mask[p, 1] = 0
         if not valid[p]:
             continue
         n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
         for m in range(6):
             cm = n0 * U[0, m] + n1 * U[1, m] + n2 * U[2, m]
             C[p, m] = 0.0 if abs(cm) <= 1e-12 else cm
+            if C[p, m] > 0.0:
+                sgn_mask[p, 0] |= 1 << m
+            elif C[p, m] < 0.0:
+                sgn_mask[p, 1] |= 1 << m
         NT[p] = (n0 * D[D_B, 0] + n1 * D[D_B, 1] + n2 * D[D_B, 2]) / nrm_T
+    for t in range(20):
+        i, j, k = _TRIPLES[t, 0], _TRIPLES[t, 1], _TRIPLES[t, 2]
+        det = (U[0, i] * (U[1, j] * U[2, k] - U[2, j] * U[1, k]) - U[1, i] * (U[0, j] * U[2, k] - U[2, j] * U[0, k])
+               + U[2, i] * (U[0, j] * U[1, k] - U[1, j] * U[0, k]))
+        tri_ok[t] = abs(det) > MARGIN_RANK_RTOL
 
 
 @jit
-def _arm_candidates(U, D, nrm_T, Y, owner, ok, DY):
+def _arm_candidates(U, D, nrm_T, Y, ok, DY):
     """The critical points of balance.arm_margin for all columns at once (97 candidates).
 
-    Y (97, 3) unit candidates, owner (97,) the bit mask of the columns they are built
-    from, ok (97,) the filters of arm_margin (norm > 1e-12, y·t >= -1e-12), DY (97, 6) y·ĝ_m.
+    Y (97, 3) candidates (built from the columns _OWNERS), ok (97,) the filters of
+    arm_margin (norm > 1e-12, y·t >= -1e-12), DY (97, 6) y·ĝ_m with y normalised.
     """
     t0, t1, t2 = D[D_B, 0] / nrm_T, D[D_B, 1] / nrm_T, D[D_B, 2] / nrm_T
     c = 0
@@ -213,7 +238,6 @@ def _arm_candidates(U, D, nrm_T, Y, owner, ok, DY):
         ut = u0 * t0 + u1 * t1 + u2 * t2
         Y[c, 0], Y[c, 1], Y[c, 2] = -u0, -u1, -u2
         Y[c + 1, 0], Y[c + 1, 1], Y[c + 1, 2] = -(u0 - ut * t0), -(u1 - ut * t1), -(u2 - ut * t2)
-        owner[c] = owner[c + 1] = 1 << i
         c += 2
     for p in range(15):
         i, j = _PAIRS[p, 0], _PAIRS[p, 1]
@@ -222,7 +246,6 @@ def _arm_candidates(U, D, nrm_T, Y, owner, ok, DY):
         x0, x1, x2 = t1 * d2 - t2 * d1, t2 * d0 - t0 * d2, t0 * d1 - t1 * d0
         Y[c + 1, 0], Y[c + 1, 1], Y[c + 1, 2] = x0, x1, x2
         Y[c + 2, 0], Y[c + 2, 1], Y[c + 2, 2] = -x0, -x1, -x2
-        owner[c] = owner[c + 1] = owner[c + 2] = (1 << i) | (1 << j)
         c += 3
     for t in range(20):
         i, j, k = _TRIPLES[t, 0], _TRIPLES[t, 1], _TRIPLES[t, 2]
@@ -231,7 +254,6 @@ def _arm_candidates(U, D, nrm_T, Y, owner, ok, DY):
         n0, n1, n2 = a1 * e2 - a2 * e1, a2 * e0 - a0 * e2, a0 * e1 - a1 * e0
         Y[c, 0], Y[c, 1], Y[c, 2] = n0, n1, n2
         Y[c + 1, 0], Y[c + 1, 1], Y[c + 1, 2] = -n0, -n1, -n2
-        owner[c] = owner[c + 1] = (1 << i) | (1 << j) | (1 << k)
         c += 2
     for c in range(97):
         nrm = math.sqrt(Y[c, 0] ** 2 + Y[c, 1] ** 2 + Y[c, 2] ** 2)
@@ -244,27 +266,26 @@ def _arm_candidates(U, D, nrm_T, Y, owner, ok, DY):
 
 
 @jit
-def _margin(S, D, C, NT, valid, bounded, nrm_T, U):
+def _margin(S, D, C, NT, valid, sgn_mask, tri_ok, bounded, nrm_T):
     """The torque margin of S (module docstring)."""
-    # rank: some triple of S with a determinant above the tolerance
     rank3 = False
     for t in range(20):
-        m = (1 << _TRIPLES[t, 0]) | (1 << _TRIPLES[t, 1]) | (1 << _TRIPLES[t, 2])
-        if m & ~S:
-            continue
-        i, j, k = _TRIPLES[t, 0], _TRIPLES[t, 1], _TRIPLES[t, 2]
-        det = (U[0, i] * (U[1, j] * U[2, k] - U[2, j] * U[1, k]) - U[1, i] * (U[0, j] * U[2, k] - U[2, j] * U[0, k])
-               + U[2, i] * (U[0, j] * U[1, k] - U[1, j] * U[0, k]))
-        if abs(det) > MARGIN_RANK_RTOL:
+        if tri_ok[t] and _MASKS[21 + t] & ~S == 0:
             rank3 = True
             break
     if not rank3:
         return 0.0
     best = np.inf
     for p in range(15):
-        if not valid[p] or ((1 << _PAIRS[p, 0]) | (1 << _PAIRS[p, 1])) & ~S:
+        if not valid[p] or _MASKS[6 + p] & ~S:
             continue
-        for sgn in (1.0, -1.0):
+        for g in range(2):
+            sgn = 1.0 if g == 0 else -1.0
+            if not bounded:
+                # h = 0 when no column of S is on the positive side, else +inf
+                if sgn_mask[p, g] & S == 0:
+                    best = min(best, -sgn * NT[p])
+                continue
             h = 0.0
             for m in range(6):
                 if not (S >> m) & 1:
@@ -283,29 +304,54 @@ def _margin(S, D, C, NT, valid, bounded, nrm_T, U):
 
 
 @jit
-def _margin_arms(S, Y, owner, ok, DY, U, D, nrm_T):
-    """The moment-arm margin of S from the candidates of :func:`_arm_candidates`."""
-    best = np.inf
-    Sn = 0
-    for m in range(6):
-        if (S >> m) & 1 and D[D_NRM, m] > 0.0:
-            Sn |= 1 << m
-    if Sn == 0:
-        return np.nan
+def _arm_table(U, ok, DY, DYT, Marm, pen):
+    """Marm[S, c] = max_{m ∈ S, ĝ_m ≠ 0} y_c·ĝ_m for every bit mask S, by S = (S minus its
+    lowest muscle) + that muscle (branch-free, vectorisable); pen[c] = 0 for a usable
+    candidate, +inf otherwise (filtered out, or built from a zero column)."""
     for c in range(97):
-        if not ok[c] or owner[c] & ~Sn:
-            continue
-        v = -np.inf
-        for m in range(6):
-            if (Sn >> m) & 1:
-                v = max(v, DY[c, m])
-        best = min(best, v)
-    if best == np.inf:  # cannot happen (see balance.arm_margin); its fallback: max_i −t·ĝ_i
+        pen[c] = 0.0 if ok[c] else np.inf
+    for m in range(6):
+        if U[0, m] == 0.0 and U[1, m] == 0.0 and U[2, m] == 0.0:
+            for c in range(97):
+                if (_OWNERS[c] >> m) & 1:
+                    pen[c] = np.inf
+    for m in range(6):  # DYT[m, c]: contiguous over the candidates, -inf for a zero column
+        zero = U[0, m] == 0.0 and U[1, m] == 0.0 and U[2, m] == 0.0
+        for c in range(97):
+            DYT[m, c] = -np.inf if zero else DY[c, m]
+    for S in range(1, 64):
+        lb = 0
+        while not (S >> lb) & 1:
+            lb += 1
+        prev = S & (S - 1)
+        if prev == 0:
+            for c in range(97):
+                Marm[S, c] = DYT[lb, c]
+        else:
+            for c in range(97):
+                Marm[S, c] = max(Marm[prev, c], DYT[lb, c])
+
+
+@jit
+def _margin_arms(s, S, Marm, pen, U, D, nrm_T):
+    """The moment-arm margin of subset s (mask S): min over the candidates built from S's own
+    columns of max_{m∈S} y·ĝ_m (zero columns left out)."""
+    best = np.inf
+    for q in range(97):
+        c = _CANDS_IN[s, q]
+        if c < 0:
+            break
+        best = min(best, Marm[S, c] + pen[c])
+    if best == np.inf:
+        # no usable candidate: S has only zero columns (NaN), or balance.arm_margin's fallback
+        # (which cannot happen for a non-degenerate S): max_i −t·ĝ_i
         t0, t1, t2 = D[D_B, 0] / nrm_T, D[D_B, 1] / nrm_T, D[D_B, 2] / nrm_T
         best = -np.inf
         for m in range(6):
-            if (Sn >> m) & 1:
+            if (S >> m) & 1 and D[D_NRM, m] > 0.0:
                 best = max(best, -(t0 * U[0, m] + t1 * U[1, m] + t2 * U[2, m]))
+        if best == -np.inf:
+            return np.nan
     return best
 
 
@@ -319,13 +365,19 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
     D1, W1, IW1 = new_work()  # the l1 LP's copy of the problem (weights in D_Q, no quadratic term)
     U = np.empty((3, 6))
     fx, fres, fvalid = np.empty((41, 3)), np.empty((41, 3)), np.empty(41, dtype=np.bool_)
+    fnorm = np.empty(41)
+    best_face = np.empty(64, dtype=np.int64)
+    cert = np.empty((42, 4))  # per best face (41 = none): tilted certificate, 4th column = computed flag
+    cmask, cgap = np.empty(42, dtype=np.int64), np.empty(42)
     C, NT, cvalid = np.empty((15, 6)), np.empty(15), np.empty(15, dtype=np.bool_)
-    Y, owner, aok, DY = np.empty((97, 3)), np.empty(97, dtype=np.int64), np.empty(97, dtype=np.bool_), \
-        np.empty((97, 6))
+    sgn_mask, tri_ok = np.empty((15, 2), dtype=np.int64), np.empty(20, dtype=np.bool_)
+    Y, aok, DY = np.empty((97, 3)), np.empty(97, dtype=np.bool_), np.empty((97, 6))
+    Marm, apen, DYT = np.empty((64, 97)), np.empty(97), np.empty((6, 97))
     xs = np.empty((64, 6))       # the l2 (balanced) or nnls (unbalanced) forces of each subset, scaled
     lams = np.empty((64, 3))     # the l2 multiplier of each balanced subset, for warm starts
     solved = np.zeros(64, dtype=np.bool_)
     x6 = np.empty(6)
+    fk = np.empty(6)
     for c in range(start, stop):
         etau, am = scale_case(c, G, T, lower, upper, active, D, IW)
         objective_coefficients(L2, c, G, weights, weights, T[:, 0], 0.0, 63, D, IW)  # f0, ρ unused
@@ -340,12 +392,17 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             IW1[IW_K, i] = IW[IW_K, i]
         _, E1 = objective_coefficients(L1, c, G, weights, weights, T[:, 0], 0.0, 63, D1, IW1)
         nrm_T = math.sqrt(D[D_B, 0] ** 2 + D[D_B, 1] ** 2 + D[D_B, 2] ** 2)
+        for i in range(6):
+            fk[i] = _pow2(IW[IW_K, i])  # exact unscaling factors 2^k (0: use ldexp)
+        ft = _pow2(etau)
         _unit_columns(D, U)
-        _facets(U, D, nrm_T, C, NT, cvalid)
-        _arm_candidates(U, D, nrm_T, Y, owner, aok, DY)
+        _facets(U, D, nrm_T, C, NT, cvalid, sgn_mask, tri_ok)
+        _arm_candidates(U, D, nrm_T, Y, aok, DY)
+        _arm_table(U, aok, DY, DYT, Marm, apen)
         if not bounded:
-            _faces(D, U, fx, fres, fvalid)
+            _faces(D, U, fx, fres, fnorm, fvalid)
         solved[:] = False
+        cert[:, 3] = 0.0
         # 1. balance and nnls of every subset
         for s in range(63):
             S = _MASKS[s]
@@ -357,15 +414,16 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                     lams[s, a] = np.nan
                 continue
             if not bounded:
+                # the nearest face inside S: S itself (when a face) or the best of S minus one muscle
                 best, bf = nrm_T, -1
-                for q in range(41):
-                    f = _FACES_IN[s, q]
-                    if f < 0:
-                        break
-                    if fvalid[f]:
-                        rn = math.sqrt(fres[f, 0] ** 2 + fres[f, 1] ** 2 + fres[f, 2] ** 2)
-                        if rn < best:
-                            best, bf = rn, f
+                if s < 41 and fnorm[s] < best:
+                    best, bf = fnorm[s], s
+                for j in range(6):
+                    if (S >> j) & 1 and S != (1 << j):
+                        f = best_face[_INDEX[S & ~(1 << j)]]
+                        if f < 41 and fnorm[f] < best:
+                            best, bf = fnorm[f], f
+                best_face[s] = bf if bf >= 0 else 41
                 if bf >= 0:
                     _face_x(bf, fx, x6)
                     r0, r1, r2 = fres[bf, 0], fres[bf, 1], fres[bf, 2]
@@ -398,7 +456,35 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                 for a in range(3):
                     certificate[c, s, a] = np.nan
                 continue
-            valid, gap = certify_infeasible(D, S, W, IW, lams[s, 0], lams[s, 1], lams[s, 2], W_LAM, 3)
+            valid = False
+            if not bounded:
+                # sets with the same nearest face share its residual: tilt it once (against every
+                # column), then check it on S; certify from scratch only if that fails
+                f = best_face[s]
+                if cert[f, 3] == 0.0:
+                    # tilt against the columns on the non-positive side only (those a set with
+                    # this nearest face can contain)
+                    y0, y1, y2 = lams[s, 0], lams[s, 1], lams[s, 2]
+                    yn = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+                    amneg = 0
+                    for m in range(6):
+                        if (am >> m) & 1 and (D[D_A, m] * y0 + D[D_A + 1, m] * y1 + D[D_A + 2, m] * y2
+                                              <= TILT_ZERO * yn * D[D_NRM, m]):
+                            amneg |= 1 << m
+                    tilted, t0, t1, t2 = tilt(D, amneg, W, IW, y0, y1, y2)
+                    cert[f, 0], cert[f, 1], cert[f, 2], cert[f, 3] = t0, t1, t2, 1.0
+                    # the columns on which the check passes; on S it passes iff S ⊆ that mask
+                    proven, gap_ok, g = cone_proof_mask(D, am, t0, t1, t2)
+                    cmask[f] = proven if gap_ok else 0
+                    cgap[f] = g
+                valid = S & ~cmask[f] == 0
+                gap = cgap[f]
+                if valid:
+                    tn = math.sqrt(cert[f, 0] ** 2 + cert[f, 1] ** 2 + cert[f, 2] ** 2)
+                    for a in range(3):
+                        W[W_LAM, 3 + a] = cert[f, a] / tn
+            if not valid:
+                valid, gap = certify_infeasible(D, S, W, IW, lams[s, 0], lams[s, 1], lams[s, 2], W_LAM, 3)
             certificate_ok[c, s] = valid
             if valid:
                 certificate_gap[c, s] = ldexp(gap, etau)
@@ -424,7 +510,7 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             done = False
             if not bounded and size <= 3:
                 f = s  # the first 41 subsets are the faces, in the same order
-                if fvalid[f] and math.sqrt(fres[f, 0] ** 2 + fres[f, 1] ** 2 + fres[f, 2] ** 2) <= rtol * nrm_T:
+                if fnorm[f] <= rtol * nrm_T:
                     _face_x(f, fx, x6)
                     for i in range(6):
                         xs[s, i] = x6[i]
@@ -465,7 +551,7 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                     f = _FACES_IN[s, q]
                     if f < 0:
                         break
-                    if fvalid[f] and math.sqrt(fres[f, 0] ** 2 + fres[f, 1] ** 2 + fres[f, 2] ** 2) <= rtol * nrm_T:
+                    if fnorm[f] <= rtol * nrm_T:
                         _face_x(f, fx, x6)
                         cost = 0.0
                         for i in range(6):
@@ -487,9 +573,9 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                     bestc += D1[D_Q, i] * x6[i]
             cost_l1[c, s] = ldexp(bestc, E1)
             for i in range(6):
-                forces_l1[c, s, i] = ldexp(x6[i], IW[IW_K, i])
-            margin[c, s] = _margin(S, D, C, NT, cvalid, bounded, nrm_T, U)
-            margin_arms[c, s] = _margin_arms(S, Y, owner, aok, DY, U, D, nrm_T)
+                forces_l1[c, s, i] = x6[i] * fk[i] if fk[i] > 0.0 else ldexp(x6[i], IW[IW_K, i])
+            margin[c, s] = _margin(S, D, C, NT, cvalid, sgn_mask, tri_ok, bounded, nrm_T)
+            margin_arms[c, s] = _margin_arms(s, S, Marm, apen, U, D, nrm_T)
         # 4. outputs in SI; minimality
         for s in range(63):
             S = _MASKS[s]
@@ -507,13 +593,13 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                 continue
             cost = 0.0
             for i in range(6):
-                forces[c, s, i] = ldexp(xs[s, i], IW[IW_K, i])
+                forces[c, s, i] = xs[s, i] * fk[i] if fk[i] > 0.0 else ldexp(xs[s, i], IW[IW_K, i])
                 cost += 0.5 * D[D_P, i] * xs[s, i] * xs[s, i]
             for a in range(3):
                 v = -D[D_B, a]
                 for i in range(6):
                     v += D[D_A + a, i] * xs[s, i]
-                residual[c, s, a] = ldexp(v, etau)
+                residual[c, s, a] = v * ft if ft > 0.0 else ldexp(v, etau)
             if balanced[c, s]:
                 cost_l2[c, s] = ldexp(cost, E2)
                 mins = True
