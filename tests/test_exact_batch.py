@@ -135,3 +135,37 @@ def test_unrepresentable_scale_is_an_error_not_a_wrong_answer():
     G[0, :, 1] *= 1e-300
     res = solve_batch(G, np.array([[0.0, 0.0, TORQUE_NM]]), fallback=None)
     assert res.status[0] == "error" and 0 in res.messages and np.isnan(res.forces[0]).all()
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(G=np.full((3, 6), np.nan)), "G must be finite"),
+    (dict(torque=np.array([np.inf, 0, 0])), "torque must be finite"),
+    (dict(lower=-np.ones(6)), "lower bounds"),
+    (dict(upper=np.full(6, -1.0)), "upper bounds"),
+    (dict(active=np.zeros(6, bool)), "at least one muscle"),
+    (dict(f0=np.zeros(6)), "f0 must be positive"),
+    (dict(weights=np.full(6, np.nan)), "weights must be positive"),
+    (dict(rho=-1.0), "rho must be"),
+    (dict(lower=np.zeros(5)), r"lower must have shape \(6,\)"),
+    (dict(formulation="fewest-muscles"), "solves formulations"),
+])
+def test_solve_one_error_paths(kwargs, match):
+    """solve_one refuses bad input with the same InputError messages as solve_batch."""
+    args = dict(G=_G(1)[0], torque=np.array([0.0, 0.0, TORQUE_NM]))
+    args.update(kwargs)
+    G, T = args.pop("G"), args.pop("torque")
+    with pytest.raises(InputError, match=match):
+        solve_one(G, T, **args)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_solve_one_matches_batch_for_every_formulation(formulation):
+    """solve_one's packed path gives the batch row bit for bit, for each formulation and with bounds."""
+    G = _G(1)
+    T = np.array([1e-6, -2e-6, TORQUE_NM])
+    kw = dict(lower=np.full(6, 1e-4), upper=np.full(6, 0.5), f0=np.linspace(0.5, 1.5, 6), weights=np.arange(1, 7.0))
+    one = solve_one(G[0], T, formulation=formulation, **kw)
+    batch = solve_batch(G, T[None], formulation=formulation, **kw)
+    np.testing.assert_array_equal(one.forces, batch.forces[0])
+    np.testing.assert_array_equal(one.multipliers, batch.multipliers[0])
+    assert one.status == batch.status[0] and one.objective == batch.objective[0]

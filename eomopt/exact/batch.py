@@ -39,7 +39,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from eomopt.errors import InputError
-from eomopt.exact.drivers import ERROR, INFEASIBLE, NOT_CONVERGED, OPTIMAL, STATUS_NAMES, solve_cases
+from eomopt.exact.drivers import (
+    ERROR,
+    INFEASIBLE,
+    NOT_CONVERGED,
+    ONE_ERRORS,
+    ONE_IN,
+    ONE_OUT,
+    OPTIMAL,
+    STATUS_NAMES,
+    solve_cases,
+    solve_one_packed,
+)
 from eomopt.exact.parallel import run_chunks
 from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK
 from eomopt.exact.validate import DEFAULT_RHO_N, validated
@@ -265,26 +276,65 @@ class CaseResult:
             raise ValueError(f"unknown status {self.status!r}")
 
 
+_ONE_DEFAULTS = np.concatenate([np.zeros(6), np.full(6, np.inf), np.ones(6), np.ones(6), np.ones(6)])
+
+
 def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=None, f0=None, weights=None,
               rho=None, tie_break=NNLS_TIE_BREAK, fallback: str | None = "clarabel") -> CaseResult:
-    """One problem (G (3, 6), torque (3,), bounds (6,)) through the batch path with N = 1.
+    """One problem: G (3, 6) N·m per unit F, torque (3,) N·m, bounds / masks / weights (6,).
 
-    The arguments are those of :func:`solve_batch` for one case; for the single-problem
-    adapter of ``ForceSolver(formulation, "exact")``.
+    The arguments and the answer are those of :func:`solve_batch` for a single case, for the
+    single-problem adapter of ``ForceSolver(formulation, "exact")``. The case is packed into
+    one array and solved by one compiled call (a few µs); a case the engine cannot certify
+    goes through :func:`solve_batch` and its fallback.
+
+    Raises:
+        InputError: as :func:`solve_batch`.
     """
-    G = np.asarray(G, dtype=float)
-    if G.shape != (3, 6):
-        raise InputError(f"G must have shape (3, 6) (N·m per unit force), got {G.shape}")
-    torque = np.asarray(torque, dtype=float)
-    if torque.shape != (3,):
-        raise InputError(f"torque must have shape (3,) (N·m), got {torque.shape}")
-    res = solve_batch(G[None], torque[None], formulation=formulation, lower=lower, upper=upper, active=active, f0=f0, weights=weights,
-                      rho=rho, tie_break=tie_break, fallback=fallback, threads=1)
-    fig = np.array([res.primal_residual_rel[0], res.bound_violation[0], res.dual_infeasibility[0],
-                    res.complementarity[0], res.gap[0]])
-    return CaseResult(res.formulation, res.forces[0], str(res.status[0]), bool(res.certified[0]),
-                      float(res.objective[0]), res.multipliers[0], fig, res.farkas[0], float(res.farkas_gap[0]),
-                      res.residual[0], bool(res.fallback[0]), res.messages.get(0, ""))
+    code = _code(formulation)
+    inp = np.empty(ONE_IN)
+    try:
+        inp[0:18] = np.asarray(G, dtype=float).reshape(18) if np.shape(G) == (3, 6) else _bad_shape("G", G, "(3, 6)")
+        inp[18:21] = torque if np.shape(torque) == (3,) else _bad_shape("torque", torque, "(3,)")
+        inp[21:51] = _ONE_DEFAULTS
+        for name, value, at in (("lower", lower, 21), ("upper", upper, 27), ("active", active, 33), ("f0", f0, 39),
+                                ("weights", weights, 45)):
+            if value is not None:
+                if np.shape(value) != (6,):
+                    _bad_shape(name, value, "(6,)")
+                inp[at:at + 6] = value
+        inp[51] = DEFAULT_RHO_N if rho is None else rho
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"solve_one needs numeric arrays: {exc}") from None
+    inp[52] = code
+    inp[53] = tie_break
+    out = np.empty(ONE_OUT)
+    err = solve_one_packed(inp, out)
+    if err:
+        raise InputError(ONE_ERRORS[err])
+    status = STATUS_NAMES[int(out[22])]
+    if status == "not_converged" and fallback or status == "error":
+        res = solve_batch(np.asarray(G, dtype=float)[None], np.asarray(torque, dtype=float)[None],
+                          formulation=formulation, lower=None if lower is None else np.asarray(lower)[None],
+                          upper=None if upper is None else np.asarray(upper)[None],
+                          active=None if active is None else np.asarray(active)[None],
+                          f0=None if f0 is None else np.asarray(f0)[None],
+                          weights=None if weights is None else np.asarray(weights)[None],
+                          rho=rho, tie_break=tie_break, fallback=fallback, threads=1)
+        fig = np.array([res.primal_residual_rel[0], res.bound_violation[0], res.dual_infeasibility[0],
+                        res.complementarity[0], res.gap[0]])
+        return CaseResult(res.formulation, res.forces[0], str(res.status[0]), bool(res.certified[0]),
+                          float(res.objective[0]), res.multipliers[0], fig, res.farkas[0],
+                          float(res.farkas_gap[0]), res.residual[0], bool(res.fallback[0]), res.messages.get(0, ""))
+    return CaseResult(FORMULATIONS[code], out[0:6], status, out[23] == 1.0, float(out[6]), out[7:10], out[10:15],
+                      out[15:18], float(out[18]), out[19:22], False,
+                      "" if status != "not_converged" else "the exact engine could not certify this case")
+
+
+def _bad_shape(name, value, expected):
+    raise InputError(f"{name} must have shape {expected}, got {np.shape(value)}")
 
 
 __all__ = ["BatchResult", "CaseResult", "DEFAULT_RHO_N", "FORMULATIONS", "METHOD_NAMES", "OPTIMAL", "INFEASIBLE",

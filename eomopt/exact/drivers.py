@@ -154,3 +154,67 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
 
 
 __all__ = ["ERROR", "INFEASIBLE", "L1", "NOT_CONVERGED", "OPTIMAL", "STATUS_NAMES", "solve_cases"]
+
+
+#: Layout of the packed input of :func:`solve_one_packed`: G (18, row-major), T (3), lower,
+#: upper, active (as 0/1), f0, weights (6 each), rho, formulation code, tie-break.
+ONE_IN = 59
+#: Layout of its output: forces (6), objective, multipliers (3), figures (5), farkas (3),
+#: farkas_gap, residual (3), status, certified, steps, method.
+ONE_OUT = 26
+#: Input error codes of :func:`solve_one_packed` (0: none), in the order of the checks.
+ONE_ERRORS = ("", "G must be finite", "torque must be finite", "lower bounds must be finite and >= 0 (N)",
+              "upper bounds must satisfy upper >= lower (N, +inf allowed)", "at least one muscle must be active",
+              "f0 must be positive and finite", "weights must be positive and finite",
+              "rho must be a non-negative number of N")
+
+
+@entry
+def solve_one_packed(inp, out):
+    """One case from a packed (ONE_IN,) input into a packed (ONE_OUT,) output (for solve_one).
+
+    Validates the input first (returns an index into ONE_ERRORS, 0 when valid), then runs
+    :func:`solve_cases` on it: two array arguments keep the call overhead to a minimum.
+    """
+    for j in range(21):
+        if not (abs(inp[j]) < np.inf):
+            return 1 if j < 18 else 2
+    anyact = False
+    for i in range(6):
+        lo, up = inp[21 + i], inp[27 + i]
+        if not (lo >= 0.0 and lo < np.inf):
+            return 3
+        if not (up >= lo):
+            return 4
+        anyact = anyact or inp[33 + i] != 0.0
+        if not (inp[39 + i] > 0.0 and inp[39 + i] < np.inf):
+            return 6
+        if not (inp[45 + i] > 0.0 and inp[45 + i] < np.inf):
+            return 7
+    if not anyact:
+        return 5
+    if not (inp[51] >= 0.0 and inp[51] < np.inf):
+        return 8
+    G = inp[0:18].reshape((1, 3, 6))
+    T = inp[18:21].reshape((1, 3))
+    lower = inp[21:27].reshape((1, 6))
+    upper = inp[27:33].reshape((1, 6))
+    active = np.empty((1, 6), dtype=np.bool_)
+    for i in range(6):
+        active[0, i] = inp[33 + i] != 0.0
+    f0 = inp[39:45].reshape((1, 6))
+    weights = inp[45:51].reshape((1, 6))
+    rho = inp[51:52]
+    status, certified = np.empty(1, dtype=np.int8), np.empty(1, dtype=np.bool_)
+    steps, method = np.zeros(1, dtype=np.int16), np.empty(1, dtype=np.int8)
+    figures = np.empty((1, 5))
+    solve_cases(0, 1, int(inp[52]), inp[53], G, T, lower, upper, active, f0, weights, rho,
+                out[0:6].reshape((1, 6)), out[6:7], out[7:10].reshape((1, 3)), status, certified, figures,
+                out[15:18].reshape((1, 3)), out[18:19], out[19:22].reshape((1, 3)), steps, method)
+    for j in range(5):
+        out[10 + j] = figures[0, j]
+    out[22] = status[0]
+    out[23] = 1.0 if certified[0] else 0.0
+    out[24] = steps[0]
+    out[25] = method[0]
+    return 0
