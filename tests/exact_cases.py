@@ -132,13 +132,13 @@ def farkas_holds(G, T, y, lower, upper, active) -> bool:
 def packed(G, T, lower=None, upper=None, active=None, formulation="l2", f0=None, weights=None, rho=1e-3):
     """One case scaled into the packed arrays: (D, W, IW, am, k, e_tau, E) (see eomopt.exact.layout)."""
     from eomopt.exact.layout import IW_K, new_work
-    from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK, objective_coefficients, scale_case
+    from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK, load_case, objective_coefficients, scale_case
 
     one = lambda v, d: np.full((1, 6), d) if v is None else np.asarray(v, dtype=float).reshape(1, 6)  # noqa: E731
     D, W, IW = new_work()
     act = np.ones((1, 6), bool) if active is None else np.asarray(active, bool).reshape(1, 6)
-    etau, am = scale_case(0, np.asarray(G, float)[None], np.asarray(T, float)[None], one(lower, 0.0),
-                          one(upper, np.inf), act, D, IW)
-    _, E = objective_coefficients(FORMULATION_CODES[formulation], 0, np.asarray(G, float)[None], one(f0, 1.0),
-                                  one(weights, 1.0), np.array([rho]), NNLS_TIE_BREAK, am, D, IW)
+    am = load_case(0, np.asarray(G, float)[None], np.asarray(T, float)[None], one(lower, 0.0), one(upper, np.inf),
+                   act, one(f0, 1.0), one(weights, 1.0), D)
+    etau, gs = scale_case(D, IW, am)
+    _, E = objective_coefficients(FORMULATION_CODES[formulation], D, IW, am, rho, NNLS_TIE_BREAK, gs)
     return D, W, IW, am, IW[IW_K, :6].copy(), int(etau), int(E)

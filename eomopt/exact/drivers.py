@@ -28,43 +28,11 @@ from eomopt.exact.layout import D_A, D_B, D_EPS, D_P, D_Q, IW_K, W_FIG, W_LAM, W
 from eomopt.exact.lp import LP_INFEASIBLE, LP_OPTIMAL, lp_case
 from eomopt.exact.lsq import LSQ_OK, bvls
 from eomopt.exact.qp import METHOD_NEWTON, METHOD_NONE, QP_INFEASIBLE, QP_OPTIMAL, qp_case
-from eomopt.exact.scaling import L1, NNLS, SCALE_OK, _pow2, ldexp, objective_coefficients, scale_case
+from eomopt.exact.scaling import L1, NNLS, SCALE_OK, _pow2, ldexp, load_case, objective_coefficients, scale_case
 
 #: Status codes written by the drivers, in code order (eomopt's status vocabulary).
 STATUS_NAMES = ("optimal", "infeasible", "not_converged", "error")
 OPTIMAL, INFEASIBLE, NOT_CONVERGED, ERROR = 0, 1, 2, 3
-
-
-@jit
-def _finish(c, D, W, IW, am, etau, E, fval, infeasible, forces, objective, multipliers, figures, farkas,
-            farkas_gap, residual):
-    """Unscale case c's answer (W rows) into the output arrays; returns False if a force overflowed."""
-    n = D.shape[1]
-    finite = True
-    for i in range(n):
-        xi = W[W_X, i]
-        if (am >> i) & 1:
-            fk = _pow2(IW[IW_K, i])
-            f = xi * fk if fk > 0.0 else math.ldexp(xi, IW[IW_K, i])
-            forces[c, i] = f
-            if not (abs(f) < np.inf) and not math.isnan(xi):
-                finite = False
-        else:
-            forces[c, i] = np.nan if infeasible else 0.0
-    ft, fl = _pow2(etau), _pow2(E - etau)
-    for a in range(3):
-        s = -D[D_B, a]
-        for i in range(n):
-            if (am >> i) & 1:
-                s += D[D_A + a, i] * W[W_X, i]
-        residual[c, a] = s * ft if ft > 0.0 else math.ldexp(s, etau)
-        multipliers[c, a] = W[W_LAM, a] * fl if fl > 0.0 else math.ldexp(W[W_LAM, a], E - etau)
-        farkas[c, a] = W[W_LAM, 3 + a]
-    objective[c] = ldexp(fval, E)
-    for j in range(5):
-        figures[c, j] = W[W_FIG, j] if not infeasible else np.nan
-    farkas_gap[c] = ldexp(W[W_FIG, 4], etau) if infeasible else np.nan
-    return finite
 
 
 @jit
@@ -95,8 +63,9 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
     D, W, IW = new_work()
     n = D.shape[1]
     for c in range(start, stop):
-        etau, am = scale_case(c, G, T, lower, upper, active, D, IW)
-        sc, E = objective_coefficients(code, c, G, f0, weights, rho, tie, am, D, IW)
+        am = load_case(c, G, T, lower, upper, active, f0, weights, D)
+        etau, gs = scale_case(D, IW, am)
+        sc, E = objective_coefficients(code, D, IW, am, rho[c], tie, gs)
         if sc != SCALE_OK:
             _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap,
                         residual)
@@ -137,8 +106,31 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
                         fval += 0.5 * D[D_P, i] * xi * xi + D[D_Q, i] * xi
             else:
                 fval = np.nan
-        finite = _finish(c, D, W, IW, am, etau, E, fval, infeasible, forces, objective, multipliers, figures,
-                         farkas, farkas_gap, residual)
+        # unscale into the outputs (written out here: a call would pass ten arrays)
+        finite = True
+        for i in range(n):
+            xi = W[W_X, i]
+            if (am >> i) & 1:
+                fk = _pow2(IW[IW_K, i])
+                f = xi * fk if fk > 0.0 else math.ldexp(xi, IW[IW_K, i])
+                forces[c, i] = f
+                if not (abs(f) < np.inf) and not math.isnan(xi):
+                    finite = False
+            else:
+                forces[c, i] = np.nan if infeasible else 0.0
+        ft, fl = _pow2(etau), _pow2(E - etau)
+        for a in range(3):
+            s = -D[D_B, a]
+            for i in range(n):
+                if (am >> i) & 1:
+                    s += D[D_A + a, i] * W[W_X, i]
+            residual[c, a] = s * ft if ft > 0.0 else math.ldexp(s, etau)
+            multipliers[c, a] = W[W_LAM, a] * fl if fl > 0.0 else math.ldexp(W[W_LAM, a], E - etau)
+            farkas[c, a] = W[W_LAM, 3 + a]
+        objective[c] = ldexp(fval, E)
+        for j in range(5):
+            figures[c, j] = W[W_FIG, j] if not infeasible else np.nan
+        farkas_gap[c] = ldexp(W[W_FIG, 4], etau) if infeasible else np.nan
         if not finite:
             status[c] = ERROR
             certified[c] = False

@@ -77,29 +77,45 @@ def ldexp(x, k):
 
 
 @jit
-def scale_case(c, G, T, lower, upper, active, D, IW):
-    """Normalise case c (module docstring) into D rows D_A, D_B, D_L, D_U, D_NRM; e, k into IW_E, IW_K.
+def load_case(c, G, T, lower, upper, active, f0, weights, D):
+    """Copy case c's raw SI data into D (rows D_A, D_B, D_L, D_U; F0 into D_P and the l1
+    weights into D_Q, which :func:`objective_coefficients` replaces); returns the active mask.
 
-    Args:
-        c: case index.
-        G: moment matrices (N·m per unit F), (N, 3, 6).
-        T: torques (N·m), (N, 3).
-        lower, upper: force bounds (N), (N, 6); upper may be +inf.
-        active: muscles allowed to pull, bool (N, 6).
-        D, IW: the case's packed arrays (:mod:`eomopt.exact.layout`).
-
-    Returns:
-        (e_τ, am): the binary exponent of the torque scale and the active bit mask.
+    The kernels then take only the packed arrays (few array arguments per call).
     """
-    n = G.shape[2]
     am = 0
-    eref = -100000
-    for i in range(n):
-        cmax = 0.0
+    for r in range(3):
+        D[D_B, r] = T[c, r]
+        for i in range(6):
+            D[D_A + r, i] = G[c, r, i]
+    for i in range(6):
         if active[c, i]:
             am |= 1 << i
+        D[D_L, i] = lower[c, i]
+        D[D_U, i] = upper[c, i]
+        D[D_P, i] = f0[c, i]
+        D[D_Q, i] = weights[c, i]
+    return am
+
+
+@jit
+def scale_case(D, IW, am):
+    """Normalise the raw case in D in place (module docstring): rows D_A, D_B, D_L, D_U, D_NRM;
+    the exponents e, k into IW rows IW_E, IW_K.
+
+    Returns:
+        (e_τ, g_s): the binary exponent of the torque scale and max |G_ki| over the active
+        columns (raw, for the nnls tie-break).
+    """
+    n = D.shape[1]
+    eref = -100000
+    gs = 0.0
+    for i in range(n):
+        cmax = 0.0
+        if (am >> i) & 1:
             for r in range(3):
-                cmax = max(cmax, abs(G[c, r, i]))
+                cmax = max(cmax, abs(D[D_A + r, i]))
+        gs = max(gs, cmax)
         if cmax > 0.0:
             IW[IW_E, i] = math.frexp(cmax)[1]
             eref = max(eref, IW[IW_E, i])
@@ -107,9 +123,7 @@ def scale_case(c, G, T, lower, upper, active, D, IW):
             IW[IW_E, i] = -100000
     if eref == -100000:
         eref = 0
-    tmax = 0.0
-    for r in range(3):
-        tmax = max(tmax, abs(T[c, r]))
+    tmax = max(abs(D[D_B, 0]), max(abs(D[D_B, 1]), abs(D[D_B, 2])))
     etau = -100000
     if tmax > 0.0:
         etau = math.frexp(tmax)[1]
@@ -121,14 +135,14 @@ def scale_case(c, G, T, lower, upper, active, D, IW):
         else:
             f = _pow2(-IW[IW_E, i])
             for r in range(3):
-                D[D_A + r, i] = G[c, r, i] * f if f > 0.0 else math.ldexp(G[c, r, i], -IW[IW_E, i])
-        if (am >> i) & 1 and lower[c, i] > 0.0:
-            etau = max(etau, math.frexp(lower[c, i])[1] + IW[IW_E, i])
+                D[D_A + r, i] = D[D_A + r, i] * f if f > 0.0 else math.ldexp(D[D_A + r, i], -IW[IW_E, i])
+        if (am >> i) & 1 and D[D_L, i] > 0.0:
+            etau = max(etau, math.frexp(D[D_L, i])[1] + IW[IW_E, i])
     if etau == -100000:
         etau = eref
     ft = _pow2(-etau)
     for r in range(3):
-        D[D_B, r] = T[c, r] * ft if ft > 0.0 else math.ldexp(T[c, r], -etau)
+        D[D_B, r] = D[D_B, r] * ft if ft > 0.0 else math.ldexp(D[D_B, r], -etau)
         D[D_B, 3 + r] = 0.0
     for i in range(n):
         k = etau - IW[IW_E, i]
@@ -137,81 +151,85 @@ def scale_case(c, G, T, lower, upper, active, D, IW):
         if (am >> i) & 1:
             fk = _pow2(-k)
             if fk > 0.0:
-                D[D_L, i] = lower[c, i] * fk
-                D[D_U, i] = upper[c, i] * fk
+                D[D_L, i] = D[D_L, i] * fk
+                D[D_U, i] = D[D_U, i] * fk
             else:
-                D[D_L, i] = math.ldexp(lower[c, i], -k)
-                D[D_U, i] = math.ldexp(upper[c, i], -k) if upper[c, i] < np.inf else np.inf
+                D[D_L, i] = math.ldexp(D[D_L, i], -k)
+                D[D_U, i] = math.ldexp(D[D_U, i], -k) if D[D_U, i] < np.inf else np.inf
         else:
             D[D_L, i] = 0.0
             D[D_U, i] = 0.0
         D[D_NRM, i] = math.sqrt(D[D_A, i] ** 2 + D[D_A + 1, i] ** 2 + D[D_A + 2, i] ** 2)
-    return etau, am
+    return etau, gs
 
 
 @jit
-def objective_coefficients(code, c, G, f0, weights, rho, tie, am, D, IW):
-    """Scaled objective ½ Σ p̂ x̂² + q̂ᵀx̂ (QP, LP) or the nnls tie-break ε̂ into D rows D_P, D_Q, D_EPS.
+def objective_coefficients(code, D, IW, am, rho, tie, gs):
+    """The scaled objective ½ Σ p̂ x̂² + q̂ᵀx̂ (QP, LP) or the nnls tie-break ε̂, into D rows
+    D_P, D_Q, D_EPS, replacing the raw F0 (D_P) and l1 weights (D_Q) put there by
+    :func:`load_case`.
 
     Args:
         code: formulation code (L2, ACTIVATION, ELASTIC, L1, NNLS).
-        c: case index; G: (N, 3, 6) raw moment matrices (for g_s of nnls).
-        f0: (N, 6) maximal isometric forces (N) (activation); weights: (N, 6) l1 weights;
-        rho: (N,) ρ (N); tie: nnls tie-break t; am: active bit mask.
-        D, IW: packed arrays, with e and k from :func:`scale_case`.
+        D, IW: packed arrays after :func:`scale_case` (exponents in IW).
+        am: active bit mask; rho: ρ (N); tie: nnls tie-break t; gs: max |G_ki| (raw).
 
     Returns:
         (status, E): SCALE_OK or SCALE_UNREPRESENTABLE, and the exponent E with
-        objective_SI = 2^E × scaled objective.
+        objective_SI = 2^E × scaled objective (nnls: E = 0, the caller uses 4^{e_τ}).
     """
-    n = G.shape[2]
+    n = D.shape[1]
     big = -100000
-    for i in range(n):
-        D[D_P, i] = 0.0
-        D[D_Q, i] = 0.0
-        D[D_EPS, i] = 0.0
     if code == L2 or code == ELASTIC:
         for i in range(n):
             if (am >> i) & 1:
                 big = max(big, IW[IW_K, i])
         for i in range(n):
+            D[D_EPS, i] = 0.0
             if (am >> i) & 1:
                 D[D_P, i] = ldexp(2.0, 2 * (IW[IW_K, i] - big))
-                if code == ELASTIC:
-                    D[D_Q, i] = ldexp(rho[c], IW[IW_K, i] - 2 * big)
+                D[D_Q, i] = ldexp(rho, IW[IW_K, i] - 2 * big) if code == ELASTIC else 0.0
+            else:
+                D[D_P, i] = D[D_Q, i] = 0.0
         E = 2 * big
     elif code == ACTIVATION:
         for i in range(n):
             if (am >> i) & 1:
-                big = max(big, IW[IW_K, i] - math.frexp(f0[c, i])[1])
+                big = max(big, IW[IW_K, i] - math.frexp(D[D_P, i])[1])
         for i in range(n):
+            D[D_EPS, i] = 0.0
+            D[D_Q, i] = 0.0
             if (am >> i) & 1:
-                m, h = math.frexp(f0[c, i])
+                m, h = math.frexp(D[D_P, i])
                 D[D_P, i] = ldexp(2.0 / (m * m), 2 * (IW[IW_K, i] - h - big))
+            else:
+                D[D_P, i] = 0.0
         E = 2 * big
     elif code == L1:
         for i in range(n):
             if (am >> i) & 1:
-                big = max(big, IW[IW_K, i] + math.frexp(weights[c, i])[1])
+                big = max(big, IW[IW_K, i] + math.frexp(D[D_Q, i])[1])
         for i in range(n):
+            D[D_EPS, i] = 0.0
+            D[D_P, i] = 0.0
             if (am >> i) & 1:
-                m, h = math.frexp(weights[c, i])
+                m, h = math.frexp(D[D_Q, i])
                 D[D_Q, i] = ldexp(m, IW[IW_K, i] + h - big)
+            else:
+                D[D_Q, i] = 0.0
         E = big
     else:  # NNLS
-        gs = 0.0
-        for i in range(n):
-            if (am >> i) & 1:
-                for r in range(3):
-                    gs = max(gs, abs(G[c, r, i]))
         if gs == 0.0:
             gs = 1.0
         m, h = math.frexp(gs)
         for i in range(n):
+            D[D_P, i] = D[D_Q, i] = 0.0
             if (am >> i) & 1:
                 v = ldexp(m, h - IW[IW_E, i])
                 D[D_EPS, i] = tie * v * v
-        E = 0  # the caller multiplies by 4^{e_tau}
+            else:
+                D[D_EPS, i] = 0.0
+        E = 0
     for i in range(n):
         if (am >> i) & 1:
             if code != L1 and code != NNLS and not (D[D_P, i] > 0.0 and D[D_P, i] < np.inf):
@@ -231,6 +249,7 @@ def scale_numpy(G, T, lower=None, upper=None, active=None):
     upper = np.full((1, 6), np.inf) if upper is None else np.ascontiguousarray(upper, dtype=float).reshape(1, 6)
     active = np.ones((1, 6), dtype=bool) if active is None else np.ascontiguousarray(active, dtype=bool).reshape(1, 6)
     D, _, IW = new_work()
-    etau, am = scale_case(0, G, T, lower, upper, active, D, IW)
+    am = load_case(0, G, T, lower, upper, active, np.ones((1, 6)), np.ones((1, 6)), D)
+    etau, _ = scale_case(D, IW, am)
     return (D[D_A:D_A + 3].copy(), D[D_B, :3].copy(), D[D_L].copy(), D[D_U].copy(), IW[IW_E, :6].copy(),
             IW[IW_K, :6].copy(), int(etau), int(am))

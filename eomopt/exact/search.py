@@ -64,12 +64,12 @@ import numpy as np
 from eomopt.errors import InputError
 from eomopt.exact.certify import TILT_ZERO, certify_infeasible, cone_proof_mask, tilt
 from eomopt.exact.jit import entry, jit
-from eomopt.exact.layout import D_A, D_B, D_L, D_NRM, D_P, D_Q, D_U, D_ZERO, IW_K, W_LAM, W_X, W_XE, new_work
+from eomopt.exact.layout import D_A, D_B, D_L, D_NRM, D_P, D_Q, D_U, D_ZERO, IW_E, IW_K, W_LAM, W_X, W_XE, new_work
 from eomopt.exact.lp import LP_OPTIMAL, lp_case
 from eomopt.exact.lsq import bvls
 from eomopt.exact.parallel import run_chunks
 from eomopt.exact.qp import QP_OPTIMAL, qp_case
-from eomopt.exact.scaling import L1, L2, _pow2, ldexp, objective_coefficients, scale_case
+from eomopt.exact.scaling import L1, L2, _pow2, ldexp, load_case, objective_coefficients, scale_case
 from eomopt.exact.validate import bounds, geometry, per_case, positive
 
 #: Default relative tolerance of the balance test (as eomopt.analysis.search.DEFAULT_RTOL).
@@ -379,18 +379,20 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
     x6 = np.empty(6)
     fk = np.empty(6)
     for c in range(start, stop):
-        etau, am = scale_case(c, G, T, lower, upper, active, D, IW)
-        objective_coefficients(L2, c, G, weights, weights, T[:, 0], 0.0, 63, D, IW)  # f0, ρ unused
-        kmax = -100000
-        for i in range(6):
-            kmax = max(kmax, IW[IW_K, i])
-        E2 = 2 * kmax
+        am = load_case(c, G, T, lower, upper, active, weights, weights, D)  # (no F0: weights stand in)
+        etau, gs = scale_case(D, IW, am)
         for r in range(D.shape[0]):
             for i in range(6):
                 D1[r, i] = D[r, i]
         for i in range(6):
             IW1[IW_K, i] = IW[IW_K, i]
-        _, E1 = objective_coefficients(L1, c, G, weights, weights, T[:, 0], 0.0, 63, D1, IW1)
+            IW1[IW_E, i] = IW[IW_E, i]
+        objective_coefficients(L2, D, IW, 63, 0.0, 0.0, gs)
+        kmax = -100000
+        for i in range(6):
+            kmax = max(kmax, IW[IW_K, i])
+        E2 = 2 * kmax
+        _, E1 = objective_coefficients(L1, D1, IW1, 63, 0.0, 0.0, gs)
         nrm_T = math.sqrt(D[D_B, 0] ** 2 + D[D_B, 1] ** 2 + D[D_B, 2] ** 2)
         for i in range(6):
             fk[i] = _pow2(IW[IW_K, i])  # exact unscaling factors 2^k (0: use ldexp)
