@@ -347,11 +347,12 @@ def solve_one_overhead(cases, repeats):
     G, T = cases[0], cases[1]
     solve_one(G[0], T[0], fallback=None)
     best = float("inf")
+    m = min(200, len(G))
     for _ in range(repeats):
         t = time.perf_counter()
-        for c in range(200):
+        for c in range(m):
             solve_one(G[c], T[c], fallback=None)
-        best = min(best, (time.perf_counter() - t) / 200)
+        best = min(best, (time.perf_counter() - t) / m)
     return best * 1e6
 
 

@@ -78,6 +78,6 @@ def test_nnls_of_a_balanced_problem_is_the_least_norm_solution():
 def test_nnls_tie_break_constant_is_eomopts():
     """The engine's default tie-break is eomopt's nnls formulation's."""
     from eomopt.exact.scaling import NNLS_TIE_BREAK
-    from eomopt.formulations.convex import NNLS
+    from eomopt.formulations.convex import Nnls
 
-    assert NNLS_TIE_BREAK == NNLS.tie_break
+    assert NNLS_TIE_BREAK == Nnls.tie_break

@@ -19,6 +19,11 @@ QP_FORMULATIONS = ("l2", "activation", "elastic")
 RHO = 2e-4
 
 
+def _solver(formulation, solver):
+    """ForceSolver of a formulation, with the tests' ρ for elastic."""
+    return ForceSolver(formulation, solver, **({"rho": RHO} if formulation == "elastic" else {}))
+
+
 def _objective_terms(formulation, f0):
     """p, q of Σ ½ p F² + q F for a formulation (SI)."""
     if formulation == "activation":
@@ -42,8 +47,7 @@ def test_agrees_with_daqp_or_rational_arithmetic_decides(formulation, case):
     f0 = np.linspace(0.8, 1.3, 6)
     res = solve_batch(G[None], T[None], formulation=formulation, lower=lower, upper=upper, f0=f0, rho=RHO,
                       fallback=None)
-    sol = ForceSolver(formulation, "qpsolvers:daqp").solve(
-        ForceProblem(G=G, torque=T, lower=lower, upper=upper, f0=f0, rho=RHO))
+    sol = _solver(formulation, "qpsolvers:daqp").solve(ForceProblem(G=G, torque=T, lower=lower, upper=upper, f0=f0))
     if not sol.ok:
         assert res.status[0] == "infeasible" and res.certified[0]
         return
@@ -63,7 +67,7 @@ def test_agrees_with_clarabel(formulation, case):
     """Objective agrees with Clarabel (cvxpy, eomopt's tolerances) to 1e-7 relative, forces to 1e-4 of the largest."""
     G, T, lower, upper = case
     res = solve_batch(G[None], T[None], formulation=formulation, lower=lower, upper=upper, rho=RHO, fallback=None)
-    sol = ForceSolver(formulation, "clarabel").solve(ForceProblem(G=G, torque=T, lower=lower, upper=upper, rho=RHO))
+    sol = _solver(formulation, "clarabel").solve(ForceProblem(G=G, torque=T, lower=lower, upper=upper))
     if res.status[0] == "infeasible":
         assert not sol.ok
         return
@@ -268,8 +272,8 @@ def test_feasible_but_suboptimal_point_is_not_certified():
         assert certify.kkt_figures(D, W, am, W_X, W_LAM, 0, W_FIG) == ok
 
 
-def test_fallback_is_used_and_flagged(monkeypatch):
-    """An uncertified case goes to ForceSolver(formulation, fallback), flagged, with its checks' status."""
+def _engine_fails(monkeypatch):
+    """Make every case look uncertified by the engine (so that it goes to the fallback)."""
     from eomopt.exact import batch as batch_mod
     from eomopt.exact.drivers import NOT_CONVERGED
 
@@ -281,33 +285,41 @@ def test_fallback_is_used_and_flagged(monkeypatch):
         out["certified"][:] = False
 
     monkeypatch.setattr(batch_mod, "_run", failing)
+
+
+def test_fallback_is_used_and_flagged(monkeypatch):
+    """An uncertified case goes to ForceSolver(formulation, fallback), flagged, with its own certificate flag."""
+    _engine_fails(monkeypatch)
     G = _kim()
     T = np.array([0.0, 0.0, TORQUE_NM])
+    ref = _one(G, T)
+    res = solve_batch(G[None], T[None], formulation="elastic", rho=RHO, fallback="clarabel")
+    assert res.fallback[0] and res.status[0] == "optimal" and "clarabel" in res.messages[0]
+    assert np.isnan(res.multipliers[0]).all()
     res = solve_batch(G[None], T[None], fallback="clarabel")
-    assert res.fallback[0] and not res.certified[0] and res.status[0] == "optimal"
-    assert "clarabel" in res.messages[0]
+    np.testing.assert_allclose(res.forces[0], ref.forces[0], rtol=0, atol=1e-6 * ref.forces[0].max())
     res = solve_batch(G[None], T[None], fallback=None)
     assert not res.fallback[0] and res.status[0] == "not_converged" and 0 in res.messages
 
 
-def test_fallback_infeasible_claim_is_not_a_proof(monkeypatch):
-    """The fallback's own 'infeasible' is reported not_converged: only a verified certificate says infeasible."""
-    from eomopt.exact import batch as batch_mod
-    from eomopt.exact.drivers import NOT_CONVERGED
-
-    real = batch_mod._run
-
-    def failing(code, arrays, out, threads, tie_break):
-        real(code, arrays, out, threads, tie_break)
-        out["status"][:] = NOT_CONVERGED
-        out["certified"][:] = False
-
-    monkeypatch.setattr(batch_mod, "_run", failing)
+def test_fallback_infeasible_needs_a_certificate_that_checks_here(monkeypatch):
+    """The fallback's 'infeasible' is kept only with a Farkas certificate this module verifies."""
+    _engine_fails(monkeypatch)
     G = _kim()
     active = np.zeros(6, bool)
     active[[0, 2]] = True
-    res = solve_batch(G[None], np.array([[0.0, 0.0, TORQUE_NM]]), active=active[None], fallback="clarabel")
-    assert res.status[0] == "not_converged" and "not a verified certificate" in res.messages[0]
+    T = np.array([0.0, 0.0, TORQUE_NM])
+    res = solve_batch(G[None], T[None], active=active[None], fallback="clarabel")
+    assert res.status[0] == "infeasible" and res.fallback[0] and res.certified[0]
+    assert farkas_holds(G, T, res.farkas[0], np.zeros(6), np.full(6, np.inf), active)
+    # a claim without a certificate is not a proof
+    from eomopt.solvers import engine
+
+    real_solve = engine.ForceSolver.solve
+    monkeypatch.setattr(engine.ForceSolver, "solve",
+                        lambda self, p: dataclasses.replace(real_solve(self, p), certificate=None))
+    res = solve_batch(G[None], T[None], active=active[None], fallback="clarabel")
+    assert res.status[0] == "not_converged" and "did not pass" in res.messages[0]
 
 
 def test_result_is_a_dataclass_with_consistent_shapes():

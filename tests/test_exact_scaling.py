@@ -70,8 +70,8 @@ def test_l1_and_elastic_coefficients():
 
 
 def test_default_rho_is_eomopts():
-    """The engine's default ρ is eomopt's DEFAULT_RHO_N."""
+    """The engine's default ρ is the default of eomopt's elastic formulation."""
     from eomopt.exact.validate import DEFAULT_RHO_N
-    from eomopt.formulations.problem import DEFAULT_RHO_N as REF
+    from eomopt.formulations.convex import Elastic
 
-    assert DEFAULT_RHO_N == REF
+    assert DEFAULT_RHO_N == Elastic().rho

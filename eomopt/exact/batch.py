@@ -21,9 +21,10 @@ Each case is solved exactly by :mod:`~eomopt.exact.qp`, :mod:`~eomopt.exact.lp` 
 :mod:`~eomopt.exact.lsq` and certified in the same pass (:mod:`~eomopt.exact.certify`).
 Statuses are eomopt's: ``optimal`` (the KKT figures are within their tolerances, or the
 fallback solver's answer passed eomopt's residual and bound checks, see ``fallback``),
-``infeasible`` (only with a verified Farkas certificate, in ``farkas``), ``not_converged``
-(neither the engine nor the fallback produced a checked answer; never a claim of
-infeasibility) and ``error`` (numbers outside the float range, or a fallback crash).
+``infeasible`` (only with a Farkas certificate verified here, in ``farkas``),
+``not_converged`` (neither the engine nor the fallback produced a checked answer; never a
+claim of infeasibility) and ``error`` (numbers outside the float range, or a fallback
+crash).
 
 A case the engine cannot certify is handed, one by one, to
 ``ForceSolver(formulation, fallback)`` on a ``ForceProblem`` (default Clarabel through
@@ -39,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from eomopt.errors import InputError
+from eomopt.exact.certify import support_function
 from eomopt.exact.drivers import (
     ERROR,
     INFEASIBLE,
@@ -73,8 +75,8 @@ class BatchResult:
         formulation: formulation name.
         forces: F (N, 6) in N (NaN for infeasible / failed cases).
         status: (N,) str, one of ``optimal``, ``infeasible``, ``not_converged``, ``error``.
-        certified: (N,) bool: the answer carries a KKT certificate (optimal) or a verified
-            Farkas certificate (infeasible) from the engine.
+        certified: (N,) bool: the answer carries a KKT certificate (optimal: the engine's, or
+            the fallback's duality-gap certificate) or a verified Farkas certificate (infeasible).
         objective: (N,) the formulation's objective at F (N², N, dimensionless or (N·m)²;
             +inf when it overflows the float range although F does not).
         multipliers: λ (N, 3) of G F = T, in objective units per N·m (NaN for nnls).
@@ -211,45 +213,70 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
 
 
 def _fallback(name, solver, todo, arrays, out, status, fallback_mask, messages, tie_break):
-    """Solve the uncertified cases one by one with ForceSolver(name, solver) (imported lazily)."""
+    """Solve the uncertified cases one by one with ForceSolver(name, solver) (imported lazily).
+
+    Its answer is kept when it passed eomopt's checks (``certified`` then says whether its
+    duality gap certified it); its ``infeasible`` only when its Farkas certificate passes
+    this module's own check (:func:`eomopt.exact.certify.support_function`), else the case
+    is ``not_converged``.
+    """
     from eomopt.formulations.problem import ForceProblem
     from eomopt.solvers.engine import ForceSolver
 
     G, T, lower, upper, active, f0, weights, rho = arrays
     if name == "nnls" and tie_break != NNLS_TIE_BREAK:
         log.warning("fallback nnls uses eomopt's own tie-break %g, not %g", NNLS_TIE_BREAK, tie_break)
-    fs = ForceSolver(name, solver)
+    solvers: dict = {}
     for c in todo:
         c = int(c)
-        problem = ForceProblem(G=G[c], torque=T[c], lower=lower[c], upper=upper[c], active=active[c],
-                               weights=weights[c], f0=f0[c], rho=float(rho[c]))
+        params = {"l1": {"weights": tuple(weights[c])}, "elastic": {"rho": float(rho[c])}}.get(name, {})
+        key = tuple(sorted(params.items()))
         try:
-            sol = fs.solve(problem)
+            if key not in solvers:
+                solvers[key] = ForceSolver(name, solver, **{k: (np.array(v) if k == "weights" else v)
+                                                            for k, v in params.items()})
+            problem = ForceProblem(G=G[c], torque=T[c], lower=lower[c], upper=upper[c], active=active[c], f0=f0[c])
+            sol = solvers[key].solve(problem)
         except Exception as exc:  # the fallback is best effort: a crash is a row, never an abort
             status[c] = "error"
             messages[c] = f"exact engine uncertified; fallback {solver} raised {type(exc).__name__}: {exc}"[:300]
             continue
         fallback_mask[c] = True
-        out["certified"][c] = False
         out["multipliers"][c] = np.nan
         out["farkas"][c] = np.nan
         out["farkas_gap"][c] = np.nan
+        out["figures"][c] = np.nan
         if sol.ok:
             status[c] = "optimal"
             F = sol.forces
+            out["certified"][c] = bool(sol.certified)
             out["forces"][c] = F
             out["objective"][c] = sol.objective
             out["residual"][c] = G[c] @ F - T[c]
             denom = max(float(np.linalg.norm(T[c])), float(np.sum(np.linalg.norm(G[c], axis=0) * np.abs(F))))
-            out["figures"][c] = np.nan
             out["figures"][c, 0] = np.linalg.norm(out["residual"][c]) / denom if denom > 0 else 0.0
             out["figures"][c, 1] = sol.bound_violation_N / max(float(np.max(np.abs(F))), 1e-300)
-            messages[c] = f"exact engine uncertified; {solver} answer passed eomopt's checks (not KKT-certified)"
-        else:
-            status[c] = "error" if sol.status == "error" else "not_converged"
-            messages[c] = (f"exact engine uncertified; {solver} returned {sol.status}"
-                           + (" (not a verified certificate)" if sol.status == "infeasible" else "")
-                           + (f": {sol.message}" if sol.message else ""))[:300]
+            messages[c] = (f"exact engine uncertified; {solver} answer passed eomopt's checks"
+                           + ("" if sol.certified else " (not certified)"))
+            continue
+        y = sol.certificate
+        lo, up = np.where(active[c], lower[c], 0.0), np.where(active[c], upper[c], 0.0)
+        if (sol.status == "infeasible" and y is not None and np.all(np.isfinite(y))
+                and float(y @ T[c]) > support_function(G[c], y, lo, up, active[c])):
+            status[c] = "infeasible"
+            out["certified"][c] = True
+            out["forces"][c] = np.nan
+            out["objective"][c] = np.nan
+            out["residual"][c] = np.nan
+            out["farkas"][c] = y / np.linalg.norm(y)
+            out["farkas_gap"][c] = (float(y @ T[c]) - support_function(G[c], y, lo, up, active[c])) / np.linalg.norm(y)
+            messages[c] = f"exact engine uncertified; {solver}'s Farkas certificate checked here"
+            continue
+        out["certified"][c] = False
+        status[c] = "error" if sol.status == "error" else "not_converged"
+        messages[c] = (f"exact engine uncertified; {solver} returned {sol.status}"
+                       + (" (its certificate did not pass the check here)" if sol.status == "infeasible" else "")
+                       + (f": {sol.message}" if sol.message else ""))[:300]
     log.info("exact engine: %d case(s) handed to %s", len(todo), solver)
 
 

@@ -15,9 +15,13 @@ and the reduced gradient μ = P x + q − Aᵀλ (μ = z_l − z_u, z >= 0 the b
 * ``compl_rel``   = max_i [max(μ_i, 0)(x_i − l_i) + max(−μ_i, 0)(u_i − x_i)] / (m_s x_s);
 * ``gap_rel``     = (f(x) − φ(λ)) / max(|f|, |φ|, m_s x_s), with the Lagrange dual
   φ(λ) = bᵀλ + Σ_i min_{l_i<=s<=u_i} (½ p_i s² + (q_i − a_iᵀλ) s): when x is feasible,
-  f(x) − f* <= f(x) − φ(λ), a proven bound on the suboptimality (for the LP, a
-  reduced cost d_i = −μ_i < 0 with u_i = inf would make φ = −inf: φ is evaluated with
-  those d_i set to 0, and their size is what ``dual_rel`` reports);
+  f(x) − f* <= f(x) − φ(λ), a proven bound on the suboptimality. The term of variable i
+  in f − φ is μ_i²/(2 p_i) (QP) when x_i is free: with a tiny p_i (a muscle 1e150 times
+  stronger than the others) a rounding-level μ_i would dominate it, and a bound
+  multiplier of the wrong sign would make it −inf (LP). So φ takes the term of i at its
+  projection μ_i = 0 wherever |μ_i| <= DUAL_RTOL m_s or μ_i has the wrong sign at a bound:
+  those residuals are what ``dual_rel`` and ``compl_rel`` report, and the gap is the
+  duality gap up to them;
 
 with x_s = max(1, ‖x‖∞) and m_s = max_i (p_i x_s + |q_i| + ‖a_i‖ ‖λ‖). Box least squares
 (nnls): f = ‖A x − b‖² + Σ ε_i x_i², g = ∇f, the same bound / dual / complementarity
@@ -118,7 +122,10 @@ def kkt_figures(D, W, am, xrow, lrow, lcol, figrow):
         comp = max(comp, cc)
         d = qi - at
         if pi > 0.0:
-            sv = min(max(-d / pi, li), ui)
+            if (xi == li and mu < 0.0) or (xi == ui and mu > 0.0) or abs(mu) <= DUAL_RTOL * ms:
+                sv = xi  # φ's term at the projection μ_i = 0 (see the module docstring)
+            else:
+                sv = min(max(-d / pi, li), ui)
             phi += 0.5 * pi * sv * sv + d * sv
         elif d >= 0.0:
             phi += d * li

@@ -50,7 +50,7 @@ from eomopt.exact.layout import D_A, D_B, D_EPS, D_L, D_NRM, D_P, D_Q, D_U, D_ZE
 L2, ACTIVATION, ELASTIC, L1, NNLS = 0, 1, 2, 3, 4
 #: Names of the formulation codes, in code order.
 FORMULATION_CODES = {"l2": L2, "activation": ACTIVATION, "elastic": ELASTIC, "l1": L1, "nnls": NNLS}
-#: Tie-break t of eomopt's nnls formulation (``eomopt.formulations.convex.NNLS.tie_break``).
+#: Tie-break t of eomopt's nnls formulation (``eomopt.formulations.convex.Nnls.tie_break``).
 NNLS_TIE_BREAK = 1e-9
 
 #: Return codes of :func:`scale_case` / :func:`objective_coefficients`.

@@ -1,8 +1,8 @@
 """Validation of the engine's array inputs: shapes, finiteness, bounds (InputError on bad input).
 
-The checks are those of :class:`eomopt.formulations.problem.ForceProblem`, per case, so
-that any case can be handed to the general path; messages name the argument and the
-first case at fault.
+The checks are those of :class:`eomopt.formulations.problem.ForceProblem` and of the
+formulations' parameters, per case, so that any case can be handed to the general path;
+messages name the argument and the first case at fault.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 
 from eomopt.errors import InputError
 
-#: Default elastic-net weight ρ (N), as ``eomopt.formulations.problem.DEFAULT_RHO_N``.
+#: Default elastic-net weight ρ (N), as the default of ``eomopt.formulations.convex.Elastic``.
 DEFAULT_RHO_N = 1e-3
 
 
@@ -59,9 +59,10 @@ def geometry(G, torque):
 
 def bounds(lower, upper, n):
     """lower, upper (n, 6): 0 <= lower (finite) <= upper (+inf allowed)."""
+    given = lower is not None or upper is not None
     lower = per_case("lower", lower, n, 0.0)
     upper = per_case("upper", upper, n, np.inf)
-    if n:
+    if n and given:  # the defaults (0, +inf) are valid by construction
         bad = ~np.isfinite(lower) | (lower < 0)
         if bad.any():
             raise InputError(f"lower bounds must be finite and >= 0 (N); case {first_bad(bad)} is not")
@@ -75,7 +76,7 @@ def bounds(lower, upper, n):
 def positive(name, value, n, default=1.0):
     """A positive finite (n, 6) array (f0, weights)."""
     arr = per_case(name, value, n, default)
-    if n:
+    if n and value is not None:
         bad = ~np.isfinite(arr) | (arr <= 0)
         if bad.any():
             raise InputError(f"{name} must be positive and finite; case {first_bad(bad)} is not")
@@ -87,8 +88,9 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
     G, torque = geometry(G, torque)
     n = G.shape[0]
     lower, upper = bounds(lower, upper, n)
+    given = active is not None
     active = per_case("active", active, n, True, dtype=bool)
-    if n and not active.any(axis=1).all():
+    if n and given and not active.any(axis=1).all():
         raise InputError(f"at least one muscle must be active in every case; case {first_bad(~active.any(axis=1))} "
                          "has none")
     f0 = positive("f0", f0, n)
@@ -99,6 +101,6 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
     except (TypeError, ValueError) as exc:
         raise InputError(f"rho must be a number of N or an (N,) array: {exc}") from None
     bad = ~np.isfinite(rho) | (rho < 0)
-    if bad.any():
+    if n and bad.any():
         raise InputError(f"rho must be a non-negative number of N; case {int(np.flatnonzero(bad)[0])} is not")
     return G, torque, lower, upper, active, f0, weights, rho
