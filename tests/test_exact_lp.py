@@ -140,3 +140,23 @@ def test_weights_change_the_vertex():
     w[heavy] = 1e3
     moved = solve_batch(G[None], T[None], formulation="l1", weights=w, fallback=None).forces[0]
     assert moved[heavy] < base[heavy]
+
+
+def test_zero_torque_with_passive_forces_and_huge_upper_bounds():
+    """T = 0 with Hill bounds (upper bounds 10⁴ × the force scale): certified, equal to HiGHS at tight tolerances.
+
+    (The torque scale then comes from the passive forces alone, so rounding-level
+    multipliers meet slacks of 2e4 in normalised units: the certificate must not mistake
+    that for a complementarity violation.)
+    """
+    from eomopt.mechanics.hill import hill_bounds
+
+    from exact_cases import model
+    G, lengths = geometry("kim2020", (0, 0, 0.25))
+    hb = hill_bounds(model("kim2020"), lengths=lengths)
+    res = solve_batch(G[None], np.zeros((1, 3)), formulation="l1", lower=hb.lower, upper=hb.upper, fallback=None)
+    g = np.abs(G).max()
+    ref = linprog(np.ones(6), A_eq=G / g, b_eq=np.zeros(3), bounds=list(zip(hb.lower, hb.upper)), method="highs",
+                  options=dict(primal_feasibility_tolerance=1e-10, dual_feasibility_tolerance=1e-10))
+    assert res.status[0] == "optimal" and res.certified[0]
+    assert abs(res.objective[0] - ref.fun) <= 1e-12 * ref.fun

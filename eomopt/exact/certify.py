@@ -12,7 +12,9 @@ and the reduced gradient μ = P x + q − Aᵀλ (μ = z_l − z_u, z >= 0 the b
 * ``bound_rel``   = max_i violation of l <= x <= u (and of x_i = 0 when inactive) / x_s;
 * ``dual_rel``    = max_{i: u_i = inf} max(0, −μ_i) / m_s  (a bound multiplier z_u would
   be needed where no upper bound exists);
-* ``compl_rel``   = max_i [max(μ_i, 0)(x_i − l_i) + max(−μ_i, 0)(u_i − x_i)] / (m_s x_s);
+* ``compl_rel``   = max_i max(z_l,i s_l,i / max(x_s, s_l,i), z_u,i s_u,i / max(x_s, s_u,i)) / m_s,
+  z_l = max(μ, 0), z_u = max(−μ, 0), s_l = x − l, s_u = u − x (a multiplier against its
+  slack; a slack larger than x_s leaves the multiplier itself: stationarity);
 * ``gap_rel``     = (f(x) − φ(λ)) / max(|f|, |φ|, m_s x_s), with the Lagrange dual
   φ(λ) = bᵀλ + Σ_i min_{l_i<=s<=u_i} (½ p_i s² + (q_i − a_iᵀλ) s): when x is feasible,
   f(x) − f* <= f(x) − φ(λ), a proven bound on the suboptimality. The term of variable i
@@ -114,28 +116,31 @@ def kkt_figures(D, W, am, xrow, lrow, lcol, figrow):
         at = D[D_A, i] * l0 + D[D_A + 1, i] * l1 + D[D_A + 2, i] * l2
         mu = pi * xi + qi - at
         f += 0.5 * pi * xi * xi + qi * xi
+        # complementarity of the bound multipliers z_l = max(μ, 0), z_u = max(−μ, 0) with their
+        # slacks, each relative to max(x_s, slack): a huge slack leaves |μ| / m_s (stationarity)
+        sl = abs(xi - li)
+        cc = max(mu, 0.0) * sl / max(xs, sl)
         if ui == np.inf:
             dual = max(dual, -mu)
-            cc = max(mu, 0.0) * abs(xi - li)
         else:
-            cc = max(mu, 0.0) * abs(xi - li) + max(-mu, 0.0) * abs(ui - xi)
+            su = abs(ui - xi)
+            cc = max(cc, max(-mu, 0.0) * su / max(xs, su))
         comp = max(comp, cc)
         d = qi - at
-        if pi > 0.0:
-            if (xi == li and mu < 0.0) or (xi == ui and mu > 0.0) or abs(mu) <= DUAL_RTOL * ms:
-                sv = xi  # φ's term at the projection μ_i = 0 (see the module docstring)
-            else:
-                sv = min(max(-d / pi, li), ui)
-            phi += 0.5 * pi * sv * sv + d * sv
+        if (xi == li and mu < 0.0) or (xi == ui and mu > 0.0) or abs(mu) <= DUAL_RTOL * ms:
+            sv = xi  # φ's term at the projection μ_i = 0 (see the module docstring)
+        elif pi > 0.0:
+            sv = min(max(-d / pi, li), ui)
         elif d >= 0.0:
-            phi += d * li
+            sv = li
         elif ui < np.inf:
-            phi += d * ui
-        # else: d < 0 without an upper bound makes φ = -inf; that dual infeasibility is
-        # reported by dual_rel (d = -μ), and φ is evaluated at the projected d = 0
+            sv = ui
+        else:
+            sv = xi  # φ = −inf there: a dual infeasibility, reported by dual_rel
+        phi += 0.5 * pi * sv * sv + d * sv
     W[figrow, 1] = max(bviol, 0.0) / xs
     W[figrow, 2] = max(dual, 0.0) / ms
-    W[figrow, 3] = comp / (ms * xs)
+    W[figrow, 3] = comp / ms
     W[figrow, 4] = (f - phi) / max(max(abs(f), abs(phi)), ms * xs)
     return within_tolerances(W, figrow)
 
@@ -182,17 +187,21 @@ def lsq_figures(D, W, am, xrow, epsrow, figrow):
         bviol = max(bviol, max(li - xi, xi - ui))
         f += ei * xi * xi
         g = 2.0 * (D[D_A, i] * r0 + D[D_A + 1, i] * r1 + D[D_A + 2, i] * r2 + ei * xi)
+        sl, su = abs(xi - li), abs(ui - xi)
         if ui == np.inf:
             dual = max(dual, -g)
-            cc = max(g, 0.0) * abs(xi - li)
+            raw = max(g, 0.0) * sl
+            cc = raw / max(xs, sl)
         else:
-            cc = max(g, 0.0) * abs(xi - li) + max(-g, 0.0) * abs(ui - xi)
+            raw = max(g, 0.0) * sl + max(-g, 0.0) * su
+            cc = max(max(g, 0.0) * sl / max(xs, sl), max(-g, 0.0) * su / max(xs, su))
         comp = max(comp, cc)
-        gap += cc
+        if abs(g) > DUAL_RTOL * gs:  # the gap up to the reported residuals, as for the QP
+            gap += raw
     W[figrow, 0] = 0.0
     W[figrow, 1] = max(bviol, 0.0) / xs
     W[figrow, 2] = max(dual, 0.0) / gs
-    W[figrow, 3] = comp / (gs * xs)
+    W[figrow, 3] = comp / gs
     W[figrow, 4] = gap / max(f, gs * xs)
     return within_tolerances(W, figrow)
 
