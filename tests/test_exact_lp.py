@@ -149,9 +149,9 @@ def test_zero_torque_with_passive_forces_and_huge_upper_bounds():
     multipliers meet slacks of 2e4 in normalised units: the certificate must not mistake
     that for a complementarity violation.)
     """
-    from eomopt.mechanics.hill import hill_bounds
-
     from exact_cases import model
+
+    from eomopt.mechanics.hill import hill_bounds
     G, lengths = geometry("kim2020", (0, 0, 0.25))
     hb = hill_bounds(model("kim2020"), lengths=lengths)
     res = solve_batch(G[None], np.zeros((1, 3)), formulation="l1", lower=hb.lower, upper=hb.upper, fallback=None)
