@@ -169,3 +169,56 @@ def test_solve_one_matches_batch_for_every_formulation(formulation):
     np.testing.assert_array_equal(one.forces, batch.forces[0])
     np.testing.assert_array_equal(one.multipliers, batch.multipliers[0])
     assert one.status == batch.status[0] and one.objective == batch.objective[0]
+
+
+def _fuzz_batch(seed=11, n=1500):
+    """Random anatomies × orientations × column strengths, torques at 10^±150, Hill bounds, subsets, zero
+    columns and zero torques (as tests/exact_cases, made harder)."""
+    from exact_cases import ANATOMIES, model
+
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import muscle_geometry
+    rng = np.random.default_rng(seed)
+    G, T = np.empty((n, 3, 6)), np.empty((n, 3))
+    lo, up, act = np.zeros((n, 6)), np.full((n, 6), np.inf), np.ones((n, 6), bool)
+    for c in range(n):
+        m = model(ANATOMIES[c % 3])
+        geom = muscle_geometry(m, (rng.uniform(-35, 35), rng.uniform(-35, 35), rng.uniform(-10, 10)))
+        G[c] = geom.G * np.exp(rng.normal(0, 0.5, 6))
+        d = rng.normal(size=3)
+        T[c] = d / np.linalg.norm(d) * TORQUE_NM * rng.uniform(0.1, 5)
+        if c % 7 == 0:
+            T[c] *= 10.0 ** rng.uniform(-150, 150)
+        if c % 3 == 1:
+            hb = hill_bounds(m, lengths=geom.lengths)
+            lo[c], up[c] = hb.lower, hb.upper
+        if c % 5 == 0:
+            act[c] = rng.random(6) < 0.6
+            act[c, rng.integers(6)] = True
+        if c % 11 == 0:
+            T[c] = 0.0
+        if c % 13 == 0:
+            G[c, :, rng.integers(6)] = 0.0
+    return G, T, lo, up, act
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_fuzz_every_case_is_certified_optimal_or_proven_infeasible(formulation):
+    """On 1,500 hard random cases the engine alone (no fallback) never fails: each answer is certified
+    optimal (forces in the box, G F = T to 1e-12) or infeasible with a certificate rechecked here."""
+    from exact_cases import farkas_holds
+
+    G, T, lo, up, act = _fuzz_batch()
+    res = solve_batch(G, T, formulation=formulation, lower=lo, upper=up, active=act, rho=3e-4, fallback=None)
+    assert set(res.status) <= {"optimal", "infeasible"}
+    assert res.certified.all()
+    for c in np.flatnonzero(res.status == "infeasible"):
+        assert formulation != "nnls"
+        assert farkas_holds(G[c], T[c], res.farkas[c], lo[c], up[c], act[c]), c
+    opt = res.status == "optimal"
+    F = res.forces[opt]
+    assert np.all(F >= np.where(act[opt], lo[opt], 0.0) * (1 - 1e-15)) and np.all(F[~act[opt]] == 0)
+    if formulation != "nnls":
+        scale = np.maximum(np.abs(T[opt]).max(axis=1), np.einsum("nk,nk->n", np.linalg.norm(G[opt], axis=1), np.abs(F)))
+        resid = np.abs(np.einsum("nij,nj->ni", G[opt], F) - T[opt]).max(axis=1)
+        assert np.all(resid <= 1e-12 * scale)

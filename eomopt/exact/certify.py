@@ -239,16 +239,19 @@ def farkas_check(D, am, y0, y1, y2):
             err += (cabs + abs(c)) * D[D_L, i]
         else:
             h += max(c * D[D_L, i], c * ui)
-            err += (cabs + abs(c)) * ui
+            # a sign that rounding could flip makes the bound that counts uncertain: charge u
+            err += (cabs + abs(c)) * (ui if c > -cerr else D[D_L, i])
     gap = yb - h
     return bool(valid and gap > 8.0 * _EPS * err), gap / ynorm
 
 
 @jit
-def tilt(D, am, W, IW, y0, y1, y2):
+def tilt(D, am, W, IW, y0, y1, y2, bounded_too=False):
     """Make y·a_i strictly negative where a_i is touched and has no upper bound (as balance._tilt).
 
-    For K = {i : u_i = inf, a_iᵀy / ‖a_i‖ > −TILT_ZERO ‖y‖}, finds w with
+    For K = {i : u_i = inf, a_iᵀy / ‖a_i‖ > −TILT_ZERO ‖y‖} (with ``bounded_too``, touched
+    columns with an upper bound as well: their rounding-level y·a_i times a large u_i can
+    exceed a tiny gap), finds w with
     a_kᵀw / ‖a_k‖ = −1 (k ∈ K) and returns y + η w, η = 1e-3 × room / ‖w‖, where room is
     the smallest of ‖y‖, the other columns' −a_iᵀy / ‖a_i‖ and y·b / ‖b‖. Returns
     (False, y) when K is empty or its equations have no solution.
@@ -262,14 +265,14 @@ def tilt(D, am, W, IW, y0, y1, y2):
     room = min(ynorm, (y0 * b0 + y1 * b1 + y2 * b2) / bnorm)
     nk = 0
     for i in range(n):
-        if not (am >> i) & 1 or D[D_U, i] < np.inf:
+        if not (am >> i) & 1 or (D[D_U, i] < np.inf and not bounded_too):
             continue
         a0, a1, a2 = D[D_A, i], D[D_A + 1, i], D[D_A + 2, i]
         an = D[D_NRM, i]
         if an == 0.0:
             continue
         c = (a0 * y0 + a1 * y1 + a2 * y2) / an
-        if c > -TILT_ZERO * ynorm:
+        if c > -TILT_ZERO * ynorm and (D[D_U, i] == np.inf or abs(c) <= TILT_ZERO * ynorm):
             W[W_N + nk, 0], W[W_N + nk, 1], W[W_N + nk, 2] = a0 / an, a1 / an, a2 / an
             W[W_RHS, nk] = -1.0
             nk += 1
@@ -304,13 +307,16 @@ def tilt(D, am, W, IW, y0, y1, y2):
 def certify_infeasible(D, am, W, IW, y0, y1, y2, outrow, outcol):
     """A proven Farkas certificate from a candidate y (e.g. the nnls residual b − A x*).
 
-    Tries y itself, then y tilted (:func:`tilt`) by η, η/16, η/256. The accepted
+    Tries y itself, then y tilted (:func:`tilt`) by η, η/16, η/256 against the touched
+    columns without an upper bound, then against every touched column. The accepted
     certificate, scaled to unit norm, goes to W[outrow, outcol:outcol+3]. Returns
     (valid, gap) as :func:`farkas_check`.
     """
     ok, gap = farkas_check(D, am, y0, y1, y2)
-    if not ok:
-        tilted, t0, t1, t2 = tilt(D, am, W, IW, y0, y1, y2)
+    for attempt in range(2):
+        if ok:
+            break
+        tilted, t0, t1, t2 = tilt(D, am, W, IW, y0, y1, y2, attempt == 1)
         if tilted:
             for shrink in range(3):
                 f = 16.0**-shrink

@@ -27,12 +27,31 @@ from eomopt.exact.jit import entry, jit
 from eomopt.exact.layout import D_A, D_B, D_EPS, D_P, D_Q, IW_K, W_FIG, W_LAM, W_X, new_work
 from eomopt.exact.lp import LP_INFEASIBLE, LP_OPTIMAL, lp_case
 from eomopt.exact.lsq import LSQ_OK, bvls
-from eomopt.exact.qp import METHOD_NEWTON, METHOD_NONE, QP_INFEASIBLE, QP_OPTIMAL, qp_case
-from eomopt.exact.scaling import L1, NNLS, SCALE_OK, _pow2, ldexp, load_case, objective_coefficients, scale_case
+from eomopt.exact.qp import FAST_SPREAD, METHOD_NEWTON, METHOD_NONE, QP_INFEASIBLE, QP_OPTIMAL, qp_case
+from eomopt.exact.scaling import (
+    ELASTIC,
+    L1,
+    NNLS,
+    SCALE_OK,
+    _pow2,
+    ldexp,
+    load_case,
+    objective_coefficients,
+    scale_case,
+)
 
 #: Status codes written by the drivers, in code order (eomopt's status vocabulary).
 STATUS_NAMES = ("optimal", "infeasible", "not_converged", "error")
 OPTIMAL, INFEASIBLE, NOT_CONVERGED, ERROR = 0, 1, 2, 3
+
+
+@jit
+def _linear_term_dominates(D, am):
+    """max_i q_i / p_i > FAST_SPREAD: the quadratic term is below rounding next to the linear one."""
+    for i in range(D.shape[1]):
+        if (am >> i) & 1 and abs(D[D_Q, i]) > FAST_SPREAD * D[D_P, i]:
+            return True
+    return False
 
 
 @jit
@@ -93,7 +112,14 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
             elif res == LP_INFEASIBLE:
                 res = QP_INFEASIBLE
         else:
-            res, its, meth = qp_case(D, W, IW, am, False)
+            res = -1
+            if code == ELASTIC and _linear_term_dominates(D, am):
+                # ρ far above the forces: the QP is its LP to within rounding; the LP's vertex,
+                # certified against the QP's own KKT conditions, is then the exact answer
+                res, its, meth = lp_case(D, W, IW, am)
+                res = QP_OPTIMAL if res == LP_OPTIMAL else (QP_INFEASIBLE if res == LP_INFEASIBLE else -1)
+            if res < 0:
+                res, its, meth = qp_case(D, W, IW, am, False)
         steps[c] = its
         method[c] = meth
         infeasible = res == QP_INFEASIBLE

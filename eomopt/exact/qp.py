@@ -27,9 +27,11 @@ first-order method never does. After :data:`DAMP_AFTER` steps an Armijo line sea
 guards against cycling (a damped semismooth Newton method on a concave function).
 
 When the p_i of the active muscles differ by more than :data:`FAST_SPREAD` (e.g. strengths
-1e9 apart), the 3×3 dual matrix is ill-conditioned although the problem is not, so each
-state's equality system is solved instead as the (|F|+3)-square KKT system in x̂ and λ
-by LU with partial pivoting (``robust`` path).
+1e9 apart), the 3×3 dual matrix is ill-conditioned although the problem is not; when
+some |q_i| / p_i exceeds it (elastic with ρ far above the forces, e.g. a torque of
+1e-100 N·m), x = (aᵀλ − q)/p cancels. Then each state's equality system is solved
+instead as the (|F|+3)-square KKT system in x̂ and λ by LU with partial pivoting
+(``robust`` path).
 
 Safeguards, in order, when the Newton iteration does not end certified:
 
@@ -192,7 +194,12 @@ def _solve_state(D, W, am, r, free, upm, robust, xrow):
             if (free >> i) & 1:
                 W[xrow, i] = W[W_PC + 8, i] * l0 + W[W_PC + 9, i] * l1 + W[W_PC + 10, i] * l2 - W[W_PC + 1, i]
         return True, l0, l1, l2
-    # robust: the KKT system [P_F  -A_Fᵀ; A_F  0] [x_F; λ] = [-q_F; c] by LU
+    # robust: the KKT system [P_F  -A_Fᵀ; A_F  0] [x_F; λ/s] = [-q_F/s; c] by LU, the
+    # objective divided by s = max(1, |q_F|) so that a dominant linear term does not swamp x
+    sq = 1.0
+    for i in range(n):
+        if (free >> i) & 1:
+            sq = max(sq, abs(D[D_Q, i]))
     m = k + r
     for a in range(m):
         for j in range(m):
@@ -200,11 +207,11 @@ def _solve_state(D, W, am, r, free, upm, robust, xrow):
     jj = 0
     for i in range(n):
         if (free >> i) & 1:
-            W[W_K + jj, jj] = D[D_P, i]
+            W[W_K + jj, jj] = D[D_P, i] / sq
             for a in range(r):
                 W[W_K + jj, k + a] = -W[W_AT + a, i]
                 W[W_K + k + a, jj] = W[W_AT + a, i]
-            W[W_RK, jj] = -D[D_Q, i]
+            W[W_RK, jj] = -D[D_Q, i] / sq
             jj += 1
     if r > 0:
         W[W_RK, k] = c0
@@ -219,9 +226,9 @@ def _solve_state(D, W, am, r, free, upm, robust, xrow):
         if (free >> i) & 1:
             W[xrow, i] = W[W_SK, jj]
             jj += 1
-    l0 = W[W_SK, k] if r > 0 else 0.0
-    l1 = W[W_SK, k + 1] if r > 1 else 0.0
-    l2 = W[W_SK, k + 2] if r > 2 else 0.0
+    l0 = W[W_SK, k] * sq if r > 0 else 0.0
+    l1 = W[W_SK, k + 1] * sq if r > 1 else 0.0
+    l2 = W[W_SK, k + 2] * sq if r > 2 else 0.0
     return True, l0, l1, l2
 
 
@@ -538,12 +545,14 @@ def qp_case(D, W, IW, am, warm):
     """
     n = D.shape[1]
     W[W_LAM, 3] = W[W_LAM, 4] = W[W_LAM, 5] = np.nan
-    pmin, pmax = np.inf, 0.0
+    pmin, pmax, qp_max = np.inf, 0.0, 0.0
     for i in range(n):
         if (am >> i) & 1:
             pmin = min(pmin, D[D_P, i])
             pmax = max(pmax, D[D_P, i])
-    robust = pmax > FAST_SPREAD * pmin
+            qp_max = max(qp_max, abs(D[D_Q, i]) / D[D_P, i])
+    # the dual formula x = (aᵀλ − q)/p cancels when q/p is large (elastic with ρ ≫ the forces)
+    robust = pmax > FAST_SPREAD * pmin or qp_max > FAST_SPREAD
     if D[D_B, 0] == 0.0 and D[D_B, 1] == 0.0 and D[D_B, 2] == 0.0:
         # zero torque, no passive force, q >= 0: F = 0 is the exact answer (λ = 0, μ = q >= 0)
         trivial = True
