@@ -9,7 +9,11 @@ definitions (see that module's docstring):
 * ``distance``: the nnls residual min_{F ∈ B_S} ‖G F − T‖₂ / ‖T‖₂ (B_S: F >= 0, or the
   Hill box, on S; F = 0 off S). S *balances* T when distance <= rtol (default 1e-9).
   (eomopt's LP search uses the ∞-norm of the same residual; the two differ by at most a
-  factor √3, which matters only for residuals within a factor √3 of rtol.)
+  factor √3, which matters only for residuals within a factor √3 of rtol.) A set whose
+  forces cancel (passive forces much larger than a tiny T) also counts as balanced when
+  the residual is within :data:`eomopt.exact.certify.PRIMAL_RTOL` of Σ‖g_i‖F_i, the
+  rounding level of the torques the forces make: no floating-point computation can
+  resolve T below it, and the l2 forces of such a set are certified by the same test.
 * ``minimal``: balanced, and no proper subset balances (checked against every subset).
 * for balanced sets: the ``l2`` forces (min ‖F‖²) and the ``l1`` forces (min Σ w F) on S
   with their costs, ``margin`` (distance of T from the boundary of the reachable set,
@@ -62,7 +66,7 @@ from itertools import combinations
 import numpy as np
 
 from eomopt.errors import InputError
-from eomopt.exact.certify import TILT_ZERO, certify_infeasible, cone_proof_mask, tilt
+from eomopt.exact.certify import PRIMAL_RTOL, TILT_ZERO, certify_infeasible, cone_proof_mask, tilt
 from eomopt.exact.jit import entry, jit
 from eomopt.exact.layout import D_A, D_B, D_L, D_NRM, D_P, D_Q, D_U, D_ZERO, IW_E, IW_K, W_LAM, W_X, W_XE, new_work
 from eomopt.exact.lp import LP_OPTIMAL, lp_case
@@ -446,7 +450,13 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                         r2 -= D[D_A + 2, i] * xi
                 best = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
             distance[c, s] = best / nrm_T
-            balanced[c, s] = best <= rtol * nrm_T
+            # balanced: the residual within rtol of |T|, or at the rounding level of the torques
+            # the forces make (cancelling passive forces can leave 1e-16 of them, far above a
+            # tiny T: that is not a proof of imbalance either; see the module docstring)
+            tot = 0.0
+            for i in range(6):
+                tot += D[D_NRM, i] * abs(xs[s, i])
+            balanced[c, s] = best <= rtol * nrm_T or best <= PRIMAL_RTOL * tot
             status[c, s] = ROW_OK
             lams[s, 0], lams[s, 1], lams[s, 2] = r0, r1, r2  # the residual, until overwritten
         # 2. unbalanced sets: the certificate from the residual
