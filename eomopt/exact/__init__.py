@@ -3,20 +3,24 @@
 Arrays in, arrays out; nothing here builds a ForceProblem unless a case has to fall back
 to the general path. Modules, bottom up:
 
-* :mod:`~eomopt.exact.jit` — the one numba decorator (and why no on-disk cache);
+* :mod:`~eomopt.exact.jit` — the numba decorators, and the on-disk cache of the entry points;
+* :mod:`~eomopt.exact.layout` — the packed per-case arrays the kernels work on;
+* :mod:`~eomopt.exact.validate` — input checks (InputError naming the argument and case);
 * :mod:`~eomopt.exact.scaling` — per-case power-of-two scaling (overflow-safe, exact);
 * :mod:`~eomopt.exact.linalg` — 3×3 and tiny dense solves;
 * :mod:`~eomopt.exact.certify` — KKT figures, Farkas certificates and their checks;
 * :mod:`~eomopt.exact.lsq` — bounded least squares (nnls, and the infeasibility proofs);
 * :mod:`~eomopt.exact.qp` — the separable QP (l2, activation, elastic): dual Newton;
-* :mod:`~eomopt.exact.lp` — the l1 LP by enumeration of bases;
+* :mod:`~eomopt.exact.lp` — the l1 LP by enumeration of bases (and elastic with a dominant ρ);
 * :mod:`~eomopt.exact.drivers` — the compiled loops over cases;
 * :mod:`~eomopt.exact.parallel` — chunks on threads;
 * :mod:`~eomopt.exact.batch` — :func:`solve_batch`, :func:`solve_one`, :class:`BatchResult`;
 * :mod:`~eomopt.exact.search` — the 63-subset balance search for many targets at once.
 
-Importing this package imports numba (about 0.3 s) but compiles nothing: each kernel
-is compiled at its first call in a process (see ``benchmarks/bench_exact.py``).
+Importing this package imports numba (about 0.2 s) but compiles nothing. The two entry
+points (the batch driver and the search) compile at their first call, about 25 s and 11 s,
+and are then cached on disk (:mod:`~eomopt.exact.jit`): later processes load them in
+about 0.2 s.
 """
 
 from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, CaseResult, solve_batch, solve_one

@@ -27,8 +27,11 @@ claim of infeasibility) and ``error`` (numbers outside the float range, or a fal
 crash).
 
 A case the engine cannot certify is handed, one by one, to
-``ForceSolver(formulation, fallback)`` on a ``ForceProblem`` (default Clarabel through
-cvxpy) and flagged in ``fallback``; ``fallback=None`` disables that.
+``ForceSolver(formulation, fallback, weights=…, rho=…)`` on a ``ForceProblem`` (default
+Clarabel through cvxpy) and flagged in ``fallback``; ``fallback=None`` disables that.
+In the fuzz campaign of ``tests/test_exact_batch.py`` (1,500 hard cases per
+formulation: strengths ×e^N(0, 0.5), torques at 10^±150, Hill bounds, subsets, zero
+columns, zero torques) no case needs it.
 """
 
 from __future__ import annotations
