@@ -222,9 +222,13 @@ def _l1_reference(G, T, lo, hi) -> float:
     from scipy.optimize import linprog
 
     tnorm = _norm(T) or 1.0
-    res = linprog(np.ones(G.shape[1]), A_eq=G, b_eq=T / tnorm,
+    # G scaled to unit size and tight tolerances: with HiGHS's defaults (1e-7, absolute) on G
+    # in N·m per N (~1e-2), a zero torque balanced by Hill passive forces of ~1e-5 N gets an
+    # "optimum" 2% below the true one from a point that misses G F = 0 by 5e-8
+    g = float(np.max(np.abs(G))) or 1.0
+    res = linprog(np.ones(G.shape[1]), A_eq=G / g, b_eq=T / (tnorm * g),
                   bounds=[(lo[i] / tnorm, hi[i] / tnorm if math.isfinite(hi[i]) else None) for i in range(G.shape[1])],
-                  method="highs")
+                  method="highs", options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10})
     return float(res.fun) * tnorm if res.status == 0 else math.inf
 
 
