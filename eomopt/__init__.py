@@ -31,6 +31,7 @@ _EXPORTS = {
     "Muscle": "eomopt.model", "load_problem": "eomopt.model",
     "ForceSolver": "eomopt.solvers.engine", "solve": "eomopt.solvers.engine",
     "available_solvers": "eomopt.solvers.registry",
+    "solve_batch": "eomopt.exact",
     "Solution": "eomopt.solvers.result",
 }
 

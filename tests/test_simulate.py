@@ -154,7 +154,7 @@ def test_orbital_load_does_not_change_balanced_trajectory(model):
 
 # --- built once ------------------------------------------------------------------------
 def test_force_problem_is_built_once(model, monkeypatch):
-    """One simulation builds its cvxpy problem once and re-solves it at every step."""
+    """One simulation with a cvxpy solver builds its cvxpy problem once and re-solves it at every step."""
     from eomopt.solvers.backends import cvxpy_
 
     builds = []
@@ -165,7 +165,7 @@ def test_force_problem_is_built_once(model, monkeypatch):
         original(self, *args, **kwargs)
 
     monkeypatch.setattr(cvxpy_._Build, "__init__", counting)
-    res = simulate(model, motion="adduction", muscles="SR,MR,IR", n_steps=3)
+    res = simulate(model, motion="adduction", muscles="SR,MR,IR", n_steps=3, solver="clarabel")
     assert len(builds) == 1 and res.summary["solves"] == 13
 
 

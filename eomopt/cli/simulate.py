@@ -36,7 +36,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--torque-axis", default=None, metavar="X,Y,Z", help="any torque axis instead of a motion")
     p.add_argument("--muscles", default=None, metavar="SO,IR,...", help="muscles allowed to pull (default all)")
     p.add_argument("--formulation", default="l2", help="formulation (default l2; nnls for sets that cannot balance)")
-    p.add_argument("--solver", default=None, help="solver name (default per formulation)")
+    p.add_argument("--solver", default=None,
+                   help="solver name (default: exact where the exact engine takes the formulation, else per "
+                        "formulation; see 'eomopt solve --list')")
     p.add_argument("--angle", type=float, default=None, metavar="DEG",
                    help="angle reached from rest at the end (deg, default 10)")
     p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",

@@ -1,6 +1,6 @@
 """Which solvers are installed, their versions, and which formulations each can solve.
 
-Names: ``numpy`` (closed-form formulas), any solver cvxpy reports as installed, in lower
+Names: ``numpy`` (closed-form formulas), ``exact`` (the exact engine, :mod:`eomopt.exact`), any solver cvxpy reports as installed, in lower
 case (``clarabel``, ``scip``, ``highs``, ``osqp``, ...), and ``qpsolvers:<name>`` for every
 backend qpsolvers discovered (``qpsolvers:daqp``, ``qpsolvers:quadprog``, ...). Each name is
 served by one backend family of :data:`BACKENDS`; discovery happens once, at first use,
@@ -16,12 +16,12 @@ from importlib import metadata
 from eomopt.errors import FormulationError, SolverNotFoundError
 from eomopt.formulations.program import ProgramShape
 from eomopt.solvers.backends.cvxpy_ import CvxpyBackend
+from eomopt.solvers.backends.exact_ import ExactBackend
 from eomopt.solvers.backends.numpy_ import NumpyBackend
 from eomopt.solvers.backends.qpsolvers_ import QpsolversBackend
 
-#: Backend families, in the order names are looked up. The exact engine's adapter is added
-#: here when it lands (see :mod:`eomopt.solvers.backends`).
-BACKENDS = {"numpy": NumpyBackend, "cvxpy": CvxpyBackend, "qpsolvers": QpsolversBackend}
+#: Backend families, in the order names are looked up (see :mod:`eomopt.solvers.backends`).
+BACKENDS = {"numpy": NumpyBackend, "cvxpy": CvxpyBackend, "exact": ExactBackend, "qpsolvers": QpsolversBackend}
 
 #: Default solver of each formulation kind. cvxpy's own default for QPs is OSQP; ours is Clarabel.
 DEFAULT_SOLVER = {"closed-form": "numpy", "qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs"}
@@ -119,6 +119,21 @@ def solver_for(formulation, solver: str | None) -> SolverSpec:
             f"({why}); use one of: {', '.join(usable)}"
         )
     return spec
+
+
+def engine_default(formulation) -> str:
+    """The solver eomopt prefers for a formulation (name or object) in batch work: ``exact`` when the exact
+    engine's adapter accepts the formulation's shape, else the default of its kind (:data:`DEFAULT_SOLVER`).
+
+    The shape is checked, not each program: a program the engine then cannot take (a negative lower
+    bound, a non-uniform elastic weight) is refused per solve with a message.
+    """
+    from eomopt.formulations import get_formulation
+
+    form = get_formulation(formulation)
+    if "exact" in _names() and resolve_solver("exact").refuses(form) is None:
+        return "exact"
+    return DEFAULT_SOLVER[form.kind]
 
 
 def solver_versions() -> dict[str, str]:
