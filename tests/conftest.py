@@ -8,7 +8,7 @@ from eomopt.solvers.registry import available_solvers
 BUNDLED = ("kim2020", "seekid", "volkmann")
 
 #: QP solvers the l2 agreement tests run over, when installed.
-QP_SOLVERS = [s for s in ("clarabel", "qpsolvers:daqp", "qpsolvers:quadprog", "qpsolvers:piqp",
+QP_SOLVERS = [s for s in ("clarabel", "exact", "qpsolvers:daqp", "qpsolvers:quadprog", "qpsolvers:piqp",
                           "qpsolvers:proxqp", "qpsolvers:osqp", "osqp", "piqp", "qpsolvers:clarabel")
               if s in available_solvers()]
 

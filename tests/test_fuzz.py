@@ -40,11 +40,11 @@ RTOL = 1e-6  # the tolerance eomopt states for `optimal` (eomopt.solvers.result.
 #: (formulation, solvers to draw from); the solvers are those of the registry for the kind.
 FORMULATIONS = {
     "pinv": ("numpy",),
-    "l2": ("clarabel", "qpsolvers:daqp", "qpsolvers:quadprog", "piqp"),
-    "activation": ("clarabel", "qpsolvers:daqp"),
-    "l1": ("clarabel", "highs", "qpsolvers:highs"),
-    "elastic": ("clarabel", "qpsolvers:daqp"),
-    "nnls": ("clarabel", "qpsolvers:daqp"),
+    "l2": ("clarabel", "exact", "qpsolvers:daqp", "qpsolvers:quadprog", "piqp"),
+    "activation": ("clarabel", "exact", "qpsolvers:daqp"),
+    "l1": ("clarabel", "exact", "highs", "qpsolvers:highs"),
+    "elastic": ("clarabel", "exact", "qpsolvers:daqp"),
+    "nnls": ("clarabel", "exact", "qpsolvers:daqp"),
     "cardinality": ("scip",),
     "fewest-muscles": ("highs",),
 }

@@ -50,7 +50,7 @@ class SolverSpec:
 
     Attributes:
         name: the name as eomopt writes it (``clarabel``, ``qpsolvers:daqp``, ``numpy``).
-        backend: the backend family, ``numpy``, ``cvxpy`` or ``qpsolvers``.
+        backend: the backend family, ``numpy``, ``cvxpy``, ``exact`` or ``qpsolvers``.
         native: the solver's own lower-case name (``clarabel``, ``daqp``).
         version: version of the package that carries the solver.
     """

@@ -6,7 +6,7 @@ name              adapter                                    solves
 ``numpy``         :class:`.numpy_.NumpyBackend`              closed forms (``pinv``, ``pinv-augmented``)
 ``<cvxpy name>``  :class:`.cvxpy_.CvxpyBackend`              QP, LP, and MIQP / MILP where the solver can
 ``qpsolvers:<n>`` :class:`.qpsolvers_.QpsolversBackend`      QP, LP (QP only for quadprog and ECOS)
-``exact``         (the exact engine, :mod:`eomopt.exact`)    see below
+``exact``         :class:`.exact_.ExactBackend`              l2, activation, elastic, l1, nnls (below)
 ================  =========================================  ==========================================
 
 Each adapter declares its capabilities as
@@ -14,9 +14,8 @@ Each adapter declares its capabilities as
 :class:`~eomopt.formulations.program.ProgramShape` of a formulation when a ForceSolver is
 made, and of each reduced program when it is solved.
 
-The ``exact`` slot. The exact batched engine lands as its own package; its adapter is one
-more :class:`~eomopt.solvers.backends.base.Backend` subclass and one more entry of
-:data:`eomopt.solvers.registry.BACKENDS`, nothing else changes. It declares::
+The ``exact`` backend, the exact batched engine (:mod:`eomopt.exact`) one program at a
+time. It declares::
 
     capabilities = (
         ProgramClass({"qp", "lp"}, max_vars=6, max_eq=3, inequalities=False, separable_only=True),
@@ -26,6 +25,8 @@ more :class:`~eomopt.solvers.backends.base.Backend` subclass and one more entry 
 that is: separable QPs (diagonal P = RᵀR: l2, activation, elastic) and LPs (l1) with at
 most 3 equality rows and 6 variables, and bound-constrained least squares; it receives
 the same reduced, scaled Program as every backend (so it never sees an inactive muscle or
-a unit), returns x with its KKT multipliers as :class:`~eomopt.solvers.raw.Duals`, and
-the engine certifies its answer like any other's.
+a unit), recognises which of the engine's formulations it is (and refuses, with the
+reason, a program of that shape that is none of them, such as a negative lower bound),
+returns x with its KKT multipliers as :class:`~eomopt.solvers.raw.Duals`, and the
+ForceSolver certifies its answer like any other's (:mod:`.exact_`).
 """

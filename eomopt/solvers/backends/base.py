@@ -65,7 +65,7 @@ class Backend:
     """Base class of the adapters.
 
     Attributes:
-        family: ``numpy``, ``cvxpy``, ``qpsolvers`` (``exact`` when it lands).
+        family: ``numpy``, ``cvxpy``, ``qpsolvers`` or ``exact``.
         solver: the name eomopt writes (``clarabel``, ``qpsolvers:daqp``, ``numpy``).
         native: the solver's own lower-case name (``clarabel``, ``daqp``).
         version: version of the package that carries the solver.
