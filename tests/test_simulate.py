@@ -169,6 +169,31 @@ def test_force_problem_is_built_once(model, monkeypatch):
     assert len(builds) == 1 and res.summary["solves"] == 13
 
 
+# --- default solver -------------------------------------------------------------------
+def test_default_step_solver_is_the_exact_engine(model):
+    """Without --solver, convex formulations step with 'exact'; the others with their kind's default."""
+    assert simulate(model, motion="adduction", n_steps=1).summary["solver"] == "exact"
+    assert simulate(model, motion="adduction", n_steps=1, formulation="pinv").summary["solver"] == "numpy"
+    assert simulate(model, motion="adduction", n_steps=1, solver="clarabel").summary["solver"] == "clarabel"
+
+
+@pytest.mark.parametrize("kwargs", [dict(motion="depression", hill=True), dict(motion="adduction")],
+                         ids=["depression-hill", "adduction"])
+def test_exact_history_equals_the_clarabel_and_daqp_histories(model, kwargs):
+    """One motion stepped with exact, Clarabel and DAQP: the same trajectory to 1e-9 and the same forces to
+    DAQP's 1e-12 and Clarabel's ~1e-6 accuracy (both relative to the largest force)."""
+    exact = simulate(model, **kwargs).history
+    forces = [f"force_{m}_N" for m in ("LR", "MR", "SR", "IR", "SO", "IO")]
+    rot = ["rotvec_x_rad", "rotvec_y_rad", "rotvec_z_rad"]
+    for solver, force_tol in (("qpsolvers:daqp", 1e-12), ("clarabel", 1e-6)):
+        other = simulate(model, solver=solver, **kwargs).history
+        assert list(exact["status"]) == list(other["status"]) and len(exact) == len(other)
+        scale = float(np.abs(other[forces].to_numpy()).max())
+        assert np.abs(exact[forces].to_numpy() - other[forces].to_numpy()).max() <= force_tol * scale, solver
+        angle = float(np.abs(other[rot].to_numpy()).max())
+        assert np.abs(exact[rot].to_numpy() - other[rot].to_numpy()).max() <= 1e-9 * angle, solver
+
+
 # --- bad input -------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "kwargs, message",
