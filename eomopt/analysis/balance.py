@@ -29,6 +29,16 @@ LP_OPTIONS = {
 RANK_RTOL = 1e-10
 
 
+def _norm(v) -> float:
+    """Euclidean norm without overflow or underflow of the squares (torques of 1e160 or 1e-200 N·m)."""
+    return float(np.hypot.reduce(np.ravel(v))) if np.size(v) else 0.0
+
+
+def _column_norms(G) -> np.ndarray:
+    """‖g_i‖ of each column, by hypot (no overflow or underflow)."""
+    return np.hypot.reduce(np.asarray(G, dtype=float), axis=0)
+
+
 # --- certificates -------------------------------------------------------------------
 def support_value(G: np.ndarray, y: np.ndarray, subset, lower=None, upper=None) -> float:
     """h_S(y) = max over the force box B_S of y·(G F) (N·m per unit |y|).
@@ -60,7 +70,7 @@ def verify_certificate(G, torque, y, subset, lower=None, upper=None) -> tuple[bo
         over B_S when valid.
     """
     y = np.asarray(y, dtype=float)
-    norm = float(np.linalg.norm(y))
+    norm = _norm(y)
     if not (norm > 0 and np.all(np.isfinite(y))):
         return False, float("nan")
     h = support_value(G, y, subset, lower, upper)
@@ -76,10 +86,11 @@ def _tilt(G_S: np.ndarray, y: np.ndarray, torque: np.ndarray) -> np.ndarray:
     strictly negative, while η is small enough to keep the others negative and y·T > 0.
     Returns y unchanged when K is empty or its columns are dependent.
     """
-    norms = np.linalg.norm(G_S, axis=0)
+    norms = _column_norms(G_S)
+    norms = np.where(norms > 0, norms, 1.0)
     c = (y @ G_S) / norms
-    yt = float(y @ torque) / np.linalg.norm(torque)
-    ny = float(np.linalg.norm(y))
+    yt = float(y @ (np.asarray(torque, dtype=float) / _norm(torque)))
+    ny = _norm(y)
     zero = np.abs(c) <= 1e-9 * ny
     if not zero.any():
         return y
@@ -112,24 +123,31 @@ def balance_margin(G: np.ndarray, torque: np.ndarray, subset, lower=None, upper=
     G_S = np.asarray(G, dtype=float)[:, idx]
     lo = np.zeros(len(idx)) if lower is None else np.asarray(lower, dtype=float)[idx]
     hi = np.full(len(idx), np.inf) if upper is None else np.asarray(upper, dtype=float)[idx]
-    tn = float(np.linalg.norm(torque))
-    s = np.linalg.svd(G_S, compute_uv=False) if G_S.size else np.zeros(1)
+    # Unit columns (zero columns left out: they reach nothing): the margin is invariant to a
+    # positive scaling of a column (a muscle's strength), and the rank test is too.
+    n = _column_norms(G_S)
+    keep = n > 0
+    U = G_S[:, keep] / n[keep]
+    lo, hi = lo[keep] * n[keep], hi[keep] * n[keep]
+    tn = _norm(torque)
+    t = np.asarray(torque, dtype=float) / tn
+    s = np.linalg.svd(U, compute_uv=False) if U.size else np.zeros(1)
     if len(s) < 3 or s[-1] <= RANK_RTOL * s[0]:
         return 0.0
     best = math.inf
-    for a, b in combinations(range(len(idx)), 2):
-        n = np.cross(G_S[:, a], G_S[:, b])
-        nn = np.linalg.norm(n)
-        if nn <= RANK_RTOL * np.linalg.norm(G_S[:, a]) * np.linalg.norm(G_S[:, b]):
+    for a, b in combinations(range(U.shape[1]), 2):
+        nv = np.cross(U[:, a], U[:, b])
+        nn = np.linalg.norm(nv)
+        if nn <= RANK_RTOL:
             continue
-        n = n / nn
+        nv = nv / nn
         # Generators in the facet's plane (its own two, to rounding) have ν·g = 0 exactly.
-        c = n @ G_S
-        c[np.abs(c) <= 1e-12 * np.linalg.norm(G_S, axis=0)] = 0.0
+        c = nv @ U
+        c[np.abs(c) <= 1e-12] = 0.0
         for sign in (1.0, -1.0):
             h = _support_from_c(sign * c, lo, hi)
             if math.isfinite(h):
-                best = min(best, (h - sign * float(n @ torque)) / tn)
+                best = min(best, h / tn - sign * float(nv @ t))
     return float(best)
 
 
@@ -164,8 +182,11 @@ def arm_margin(G: np.ndarray, torque: np.ndarray, subset) -> float:
         does not balance T (then it is minus how far T is from being balanced).
     """
     U = np.asarray(G, dtype=float)[:, list(subset)]
-    U = U / np.linalg.norm(U, axis=0)
-    t = np.asarray(torque, dtype=float) / np.linalg.norm(torque)
+    n = _column_norms(U)
+    U = U[:, n > 0] / n[n > 0]  # zero columns reach nothing (as the exact engine)
+    if not U.shape[1]:
+        return float("nan")
+    t = np.asarray(torque, dtype=float) / _norm(torque)
     k = U.shape[1]
     cands = []
     for i in range(k):
@@ -194,16 +215,29 @@ def offaxis_rotation(residual: np.ndarray, torque: np.ndarray, inertia: float,
     I in kg·m², t in s.
     """
     r = np.asarray(residual, dtype=float)
-    that = np.asarray(torque, dtype=float) / np.linalg.norm(torque)
+    that = np.asarray(torque, dtype=float) / _norm(torque)
     r_perp = r - (r @ that) * that
     return np.degrees(r_perp * duration_s**2 / (2.0 * inertia))
 
 
 # --- the balance LP -----------------------------------------------------------------
+def _unit_scaling(G, torque) -> tuple[np.ndarray, float]:
+    """Column norms g_s (1 for a zero column) and |T|: the LP's units (Ĝ = G / g_s, t = T / |T|).
+
+    Column by column, so that a positive scaling of a column (a muscle's strength of 1e9 or
+    1e-12) cannot change which sets balance; norms by hypot, so that |T| of 1e160 or 1e-200
+    N·m neither overflows nor underflows.
+    """
+    gs = _column_norms(G)
+    gs = np.where(gs > 0, gs, 1.0)
+    return gs, _norm(torque)
+
+
 class BalanceLP:
     """min r s.t. −r <= Ĝx − t <= r, x in the scaled box (Parameters; built once).
 
-    Scaled units: Ĝ = G / g_s (g_s the largest |G_ij|), t = T / |T|, x = F g_s / |T|,
+    Scaled units: Ĝ = G / g_s (g_s,i = ‖g_i‖, each column to unit length, so that the
+    test does not depend on a muscle's strength), t = T / |T|, x_i = F_i g_s,i / |T|,
     so r is d_S of the module docstring. ``bounded=False``: x >= 0 and off∘x = 0;
     ``bounded=True``: lb <= x <= ub.
     """
@@ -232,8 +266,7 @@ class BalanceLP:
 
     def solve(self, G, torque, lower, upper, active):
         """Returns (d_S, x forces N, y dual direction) or raises on solver failure."""
-        gs = float(np.max(np.abs(G))) or 1.0
-        tn = float(np.linalg.norm(torque))
+        gs, tn = _unit_scaling(G, torque)
         self.Gh.value = G / gs
         self.t.value = torque / tn
         scale = gs / tn
@@ -288,8 +321,7 @@ class BlockBalanceLP:
 
     def solve(self, G, torque, lower, upper) -> dict:
         """{subset: (d_S, y)} for all 63 subsets; raises on solver failure."""
-        gs = float(np.max(np.abs(G))) or 1.0
-        tn = float(np.linalg.norm(torque))
+        gs, tn = _unit_scaling(G, torque)
         self.Gh.value = G / gs
         self.t.value = torque / tn
         scale = gs / tn

@@ -3,6 +3,24 @@ r"""Exhaustive muscle-set search with certificates (issue 3).
 For a torque target T (N·m) at an eye orientation, every non-empty subset S of the six
 muscles (63 of them, or those of at most ``max_size`` muscles) is tested.
 
+Two engines compute what follows. ``exact`` (the default,
+:mod:`eomopt.analysis.search_exact`) runs the exact batched engine
+(:func:`eomopt.exact.search.search_batch`: all 63 subsets of many targets at once, about
+microseconds per target), recomputes its residuals, bounds, costs and certificates, and
+hands a target it cannot settle to the LP path (its rows say so). ``lp``
+(:mod:`eomopt.analysis.search_lp`) is the general path described below: a HiGHS balance
+LP and ForceSolvers per subset, about 80 ms per target. They differ in one definition:
+the exact engine's d_S is the 2-norm nnls residual over ‖T‖ instead of the ∞-norm LP
+below (the two differ by at most a factor √3, which matters only for residuals within a
+factor √3 of rtol), and it also counts as balanced a set whose residual is at the
+rounding level of the torques its forces make (cancelling passive forces under a tiny T).
+With ``subsets`` or ``max_size``, the exact engine still judges minimality against every
+proper subset; the LP path against the tested ones (and says so). Both are invariant to
+a positive scaling of a column of G (a muscle's strength) and to the magnitude of T
+(torques of 1e160 or 1e-200 N·m give the sets of 1e-5 N·m): every test is on unit
+columns and T / |T|, with norms by hypot. A zero torque is refused (every set balances
+it with F = 0).
+
 Balance. S *balances* T when some forces F supported on S, inside the force box B_S
 (F_i >= 0, or the Hill bounds l_i <= F_i <= u_i when they are on; F_i = 0 outside S),
 give G F = T. Numerically S balances T when the linear programme
@@ -11,8 +29,8 @@ give G F = T. Numerically S balances T when the linear programme
 
     d_S \;=\; \min_{F \in B_S} \frac{\lVert G F - T \rVert_\infty}{\lVert T \rVert_2}
 
-has d_S <= rtol (default 1e-9). The LP is built once per process with cvxpy Parameters
-and solved by HiGHS (a simplex method: vertex solutions and exact duals). A balanced S
+has d_S <= rtol (default 1e-9). The LP (on unit columns) is built once per process with
+cvxpy Parameters and solved by HiGHS (a simplex method: vertex solutions and exact duals). A balanced S
 is *minimal* when no proper subset of S balances T. (Without Hill bounds a superset of a
 balanced set balances too; with Hill bounds it need not, because a muscle added to S
 must pull at least its passive force l_i: minimality is checked against every proper
@@ -83,19 +101,19 @@ the target axis turns the eye off-axis by
 reported in degrees, with the signed components about x, y and z (counter-clockwise
 about +x/+y/+z positive; −z is clockwise, the abduction direction).
 
-Every row of :meth:`SearchResult.rows` follows :data:`SEARCH_COLUMNS`.
+Every row of :meth:`SearchResult.rows` and of :func:`batch_rows` follows
+:data:`SEARCH_COLUMNS`. A row whose status is ``error`` (a solver failed) is never
+balanced. For many targets at once, :func:`search_many` and :func:`batch_rows` give the
+exact engine's arrays and the rows of each case without building a SearchResult.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import logging
-import math
 import threading
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
-from itertools import combinations
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -112,425 +130,165 @@ from eomopt.analysis.balance import (  # noqa: F401 - part of this module's publ
     support_value,
     verify_certificate,
 )
+from eomopt.analysis.search_lp import LPSearch
+from eomopt.analysis.search_results import (  # noqa: F401 - part of this module's public API
+    CERTIFICATE_COLUMNS,
+    DEFAULT_ENGINE,
+    DEFAULT_QP_SOLVER,
+    DEFAULT_QP_SOLVERS,
+    DEFAULT_RTOL,
+    ENGINES,
+    EXACT_SOLVER,
+    L1_FORCE_COLUMNS,
+    OFFAXIS_COLUMNS,
+    RESIDUAL_COLUMNS,
+    ROW_STATUSES,
+    SEARCH_COLUMNS,
+    SearchResult,
+    SubsetResult,
+    candidates,
+    check_engine,
+    check_max_size,
+    check_rtol,
+    safe_norm,
+)
 from eomopt.errors import InputError
 from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
-from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.model.muscles import N_MUSCLES, subset_label
 from eomopt.model.source import ProblemSource, problem_source
 from eomopt.solvers.engine import ForceSolver
-from eomopt.tables import FORCE_COLUMNS, SEARCH
 
 logger = logging.getLogger(__name__)
 
-#: Default relative tolerance of the balance test, on d_S (see module docstring).
-DEFAULT_RTOL = 1e-9
-#: Default QP/LP solvers of l2, l1, nnls, tried in turn until one succeeds: DAQP first (an
-#: active-set solver, about 10x faster than cvxpy + Clarabel on these 6-variable problems,
-#: see reports/benchmarks.md), then PIQP and Clarabel as fallbacks.
-DEFAULT_QP_SOLVERS = ("qpsolvers:daqp", "qpsolvers:piqp", "clarabel")
-DEFAULT_QP_SOLVER = DEFAULT_QP_SOLVERS[0]
 
-L1_FORCE_COLUMNS = [f"force_l1_{m}_N" for m in MUSCLES]
-RESIDUAL_COLUMNS = [f"residual_{a}_Nm" for a in "xyz"]
-OFFAXIS_COLUMNS = [f"offaxis_{a}_deg" for a in "xyz"]
-CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
+def search_many(G, torque, *, lower=None, upper=None, rtol=DEFAULT_RTOL, inertia=None, max_size=N_MUSCLES,
+                subsets=None, lp=None):
+    """All 63 subsets of N targets by the exact engine, checked, with the LP path as fallback.
 
-#: One row per (problem, motion, orientation, subset), declared in :data:`eomopt.tables.SEARCH`.
-#: ``force_*_N`` are the l2 forces of a balanced set and the nnls forces of an
-#: unbalanced one; ``force_l1_*_N``, ``cost_*``, ``margin*`` are set for balanced sets
-#: only, ``certificate_*`` for unbalanced ones only (NaN otherwise). ``residual_*_Nm`` is
-#: r = G F − T of those forces and ``offaxis_*_deg`` the rotation its off-axis part
-#: causes over the paper's 0.1 s trajectory. ``distance_rel`` is the balance LP's d_S.
-SEARCH_COLUMNS = SEARCH.names
-
-#: Row statuses: the subset was settled; unbalanced but the certificate failed its
-#: check; a solver failed (the row says which).
-ROW_STATUSES = ("ok", "unproven", "error")
-
-
-# --- results ------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SubsetResult:
-    """The verdict on one muscle set.
-
-    Attributes:
-        subset: canonical indices of S.
-        status: ``ok``, ``unproven`` (unbalanced, certificate failed its check) or ``error``.
-        balanced: S balances T (d_S <= rtol).
-        minimal: balanced and no proper subset balances.
-        distance_rel: d_S, the balance LP's value (dimensionless).
-        margin: see module docstring (dimensionless); NaN for unbalanced sets.
-        margin_arms: the moment-arm margin (dimensionless); NaN for unbalanced sets.
-        l2, l1: the ForceSolver Solutions on S (balanced sets), else None.
-        nnls: the ForceSolver nnls Solution on S (unbalanced sets), else None.
-        certificate: unit vector y (unbalanced sets), else None.
-        certificate_gap_Nm: y·T − h_S(y) (N·m), a lower bound on |G F − T|; NaN if none.
-        certificate_ok: the certificate passed :func:`verify_certificate`.
-        residual_Nm: r = G F − T (N·m), shape (3,), of the l2 forces (balanced) or of
-            the nnls forces (unbalanced).
-        offaxis_deg: signed off-axis rotation about x, y, z after 0.1 s (deg), shape (3,).
-        message: why the status is what it is.
+    See :func:`eomopt.analysis.search_exact.search_many` (G (N, 3, 6) N·m per unit F,
+    torque (N, 3) N·m, bounds (N, 6) N); returns a SearchBatch of (N, 63, …) arrays.
     """
+    from eomopt.analysis.search_exact import search_many as run
 
-    subset: tuple[int, ...]
-    status: str
-    balanced: bool
-    minimal: bool = False
-    distance_rel: float = float("nan")
-    margin: float = float("nan")
-    margin_arms: float = float("nan")
-    l2: object = None
-    l1: object = None
-    nnls: object = None
-    certificate: np.ndarray | None = None
-    certificate_gap_Nm: float = float("nan")
-    certificate_ok: bool = False
-    residual_Nm: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
-    offaxis_deg: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
-    message: str = ""
-
-    @property
-    def label(self) -> str:
-        """``MR+SR+IR`` style label."""
-        return subset_label(self.subset)
-
-    @property
-    def size(self) -> int:
-        """Number of muscles in S."""
-        return len(self.subset)
-
-    @property
-    def forces(self) -> np.ndarray:
-        """l2 forces for balanced sets, nnls forces otherwise (N), shape (6,)."""
-        sol = self.l2 if self.balanced else self.nnls
-        return np.full(N_MUSCLES, np.nan) if sol is None else sol.forces
-
-    @property
-    def cost_l2(self) -> float:
-        """‖F‖² of the l2 forces (N²), NaN unless balanced."""
-        return float(self.l2.objective) if self.l2 is not None and self.l2.ok else float("nan")
-
-    @property
-    def cost_l1(self) -> float:
-        """Σ F_i of the l1 forces (N), NaN unless balanced."""
-        return float(self.l1.objective) if self.l1 is not None and self.l1.ok else float("nan")
-
-    @property
-    def offaxis_total_deg(self) -> float:
-        """|θ_off| (deg)."""
-        return float(np.linalg.norm(self.offaxis_deg))
+    return run(G, torque, lower=lower, upper=upper, rtol=rtol, inertia=inertia, max_size=max_size,
+               subsets=subsets, lp=lp)
 
 
-@dataclass(frozen=True)
-class SearchResult:
-    """Every tested subset for one (problem, target, orientation, bounds).
+def batch_rows(batch, i, *, base: dict, max_size=N_MUSCLES, subsets=None) -> list[dict]:
+    """The SEARCH rows of case ``i`` of :func:`search_many`'s result (keys exactly SEARCH_COLUMNS).
 
-    Attributes:
-        problem: the model's name.
-        motion: primitive motion name, or None for a torque vector.
-        problem_data: the ForceProblem of the full muscle set (G, T, bounds, orientation).
-        hill: Hill bounds on.
-        inertia: globe inertia (kg·m²).
-        rtol: tolerance of the balance test.
-        subsets: one SubsetResult per tested subset, by size then canonical order.
-        elapsed_s: wall time of the search (s).
-        lp_solver: balance-LP solver; qp_solver: first solver of the l2/l1/nnls chain.
-        source: the problem file and its SHA-256 (empty for a model changed in memory).
+    See :func:`eomopt.analysis.search_exact.batch_rows`; ``base`` gives problem, motion,
+    yaw_deg, pitch_deg, roll_deg, hill, target_*_Nm, problem_path, problem_sha256.
     """
+    from eomopt.analysis.search_exact import batch_rows as rows
 
-    problem: str
-    motion: str | None
-    problem_data: ForceProblem
-    hill: bool
-    inertia: float
-    rtol: float
-    subsets: tuple[SubsetResult, ...]
-    elapsed_s: float = 0.0
-    lp_solver: str = DEFAULT_LP_SOLVER
-    qp_solver: str = DEFAULT_QP_SOLVER
-    source: ProblemSource = field(default_factory=ProblemSource)
-
-    @property
-    def torque(self) -> np.ndarray:
-        """Target torque T (N·m)."""
-        return self.problem_data.torque
-
-    @property
-    def G(self) -> np.ndarray:
-        """Moment matrix (N·m per unit F), shape (3, 6)."""
-        return self.problem_data.G
-
-    @property
-    def orientation(self):
-        """The eye orientation."""
-        return self.problem_data.orientation
-
-    def get(self, muscles) -> SubsetResult:
-        """The result of one subset, given as ``"SO+IR"``, names or indices."""
-        key = parse_muscles(muscles) if isinstance(muscles, str) or all(isinstance(m, str) for m in muscles) \
-            else tuple(sorted(int(i) for i in muscles))
-        for s in self.subsets:
-            if s.subset == key:
-                return s
-        raise InputError(f"subset {subset_label(key)} was not tested (max_size or subsets excluded it)")
-
-    def balanced_sets(self) -> list[SubsetResult]:
-        """Balanced sets, ranked by size then l2 cost."""
-        return sorted((s for s in self.subsets if s.balanced), key=lambda s: (s.size, _nan_last(s.cost_l2)))
-
-    def minimal_sets(self) -> list[SubsetResult]:
-        """Minimal balanced sets, ranked by l2 cost (cheapest first)."""
-        return sorted((s for s in self.subsets if s.minimal), key=lambda s: (_nan_last(s.cost_l2), s.size))
-
-    def min_size(self) -> int | None:
-        """Fewest muscles that balance T, or None when no tested set does."""
-        sizes = [s.size for s in self.subsets if s.balanced]
-        return min(sizes) if sizes else None
-
-    def rows(self) -> list[dict]:
-        """One dict per subset, keys exactly :data:`SEARCH_COLUMNS`."""
-        yaw, pitch, roll = self.orientation.fick()
-        base = {
-            "problem": self.problem, "motion": self.motion or "torque",
-            "yaw_deg": float(yaw), "pitch_deg": float(pitch), "roll_deg": float(roll), "hill": bool(self.hill),
-            "target_x_Nm": float(self.torque[0]), "target_y_Nm": float(self.torque[1]),
-            "target_z_Nm": float(self.torque[2]), **self.source.row(),
-        }
-        out = []
-        for s in self.subsets:
-            row = dict(base)
-            row.update(muscles=s.label, size=s.size, status=s.status, balanced=bool(s.balanced),
-                       minimal=bool(s.minimal), cost_l2=s.cost_l2, cost_l1=s.cost_l1, margin=float(s.margin),
-                       margin_arms=float(s.margin_arms),
-                       distance_rel=float(s.distance_rel), residual_Nm=float(np.linalg.norm(s.residual_Nm)))
-            row.update(zip(RESIDUAL_COLUMNS, map(float, s.residual_Nm)))
-            row["offaxis_deg"] = s.offaxis_total_deg
-            row.update(zip(OFFAXIS_COLUMNS, map(float, s.offaxis_deg)))
-            row.update(zip(FORCE_COLUMNS, map(float, s.forces)))
-            l1 = s.l1.forces if s.l1 is not None else np.full(N_MUSCLES, np.nan)
-            row.update(zip(L1_FORCE_COLUMNS, map(float, l1)))
-            cert = s.certificate if s.certificate is not None else np.full(3, np.nan)
-            row.update(zip(CERTIFICATE_COLUMNS, map(float, cert)))
-            row.update(certificate_gap_Nm=float(s.certificate_gap_Nm), certificate_ok=bool(s.certificate_ok),
-                       lp_solver=self.lp_solver.lower(), qp_solver=_solver_of(s), message=s.message)
-            out.append({k: row[k] for k in SEARCH_COLUMNS})
-        return out
-
-
-def _solver_of(s: SubsetResult) -> str:
-    sol = s.l2 if s.balanced else s.nnls
-    return "" if sol is None else sol.solver
-
-
-def _nan_last(v: float) -> float:
-    return math.inf if not math.isfinite(v) else v
+    return rows(batch, i, base=base, max_size=max_size, subsets=subsets)
 
 
 # --- the search ---------------------------------------------------------------------
 class SubsetSearcher:
-    """The LPs and ForceSolvers of a search, built once and re-used for every target.
+    """The engine of a search, with what it builds kept for the next target.
 
     Args:
-        lp_solver: cvxpy name of the balance-LP solver (default HiGHS).
+        engine: ``exact`` (default: the exact batched engine, checked, with the LP path as
+            fallback for a target it cannot settle) or ``lp`` (the balance LP and the
+            ForceSolver chain for every subset).
+        lp_solver: cvxpy name of the balance-LP solver of the LP path (default HiGHS).
         qp_solver: ForceSolver solver (or solvers, tried in turn until one succeeds) of the
-            l2, l1 and nnls problems; default DAQP, then PIQP, then Clarabel.
+            LP path's l2, l1 and nnls problems; default DAQP, then PIQP, then Clarabel.
     """
 
-    def __init__(self, lp_solver: str = DEFAULT_LP_SOLVER, qp_solver: str | Iterable[str] = DEFAULT_QP_SOLVERS):
-        self.lp_solver = lp_solver.upper()
-        chain = [qp_solver] if isinstance(qp_solver, str) else list(qp_solver)
-        if not chain:
-            raise InputError("give at least one QP solver")
-        self.qp_solver = chain[0]
-        self._lps: dict[bool, BalanceLP] = {}
-        self._blocks: dict[bool, BlockBalanceLP] = {}
-        self._chains = {f: [ForceSolver(f, s) for s in chain] for f in ("l2", "l1", "nnls")}
-
-    def _force(self, formulation: str, problem):
-        """Solve with the first solver of the chain that succeeds (the last failure otherwise)."""
-        sol = None
-        for fs in self._chains[formulation]:
-            sol = fs.solve(problem)
-            if sol.ok:
-                return sol
-            logger.info("%s/%s on %s: %s %s; trying the next solver", formulation, fs.solver_name,
-                        subset_label(np.flatnonzero(problem.active)), sol.status, sol.message)
-        return sol
-
-    def _block(self, bounded: bool) -> BlockBalanceLP:
-        if bounded not in self._blocks:
-            self._blocks[bounded] = BlockBalanceLP(bounded, self.lp_solver)
-        return self._blocks[bounded]
-
-    def _lp(self, bounded: bool) -> BalanceLP:
-        if bounded not in self._lps:
-            self._lps[bounded] = BalanceLP(bounded, self.lp_solver)
-        return self._lps[bounded]
+    def __init__(self, lp_solver: str = DEFAULT_LP_SOLVER, qp_solver: str | Iterable[str] = DEFAULT_QP_SOLVERS, *,
+                 engine: str = DEFAULT_ENGINE):
+        self.engine = check_engine(engine)
+        self._lp_path = LPSearch(lp_solver, qp_solver)
+        self.lp_solver = self._lp_path.lp_solver
+        self.qp_solver = self._lp_path.qp_solver
 
     def search(self, model: EyeModel, *, motion=None, torque=None, orientation=None, hill=False,
                max_size=N_MUSCLES, rtol=DEFAULT_RTOL, subsets=None, magnitude=None) -> SearchResult:
         """See :func:`search_subsets`."""
-        start = time.perf_counter()
-        rtol = _check_rtol(rtol)
-        if isinstance(max_size, bool) or not isinstance(max_size, (int, np.integer)) or not 1 <= max_size <= 6:
-            raise InputError(f"max_size must be an integer from 1 to 6, got {max_size!r}")
+        rtol = check_rtol(rtol)
+        check_max_size(max_size)
         if torque is not None and motion is None:
             t = np.asarray(torque, dtype=float)
             if t.shape != (3,) or not np.all(np.isfinite(t)):
                 raise InputError(f"torque must be 3 finite numbers (N·m), got {torque!r}")
-            if not np.linalg.norm(t) > 0:
+            if not np.any(t != 0):
                 raise InputError("torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
         if motion is not None and not isinstance(motion, str):
             raise InputError(f"motion must be a name, one of {', '.join(MOTIONS)}, got {motion!r}")
         base = force_problem(model, motion=motion, torque=torque, magnitude=magnitude,
                              orientation=orientation, hill=hill)
         if motion is not None:
-            base = dataclasses.replace(base, motion=str(motion).strip().lower())
-        candidates = _candidates(subsets, max_size)
-        bounded = bool(hill)
-        lower = base.lower if bounded else None
-        upper = base.upper if bounded else None
-        try:
-            lp = self._block(bounded).solve(base.G, base.torque, base.lower, base.upper)
-        except Exception as exc:  # fall back to one LP per subset
-            logger.warning("block balance LP failed (%s); solving one LP per subset", exc)
-            lp = {}
-        results: dict[tuple[int, ...], SubsetResult] = {}
-        for sub in candidates:
-            results[sub] = self._one(base, sub, bounded, lower, upper, rtol, model.inertia, lp.get(sub))
-        balanced = {s for s, r in results.items() if r.balanced}
-        final = []
-        for sub in candidates:
-            r = results[sub]
-            if r.balanced:
-                proper = [o for o in balanced if o != sub and set(o) < set(sub)]
-                untested = [o for o in _proper_subsets(sub) if o not in results]
-                minimal = not proper
-                msg = r.message
-                if minimal and untested:
-                    msg = (msg + "; " if msg else "") + "minimality judged among tested subsets only"
-                r = dataclasses.replace(r, minimal=minimal, message=msg)
-            final.append(r)
-        elapsed = time.perf_counter() - start
-        logger.info("searched %d subsets of %s (%s) in %.3f s", len(final), model.name, motion or "torque", elapsed)
-        return SearchResult(problem=model.name, motion=base.motion, problem_data=base, hill=bool(hill),
-                            inertia=model.inertia, rtol=rtol, subsets=tuple(final), elapsed_s=elapsed,
-                            lp_solver=self.lp_solver, qp_solver=self.qp_solver, source=problem_source(model))
+            base = replace(base, motion=str(motion).strip().lower())
+        return self.search_problem(base, hill=hill, inertia=model.inertia, max_size=max_size, rtol=rtol,
+                                   subsets=subsets, name=model.name, source=problem_source(model))
 
-    def _one(self, base, sub, bounded, lower, upper, rtol, inertia, lp=None) -> SubsetResult:
-        """Settle one subset (``lp`` = its (d_S, y) from the block LP, if solved there).
+    def search_problem(self, problem: ForceProblem, *, hill: bool = False, inertia: float | None = None,
+                       max_size=N_MUSCLES, rtol=DEFAULT_RTOL, subsets=None, name: str = "",
+                       source: ProblemSource | None = None) -> SearchResult:
+        """Search a ForceProblem (its G, T and, with ``hill``, its bounds; its ``active`` is ignored).
 
-        Any failure becomes a row with status ``error``.
+        Args:
+            problem: the ForceProblem (G N·m per unit F, T N·m, bounds N, orientation).
+            hill: use the problem's bounds (else the cone F >= 0).
+            inertia: globe inertia (kg·m²) for the off-axis rotation; None: NaN.
+            max_size, rtol, subsets: as :func:`search_subsets`.
+            name, source: the model's name and problem file, for the rows.
         """
-        mask = subset_mask(sub)
-        try:
-            if lp is not None:
-                dist, y = lp
-            else:
-                dist, _, y = self._lp(bounded).solve(base.G, base.torque, base.lower, base.upper, mask)
-        except Exception as exc:  # a solver failure is a result, never a crash
-            logger.warning("balance LP failed for %s: %s", subset_label(sub), exc)
-            return SubsetResult(sub, "error", False, message=f"balance LP: {type(exc).__name__}: {exc}"[:300])
-        problem = dataclasses.replace(base, active=mask)
-        if dist <= rtol:
-            return self._balanced(problem, sub, dist, lower, upper, inertia)
-        return self._unbalanced(problem, sub, dist, y, bounded, lower, upper, inertia)
+        start = time.perf_counter()
+        if not isinstance(problem, ForceProblem):
+            raise InputError(f"problem must be a ForceProblem, got {type(problem).__name__}")
+        rtol = check_rtol(rtol)
+        cands = candidates(subsets, max_size)
+        if not np.any(problem.torque != 0):
+            raise InputError("torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
+        if inertia is not None and not (np.isfinite(inertia) and inertia > 0):
+            raise InputError(f"inertia must be positive and finite (kg·m²), got {inertia!r}")
+        bounded = bool(hill)
+        if self.engine == "exact":
+            from eomopt.analysis.search_exact import search_many as run
+            from eomopt.analysis.search_exact import subset_results
 
-    def _balanced(self, problem, sub, dist, lower, upper, inertia) -> SubsetResult:
-        l2 = self._force("l2", problem)
-        l1 = self._force("l1", problem)
-        margin = balance_margin(problem.G, problem.torque, sub, lower, upper)
-        status, msgs = "ok", []
-        for sol in (l2, l1):
-            if not sol.ok:
-                msgs.append(f"{sol.formulation}: {sol.status} {sol.message}".strip())
-        if msgs:
-            status = "error"
-        if margin < -1e-6:
-            msgs.append(f"balance LP and facet margin disagree (margin {margin:.2e})")
-        margin_arms = arm_margin(problem.G, problem.torque, sub)
-        residual = (problem.G @ l2.forces - problem.torque) if l2.ok else np.full(3, np.nan)
-        off = offaxis_rotation(residual, problem.torque, inertia) if l2.ok else np.full(3, np.nan)
-        return SubsetResult(sub, status, True, distance_rel=dist, margin=margin, margin_arms=margin_arms, l2=l2, l1=l1,
-                            residual_Nm=residual, offaxis_deg=off, message="; ".join(msgs))
-
-    def _unbalanced(self, problem, sub, dist, y, bounded, lower, upper, inertia) -> SubsetResult:
-        msgs = []
-        if not bounded:
-            y = _tilt(problem.G[:, list(sub)], y, problem.torque)
-        ny = float(np.linalg.norm(y))
-        y = y / ny if ny > 0 else y
-        ok, gap = verify_certificate(problem.G, problem.torque, y, sub, lower, upper)
-        status = "ok" if ok else "unproven"
-        if not ok:
-            msgs.append(f"certificate failed its check (gap {gap:.3e} N·m)")
-        nnls = self._force("nnls", problem)
-        if nnls.ok:
-            residual = problem.G @ nnls.forces - problem.torque
-            off = offaxis_rotation(residual, problem.torque, inertia)
+            kw = dict(lower=problem.lower[None], upper=problem.upper[None]) if bounded else {}
+            batch = run(problem.G[None], problem.torque[None], rtol=rtol, inertia=inertia, max_size=max_size,
+                        subsets=subsets, lp=self._lp_path, **kw)
+            final = subset_results(batch, 0, problem, cands)
+            lp_solver = qp_solver = EXACT_SOLVER
         else:
-            residual, off = np.full(3, np.nan), np.full(3, np.nan)
-            msgs.append(f"nnls: {nnls.status} {nnls.message}".strip())
-            status = "error"
-        return SubsetResult(sub, status, False, distance_rel=dist, nnls=nnls, certificate=y,
-                            certificate_gap_Nm=gap, certificate_ok=ok, residual_Nm=residual, offaxis_deg=off,
-                            message="; ".join(msgs))
-
-
-def _check_rtol(rtol) -> float:
-    try:
-        value = float(rtol)
-    except (TypeError, ValueError):
-        raise InputError(f"rtol must be a number, got {rtol!r}") from None
-    if not (math.isfinite(value) and 0 < value < 1):
-        raise InputError(f"rtol must be a number between 0 and 1 (exclusive), got {rtol!r}")
-    return value
-
-
-def _proper_subsets(sub) -> list[tuple[int, ...]]:
-    return [c for k in range(1, len(sub)) for c in combinations(sub, k)]
-
-
-def _candidates(subsets, max_size) -> list[tuple[int, ...]]:
-    """The subsets to test: all of size <= max_size, or the given ones (validated)."""
-    if subsets is None:
-        return [c for k in range(1, max_size + 1) for c in combinations(range(N_MUSCLES), k)]
-    if isinstance(subsets, str):
-        subsets = [subsets]
-    out = []
-    for s in subsets:
-        if isinstance(s, str) or (isinstance(s, Iterable) and all(isinstance(m, str) for m in s)):
-            idx = parse_muscles(s)
-        else:
-            idx = tuple(sorted(int(i) for i in s))
-            if not idx:
-                raise InputError("empty muscle set; name at least one of " + ", ".join(MUSCLES))
-            if len(set(idx)) != len(idx) or not all(0 <= i < N_MUSCLES for i in idx):
-                raise InputError(f"muscle indices must be distinct and in 0..5, got {s!r}")
-        if idx not in out:
-            out.append(idx)
-    if not out:
-        raise InputError("no subset to test")
-    return sorted(out, key=lambda t: (len(t), t))
+            final = self._lp_path.search(problem, cands, bounded=bounded, rtol=rtol, inertia=inertia)
+            lp_solver, qp_solver = self.lp_solver, self.qp_solver
+        elapsed = time.perf_counter() - start
+        logger.info("searched %d subsets of %s (%s, engine %s) in %.3f s", len(final), name or "a problem",
+                    problem.motion or "torque", self.engine, elapsed)
+        return SearchResult(problem=name, motion=problem.motion, problem_data=problem, hill=bounded,
+                            inertia=float("nan") if inertia is None else float(inertia), rtol=rtol,
+                            subsets=tuple(final), elapsed_s=elapsed, lp_solver=lp_solver, qp_solver=qp_solver,
+                            source=source or ProblemSource(), engine=self.engine)
 
 
 _LOCAL = threading.local()
 
 
-def default_searcher() -> SubsetSearcher:
-    """This thread's SubsetSearcher with the default solvers (built on first use)."""
-    searcher = getattr(_LOCAL, "searcher", None)
-    if searcher is None:
-        searcher = _LOCAL.searcher = SubsetSearcher()
-    return searcher
+def default_searcher(engine: str = DEFAULT_ENGINE) -> SubsetSearcher:
+    """This thread's SubsetSearcher of ``engine`` with the default solvers (built on first use)."""
+    engine = check_engine(engine)
+    searchers = getattr(_LOCAL, "searchers", None)
+    if searchers is None:
+        searchers = _LOCAL.searchers = {}
+    if engine not in searchers:
+        searchers[engine] = SubsetSearcher(engine=engine)
+    return searchers[engine]
 
 
 def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, orientation=None,
                    hill: bool = False, max_size: int = N_MUSCLES, rtol: float = DEFAULT_RTOL,
                    subsets=None, magnitude: float | None = None,
-                   searcher: SubsetSearcher | None = None) -> SearchResult:
+                   searcher: SubsetSearcher | None = None, engine: str | None = None) -> SearchResult:
     """Test every muscle subset (up to ``max_size`` muscles) against one torque target.
 
     Args:
@@ -545,15 +303,20 @@ def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, o
         subsets: test only these subsets (``"SO+IR"``, name lists or index tuples).
         magnitude: torque magnitude (N·m).
         searcher: a SubsetSearcher (other solvers); default this thread's shared one.
+        engine: ``exact`` (default) or ``lp``; with ``searcher``, it must be the searcher's.
 
     Returns:
         A SearchResult; failed subsets appear as rows with status ``error``.
 
     Raises:
-        InputError: unknown motion or muscle, empty subset, zero or non-finite torque,
-            non-finite orientation, bad max_size or rtol.
+        InputError: unknown motion, muscle or engine, empty subset, zero or non-finite
+            torque, non-finite orientation, bad max_size or rtol.
     """
-    return (searcher or default_searcher()).search(
+    if searcher is None:
+        searcher = default_searcher(DEFAULT_ENGINE if engine is None else engine)
+    elif engine is not None and check_engine(engine) != searcher.engine:
+        raise InputError(f"engine {engine!r} given with a searcher of engine {searcher.engine!r}")
+    return searcher.search(
         model, motion=motion, torque=torque, orientation=orientation, hill=hill, max_size=max_size, rtol=rtol,
         subsets=subsets, magnitude=magnitude,
     )

@@ -1,0 +1,179 @@
+"""The ``lp`` engine of the muscle-set search: a HiGHS balance LP and ForceSolvers per subset.
+
+The definitions are in :mod:`eomopt.analysis.search`. This is the general path: one
+block LP (all 63 balance LPs at once, :class:`~eomopt.analysis.balance.BlockBalanceLP`),
+then l2 and l1 forces of balanced sets and nnls forces of unbalanced ones through
+:class:`~eomopt.solvers.engine.ForceSolver` (DAQP, then PIQP, then Clarabel), about
+80 ms per target. The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
+this path is the explicit alternative and its fallback for targets it cannot settle.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+
+import numpy as np
+
+from eomopt.analysis.balance import (
+    DEFAULT_LP_SOLVER,
+    BalanceLP,
+    BlockBalanceLP,
+    _tilt,
+    arm_margin,
+    balance_margin,
+    offaxis_rotation,
+    verify_certificate,
+)
+from eomopt.analysis.search_results import DEFAULT_QP_SOLVERS, SubsetResult, proper_subsets, safe_norm
+from eomopt.errors import InputError
+from eomopt.model.muscles import subset_label, subset_mask
+
+logger = logging.getLogger(__name__)
+
+
+class LPSearch:
+    """The LPs and ForceSolvers of the ``lp`` engine, built on first use and re-used.
+
+    Args:
+        lp_solver: cvxpy name of the balance-LP solver (default HiGHS).
+        qp_solver: ForceSolver solver (or solvers, tried in turn until one succeeds) of the
+            l2, l1 and nnls problems; default DAQP, then PIQP, then Clarabel.
+    """
+
+    def __init__(self, lp_solver: str = DEFAULT_LP_SOLVER, qp_solver=DEFAULT_QP_SOLVERS):
+        if not isinstance(lp_solver, str) or not lp_solver.strip():
+            raise InputError(f"lp_solver must be a solver name, got {lp_solver!r}")
+        self.lp_solver = lp_solver.upper()
+        chain = [qp_solver] if isinstance(qp_solver, str) else list(qp_solver)
+        if not chain:
+            raise InputError("give at least one QP solver")
+        self.chain = chain
+        self.qp_solver = chain[0]
+        self._lps: dict[bool, BalanceLP] = {}
+        self._blocks: dict[bool, BlockBalanceLP] = {}
+        self._chains: dict[str, list] | None = None
+
+    def _force(self, formulation: str, problem):
+        """Solve with the first solver of the chain that succeeds (the last failure otherwise)."""
+        if self._chains is None:
+            from eomopt.solvers.engine import ForceSolver
+
+            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("l2", "l1", "nnls")}
+        sol = None
+        for fs in self._chains[formulation]:
+            sol = fs.solve(problem)
+            if sol.ok:
+                return sol
+            logger.info("%s/%s on %s: %s %s; trying the next solver", formulation, fs.solver_name,
+                        subset_label(np.flatnonzero(problem.active)), sol.status, sol.message)
+        return sol
+
+    def _block(self, bounded: bool) -> BlockBalanceLP:
+        if bounded not in self._blocks:
+            self._blocks[bounded] = BlockBalanceLP(bounded, self.lp_solver)
+        return self._blocks[bounded]
+
+    def _lp(self, bounded: bool) -> BalanceLP:
+        if bounded not in self._lps:
+            self._lps[bounded] = BalanceLP(bounded, self.lp_solver)
+        return self._lps[bounded]
+
+    def search(self, base, cands, *, bounded: bool, rtol: float, inertia) -> list[SubsetResult]:
+        """Settle every subset of ``cands`` for the ForceProblem ``base`` (all muscles active).
+
+        Minimality is judged among the tested subsets (the message says so when some
+        proper subset was not tested, or was not settled). ``inertia`` None: no off-axis
+        rotation (NaN).
+        """
+        lower = base.lower if bounded else None
+        upper = base.upper if bounded else None
+        try:
+            lp = self._block(bounded).solve(base.G, base.torque, base.lower, base.upper)
+        except Exception as exc:  # fall back to one LP per subset
+            logger.warning("block balance LP failed (%s); solving one LP per subset", exc)
+            lp = {}
+        results = {sub: self._one(base, sub, bounded, lower, upper, rtol, inertia, lp.get(sub)) for sub in cands}
+        balanced = {s for s, r in results.items() if r.balanced}
+        unsettled = {s for s, r in results.items() if r.status == "error"}
+        final = []
+        for sub in cands:
+            r = results[sub]
+            if r.balanced:
+                proper = proper_subsets(sub)
+                minimal = not any(o in balanced for o in proper)
+                msgs = [r.message] if r.message else []
+                if minimal:
+                    if any(o not in results for o in proper):
+                        msgs.append("minimality judged among tested subsets only")
+                    failed = [o for o in proper if o in unsettled]
+                    if failed:
+                        msgs.append("minimal unless " + ", ".join(map(subset_label, failed))
+                                    + " (not settled) balances")
+                r = replace(r, minimal=minimal, message="; ".join(msgs))
+            final.append(r)
+        return final
+
+    def _one(self, base, sub, bounded, lower, upper, rtol, inertia, lp=None) -> SubsetResult:
+        """Settle one subset (``lp`` = its (d_S, y) from the block LP, if solved there).
+
+        Any failure becomes a row with status ``error`` (never balanced).
+        """
+        mask = subset_mask(sub)
+        try:
+            if lp is not None:
+                dist, y = lp
+            else:
+                dist, _, y = self._lp(bounded).solve(base.G, base.torque, base.lower, base.upper, mask)
+        except Exception as exc:  # a solver failure is a result, never a crash
+            logger.warning("balance LP failed for %s: %s", subset_label(sub), exc)
+            return SubsetResult(sub, "error", False, message=f"balance LP: {type(exc).__name__}: {exc}"[:300],
+                                balance_solver=self.lp_solver.lower())
+        problem = replace(base, active=mask)
+        if dist <= rtol:
+            return self._balanced(problem, sub, dist, lower, upper, inertia)
+        return self._unbalanced(problem, sub, dist, y, bounded, lower, upper, inertia)
+
+    def _balanced(self, problem, sub, dist, lower, upper, inertia) -> SubsetResult:
+        l2 = self._force("l2", problem)
+        l1 = self._force("l1", problem)
+        margin = balance_margin(problem.G, problem.torque, sub, lower, upper)
+        msgs = [f"{sol.formulation}: {sol.status} {sol.message}".strip() for sol in (l2, l1) if not sol.ok]
+        if msgs:  # the LP says balanced, but without certified forces the row is not settled
+            msgs.insert(0, f"balance LP d_S = {dist:.2e} <= rtol, but the forces failed")
+            return SubsetResult(sub, "error", False, distance_rel=dist, l2=l2, l1=l1, message="; ".join(msgs),
+                                balance_solver=self.lp_solver.lower())
+        if margin < -1e-6:
+            msgs.append(f"balance LP and facet margin disagree (margin {margin:.2e})")
+        margin_arms = arm_margin(problem.G, problem.torque, sub)
+        residual = problem.G @ l2.forces - problem.torque
+        off = _offaxis(residual, problem.torque, inertia)
+        return SubsetResult(sub, "ok", True, distance_rel=dist, margin=margin, margin_arms=margin_arms, l2=l2, l1=l1,
+                            residual_Nm=residual, offaxis_deg=off, message="; ".join(msgs),
+                            balance_solver=self.lp_solver.lower())
+
+    def _unbalanced(self, problem, sub, dist, y, bounded, lower, upper, inertia) -> SubsetResult:
+        msgs = []
+        if not bounded:
+            y = _tilt(problem.G[:, list(sub)], y, problem.torque)
+        ny = safe_norm(y)
+        y = y / ny if ny > 0 else y
+        ok, gap = verify_certificate(problem.G, problem.torque, y, sub, lower, upper)
+        status = "ok" if ok else "unproven"
+        if not ok:
+            msgs.append(f"certificate failed its check (gap {gap:.3e} N·m)")
+        nnls = self._force("nnls", problem)
+        if nnls.ok:
+            residual = problem.G @ nnls.forces - problem.torque
+            off = _offaxis(residual, problem.torque, inertia)
+        else:
+            residual, off = np.full(3, np.nan), np.full(3, np.nan)
+            msgs.append(f"nnls: {nnls.status} {nnls.message}".strip())
+            status = "error"
+        return SubsetResult(sub, status, False, distance_rel=dist, nnls=nnls, certificate=y,
+                            certificate_gap_Nm=gap, certificate_ok=ok, residual_Nm=residual, offaxis_deg=off,
+                            message="; ".join(msgs), balance_solver=self.lp_solver.lower())
+
+
+def _offaxis(residual, torque, inertia) -> np.ndarray:
+    return np.full(3, np.nan) if inertia is None else offaxis_rotation(residual, torque, inertia)
