@@ -1,4 +1,7 @@
-"""Tests of eomopt.analysis.search and ``eomopt search``: enumeration, certificates, margins."""
+"""Tests of eomopt.analysis.search and ``eomopt search``: enumeration, certificates, margins.
+
+Behaviour shared by the two engines (``exact``, the default, and ``lp``) is tested on both.
+"""
 
 from __future__ import annotations
 
@@ -29,6 +32,7 @@ from eomopt.model.muscles import MUSCLES
 from eomopt.solvers.engine import ForceSolver
 
 BUNDLED = ("kim2020", "seekid", "volkmann")
+ENGINES = ("exact", "lp")
 CASES = [(p, m) for p in BUNDLED for m in MOTIONS]
 ISSUE_COLUMNS = ["problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "muscles", "size", "balanced", "minimal",
                  "cost_l2", "cost_l1", "margin", "residual_Nm", "offaxis_deg", *[f"force_{m}_N" for m in MUSCLES]]
@@ -43,10 +47,10 @@ def _model(name):
     return _MODELS[name]
 
 
-def _result(name, motion, hill=False, orientation=None):
-    key = (name, motion, hill, None if orientation is None else tuple(orientation))
+def _result(name, motion, hill=False, orientation=None, engine="exact"):
+    key = (name, motion, hill, None if orientation is None else tuple(orientation), engine)
     if key not in _RESULTS:
-        _RESULTS[key] = search_subsets(_model(name), motion=motion, hill=hill, orientation=orientation)
+        _RESULTS[key] = search_subsets(_model(name), motion=motion, hill=hill, orientation=orientation, engine=engine)
     return _RESULTS[key]
 
 
@@ -74,10 +78,11 @@ def test_every_motion_needs_three_muscles_everywhere():
 
 
 # --- certificates -------------------------------------------------------------------------
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("problem,motion", CASES)
-def test_every_certificate_checks_independently(problem, motion):
+def test_every_certificate_checks_independently(problem, motion, engine):
     """Every unbalanced set's certificate passes a plain Farkas check against G recomputed here."""
-    res = _result(problem, motion)
+    res = _result(problem, motion, engine=engine)
     G = muscle_geometry(_model(problem)).G
     T = res.torque
     unbalanced = [s for s in res.subsets if not s.balanced]
@@ -87,19 +92,21 @@ def test_every_certificate_checks_independently(problem, motion):
         assert _farkas_ok(G, T, s.certificate, s.subset), s.label
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("problem", BUNDLED)
-def test_certificate_gap_bounds_the_nnls_residual(problem):
+def test_certificate_gap_bounds_the_nnls_residual(problem, engine):
     """The certificate gap is a lower bound on the residual the nnls forces leave."""
     for motion in MOTIONS:
-        for s in _result(problem, motion).subsets:
+        for s in _result(problem, motion, engine=engine).subsets:
             if not s.balanced:
                 assert 0 < s.certificate_gap_Nm <= np.linalg.norm(s.residual_Nm) * (1 + 1e-6), s.label
 
 
-def test_hill_certificates_check_independently():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_hill_certificates_check_independently(engine):
     """With Hill bounds (passive forces off primary position) each certificate satisfies y·T > h_S(y)."""
     orientation = (20.0, 15.0, 0.0)
-    res = _result("kim2020", "abduction", hill=True, orientation=orientation)
+    res = _result("kim2020", "abduction", hill=True, orientation=orientation, engine=engine)
     base = res.problem_data
     assert np.any(base.lower > 0), "expected passive (lower) bounds at this orientation"
     G = muscle_geometry(_model("kim2020"), Orientation.from_fick(*orientation)).G
@@ -110,14 +117,15 @@ def test_hill_certificates_check_independently():
         assert y @ base.torque > h, s.label
 
 
-def test_balanced_set_never_gets_a_certificate():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_balanced_set_never_gets_a_certificate(engine):
     """A set made balanced on purpose (T = G F with F > 0 on it) is balanced and carries no certificate."""
     model = _model("kim2020")
     G = muscle_geometry(model).G
     subset = (1, 3, 4)  # MR, IR, SO
     forces = np.zeros(6)
     forces[list(subset)] = [0.3e-3, 1.0e-3, 1.2e-3]
-    res = search_subsets(model, torque=G @ forces, subsets=[subset])
+    res = search_subsets(model, torque=G @ forces, subsets=[subset], engine=engine)
     row = res.subsets[0]
     assert row.balanced and row.certificate is None and not row.certificate_ok
     assert np.isnan(row.certificate_gap_Nm)
@@ -138,29 +146,32 @@ def test_no_direction_certifies_a_balanced_set(y):
 
 
 # --- balance, minimality, margins --------------------------------------------------------
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("problem", BUNDLED)
-def test_minimal_sets_have_no_balanced_proper_subset(problem):
+def test_minimal_sets_have_no_balanced_proper_subset(problem, engine):
     """Minimal sets are balanced, and none of their proper subsets is."""
     for motion in MOTIONS:
-        res = _result(problem, motion)
+        res = _result(problem, motion, engine=engine)
         balanced = {s.subset for s in res.balanced_sets()}
         for s in res.minimal_sets():
             assert s.balanced
             assert not any(set(o) < set(s.subset) for o in balanced)
 
 
-def test_supersets_of_balanced_sets_balance_without_bounds():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_supersets_of_balanced_sets_balance_without_bounds(engine):
     """Without Hill bounds balance is monotone: every superset of a balanced set balances."""
-    res = _result("kim2020", "depression")
+    res = _result("kim2020", "depression", engine=engine)
     balanced = {s.subset for s in res.balanced_sets()}
     for s in res.subsets:
         if any(set(b) <= set(s.subset) for b in balanced):
             assert s.balanced, s.label
 
 
-def test_balanced_forces_reach_the_torque():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_balanced_forces_reach_the_torque(engine):
     """The l2 and l1 forces of every balanced set are >= 0, supported on it, and give G F = T."""
-    res = _result("seekid", "intorsion")
+    res = _result("seekid", "intorsion", engine=engine)
     for s in res.balanced_sets():
         for sol in (s.l2, s.l1):
             assert sol.ok
@@ -170,9 +181,10 @@ def test_balanced_forces_reach_the_torque():
         assert s.cost_l1 <= np.sum(s.l2.forces) * (1 + 1e-7)
 
 
-def test_margin_of_a_triple_is_the_weighted_force_share():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_margin_of_a_triple_is_the_weighted_force_share(engine):
     """For a 3-muscle set the torque margin equals min_i F_i / |row_i(G_S^-1)| / |T|."""
-    res = _result("volkmann", "elevation")
+    res = _result("volkmann", "elevation", engine=engine)
     for s in (s for s in res.minimal_sets() if s.size == 3):
         GS = res.G[:, list(s.subset)]
         inv = np.linalg.inv(GS)
@@ -180,9 +192,10 @@ def test_margin_of_a_triple_is_the_weighted_force_share():
         assert s.margin == pytest.approx(expected, rel=1e-9)
 
 
-def test_arm_margin_is_not_beaten_by_sampled_directions():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_arm_margin_is_not_beaten_by_sampled_directions(engine):
     """No sampled unit y with y·T >= 0 has max_i y·ĝ_i below the computed moment-arm margin."""
-    res = _result("kim2020", "adduction")
+    res = _result("kim2020", "adduction", engine=engine)
     rng = np.random.default_rng(0)
     Y = rng.normal(size=(20000, 3))
     Y /= np.linalg.norm(Y, axis=1)[:, None]
@@ -216,9 +229,10 @@ def test_large_margin_sets_survive_small_rotations(case, angles):
 
 
 # --- residuals, rows, speed, failures ------------------------------------------------------
-def test_offaxis_rotation_formula_and_sign():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_offaxis_rotation_formula_and_sign(engine):
     """SO+IR leaves a residual whose off-axis part turns the eye by |r_perp| t²/(2I), clockwise about z (kim2020)."""
-    res = _result("kim2020", "depression")
+    res = _result("kim2020", "depression", engine=engine)
     s = res.get("SO+IR")
     r = res.G @ s.nnls.forces - res.torque
     that = res.torque / np.linalg.norm(res.torque)
@@ -229,9 +243,10 @@ def test_offaxis_rotation_formula_and_sign():
     np.testing.assert_allclose(offaxis_rotation(r, res.torque, _model("kim2020").inertia), expected)
 
 
-def test_rows_follow_the_schema():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_rows_follow_the_schema(engine):
     """rows() gives one dict per subset with exactly SEARCH_COLUMNS, including every column the issue lists."""
-    res = _result("kim2020", "elevation")
+    res = _result("kim2020", "elevation", engine=engine)
     rows = res.rows()
     assert len(rows) == 63
     assert all(list(r) == SEARCH_COLUMNS for r in rows)
@@ -239,18 +254,20 @@ def test_rows_follow_the_schema():
     assert {r["muscles"] for r in rows if r["size"] == 3} >= {"MR+SR+IR", "LR+SR+IO"}
 
 
-def test_max_size_limits_the_subsets():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_max_size_limits_the_subsets(engine):
     """max_size=2 tests the 21 subsets of one or two muscles only."""
-    res = search_subsets(_model("kim2020"), motion="adduction", max_size=2)
+    res = search_subsets(_model("kim2020"), motion="adduction", max_size=2, engine=engine)
     assert len(res.subsets) == 21 and res.min_size() is None
 
 
-def test_search_reuses_its_built_problems(monkeypatch):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_search_reuses_its_built_problems(monkeypatch, engine):
     """After a first search, searching 63 subsets again builds no cvxpy problem and no ForceSolver (no rebuild)."""
     import cvxpy as cp
 
     model = _model("kim2020")
-    searcher = SubsetSearcher()
+    searcher = SubsetSearcher(engine=engine)
     search_subsets(model, motion="elevation", searcher=searcher)
     built = []
     real_problem, real_solver = cp.Problem.__init__, ForceSolver.__init__
@@ -272,8 +289,8 @@ def test_search_reuses_its_built_problems(monkeypatch):
 
 
 def test_solver_failure_becomes_rows_not_a_crash(monkeypatch):
-    """When the balance LPs fail, every subset comes back as a row with status 'error'."""
-    searcher = SubsetSearcher()
+    """When the balance LPs fail (lp engine), every subset comes back as a row with status 'error', unbalanced."""
+    searcher = SubsetSearcher(engine="lp")
 
     def boom(*args, **kwargs):
         raise RuntimeError("solver exploded")
@@ -282,7 +299,7 @@ def test_solver_failure_becomes_rows_not_a_crash(monkeypatch):
     monkeypatch.setattr(search_mod.BalanceLP, "solve", boom)
     res = search_subsets(_model("kim2020"), motion="elevation", searcher=searcher)
     assert len(res.subsets) == 63
-    assert all(s.status == "error" and "exploded" in s.message for s in res.subsets)
+    assert all(s.status == "error" and "exploded" in s.message and not s.balanced for s in res.subsets)
     assert len(res.rows()) == 63
 
 
@@ -298,10 +315,19 @@ def test_solver_failure_becomes_rows_not_a_crash(monkeypatch):
     (dict(motion="elevation", max_size=0), "max_size"),
     (dict(motion="elevation", rtol=-1.0), "rtol"),
 ])
-def test_bad_input_raises_input_error(kwargs, match):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_bad_input_raises_input_error(kwargs, match, engine):
     """Unknown motion or muscle, empty subset, zero or non-finite torque, non-finite orientation raise InputError."""
     with pytest.raises(InputError, match=match):
-        search_subsets(_model("kim2020"), **kwargs)
+        search_subsets(_model("kim2020"), engine=engine, **kwargs)
+
+
+def test_unknown_engine_is_refused():
+    """An engine other than exact or lp raises InputError naming the choices, as does one that contradicts the searcher."""
+    with pytest.raises(InputError, match="exact, lp"):
+        search_subsets(_model("kim2020"), motion="elevation", engine="simplex")
+    with pytest.raises(InputError, match="searcher"):
+        search_subsets(_model("kim2020"), motion="elevation", engine="lp", searcher=SubsetSearcher())
 
 
 @pytest.mark.parametrize("argv", [
@@ -310,6 +336,7 @@ def test_bad_input_raises_input_error(kwargs, match):
     ["search", "--orientation", "nan,0,0"],
     ["search", "--max-size", "7"],
     ["search", "--problem", "no-such-anatomy"],
+    ["search", "--torque", "0,0,0", "--engine", "lp"],
 ])
 def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
     """Bad input to 'eomopt search' exits with code 2 and a one-line message, no traceback."""
@@ -318,12 +345,22 @@ def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
     assert len(err.splitlines()) == 1 and err.startswith("eomopt search: error:")
 
 
-def test_cli_writes_csv_and_prints_ranked_sets(tmp_path, capsys):
+def test_cli_unknown_engine_exits_2(capsys):
+    """'eomopt search --engine simplex' exits 2 naming the choices (argparse, as every --engine option)."""
+    with pytest.raises(SystemExit) as exc:
+        main(["search", "--engine", "simplex"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'simplex'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cli_writes_csv_and_prints_ranked_sets(tmp_path, capsys, engine):
     """'eomopt search --motion depression --output F' prints the minimal sets and writes 63 schema rows."""
     out = tmp_path / "s.csv"
-    assert main(["search", "--motion", "depression", "--output", str(out)]) == 0
+    assert main(["search", "--motion", "depression", "--engine", engine, "--output", str(out)]) == 0
     text = capsys.readouterr().out
     assert "depression:" in text and "MR+IR+SO" in text
     frame = pd.read_csv(out)
     assert list(frame.columns) == SEARCH_COLUMNS and len(frame) == 63
-    assert frame["minimal"].sum() == len(_result("kim2020", "depression").minimal_sets())
+    assert frame["minimal"].sum() == len(_result("kim2020", "depression", engine=engine).minimal_sets())
+    assert set(frame["lp_solver"]) == ({"exact"} if engine == "exact" else {"highs"})

@@ -29,6 +29,7 @@ Python values, one dict per row), and :func:`subset_results` into the records of
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import threading
@@ -101,6 +102,11 @@ def _default_lp() -> LPSearch:
     return lp
 
 
+@functools.lru_cache(maxsize=64)
+def _needed_cached(cands: tuple) -> np.ndarray:
+    return _needed(cands)
+
+
 def _needed(cands) -> np.ndarray:
     """Indices of the subsets whose rows the candidates' verdicts depend on (themselves and their proper subsets)."""
     need = set()
@@ -169,7 +175,7 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
         if arrays["offaxis_deg"] is None or arrays["offaxis_deg"].ndim == 0:
             arrays["offaxis_deg"] = np.full((n, 63, 3), np.nan)
         _recheck(arrays, G, torque, lo, up, bounded, rtol)
-        need = _needed(cands)
+        need = _needed_cached(tuple(cands))
         bad = np.flatnonzero((arrays["status_code"][:, need] != ROW_OK).any(axis=1))
         reasons = {int(c): _why(arrays["status_code"][c], need) for c in bad}
     message = np.full((n, 63), "", dtype=object)
@@ -393,57 +399,52 @@ def subset_results(batch: SearchMany, i: int, problem: ForceProblem, cands) -> l
     if i in batch.lp_results:
         by_subset = {r.subset: r for r in batch.lp_results[i]}
         return [by_subset[c] for c in cands]
+    T = problem.torque
+    tn = safe_norm(T)
+    sc = float(np.abs(T).max())
+    F, F1 = batch.forces[i], batch.forces_l1[i]
+    res = batch.residual[i]
+    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
+        res1 = (np.einsum("ij,sj->si", problem.G, F1 / sc) - T / sc) * sc  # the l1 forces' residual
+        norms, norms1 = np.hypot.reduce(res, axis=1), np.hypot.reduce(res1, axis=1)
+        cost_nnls = np.where(np.isfinite(norms), norms * norms, np.nan)
+        lower = np.where(MEMBERS, problem.lower, 0.0)
+        upper = np.where(MEMBERS, problem.upper, 0.0)
+        viol = np.maximum(np.maximum((lower - F).max(axis=1), (F - upper).max(axis=1)), 0.0)
+        viol1 = np.maximum(np.maximum((lower - F1).max(axis=1), (F1 - upper).max(axis=1)), 0.0)
+    off = batch.offaxis_deg[i] if batch.offaxis_deg is not None else np.full((63, 3), np.nan)
     out = []
     for c in cands:
         s = INDEX[c]
         status = ROW_STATUSES[int(batch.status_code[i, s])]
         bal = bool(batch.balanced[i, s])
-        residual = batch.residual[i, s].copy()
-        off = batch.offaxis_deg[i, s].copy() if batch.offaxis_deg is not None else np.full(3, np.nan)
-        active = MEMBERS[s]
-        msg = str(batch.message[i, s]) if batch.message is not None else ""
         ok = status != "error"
+        msg = str(batch.message[i, s]) if batch.message is not None else ""
         common = dict(subset=c, status=status, balanced=bal, minimal=bool(batch.minimal[i, s]),
-                      distance_rel=float(batch.distance[i, s]), residual_Nm=residual, offaxis_deg=off, message=msg,
-                      balance_solver=EXACT_SOLVER)
+                      distance_rel=float(batch.distance[i, s]), residual_Nm=res[s].copy(), offaxis_deg=off[s].copy(),
+                      message=msg, balance_solver=EXACT_SOLVER)
         if bal:
-            l2 = _solution("l2", problem, active, batch.forces[i, s], float(batch.cost_l2[i, s]), residual, ok)
-            F1 = batch.forces_l1[i, s]
-            l1 = _solution("l1", problem, active, F1, float(batch.cost_l1[i, s]), _residual(problem, F1), ok)
+            l2 = _solution("l2", T, tn, F[s], float(batch.cost_l2[i, s]), res[s], norms[s], viol[s], ok)
+            l1 = _solution("l1", T, tn, F1[s], float(batch.cost_l1[i, s]), res1[s], norms1[s], viol1[s], ok)
             out.append(SubsetResult(**common, margin=float(batch.margin[i, s]),
                                     margin_arms=float(batch.margin_arms[i, s]), l2=l2, l1=l1))
         else:
-            F = batch.forces[i, s]
-            with np.errstate(over="ignore", under="ignore"):  # ‖r‖² may be beyond double precision
-                cost = float(np.float64(safe_norm(residual)) ** 2) if np.isfinite(residual).all() else math.nan
-            nnls = _solution("nnls", problem, active, F, cost, residual, ok and np.isfinite(F).all())
-            cok = bool(batch.certificate_ok[i, s])
+            good = ok and bool(np.isfinite(F[s]).all())
+            nnls = _solution("nnls", T, tn, F[s], float(cost_nnls[s]), res[s], norms[s], viol[s], good)
             y = batch.certificate[i, s]
-            out.append(SubsetResult(**common, nnls=nnls, certificate=None if not np.isfinite(y).all() else y.copy(),
-                                    certificate_gap_Nm=float(batch.certificate_gap[i, s]), certificate_ok=cok))
+            out.append(SubsetResult(**common, nnls=nnls, certificate=y.copy() if np.isfinite(y).all() else None,
+                                    certificate_gap_Nm=float(batch.certificate_gap[i, s]),
+                                    certificate_ok=bool(batch.certificate_ok[i, s])))
     return out
 
 
-def _residual(problem, F) -> np.ndarray:
-    s = float(np.abs(problem.torque).max())
-    with np.errstate(invalid="ignore", over="ignore"):
-        return (problem.G @ (F / s) - problem.torque / s) * s
-
-
-def _solution(formulation, problem, active, forces, objective, residual, ok) -> Solution:
+def _solution(formulation, T, tn, forces, objective, residual, rn, viol, ok) -> Solution:
     """An eomopt Solution from the engine's arrays (checked by search_many)."""
-    forces = np.array(forces, dtype=float)
-    T = problem.torque
-    tn = safe_norm(T)
-    rn = safe_norm(residual) if np.isfinite(residual).all() else math.nan
-    lower = np.where(active, problem.lower, 0.0)
-    upper = np.where(active, problem.upper, 0.0)
-    with np.errstate(invalid="ignore"):
-        viol = float(max(np.max(lower - forces), np.max(forces - upper), 0.0))
+    forces = forces.copy()
     return Solution(
         formulation=formulation, solver=EXACT_SOLVER, solver_version=eomopt.__version__,
         status="optimal" if ok else "error", forces=forces, torque_target=T, torque_achieved=T + residual,
-        residual_Nm=rn, bound_violation_N=viol, objective=objective if ok else math.nan,
-        support=support_of(forces) if ok else (), residual_rel=rn / tn, certified=bool(ok),
+        residual_Nm=float(rn), bound_violation_N=float(viol), objective=objective if ok else math.nan,
+        support=support_of(forces) if ok else (), residual_rel=float(rn) / tn, certified=bool(ok),
         message="" if ok else "the exact engine's answer failed a check; see the row's message",
         solver_status="exact search")

@@ -28,6 +28,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--max-size", type=int, default=6, metavar="K", help="largest subset size tested (1-6, default 6)")
     p.add_argument("--rtol", type=float, default=None,
                    help=f"relative tolerance of the balance test (default {DEFAULT_RTOL_TEXT})")
+    p.add_argument("--engine", choices=("exact", "lp"), default="exact",
+                   help="exact: the exact batched engine, every answer checked, a target it cannot settle "
+                        "searched again by the LP path (default); lp: a HiGHS balance LP and QP solvers per subset")
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per subset")
     return p
 
@@ -54,7 +57,7 @@ def run(args) -> int:
     orientation = parse_orientation(args.orientation)
     if args.torque is not None:
         vec = parse_torque(args.torque)
-        if not np.linalg.norm(vec) > 0:
+        if not np.any(vec != 0):
             raise InputError("--torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
         targets = [dict(torque=vec)]
     else:
@@ -63,12 +66,12 @@ def run(args) -> int:
     yaw, pitch, roll = orientation.fick()
     print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
           f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
-          f"{'on' if args.hill else 'off'}, rtol {rtol:g}", file=out)
+          f"{'on' if args.hill else 'off'}, rtol {rtol:g}, engine {args.engine}", file=out)
     rows = []
     start = time.perf_counter()
     for target in targets:
         result = search_subsets(model, orientation=orientation, hill=args.hill, max_size=args.max_size,
-                                rtol=rtol, magnitude=args.magnitude, **target)
+                                rtol=rtol, magnitude=args.magnitude, engine=args.engine, **target)
         rows.extend(result.rows())
         _print_result(result, out)
     elapsed = time.perf_counter() - start
@@ -91,7 +94,7 @@ def _print_result(result, out) -> None:
     n_bal = sum(s.balanced for s in result.subsets)
     problems = [s for s in result.subsets if s.status != "ok"]
     minimal = result.minimal_sets()
-    print(f"\n{name}: |T| = {np.linalg.norm(t):.4e} N·m, {len(result.subsets)} subsets, {n_bal} balanced, "
+    print(f"\n{name}: |T| = {float(np.hypot.reduce(t)):.4e} N·m, {len(result.subsets)} subsets, {n_bal} balanced, "
           f"fewest muscles {result.min_size() or '-'}, {len(minimal)} minimal sets ({result.elapsed_s:.2f} s)",
           file=out)
     if problems:
