@@ -350,7 +350,7 @@ def _tampered(monkeypatch, change):
 
     def call(G, torque, **kwargs):
         out = real(G, torque, **kwargs)
-        change(out, torque)
+        change(out, G)
         return out
     monkeypatch.setattr(search_exact, "search_batch", call)
 
@@ -367,8 +367,8 @@ def test_unsettled_case_falls_back_to_the_lp_path(monkeypatch):
     s = _first_balanced(G, T, 1)
     untouched = search_many(G, T)
 
-    def err(out, torque):
-        out.status_code[(torque == T[1]).all(axis=1), s] = 2  # case 1, wherever it is in the call
+    def err(out, g):
+        out.status_code[(g == G[1]).all(axis=(1, 2)), s] = 2  # case 1, wherever it is in the call
     _tampered(monkeypatch, err)
     batch = search_many(G, T, inertia=_model("kim2020").inertia)
     assert batch.fallback.tolist() == [False, True, False]
@@ -404,7 +404,7 @@ def test_recomputed_checks_catch_a_wrong_engine_answer(monkeypatch, fault, statu
     s_bal = _first_balanced(G, T, 0)
     s_unb = int(np.flatnonzero(~search_many(G, T).balanced[0])[0])
 
-    def change(out, torque):
+    def change(out, g):
         if fault == "forces":
             out.forces[0, s_bal] *= 1.01
         elif fault == "cost":
