@@ -123,8 +123,11 @@ def _l1_reference(G, T, subset, lower, upper) -> float:
 @pytest.mark.parametrize("hill", [False, True])
 @pytest.mark.parametrize("problem", BUNDLED)
 def test_l1_costs_match_a_tight_independent_reference(problem, hill):
-    """The exact engine's l1 cost of every balanced set equals the tight HiGHS reference to 1e-9; the LP
-    path's (DAQP/HiGHS at default tolerances) to 1e-6 only (it was seen off by 2e-7: the exact one is right)."""
+    """The exact engine's l1 cost of every balanced set equals a tight independent reference (scipy HiGHS on
+    unit columns, its vertex re-solved on its basis) to 1e-9, and is never farther from it than the LP path's.
+
+    The LP path's l1 (ForceSolver, optimality certified to a gap of 1e-6 in its scaled units) was off by up
+    to 2.6e-6 relative (volkmann abduction): the exact engine is the right one there; 1e-5 bounds the LP."""
     worst_exact = worst_lp = 0.0
     for motion in MOTIONS:
         for gaze in GAZES:
@@ -134,10 +137,11 @@ def test_l1_costs_match_a_tight_independent_reference(problem, hill):
                 if not a.balanced:
                     continue
                 ref = _l1_reference(ex.G, ex.torque, a.subset, lower, upper)
-                worst_exact = max(worst_exact, abs(a.cost_l1 - ref) / ref)
-                worst_lp = max(worst_lp, abs(b.cost_l1 - ref) / ref)
+                err_exact, err_lp = abs(a.cost_l1 - ref) / ref, abs(b.cost_l1 - ref) / ref
+                assert err_exact <= max(err_lp, 1e-12), (motion, gaze, a.label, err_exact, err_lp)
+                worst_exact, worst_lp = max(worst_exact, err_exact), max(worst_lp, err_lp)
     assert worst_exact <= 1e-9, worst_exact
-    assert worst_lp <= 1e-6, worst_lp
+    assert worst_lp <= 1e-5, worst_lp
 
 
 # --- issue 11 -----------------------------------------------------------------------------------
