@@ -21,6 +21,17 @@ def first_bad(mask) -> int:
     return int(np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1))[0])
 
 
+def kernel_array(arr) -> np.ndarray:
+    """arr as a C-contiguous, aligned, *writeable* array (a copy only when needed).
+
+    numba compiles one specialisation of an entry point per argument type, and a read-only
+    array (a broadcast view, a caller's frozen array) is another type: without this, a call
+    with a (6,) row instead of an (N, 6) array would compile the whole engine again (tens of
+    seconds) and cache a second copy of it.
+    """
+    return np.require(arr, requirements=("C", "A", "W"))
+
+
 def per_case(name, value, n, default, *, dtype=float, width=6) -> np.ndarray:
     """C-contiguous (n, width) array from None (the default), a (width,) row or an (n, width) array."""
     if value is None:
@@ -33,7 +44,7 @@ def per_case(name, value, n, default, *, dtype=float, width=6) -> np.ndarray:
         arr = np.broadcast_to(arr, (n, width))
     if arr.shape != (n, width):
         raise InputError(f"{name} must have shape ({width},) or ({n}, {width}), got {arr.shape}")
-    return np.ascontiguousarray(arr)
+    return kernel_array(arr)
 
 
 def geometry(G, torque):
@@ -54,7 +65,7 @@ def geometry(G, torque):
         raise InputError(f"G must be finite; case {first_bad(~np.isfinite(G))} is not")
     if n and not np.isfinite(torque).all():
         raise InputError(f"torque must be finite; case {first_bad(~np.isfinite(torque))} is not")
-    return np.ascontiguousarray(G), np.ascontiguousarray(torque)
+    return kernel_array(G), kernel_array(torque)
 
 
 def bounds(lower, upper, n):
@@ -97,7 +108,7 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
     weights = positive("weights", weights, n)
     try:
         rho = np.asarray(DEFAULT_RHO_N if rho is None else rho, dtype=float)
-        rho = np.ascontiguousarray(np.broadcast_to(rho, (n,)))
+        rho = kernel_array(np.broadcast_to(rho, (n,)))
     except (TypeError, ValueError) as exc:
         raise InputError(f"rho must be a number of N or an (N,) array: {exc}") from None
     bad = ~np.isfinite(rho) | (rho < 0)
