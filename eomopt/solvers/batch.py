@@ -1,0 +1,146 @@
+r"""Many ForceProblems of one formulation at once, on the exact engine.
+
+The batched counterpart of ``ForceSolver(formulation, "exact").solve``: the problems' G,
+T, bounds and masks are stacked and handed to :func:`eomopt.exact.solve_batch` in one call,
+and each answer becomes the same :class:`~eomopt.solvers.result.Solution` record a
+ForceSolver returns. As everywhere in eomopt, the engine's word is not taken for the
+status:
+
+* the forces' torque residual and bound violation are recomputed here
+  (:func:`~eomopt.solvers.result.feasibility`, scale-invariant); an answer that misses
+  ``rtol`` is ``inaccurate``, never ``optimal``;
+* ``certified`` and ``optimality_gap`` are the engine's KKT certificate, computed in the
+  same pass (primal and dual feasibility, complementarity, duality gap, see
+  :mod:`eomopt.exact.certify`); a case it could not certify went to the fallback solver
+  (Clarabel by default), whose answer passed eomopt's checks, and says so in ``message``;
+* ``infeasible`` carries the engine's verified Farkas certificate (a unit y with
+  y·T − h(y) > 0, ``certificate_gap_Nm``); a case neither the engine nor the fallback
+  settled is ``not_converged``, never ``infeasible``.
+
+>>> solver = BatchSolver("l2")
+>>> solutions = solver.solve([problem_a, problem_b])   # doctest: +SKIP
+
+One :class:`BatchSolver` serves any number of batches; nothing is built per batch.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from eomopt.errors import FormulationError
+from eomopt.formulations import get_formulation
+from eomopt.solvers.certificates import FarkasCertificate
+from eomopt.solvers.result import DEFAULT_RTOL, Solution, failed_solution, feasibility, support_of
+
+log = logging.getLogger(__name__)
+
+#: Formulations the exact engine solves (as :data:`eomopt.exact.FORMULATIONS`, without importing numba).
+EXACT_FORMULATIONS = ("l2", "activation", "elastic", "l1", "nnls")
+#: The solver name written in results.
+SOLVER_NAME = "exact"
+
+
+def _version() -> str:
+    from eomopt import __version__
+
+    return __version__
+
+
+class BatchSolver:
+    """Solve lists of ForceProblems with one formulation on the exact engine.
+
+    Args:
+        formulation: a formulation name or object the engine solves (:data:`EXACT_FORMULATIONS`),
+            with its parameters (l1 ``weights``, elastic ``rho``).
+        rtol: relative tolerance of the recomputed torque residual and bound checks.
+        fallback: solver of the cases the engine cannot certify (default Clarabel), or None.
+        **params: formulation parameters, with a formulation name.
+
+    Raises:
+        FormulationError: a formulation the engine does not solve.
+    """
+
+    def __init__(self, formulation="l2", *, rtol: float = DEFAULT_RTOL, fallback: str | None = "clarabel",
+                 **params):
+        self.formulation = get_formulation(formulation, **params)
+        if self.formulation.name not in EXACT_FORMULATIONS:
+            raise FormulationError(f"the exact engine solves {', '.join(EXACT_FORMULATIONS)}; "
+                                   f"not {self.formulation.name!r}")
+        self.rtol = float(rtol)
+        self.fallback = fallback
+        self.version = _version()
+
+    def __repr__(self) -> str:
+        return f"BatchSolver({self.formulation!r})"
+
+    def solve(self, problems: Sequence) -> list[Solution]:
+        """One Solution per ForceProblem, in order (never raises for a failed case).
+
+        Raises:
+            FormulationError: the formulation cannot apply to one of the problems.
+        """
+        from eomopt.exact import solve_batch
+
+        problems = list(problems)
+        if not problems:
+            return []
+        form = self.formulation
+        for p in problems:
+            form.check(p)
+        G = np.stack([p.G for p in problems])
+        T = np.stack([p.torque for p in problems])
+        lower = np.stack([p.lower for p in problems])
+        upper = np.stack([p.upper for p in problems])
+        active = np.stack([p.active for p in problems])
+        kwargs = {}
+        if form.name == "activation":
+            kwargs["f0"] = np.stack([p.f0 for p in problems])
+        elif form.name == "l1":
+            kwargs["weights"] = form.w
+        elif form.name == "elastic":
+            kwargs["rho"] = float(form.rho)
+        elif form.name == "nnls":
+            kwargs["tie_break"] = form.tie_break
+        start = time.perf_counter()
+        res = solve_batch(G, T, formulation=form.name, lower=lower, upper=upper, active=active,
+                          fallback=self.fallback, **kwargs)
+        per_case = (time.perf_counter() - start) / len(problems)
+        return [self._solution(p, res, i, per_case) for i, p in enumerate(problems)]
+
+    def _solution(self, problem, res, i, time_s) -> Solution:
+        form = self.formulation
+        status = str(res.status[i])
+        fell_back = bool(res.fallback[i])
+        common = dict(formulation=form.name, solver=SOLVER_NAME, solver_version=self.version, solve_time_s=time_s,
+                      solver_status=f"fallback:{self.fallback}" if fell_back else status)
+        message = res.messages.get(i, "")
+        if status == "infeasible":
+            cert = FarkasCertificate(res.farkas[i].copy(), float(res.farkas_gap[i]))
+            return failed_solution(problem, status="infeasible", certificate=cert, message=(
+                f"no admissible forces reach T: Farkas certificate, |G F - T| >= {cert.gap_Nm:.3e} N·m"
+                + (f" ({message})" if message else "")), **common)
+        if status != "optimal":
+            return failed_solution(problem, status=status, message=message or f"exact engine: {status}", **common)
+        forces = res.forces[i].copy()
+        feas = feasibility(problem, forces)
+        why = message
+        ok = True
+        if form.exact_torque and not feas.torque_ok(self.rtol):
+            ok, why = False, f"|G F - T| / |T| = {feas.residual_rel:.2e} > {self.rtol:.0e}"
+        elif not feas.bounds_ok(self.rtol):
+            ok, why = False, f"bound violation {feas.violation_N:.3e} N > {self.rtol:.0e} x force scale"
+        gap = float(res.gap[i])
+        return Solution(
+            status="optimal" if ok else "inaccurate", forces=forces, torque_target=problem.torque,
+            torque_achieved=feas.achieved, residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel,
+            bound_violation_N=feas.violation_N, objective=float(form.objective(problem, forces)),
+            support=support_of(forces), certified=bool(res.certified[i]) and ok,
+            optimality_gap=gap if np.isfinite(gap) else float("nan"), message=why, **common,
+        )
+
+
+__all__ = ["EXACT_FORMULATIONS", "SOLVER_NAME", "BatchSolver"]

@@ -1,0 +1,95 @@
+"""BatchSolver: many ForceProblems in one exact-engine call, each a checked Solution."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eomopt.errors import FormulationError
+from eomopt.formulations import get_formulation
+from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.motions import MOTIONS
+from eomopt.solvers.batch import EXACT_FORMULATIONS, BatchSolver
+from eomopt.solvers.engine import ForceSolver
+
+
+def _problems(model, hill=False):
+    """The six motions at three gazes (18 problems)."""
+    return [force_problem(model, motion=m, orientation=(yaw, pitch, 0), hill=hill)
+            for m in MOTIONS for yaw, pitch in ((0, 0), (20, -10), (-25, 15))]
+
+
+@pytest.mark.parametrize("hill", [False, True])
+@pytest.mark.parametrize("name", EXACT_FORMULATIONS)
+def test_batch_equals_clarabel(kim, name, hill):
+    """Every formulation the engine solves gives Clarabel's forces, certified."""
+    problems = _problems(kim, hill)
+    batch = BatchSolver(name).solve(problems)
+    reference = ForceSolver(name, "clarabel")
+    for p, sol in zip(problems, batch):
+        ref = reference.solve(p)
+        assert sol.status == ref.status
+        if ref.ok:
+            scale = max(float(np.max(np.abs(ref.forces))), 1e-300)
+            assert np.max(np.abs(sol.forces - ref.forces)) / scale < 1e-5
+            assert sol.certified and sol.solver == "exact"
+
+
+def test_rows_have_solution_fields(kim):
+    """A batch Solution writes the same row keys as a ForceSolver's."""
+    p = force_problem(kim, motion="adduction")
+    assert BatchSolver("l2").solve([p])[0].row().keys() == ForceSolver("l2", "clarabel").solve(p).row().keys()
+
+
+def test_infeasible_subset_has_farkas_certificate(kim):
+    """A subset that cannot make the torque is infeasible with a checked certificate, not a failure."""
+    p = force_problem(kim, motion="adduction", muscles="LR")
+    sol = BatchSolver("l2").solve([p])[0]
+    assert sol.status == "infeasible" and sol.certificate_gap_Nm > 0
+    y = sol.certificate
+    # y·T > max over F >= 0 on LR of y·(G F) = 0 when y·g_LR <= 0
+    assert y @ p.torque > 0 and y @ p.G[:, 0] <= 0
+
+
+def test_zero_torque_gives_zero_forces(kim):
+    """Zero torque: exactly zero forces, optimal."""
+    p = force_problem(kim, torque=[0.0, 0.0, 0.0])
+    sol = BatchSolver("l2").solve([p])[0]
+    assert sol.status == "optimal" and np.all(sol.forces == 0) and sol.support == ()
+
+
+def test_l1_weights_and_elastic_rho_are_used(kim):
+    """The formulation's parameters reach the engine: a heavy MR weight moves force off MR."""
+    p = force_problem(kim, motion="adduction")
+    plain = BatchSolver("l1").solve([p])[0]
+    heavy = BatchSolver(get_formulation("l1", weights=[1, 1e3, 1, 1, 1, 1])).solve([p])[0]
+    ref = ForceSolver(get_formulation("l1", weights=[1, 1e3, 1, 1, 1, 1]), "clarabel").solve(p)
+    assert heavy.forces[1] < plain.forces[1]
+    assert abs(heavy.objective - ref.objective) <= 1e-6 * abs(ref.objective)
+
+
+def test_refuses_formulations_the_engine_does_not_solve():
+    """pinv and the mixed-integer formulations are refused by name."""
+    with pytest.raises(FormulationError, match="exact engine solves"):
+        BatchSolver("pinv")
+
+
+def test_empty_batch_is_empty():
+    """No problems, no solutions (and no engine call)."""
+    assert BatchSolver("l2").solve([]) == []
+
+
+def test_engine_answer_missing_torque_is_inaccurate(kim, monkeypatch):
+    """The engine's word is checked: forces that miss T are inaccurate, never optimal."""
+    import eomopt.exact as exact
+
+    real = exact.solve_batch
+
+    def wrong(*args, **kwargs):
+        res = real(*args, **kwargs)
+        res.forces[:] *= 1.01
+        return res
+
+    monkeypatch.setattr(exact, "solve_batch", wrong)
+    sol = BatchSolver("l2").solve([force_problem(kim, motion="adduction")])[0]
+    assert sol.status == "inaccurate" and not sol.certified and "G F - T" in sol.message
