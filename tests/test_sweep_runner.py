@@ -21,6 +21,7 @@ import pytest
 
 from eomopt.analysis.sweep import SweepSchema, load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
+from eomopt.analysis.sweep import tasks as tasks_mod
 from eomopt.cli.main import main
 from eomopt.errors import SweepSpecError
 from eomopt.solvers.backends.cvxpy_ import CvxpyBackend
@@ -189,8 +190,10 @@ def test_resume_refuses_checkpoints_of_another_spec(tmp_path):
     assert run.chunks_resumed == 0 and out.exists()
 
 
-def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tiny, tmp_path, monkeypatch):
-    spec, data = tiny
+def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tmp_path, monkeypatch):
+    """A general solver that raises on some cases gives those cases error rows; the others are solved."""
+    spec = load_spec(_write(tmp_path, TINY.replace('formulations = ["l2", "l1"]',
+                                                   'formulations = ["l2", "l1"]\nsolvers = ["clarabel"]')))
     real = CvxpyBackend.solve
 
     def flaky(self, program, settings):
@@ -199,7 +202,7 @@ def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tiny, tmp_pat
         return real(self, program, settings)
 
     monkeypatch.setattr(CvxpyBackend, "solve", flaky)
-    runner_mod._LOCAL.__dict__.clear()  # fresh solvers in this thread
+    tasks_mod._LOCAL.__dict__.clear()  # fresh solvers in this thread
     out = tmp_path / "flaky.csv"
     run = run_sweep(spec, out, workers=1, progress=False)
     frame = pd.read_csv(out, keep_default_na=False, na_values=[""])
@@ -211,14 +214,19 @@ def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tiny, tmp_pat
 
 
 def test_task_that_raises_gives_error_row(tiny, tmp_path, monkeypatch):
+    """A batch that raises is re-run case by case, and a case that raises is an error row."""
     spec, _ = tiny
 
-    def broken(payload, case, model, keys, schema):
-        if keys["yaw_deg"] == 0.0:
-            raise ValueError("bad case")
-        return runner_mod._solve_case(payload, case, model, keys, schema)
+    class Broken(tasks_mod.SolveTask):
+        def run_batch(self, payload, items):
+            raise ValueError("batch broke")
 
-    monkeypatch.setitem(runner_mod._TASKS, "solve", broken)
+        def run_one(self, payload, it):
+            if it.keys["yaw_deg"] == 0.0:
+                raise ValueError("bad case")
+            return super().run_one(payload, it)
+
+    monkeypatch.setitem(tasks_mod.TASKS, "solve", Broken())
     out = tmp_path / "broken.csv"
     run = run_sweep(spec, out, workers=1, progress=False)
     frame = pd.read_csv(out, keep_default_na=False, na_values=[""])

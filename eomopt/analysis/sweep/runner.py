@@ -30,15 +30,18 @@ Timings (build, solve and wall time per case) change from run to run, so they ar
 the table: they go to the sidecar ``FILE.timing.csv`` (same key columns), which is the
 only output that is not reproducible byte for byte.
 
-Tasks:
+Tasks (:mod:`~eomopt.analysis.sweep.tasks`, each runs a whole chunk as a batch):
 
 * ``solve``: one row per case, columns :data:`eomopt.tables.SOLVE` without
-  the timings, plus ``sample``, ``magnitude_Nm`` and ``sigma_mm``. One
-  :class:`~eomopt.solvers.engine.ForceSolver` per (formulation, solver, rtol) per worker
-  thread, built once and re-solved for every case.
-* ``search``: :func:`eomopt.analysis.search.search_subsets` per case; ``rows = "subsets"``
-  writes one row per tested subset (:data:`eomopt.tables.SEARCH`), ``rows = "summary"`` one row
-  per case (:data:`SEARCH_SUMMARY_COLUMNS`).
+  the timings, plus ``sample``, ``magnitude_Nm`` and ``sigma_mm``. The geometry of a
+  chunk is computed in one vectorised call per anatomy; the cases of a (formulation,
+  ``exact``) pair are solved in one call of the exact engine, those of any other solver
+  by one :class:`~eomopt.solvers.engine.ForceSolver` per (formulation, solver, rtol) per
+  worker thread, built once and re-solved for every case.
+* ``search``: ``rows = "summary"`` (one row per case, :data:`SEARCH_SUMMARY_COLUMNS`):
+  the exact engine's vectorised 63-subset search on the whole chunk; ``rows = "subsets"``
+  (one row per tested subset, :data:`eomopt.tables.SEARCH`):
+  :func:`eomopt.analysis.search.search_subsets` per case.
 * ``simulate``: :func:`eomopt.analysis.simulate.simulate` per case, one summary row
   (:data:`SIMULATE_COLUMNS`).
 
@@ -56,18 +59,13 @@ import contextlib
 import logging
 import math
 import os
-import threading
 import time
 import warnings
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from eomopt.analysis import search
-from eomopt.analysis.cases import solution_extras
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
 from eomopt.analysis.sweep.checkpoints import (  # noqa: F401 - SweepLockedError re-exported
     Checkpoints,
@@ -76,15 +74,21 @@ from eomopt.analysis.sweep.checkpoints import (  # noqa: F401 - SweepLockedError
     timing_path,
 )
 from eomopt.analysis.sweep.engines import make_engine
-from eomopt.errors import EomoptError, InputError, ProblemError
+from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
+    ERROR,
+    INVALID_MODEL,
+    TASKS,
+    Resolved,
+    model_of,
+    search_summary,
+    simulate_magnitude,
+    target_of,
+)
+from eomopt.errors import EomoptError, InputError
 from eomopt.files import write_csv
-from eomopt.model.muscles import MUSCLES
-from eomopt.model.source import file_source
-from eomopt.solvers.result import DEFAULT_RTOL
 from eomopt.tables import (
     CASE_KEYS,
     CASE_TIME,
-    FORCE_COLUMNS,
     SEARCH,
     SEARCH_SUMMARY,
     SIGMA,
@@ -97,10 +101,6 @@ from eomopt.tables import (
 
 log = logging.getLogger(__name__)
 
-#: Status of a case whose perturbed anatomy is invalid (e.g. a pulley inside the globe).
-INVALID_MODEL = "invalid_model"
-#: Status of a case whose task raised.
-ERROR = "error"
 #: Columns written to the timing sidecar only (they differ between runs).
 TIMING_COLUMNS = tuple(c.name for c in TIMING)
 
@@ -174,184 +174,6 @@ class SweepSchema:
 
 
 # --- worker side --------------------------------------------------------------------------
-_LOCAL = threading.local()
-
-
-def _state() -> dict:
-    """Per-thread caches: built ForceSolvers and recently used (perturbed) models."""
-    st = getattr(_LOCAL, "state", None)
-    if st is None:
-        st = _LOCAL.state = {"solvers": {}, "models": OrderedDict()}
-    return st
-
-
-def force_solver(formulation: str, solver: str, rtol: float):
-    """The ForceSolver of this thread for (formulation, solver, rtol), built on first use."""
-    from eomopt.solvers.engine import ForceSolver
-
-    cache = _state()["solvers"]
-    key = (formulation, solver, float(rtol))
-    if key not in cache:
-        cache[key] = ForceSolver(formulation, solver, rtol=rtol)
-    return cache[key]
-
-
-def _model(payload, problem: int, sample: int):
-    """The (perturbed) model of a case, or the ProblemError that makes it invalid."""
-    cache = _state()["models"]
-    key = (payload["fingerprint"], problem, sample)
-    if key in cache:
-        cache.move_to_end(key)
-        return cache[key]
-    base = payload["models"][problem]
-    spec = payload["spec"]
-    try:
-        model = base if spec.perturbation is None else spec.perturbation.apply(base, sample)
-    except ProblemError as exc:
-        model = exc
-    cache[key] = model
-    while len(cache) > 16:
-        cache.popitem(last=False)
-    return model
-
-
-def _clean(message: str, payload) -> str:
-    """One line, at most 300 characters, with problem paths shortened to file names."""
-    for path in payload["spec"].problems:
-        message = message.replace(str(path), path.name)
-    return message.splitlines()[0][:300] if message else ""
-
-
-def _target(spec, case: Case, model) -> tuple[dict, float]:
-    """force_problem target arguments of a case and the torque magnitude used (N·m)."""
-    from eomopt.mechanics.motions import default_magnitude
-
-    magnitude = spec.magnitudes_Nm[case.magnitude]
-    if spec.motions is not None:
-        used = default_magnitude(model) if magnitude is None else magnitude
-        return {"motion": spec.motions[case.target], "magnitude": magnitude}, float(used)
-    vec = np.array(spec.torques[case.target], dtype=float)
-    used = float(np.linalg.norm(vec)) if magnitude is None else magnitude
-    return {"torque": vec, "magnitude": magnitude}, float(used)
-
-
-def _solve_case(payload, case: Case, model, keys, schema):
-    from eomopt.formulations.problem import force_problem
-
-    spec = payload["spec"]
-    formulation, solver = spec.pairs[case.pair]
-    target, _ = _target(spec, case, payload["models"][case.problem])
-    subset = spec.muscles[case.muscles]
-    # The (formulation, solver) pair is the innermost axis: consecutive cases share a problem.
-    st = _state()
-    fp_key = (payload["fingerprint"], case.problem, case.sample, case.target, case.magnitude, case.orientation,
-              case.hill, case.muscles)
-    if st.get("fp_key") != fp_key:
-        st["fp"] = force_problem(model, orientation=spec.orientation.orientation(
-            keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
-            hill=keys["hill"], muscles=None if subset == "all" else subset, **target)
-        st["fp_key"] = fp_key
-    fp = st["fp"]
-    sol = force_solver(formulation, solver, spec.options["rtol"]).solve(fp)
-    row = schema.blank()
-    row.update({k: v for k, v in sol.row().items() if k in row})
-    row.update({k: v for k, v in solution_extras(model, fp, sol, warn=False).items() if k in row})
-    row.update(file_source(spec.problems[case.problem]).row())  # the sample column says if it was perturbed
-    row.update(keys)
-    row["message"] = _clean(row["message"], payload)
-    return [row], {"build_time_s": sol.build_time_s, "solve_time_s": sol.solve_time_s}
-
-
-def _search_result(payload, case: Case, model, keys):
-    spec = payload["spec"]
-    target, _ = _target(spec, case, payload["models"][case.problem])
-    orientation = spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"])
-    return search.search_subsets(model, orientation=orientation, hill=keys["hill"],
-                                 max_size=spec.options["max_size"], rtol=spec.options["rtol"], **target)
-
-
-def _search_case(payload, case: Case, model, keys, schema):
-    result = _search_result(payload, case, model, keys)
-    rows = []
-    if payload["spec"].options["rows"] == "summary":
-        row = schema.blank()
-        row.update(search_summary(result.rows()))
-        row.update(keys)
-        return [row], {}
-    source = file_source(payload["spec"].problems[case.problem]).row()  # the sample column says if perturbed
-    for r in result.rows():
-        row = schema.blank()
-        row.update({k: v for k, v in r.items() if k in row})
-        row.update(keys, muscles=r["muscles"], **source)
-        if "status" not in r:
-            row["status"] = "ok"
-        rows.append(row)
-    return rows, {}
-
-
-def search_summary(rows: list[dict]) -> dict:
-    """One summary of the subset rows of a search case (:data:`SEARCH_SUMMARY_COLUMNS`).
-
-    ``minimal_sets`` lists the minimal balanced sets by increasing ``cost_l2`` (then
-    label), joined by ``;``; ``balanced_sets`` every balanced subset tested, in the order
-    of the search; ``best_set`` is the first minimal set (lowest l2 cost), with its
-    costs, margin and l2 forces (N). ``status`` is ``ok`` when every subset was settled,
-    ``unproven`` when some unbalanced subset's certificate failed its check, ``error``
-    when a subset's solver failed (``message`` counts them).
-    """
-    statuses = [r.get("status", "ok") for r in rows]
-    bad = {k: statuses.count(k) for k in sorted(set(statuses)) if k != "ok"}
-    balanced = [r for r in rows if r["balanced"]]
-    minimal = sorted((r for r in balanced if r["minimal"]), key=lambda r: (r["cost_l2"], r["muscles"]))
-    out = {
-        "n_balanced": len(balanced), "n_minimal": len(minimal),
-        "minimal_sets": ";".join(r["muscles"] for r in minimal),
-        "balanced_sets": ";".join(r["muscles"] for r in balanced),
-        "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
-        "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items()),
-    }
-    if minimal:
-        best = minimal[0]
-        out.update(best_set=best["muscles"], best_size=int(best["size"]), best_cost_l2=float(best["cost_l2"]),
-                   best_cost_l1=float(best["cost_l1"]), best_margin=float(best["margin"]))
-        out.update({c: float(best[c]) for c in FORCE_COLUMNS if c in best})
-    return out
-
-
-def _simulate_case(payload, case: Case, model, keys, schema):
-    from eomopt.analysis.simulate import simulate
-
-    spec = payload["spec"]
-    opts = spec.options
-    formulation, solver = spec.pairs[case.pair]
-    subset = spec.muscles[case.muscles]
-    kwargs = {"motion": spec.motions[case.target]} if spec.motions is not None else \
-        {"torque_axis": list(spec.torques[case.target])}
-    if "accel_rad_s2" in opts:
-        kwargs["accel"] = opts["accel_rad_s2"]
-    else:
-        kwargs["angle_deg"] = opts["angle_deg"]
-    if "dt_s" in opts:
-        kwargs["n_steps"] = max(1, int(round(opts["duration_s"] / opts["dt_s"])))
-    result = simulate(model, duration_s=opts["duration_s"],
-                      force_solver=force_solver(formulation, solver, DEFAULT_RTOL),
-                      muscles=None if subset == "all" else subset, hill=keys["hill"],
-                      orbital_load=opts["orbital_load"],
-                      start=spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
-                      **kwargs)
-    s = result.summary
-    row = schema.blank()
-    row.update({k: v for k, v in s.items() if k in row and not isinstance(v, (dict, list))})
-    for m in MUSCLES:
-        row[f"force_{m}_N"] = float(s["final_forces_N"][m])
-    row["step_statuses"] = ";".join(f"{k}:{v}" for k, v in sorted(s.get("statuses", {}).items()))
-    row.update(keys, status="ok" if not s.get("fallback_solves") else "fallback")
-    return [row], {}
-
-
-_TASKS = {"solve": _solve_case, "search": _search_case, "simulate": _simulate_case}
-
-
 def run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
     """Run the cases of one chunk (in a worker); never raises for a failing case.
 
@@ -385,55 +207,29 @@ def _quiet_solvers():
 
 def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
     spec, schema = payload["spec"], payload["schema"]
-    task = _TASKS[spec.task]
-    rows, timings = [], []
+    start = time.perf_counter()
+    items = []
     for case in cases:
-        start = time.perf_counter()
         base = payload["models"][case.problem]
         try:
-            _, magnitude = _target(spec, case, base)
-            if spec.task == "simulate":
-                magnitude = _simulate_magnitude(spec, base)
+            magnitude = simulate_magnitude(spec, base) if spec.task == "simulate" else target_of(spec, case, base)[1]
         except EomoptError:
             magnitude = math.nan
-        keys = case_keys(spec, case, magnitude_Nm=magnitude)
-        model = _model(payload, case.problem, case.sample)
-        timing = {}
-        if isinstance(model, ProblemError):
-            case_rows = [_failed_row(schema, keys, INVALID_MODEL, model, payload)]
-        else:
-            try:
-                case_rows, timing = task(payload, case, model, keys, schema)
-            except Exception as exc:  # noqa: BLE001 - a failing case is a row, the sweep goes on
-                log.warning("case %d (%s) failed: %s: %s", case.index, keys, type(exc).__name__, exc)
-                case_rows = [_failed_row(schema, keys, ERROR, exc, payload)]
-        sigma = 0.0 if spec.perturbation is None or case.sample == 0 else spec.perturbation.sigma_mm
+        items.append(Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
+                              model_of(payload, case.problem, case.sample)))
+    outcomes = TASKS[spec.task].run(payload, items)
+    # A batch's wall time, shared by its cases (the sidecar's case_time_s).
+    per_case = (time.perf_counter() - start) / len(cases)
+    rows, timings = [], []
+    for it in items:
+        case_rows, timing = outcomes[it.case.index]
+        sigma = 0.0 if spec.perturbation is None or it.case.sample == 0 else spec.perturbation.sigma_mm
         for r in case_rows:
             r["sigma_mm"] = sigma
-            rows.append([case.index, schema.check_row(r, f"case {case.index}")])
-        timing["case_time_s"] = time.perf_counter() - start
-        timings.append([case.index, timing])
+            rows.append([it.case.index, schema.check_row(r, f"case {it.case.index}")])
+        timings.append([it.case.index, {**timing, "case_time_s": per_case}])
     return {"chunk": chunk, "fingerprint": payload["fingerprint"], "cases": [cases[0].index, cases[-1].index],
             "rows": rows, "timings": timings}
-
-
-def _simulate_magnitude(spec, model) -> float:
-    """I·α (N·m) of the simulate task's target."""
-    opts = spec.options
-    alpha = opts.get("accel_rad_s2")
-    if alpha is None:
-        alpha = 2.0 * math.radians(opts["angle_deg"]) / opts["duration_s"] ** 2
-    return float(model.inertia * alpha)
-
-
-def _failed_row(schema, keys, status, exc, payload) -> dict:
-    row = schema.blank()
-    row.update(keys)
-    if "muscles" in schema.keys and "muscles" not in keys:
-        row["muscles"] = ""
-    row["status"] = status
-    row["message"] = _clean(f"{type(exc).__name__}: {exc}", payload)
-    return row
 
 
 # --- driver ---------------------------------------------------------------------------------
@@ -547,7 +343,7 @@ def _write_timings(spec, schema, cases, timings, output, payload) -> Path:
             raise EomoptError("timing records are out of order")
         base = payload["models"][case.problem]
         try:
-            magnitude = _simulate_magnitude(spec, base) if spec.task == "simulate" else _target(spec, case, base)[1]
+            magnitude = simulate_magnitude(spec, base) if spec.task == "simulate" else target_of(spec, case, base)[1]
         except EomoptError:
             magnitude = math.nan
         row = case_keys(spec, case, magnitude_Nm=magnitude)

@@ -18,8 +18,10 @@ solver that is not installed, ...). Schema (``problems/sweeps/example.toml``)::
     magnitudes_Nm = [1.5e-5]         # optional torque magnitudes (N·m); default I·α (10° in 0.1 s)
     hill = [false, true]             # optional, default [false]
     formulations = ["l2", "l1"]      # solve / simulate: names or "all" (default ["l2"])
-    solvers = "default"              # solve / simulate: "default", "all" (every installed solver
-                                     # that can solve the formulation) or a list of names
+    solvers = "default"              # solve / simulate: "default" (the exact engine where the
+                                     # formulation allows: l2, activation, elastic, l1, nnls; else
+                                     # the kind's default), "all" (every installed solver that
+                                     # can solve the formulation) or a list of names
     muscles = ["all", "MR+SR+IR"]    # solve / simulate: muscle subsets, default ["all"]
 
     [axes.orientation]               # optional, default primary position
@@ -60,6 +62,7 @@ axis in the order its values are written (ranges ascending).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -268,7 +271,10 @@ class OrientationAxis:
         return n if self.mode == "listing" else n * len(self.roll_deg)
 
     def angles(self) -> list[tuple[float, float, float]]:
-        """(yaw, pitch, roll) in degrees of every orientation, in sweep order."""
+        """(yaw, pitch, roll) in degrees of every orientation, in sweep order (computed once per axis)."""
+        return _axis_angles(self)
+
+    def _angles(self) -> list[tuple[float, float, float]]:
         if self.mode == "listing":
             from eomopt.mechanics.orientation import listing_roll  # scipy, once a spec is used
 
@@ -282,6 +288,12 @@ class OrientationAxis:
         if self.mode == "listing":
             return Orientation.listing(yaw, pitch)
         return Orientation.from_fick(yaw, pitch, roll)
+
+
+@functools.lru_cache(maxsize=64)
+def _axis_angles(axis: OrientationAxis) -> list[tuple[float, float, float]]:
+    # Every case's keys read them: Listing's law once per axis, not once per case.
+    return axis._angles()
 
 
 @dataclass(frozen=True)
@@ -510,9 +522,17 @@ def _resolve_problem(value, spec_dir: Path, file, key):
               file, key)
 
 
+def _default_solver(name: str, kind: str) -> str:
+    """A sweep's default solver of a formulation: the exact engine where it applies, else the kind's default."""
+    from eomopt.solvers.batch import EXACT_FORMULATIONS
+    from eomopt.solvers.registry import DEFAULT_SOLVER
+
+    return "exact" if name in EXACT_FORMULATIONS else DEFAULT_SOLVER[kind]
+
+
 def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
     from eomopt.formulations import formulation_names, get_formulation
-    from eomopt.solvers.registry import DEFAULT_SOLVER, available_solvers, resolve_solver
+    from eomopt.solvers.registry import available_solvers, resolve_solver
 
     known = formulation_names()
     forms = axes.get("formulations", ["l2"])
@@ -529,7 +549,7 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
         for name in forms:
             kind = get_formulation(name).kind
             if solvers == "default":
-                pairs.append((name, DEFAULT_SOLVER[kind]))
+                pairs.append((name, _default_solver(name, kind)))
             else:
                 pairs += [(name, s) for s in installed if resolve_solver(s).supports(kind)]
         return tuple(pairs)

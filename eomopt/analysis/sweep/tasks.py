@@ -1,0 +1,543 @@
+r"""The tasks of a sweep: each runs a *batch* of resolved cases (a chunk) and returns rows.
+
+A :class:`Resolved` case is a :class:`~eomopt.analysis.sweep.cases.Case` with its key
+values and its (perturbed) model, or the ProblemError that makes that model invalid. A
+task turns a list of them into rows of the sweep's table, one list per case:
+
+* :class:`SolveTask` groups the cases by anatomy, computes the geometry (G, path lengths,
+  Hill bounds, pull directions) of all of a group's orientations in one vectorised call
+  (:func:`eomopt.mechanics.paths.batch_geometry`), and solves every (formulation, solver)
+  pair's cases in one call of the exact engine when the solver is ``exact``
+  (:class:`eomopt.solvers.batch.BatchSolver`), or case by case with one ForceSolver per
+  pair, built once per worker thread, for any other solver;
+* :class:`SearchTask` does the same geometry and hands a group's targets to the
+  vectorised 63-subset search (:func:`eomopt.exact.search.search_batch`); summary rows come
+  straight from its arrays. A case whose batch search cannot settle some subset (an
+  ``error`` status) is searched again on its own by
+  :func:`eomopt.analysis.search.search_subsets` (with its LP fallback);
+* :class:`SimulateTask` simulates case by case (a trajectory is sequential), with the
+  worker's prebuilt ForceSolver.
+
+Whatever happens in a batch, each case gets its rows: a batch that raises is re-run case
+by case, and a case that raises is a row with status ``error`` (``invalid_model`` for an
+invalid perturbed anatomy). The rows of a case never depend on the other cases of its
+chunk beyond floating-point identity of the batched arithmetic, and chunks are fixed by
+the spec, so resumed runs stay byte-identical.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from eomopt.errors import EomoptError, ProblemError
+from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
+from eomopt.model.source import file_source
+from eomopt.solvers.result import DEFAULT_RTOL
+from eomopt.tables import FORCE_COLUMNS
+
+log = logging.getLogger(__name__)
+
+#: Status of a case whose perturbed anatomy is invalid (e.g. a pulley inside the globe).
+INVALID_MODEL = "invalid_model"
+#: Status of a case whose task raised.
+ERROR = "error"
+
+
+# --- per-thread state -----------------------------------------------------------------------
+_LOCAL = threading.local()
+
+
+def _state() -> dict:
+    """Per-thread caches: built solvers, recently used (perturbed) models, file sources."""
+    st = getattr(_LOCAL, "state", None)
+    if st is None:
+        st = _LOCAL.state = {"solvers": {}, "batch": {}, "models": OrderedDict(), "sources": {}}
+    return st
+
+
+def force_solver(formulation: str, solver: str, rtol: float):
+    """The ForceSolver of this thread for (formulation, solver, rtol), built on first use."""
+    from eomopt.solvers.engine import ForceSolver
+
+    cache = _state()["solvers"]
+    key = (formulation, solver, float(rtol))
+    if key not in cache:
+        cache[key] = ForceSolver(formulation, solver, rtol=rtol)
+    return cache[key]
+
+
+def batch_solver(formulation: str, rtol: float):
+    """The BatchSolver (exact engine) of this thread for (formulation, rtol), built on first use."""
+    from eomopt.solvers.batch import BatchSolver
+
+    cache = _state()["batch"]
+    key = (formulation, float(rtol))
+    if key not in cache:
+        cache[key] = BatchSolver(formulation, rtol=rtol)
+    return cache[key]
+
+
+def model_of(payload, problem: int, sample: int):
+    """The (perturbed) model of a case, or the ProblemError that makes it invalid."""
+    cache = _state()["models"]
+    key = (payload["fingerprint"], problem, sample)
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    base = payload["models"][problem]
+    spec = payload["spec"]
+    try:
+        model = base if spec.perturbation is None else spec.perturbation.apply(base, sample)
+    except ProblemError as exc:
+        model = exc
+    cache[key] = model
+    while len(cache) > 16:
+        cache.popitem(last=False)
+    return model
+
+
+def source_row(payload, problem: int) -> dict:
+    """``problem_path`` and ``problem_sha256`` of a problem file (hashed once per thread)."""
+    cache = _state()["sources"]
+    path = payload["spec"].problems[problem]
+    if path not in cache:
+        cache[path] = file_source(path).row()
+    return cache[path]
+
+
+def clean(message: str, payload) -> str:
+    """One line, at most 300 characters, with problem paths shortened to file names."""
+    for path in payload["spec"].problems:
+        message = message.replace(str(path), path.name)
+    return message.splitlines()[0][:300] if message else ""
+
+
+def target_of(spec, case, model) -> tuple[dict, float]:
+    """force_problem target arguments of a case and the torque magnitude used (N·m)."""
+    from eomopt.mechanics.motions import default_magnitude
+
+    magnitude = spec.magnitudes_Nm[case.magnitude]
+    if spec.motions is not None:
+        used = default_magnitude(model) if magnitude is None else magnitude
+        return {"motion": spec.motions[case.target], "magnitude": magnitude}, float(used)
+    vec = np.array(spec.torques[case.target], dtype=float)
+    used = float(np.linalg.norm(vec)) if magnitude is None else magnitude
+    return {"torque": vec, "magnitude": magnitude}, float(used)
+
+
+def _target_torque(model, target: dict) -> np.ndarray:
+    """The torque (N·m) force_problem would build from these target arguments."""
+    from eomopt.mechanics.motions import motion_torque
+
+    if "motion" in target:
+        return motion_torque(model, target["motion"], target["magnitude"])
+    vec = np.asarray(target["torque"], dtype=float)
+    if target["magnitude"] is not None:
+        vec = vec / float(np.hypot.reduce(vec)) * float(target["magnitude"])
+    return vec
+
+
+def failed_row(schema, keys, status, exc, payload) -> dict:
+    """A row with the case's keys, a status and the exception as its message."""
+    row = schema.blank()
+    row.update(keys)
+    if "muscles" in schema.keys and "muscles" not in keys:
+        row["muscles"] = ""
+    row["status"] = status
+    row["message"] = clean(f"{type(exc).__name__}: {exc}", payload)
+    return row
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A case with its key values and its model (or the ProblemError that makes it invalid)."""
+
+    case: object
+    keys: dict
+    model: object
+
+    @property
+    def valid(self) -> bool:
+        """The model is a model (not a ProblemError)."""
+        return not isinstance(self.model, ProblemError)
+
+
+#: What a task returns for one case: its rows and its timings (s).
+Outcome = tuple[list, dict]
+
+
+class Task:
+    """Base class: run a batch, falling back to one case at a time when the batch raises."""
+
+    def run(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
+        """Rows and timings of every case, by case index (never raises for a failing case)."""
+        schema = payload["schema"]
+        out: dict[int, Outcome] = {}
+        valid = []
+        for it in items:
+            if it.valid:
+                valid.append(it)
+            else:
+                out[it.case.index] = ([failed_row(schema, it.keys, INVALID_MODEL, it.model, payload)], {})
+        if valid:
+            try:
+                out.update(self.run_batch(payload, valid))
+            except Exception as exc:  # noqa: BLE001 - a failing batch is re-run case by case
+                log.info("batch of %d cases failed (%s: %s); running them one by one", len(valid),
+                         type(exc).__name__, exc)
+                for it in valid:
+                    out[it.case.index] = self.run_safely(payload, it)
+        return out
+
+    def run_safely(self, payload, it: Resolved) -> Outcome:
+        """One case; an exception becomes an ``error`` row."""
+        try:
+            return self.run_one(payload, it)
+        except Exception as exc:  # noqa: BLE001 - a failing case is a row, the sweep goes on
+            log.warning("case %d (%s) failed: %s: %s", it.case.index, it.keys, type(exc).__name__, exc)
+            return [failed_row(payload["schema"], it.keys, ERROR, exc, payload)], {}
+
+    def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
+        """Every case of the batch (default: one by one)."""
+        return {it.case.index: self.run_safely(payload, it) for it in items}
+
+    def run_one(self, payload, it: Resolved) -> Outcome:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+# --- geometry of a group of cases -------------------------------------------------------------
+def _groups(items: list[Resolved]) -> dict:
+    """Cases by anatomy (problem, sample), in order."""
+    groups: dict = {}
+    for it in items:
+        groups.setdefault((it.case.problem, it.case.sample), []).append(it)
+    return groups
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """Batched geometry of a group's orientations: index of each orientation, and the arrays."""
+
+    index: dict
+    G: np.ndarray
+    lengths: np.ndarray
+    tangent_points: np.ndarray
+    hill_lower: np.ndarray
+    hill_upper: np.ndarray
+
+
+def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
+    """G, path lengths, tangent points and Hill bounds at every orientation of a group, in one call.
+
+    Raises:
+        ProblemError: a degenerate path at one of the orientations (the caller then goes case by case).
+    """
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import batch_geometry
+
+    index: dict = {}
+    orientations = []
+    for it in group:
+        o = it.case.orientation
+        if o not in index:
+            index[o] = len(orientations)
+            orientations.append(spec.orientation.orientation(it.keys["yaw_deg"], it.keys["pitch_deg"],
+                                                             it.keys["roll_deg"]))
+    geo = batch_geometry(model, orientations)
+    bounds = hill_bounds(model, lengths=geo.lengths)
+    return _Geometry(index, geo.G, geo.lengths, geo.tangent_points, np.atleast_2d(bounds.lower),
+                     np.atleast_2d(bounds.upper))
+
+
+# --- solve ------------------------------------------------------------------------------------
+class SolveTask(Task):
+    """The ``solve`` task (module docstring)."""
+
+    def run_one(self, payload, it: Resolved) -> Outcome:
+        from eomopt.analysis.cases import solution_extras
+        from eomopt.formulations.problem import force_problem
+
+        spec = payload["spec"]
+        case, keys, model = it.case, it.keys, it.model
+        formulation, solver = spec.pairs[case.pair]
+        target, _ = target_of(spec, case, payload["models"][case.problem])
+        subset = spec.muscles[case.muscles]
+        fp = force_problem(model, orientation=spec.orientation.orientation(
+            keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
+            hill=keys["hill"], muscles=None if subset == "all" else subset, **target)
+        sol = self._solve_one(spec, formulation, solver, fp)
+        return [self._row(payload, it, fp, sol, solution_extras(model, fp, sol, warn=False))], _times(sol)
+
+    @staticmethod
+    def _solve_one(spec, formulation, solver, fp):
+        if solver == "exact":
+            return batch_solver(formulation, spec.options["rtol"]).solve([fp])[0]
+        return force_solver(formulation, solver, spec.options["rtol"]).solve(fp)
+
+    def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
+        from eomopt.formulations.problem import ForceProblem
+        from eomopt.mechanics.loading import InternalLoading, pull_directions, tensions
+
+        spec = payload["spec"]
+        out: dict[int, Outcome] = {}
+        for group in _groups(items).values():
+            model = group[0].model
+            try:
+                geo = _geometry(spec, model, group)
+            except EomoptError:
+                out.update({it.case.index: self.run_safely(payload, it) for it in group})
+                continue
+            f0 = model.f0 / model.tension_scale
+            problems, by_pair = {}, {}
+            for it in group:
+                case = it.case
+                j = geo.index[case.orientation]
+                target, _ = target_of(spec, case, payload["models"][case.problem])
+                subset = spec.muscles[case.muscles]
+                active = np.ones(N_MUSCLES, dtype=bool) if subset == "all" else subset_mask(parse_muscles(subset))
+                hill = it.keys["hill"]
+                try:
+                    problems[case.index] = (ForceProblem(
+                        G=geo.G[j], torque=_target_torque(model, target),
+                        lower=geo.hill_lower[j] if hill else np.zeros(N_MUSCLES),
+                        upper=geo.hill_upper[j] if hill else np.full(N_MUSCLES, np.inf),
+                        active=active, f0=f0, motion=target.get("motion"),
+                        orientation=spec.orientation.orientation(it.keys["yaw_deg"], it.keys["pitch_deg"],
+                                                                 it.keys["roll_deg"])), j)
+                except EomoptError:
+                    out[case.index] = self.run_safely(payload, it)
+                    continue
+                by_pair.setdefault(case.pair, []).append(it)
+            for pair, members in by_pair.items():
+                formulation, solver = spec.pairs[pair]
+                fps = [problems[it.case.index][0] for it in members]
+                if solver == "exact":
+                    try:
+                        sols = batch_solver(formulation, spec.options["rtol"]).solve(fps)
+                    except EomoptError:  # e.g. a formulation that cannot apply: each case says why
+                        out.update({it.case.index: self.run_safely(payload, it) for it in members})
+                        continue
+                else:
+                    sols = []
+                    for it, fp in zip(members, fps):
+                        try:
+                            sols.append(force_solver(formulation, solver, spec.options["rtol"]).solve(fp))
+                        except EomoptError:
+                            sols.append(None)
+                for it, fp, sol in zip(members, fps, sols):
+                    if sol is None:
+                        out[it.case.index] = self.run_safely(payload, it)
+                        continue
+                    j = problems[it.case.index][1]
+                    # eomopt.mechanics.loading.internal_loading, on the batched geometry
+                    loading = InternalLoading(tensions(model, sol.forces), pull_directions(model, geo.tangent_points[j]),
+                                              geo.G[j] * sol.forces[None, :], model.f0)
+                    out[it.case.index] = [self._row(payload, it, fp, sol, loading.row())], _times(sol)
+        return out
+
+    @staticmethod
+    def _row(payload, it: Resolved, fp, sol, extras: dict) -> dict:
+        row = payload["schema"].blank()
+        row.update({k: v for k, v in sol.row().items() if k in row})
+        row.update({k: v for k, v in extras.items() if k in row})
+        row.update(source_row(payload, it.case.problem))  # the sample column says if it was perturbed
+        row.update(it.keys)
+        row["message"] = clean(row["message"], payload)
+        return row
+
+
+def _times(sol) -> dict:
+    return {"build_time_s": sol.build_time_s, "solve_time_s": sol.solve_time_s}
+
+
+# --- search -----------------------------------------------------------------------------------
+#: The 63 subsets in the search's canonical order (by size, then lexicographic), their sizes and labels.
+_SUBSETS = [c for k in range(1, N_MUSCLES + 1) for c in itertools.combinations(range(N_MUSCLES), k)]
+_SIZES = np.array([len(s) for s in _SUBSETS])
+_LABELS = [subset_label(s) for s in _SUBSETS]
+
+
+def search_summary(rows: list[dict]) -> dict:
+    """One summary of the subset rows of a search case (:data:`eomopt.tables.SEARCH_SUMMARY`).
+
+    ``minimal_sets`` lists the minimal balanced sets by increasing ``cost_l2`` (then
+    label), joined by ``;``; ``balanced_sets`` every balanced subset tested, in the order
+    of the search; ``best_set`` is the first minimal set (lowest l2 cost), with its
+    costs, margin and l2 forces (N). ``status`` is ``ok`` when every subset was settled,
+    ``unproven`` when some unbalanced subset's certificate failed its check, ``error``
+    when a subset's solver failed (``message`` counts them).
+    """
+    statuses = [r.get("status", "ok") for r in rows]
+    bad = {k: statuses.count(k) for k in sorted(set(statuses)) if k != "ok"}
+    balanced = [r for r in rows if r["balanced"]]
+    minimal = sorted((r for r in balanced if r["minimal"]), key=lambda r: (r["cost_l2"], r["muscles"]))
+    out = {
+        "n_balanced": len(balanced), "n_minimal": len(minimal),
+        "minimal_sets": ";".join(r["muscles"] for r in minimal),
+        "balanced_sets": ";".join(r["muscles"] for r in balanced),
+        "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
+        "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items()),
+    }
+    if minimal:
+        best = minimal[0]
+        out.update(best_set=best["muscles"], best_size=int(best["size"]), best_cost_l2=float(best["cost_l2"]),
+                   best_cost_l1=float(best["cost_l1"]), best_margin=float(best["margin"]))
+        out.update({c: float(best[c]) for c in FORCE_COLUMNS if c in best})
+    return out
+
+
+def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
+    """:func:`search_summary` of case ``i`` of a SearchBatch, straight from its arrays.
+
+    Args:
+        batch: an :class:`eomopt.exact.search.SearchBatch`.
+        i: the case.
+        tested: bool (63,), the subsets the spec tests (``max_size``).
+    """
+    from eomopt.exact.search import ROW_STATUSES
+
+    bal = batch.balanced[i] & tested
+    mini = batch.minimal[i] & tested
+    codes = batch.status_code[i][tested]
+    counts = {ROW_STATUSES[c]: int(n) for c, n in zip(*np.unique(codes, return_counts=True)) if c != 0}
+    bad = dict(sorted(counts.items()))
+    cost = batch.cost_l2[i]
+    order = sorted(np.flatnonzero(mini), key=lambda s: (cost[s], _LABELS[s]))
+    out = {
+        "n_balanced": int(bal.sum()), "n_minimal": len(order),
+        "minimal_sets": ";".join(_LABELS[s] for s in order),
+        "balanced_sets": ";".join(_LABELS[s] for s in np.flatnonzero(bal)),
+        "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
+        "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items()),
+    }
+    if order:
+        s = order[0]
+        out.update(best_set=_LABELS[s], best_size=int(_SIZES[s]), best_cost_l2=float(cost[s]),
+                   best_cost_l1=float(batch.cost_l1[i, s]), best_margin=float(batch.margin[i, s]))
+        out.update({c: float(v) for c, v in zip(FORCE_COLUMNS, batch.forces[i, s])})
+    return out
+
+
+class SearchTask(Task):
+    """The ``search`` task (module docstring)."""
+
+    def run_one(self, payload, it: Resolved) -> Outcome:
+        from eomopt.analysis import search
+
+        spec, schema = payload["spec"], payload["schema"]
+        case, keys = it.case, it.keys
+        target, _ = target_of(spec, case, payload["models"][case.problem])
+        orientation = spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"])
+        result = search.search_subsets(it.model, orientation=orientation, hill=keys["hill"],
+                                       max_size=spec.options["max_size"], rtol=spec.options["rtol"], **target)
+        if spec.options["rows"] == "summary":
+            row = schema.blank()
+            row.update(search_summary(result.rows()))
+            row.update(keys)
+            return [row], {}
+        source = source_row(payload, case.problem)
+        rows = []
+        for r in result.rows():
+            row = schema.blank()
+            row.update({k: v for k, v in r.items() if k in row})
+            row.update(keys, muscles=r["muscles"], **source)
+            rows.append(row)
+        return rows, {}
+
+    def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
+        from eomopt.exact.search import search_batch
+
+        spec, schema = payload["spec"], payload["schema"]
+        if spec.options["rows"] != "summary":  # subset rows need the full search records
+            return super().run_batch(payload, items)
+        tested = _SIZES <= spec.options["max_size"]
+        out: dict[int, Outcome] = {}
+        for group in _groups(items).values():
+            model = group[0].model
+            try:
+                geo = _geometry(spec, model, group)
+            except EomoptError:
+                out.update({it.case.index: self.run_safely(payload, it) for it in group})
+                continue
+            for hill in (False, True):
+                members = [it for it in group if bool(it.keys["hill"]) is hill]
+                if not members:
+                    continue
+                js = [geo.index[it.case.orientation] for it in members]
+                T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
+                              for it in members])
+                start = time.perf_counter()
+                batch = search_batch(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
+                                     upper=geo.hill_upper[js] if hill else None, rtol=spec.options["rtol"])
+                per_case = (time.perf_counter() - start) / len(members)
+                for k, it in enumerate(members):
+                    summary = batch_summary(batch, k, tested)
+                    if summary["status"] == "error":  # let the full search (and its LP fallback) settle it
+                        out[it.case.index] = self.run_safely(payload, it)
+                        continue
+                    row = schema.blank()
+                    row.update(summary)
+                    row.update(it.keys)
+                    out[it.case.index] = [row], {"solve_time_s": per_case}
+        return out
+
+
+# --- simulate ---------------------------------------------------------------------------------
+class SimulateTask(Task):
+    """The ``simulate`` task: one summary row per case (module docstring)."""
+
+    def run_one(self, payload, it: Resolved) -> Outcome:
+        from eomopt.analysis.simulate import simulate
+
+        spec, schema = payload["spec"], payload["schema"]
+        case, keys = it.case, it.keys
+        opts = spec.options
+        formulation, solver = spec.pairs[case.pair]
+        subset = spec.muscles[case.muscles]
+        kwargs = {"motion": spec.motions[case.target]} if spec.motions is not None else \
+            {"torque_axis": list(spec.torques[case.target])}
+        if "accel_rad_s2" in opts:
+            kwargs["accel"] = opts["accel_rad_s2"]
+        else:
+            kwargs["angle_deg"] = opts["angle_deg"]
+        if "dt_s" in opts:
+            kwargs["n_steps"] = max(1, int(round(opts["duration_s"] / opts["dt_s"])))
+        result = simulate(it.model, duration_s=opts["duration_s"],
+                          force_solver=force_solver(formulation, solver, DEFAULT_RTOL),
+                          muscles=None if subset == "all" else subset, hill=keys["hill"],
+                          orbital_load=opts["orbital_load"],
+                          start=spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
+                          **kwargs)
+        s = result.summary
+        row = schema.blank()
+        row.update({k: v for k, v in s.items() if k in row and not isinstance(v, (dict, list))})
+        for m in MUSCLES:
+            row[f"force_{m}_N"] = float(s["final_forces_N"][m])
+        row["step_statuses"] = ";".join(f"{k}:{v}" for k, v in sorted(s.get("statuses", {}).items()))
+        row.update(keys, status="ok" if not s.get("fallback_solves") else "fallback")
+        return [row], {}
+
+
+#: The task of each kind.
+TASKS = {"solve": SolveTask(), "search": SearchTask(), "simulate": SimulateTask()}
+
+
+def simulate_magnitude(spec, model) -> float:
+    """I·α (N·m) of the simulate task's target."""
+    opts = spec.options
+    alpha = opts.get("accel_rad_s2")
+    if alpha is None:
+        alpha = 2.0 * math.radians(opts["angle_deg"]) / opts["duration_s"] ** 2
+    return float(model.inertia * alpha)
+
+
+__all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
+           "batch_solver", "batch_summary", "force_solver", "search_summary"]

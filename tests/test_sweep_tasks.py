@@ -1,0 +1,138 @@
+"""Sweep tasks: a batch gives the rows each case gives on its own, and failures stay per case."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from eomopt.analysis.sweep import tasks
+from eomopt.analysis.sweep.cases import case_keys, expand
+from eomopt.analysis.sweep.runner import SweepSchema
+from eomopt.analysis.sweep.spec import spec_from_dict
+from eomopt.errors import InputError, ProblemError
+from eomopt.model.problem_file import load_problem
+
+
+def _payload(spec):
+    return {"spec": spec, "fingerprint": spec.fingerprint(), "schema": SweepSchema.of(spec),
+            "models": [load_problem(p) for p in spec.problems]}
+
+
+def _items(payload):
+    spec = payload["spec"]
+    out = []
+    for case in expand(spec):
+        base = payload["models"][case.problem]
+        _, magnitude = tasks.target_of(spec, case, base)
+        out.append(tasks.Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
+                                  tasks.model_of(payload, case.problem, case.sample)))
+    return out
+
+
+def _spec(task, **axes):
+    base = {"problems": ["kim2020"], "motions": ["adduction", "depression", "intorsion"], "hill": [False, True],
+            "orientation": {"mode": "listing", "yaw_deg": [-20, 0, 25], "pitch_deg": [-10, 15]}}
+    base.update(axes)
+    body = {"sweep": {"name": "t", "task": task}, "axes": base}
+    if task == "search":
+        body["search"] = {"rows": "summary", "max_size": 6}
+    return spec_from_dict(body)
+
+
+def _same(a: dict, b: dict):
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, float) and isinstance(y, float):
+            if math.isnan(x) or math.isnan(y):
+                assert math.isnan(x) and math.isnan(y), k
+            else:
+                assert x == pytest.approx(y, rel=1e-9, abs=1e-300), k
+        else:
+            assert x == y, k
+
+
+@pytest.mark.parametrize("solvers", [["exact"], ["clarabel"]])
+def test_solve_batch_rows_equal_case_rows(solvers):
+    """Batched geometry and solves give each case the row it gets alone (exact and a general solver)."""
+    spec = _spec("solve", formulations=["l2", "l1", "nnls"], solvers=solvers, muscles=["all", "MR+SR+IR"])
+    payload = _payload(spec)
+    items = _items(payload)
+    batch = tasks.TASKS["solve"].run_batch(payload, items)
+    for it in items:
+        (alone,), _ = tasks.TASKS["solve"].run_one(payload, it)
+        (row,), _ = batch[it.case.index]
+        _same(row, alone)
+
+
+def test_search_summary_batch_equals_full_search():
+    """The summary from the vectorised search equals the summary of the full per-case search."""
+    spec = _spec("search")
+    payload = _payload(spec)
+    items = _items(payload)
+    batch = tasks.TASKS["search"].run_batch(payload, items)
+    for it in items:
+        (alone,), _ = tasks.TASKS["search"].run_one(payload, it)
+        (row,), _ = batch[it.case.index]
+        for k in ("n_balanced", "n_minimal", "minimal_sets", "balanced_sets", "best_set", "best_size", "status"):
+            assert row[k] == alone[k], k
+        for k in ("best_cost_l2", "best_cost_l1", "best_margin", "force_MR_N"):
+            assert row[k] == pytest.approx(alone[k], rel=1e-7, nan_ok=True), k
+
+
+def test_search_summary_respects_max_size():
+    """max_size = 1 tests the six single muscles only: nothing balances a primitive motion."""
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "axes": {"problems": ["kim2020"]},
+                           "search": {"rows": "summary", "max_size": 1}})
+    payload = _payload(spec)
+    out = tasks.TASKS["search"].run_batch(payload, _items(payload))
+    assert all(rows[0]["n_balanced"] == 0 and rows[0]["minimal_sets"] == "" for rows, _ in out.values())
+
+
+def test_failing_case_in_a_batch_is_its_own_row(monkeypatch):
+    """One case whose problem cannot be built is an error row; the rest of the batch is solved."""
+    spec = _spec("solve", formulations=["l2"], solvers=["exact"])
+    payload = _payload(spec)
+    items = _items(payload)
+    real_torque, real_one = tasks._target_torque, tasks.SolveTask.run_one
+
+    def bad_torque(model, target):
+        if target.get("motion") == "intorsion":
+            raise InputError("no torque for you")
+        return real_torque(model, target)
+
+    def bad_one(self, payload, it):
+        if it.keys["motion"] == "intorsion":
+            raise ValueError("still no torque")
+        return real_one(self, payload, it)
+
+    monkeypatch.setattr(tasks, "_target_torque", bad_torque)
+    monkeypatch.setattr(tasks.SolveTask, "run_one", bad_one)
+    out = tasks.TASKS["solve"].run(payload, items)
+    rows = {it.case.index: out[it.case.index][0][0] for it in items}
+    assert {r["status"] for r in rows.values() if r["motion"] != "intorsion"} == {"optimal"}
+    bad = [r for r in rows.values() if r["motion"] == "intorsion"]
+    assert bad and all(r["status"] == "error" and r["message"] == "ValueError: still no torque" for r in bad)
+
+
+def test_invalid_model_is_a_row():
+    """An invalid perturbed anatomy gives invalid_model rows without solving."""
+    spec = _spec("solve", formulations=["l2"], solvers=["exact"])
+    payload = _payload(spec)
+    items = [tasks.Resolved(it.case, it.keys, ProblemError("pulley inside the globe")) for it in _items(payload)]
+    out = tasks.TASKS["solve"].run(payload, items)
+    assert {rows[0]["status"] for rows, _ in out.values()} == {"invalid_model"}
+
+
+def test_batch_summary_orders_minimal_sets_by_cost():
+    """minimal_sets is sorted by l2 cost, and best_set is the cheapest."""
+    spec = _spec("search", hill=[False])
+    payload = _payload(spec)
+    out = tasks.TASKS["search"].run_batch(payload, _items(payload))
+    for rows, _ in out.values():
+        row = rows[0]
+        if row["n_minimal"]:
+            assert row["best_set"] == row["minimal_sets"].split(";")[0]
+            assert np.isfinite(row["best_cost_l2"])
