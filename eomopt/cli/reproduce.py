@@ -8,6 +8,7 @@ import re
 import sys
 
 from eomopt.analysis.sweep.engines import ENGINES
+from eomopt.paper import REPRODUCE_STEPS as STEPS
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -25,14 +26,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask scheduler address (--engine dask)")
     p.add_argument("--resume", action="store_true", help="resume interrupted study sweeps from their checkpoints")
     p.add_argument("--skip", default="", metavar="STEPS",
-                   help="comma list of steps to skip: paper, simulations, studies")
+                   help="comma list of steps to skip: " + ", ".join(STEPS))
     return p
 
 
 def run(args) -> int:
     from eomopt.cli.common import check_outputs, check_positive_int, split_list
 
-    skip = split_list(args.skip, "--skip", allowed=("paper", "simulations", "studies"), what="step") \
+    skip = split_list(args.skip, "--skip", allowed=STEPS, what="step") \
         if args.skip else []
     check_positive_int(args.workers, "--workers")
     check_outputs(dirs=[args.output_dir], what="--output-dir")

@@ -9,10 +9,13 @@
    views at rest and at the end). The results are those the claims used: each case is
    simulated once. Then the paper report (``paper-claims.md`` and its CSV tables) is
    written, linking these figures;
-3. ``studies``: the gaze-field, anatomical-robustness and formulation-comparison sweeps of
+3. ``opensim``: eomopt's path lengths and moment arms of the bundled UPAT models against
+   OpenSim's own (live when ``opensim`` imports, else its stored reference):
+   ``opensim-agreement.md``, its CSV and figure (:mod:`eomopt.report.opensim_agreement`);
+4. ``studies``: the gaze-field, anatomical-robustness and formulation-comparison sweeps of
    ``problems/sweeps/`` at their quick sizes (``full=True``: 1000 anatomies per problem,
    the 5° gaze field for every formulation × solver, 20–30 minutes each on two cores);
-4. ``REPORT.md``: a one-page summary of the findings, the provenance (eomopt version and
+5. ``REPORT.md``: a one-page summary of the findings, the provenance (eomopt version and
    commit, date, CPU, Python, solver versions, problem-file hashes), one section per step
    with a caption for every figure, and a list linking every file written.
 
@@ -35,13 +38,14 @@ from eomopt.errors import InputError
 from eomopt.files import REPORT_PRECISION, float_precision, write_text_atomic
 from eomopt.model.paper_data import PAPER_CASES
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash
+from eomopt.paper import REPRODUCE_STEPS
 from eomopt.paper.anatomy import Anatomy
 from eomopt.paper.evaluation import DEFAULT_PROBLEMS, PaperResults, evaluate_paper
 
 log = logging.getLogger(__name__)
 
 #: Steps of :func:`reproduce`, in order.
-STEPS = ("paper", "simulations", "studies")
+STEPS = REPRODUCE_STEPS
 
 
 @dataclass(frozen=True)
@@ -358,6 +362,14 @@ def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
               + ").")
         steps.insert(0, Step("paper", "The paper's claims", paper_seconds + time.perf_counter() - start,
                              tuple(written), md))
+    if "opensim" not in skip:
+        from eomopt.report.opensim_agreement import write_opensim_agreement
+
+        say("agreement with OpenSim")
+        start = time.perf_counter()
+        summary, written = write_opensim_agreement(out)
+        steps.append(Step("opensim", "Agreement with OpenSim", time.perf_counter() - start,
+                          (out / "opensim-agreement.md", *written), summary))
     if "studies" not in skip:
         for study in studies:
             say(study.title)
