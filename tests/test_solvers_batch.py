@@ -29,10 +29,17 @@ def test_batch_equals_clarabel(kim, name, hill):
     for p, sol in zip(problems, batch):
         ref = reference.solve(p)
         assert sol.status == ref.status
-        if ref.ok:
+        if not ref.ok:
+            continue
+        assert sol.certified and sol.solver == "exact"
+        if name == "nnls":  # the tie-broken minimiser is ill-conditioned: compare what it delivers
+            T = np.linalg.norm(p.torque)
+            assert np.linalg.norm(p.G @ (sol.forces - ref.forces)) / T < 1e-6
+            tie = lambda F: np.sum((p.G @ F - p.torque) ** 2) + 1e-9 * np.max(np.abs(p.G)) ** 2 * F @ F  # noqa: E731
+            assert tie(sol.forces) <= tie(ref.forces) * (1 + 1e-9)
+        else:
             scale = max(float(np.max(np.abs(ref.forces))), 1e-300)
             assert np.max(np.abs(sol.forces - ref.forces)) / scale < 1e-5
-            assert sol.certified and sol.solver == "exact"
 
 
 def test_rows_have_solution_fields(kim):

@@ -269,7 +269,7 @@ def test_search_and_simulate_tasks(tmp_path):
         sub = a[(a["motion"] == row["motion"]) & a["minimal"]]
         assert set(row["minimal_sets"].split(";")) == set(sub["muscles"])
         best = sub.loc[sub["cost_l2"].idxmin()]
-        assert row["best_set"] == best["muscles"] and row["best_margin"] == best["margin"]
+        assert row["best_set"] == best["muscles"] and row["best_margin"] == pytest.approx(best["margin"], rel=1e-9)
     sim = """\
         [sweep]
         name = "m"

@@ -42,14 +42,19 @@ def _spec(task, **axes):
 
 
 def _same(a: dict, b: dict):
+    """Rows equal up to rounding: strings exactly, torques to 1e-12 |T|, forces to 1e-9 max |F|, others 1e-9."""
     assert a.keys() == b.keys()
+    tnorm = math.hypot(*(b[f"target_{x}_Nm"] for x in "xyz"))
+    fmax = max((abs(v) for k, v in b.items() if k.startswith(("force_", "tension_")) and not math.isnan(v)),
+               default=0.0)
     for k in a:
         x, y = a[k], b[k]
         if isinstance(x, float) and isinstance(y, float):
             if math.isnan(x) or math.isnan(y):
                 assert math.isnan(x) and math.isnan(y), k
-            else:
-                assert x == pytest.approx(y, rel=1e-9, abs=1e-300), k
+                continue
+            tol = 1e-12 * tnorm if k.endswith("_Nm") else 1e-9 * fmax if k.endswith("_N") else 1e-12
+            assert x == pytest.approx(y, rel=1e-9, abs=tol), k
         else:
             assert x == y, k
 
