@@ -369,7 +369,7 @@ def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
         start = time.perf_counter()
         summary, written = write_opensim_agreement(out)
         steps.append(Step("opensim", "Agreement with OpenSim", time.perf_counter() - start,
-                          (out / "opensim-agreement.md", *written), summary))
+                          tuple(written), summary))
     if "studies" not in skip:
         for study in studies:
             say(study.title)

@@ -230,8 +230,8 @@ class _Geometry:
     G: np.ndarray
     lengths: np.ndarray
     tangent_points: np.ndarray
-    hill_lower: np.ndarray
-    hill_upper: np.ndarray
+    hill_lower: np.ndarray | None
+    hill_upper: np.ndarray | None
 
 
 def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
@@ -252,9 +252,12 @@ def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
             orientations.append(spec.orientation.orientation(it.keys["yaw_deg"], it.keys["pitch_deg"],
                                                              it.keys["roll_deg"]))
     geo = batch_geometry(model, orientations)
-    bounds = hill_bounds(model, lengths=geo.lengths)
-    return _Geometry(index, geo.G, geo.lengths, geo.tangent_points, np.atleast_2d(bounds.lower),
-                     np.atleast_2d(bounds.upper))
+    if any(it.keys["hill"] for it in group):
+        bounds = hill_bounds(model, lengths=geo.lengths)
+        lower, upper = np.atleast_2d(bounds.lower), np.atleast_2d(bounds.upper)
+    else:  # the Hill curves need the optimal lengths, i.e. the geometry at primary position: skip them
+        lower = upper = None
+    return _Geometry(index, geo.G, geo.lengths, geo.tangent_points, lower, upper)
 
 
 # --- solve ------------------------------------------------------------------------------------
