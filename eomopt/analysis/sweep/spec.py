@@ -522,17 +522,9 @@ def _resolve_problem(value, spec_dir: Path, file, key):
               file, key)
 
 
-def _default_solver(name: str, kind: str) -> str:
-    """A sweep's default solver of a formulation: the exact engine where it applies, else the kind's default."""
-    from eomopt.solvers.batch import EXACT_FORMULATIONS
-    from eomopt.solvers.registry import DEFAULT_SOLVER
-
-    return "exact" if name in EXACT_FORMULATIONS else DEFAULT_SOLVER[kind]
-
-
 def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
     from eomopt.formulations import formulation_names, get_formulation
-    from eomopt.solvers.registry import available_solvers, resolve_solver
+    from eomopt.solvers.registry import available_solvers, engine_default, resolve_solver
 
     known = formulation_names()
     forms = axes.get("formulations", ["l2"])
@@ -549,7 +541,7 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
         for name in forms:
             kind = get_formulation(name).kind
             if solvers == "default":
-                pairs.append((name, _default_solver(name, kind)))
+                pairs.append((name, engine_default(get_formulation(name))))
             else:
                 pairs += [(name, s) for s in installed if resolve_solver(s).supports(kind)]
         return tuple(pairs)
