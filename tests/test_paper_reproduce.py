@@ -98,7 +98,7 @@ def run(tmp_path_factory):
 def test_returns_what_it_ran(run):
     """The result names the steps run, the report written and the paper's three simulated cases."""
     result, _ = run
-    assert [s.name for s in result.steps] == ["paper", "simulations", "gaze", "robustness", "formulations"]
+    assert [s.name for s in result.steps] == ["paper", "simulations", "opensim", "gaze", "robustness", "formulations"]
     assert result.report.exists() and result.paper is not None
     assert set(result.simulations) == {c.key for c in PAPER_CASES}
 
@@ -142,3 +142,20 @@ def test_cli_unknown_step_exits_2(tmp_path, capsys):
     """'eomopt reproduce --skip nope' exits 2 with one line."""
     assert main(["reproduce", "--output-dir", str(tmp_path), "--skip", "nope"]) == 2
     assert "unknown step" in capsys.readouterr().err
+
+
+def test_opensim_step_writes_the_agreement_report(run):
+    """The opensim step writes opensim-agreement.md with its CSV and figure, and REPORT.md links them."""
+    result, _ = run
+    step = result.step("opensim")
+    names = {p.name for p in step.files}
+    assert names == {"opensim-agreement.md", "opensim-agreement.csv", "opensim-moment-arms.png"}
+    assert all(p.exists() for p in step.files)
+    assert "opensim-agreement.md" in result.report.read_text(encoding="utf-8")
+
+
+def test_cli_lists_the_library_steps():
+    """The command line's --skip accepts exactly the steps reproduce() runs."""
+    from eomopt.cli import reproduce as cli
+
+    assert cli.STEPS == rep.STEPS and "opensim" in rep.STEPS

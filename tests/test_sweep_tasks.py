@@ -141,3 +141,24 @@ def test_batch_summary_orders_minimal_sets_by_cost():
         if row["n_minimal"]:
             assert row["best_set"] == row["minimal_sets"].split(";")[0]
             assert np.isfinite(row["best_cost_l2"])
+
+
+def test_search_subset_rows_batch_equal_case_rows():
+    """rows = "subsets": the batched rows of each case equal those of its own search."""
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"},
+                           "axes": {"problems": ["kim2020"], "motions": ["adduction", "elevation"],
+                                    "hill": [False, True],
+                                    "orientation": {"mode": "listing", "yaw_deg": [-15, 10], "pitch_deg": [5]}},
+                           "search": {"rows": "subsets", "max_size": 3}})
+    payload = _payload(spec)
+    items = _items(payload)
+    batch = tasks.TASKS["search"].run_batch(payload, items)
+    for it in items:
+        alone, _ = tasks.TASKS["search"].run_one(payload, it)
+        rows, _ = batch[it.case.index]
+        assert len(rows) == len(alone) == 41
+        for a, b in zip(rows, alone):
+            assert {k: a[k] for k in ("muscles", "balanced", "minimal", "status")} == \
+                {k: b[k] for k in ("muscles", "balanced", "minimal", "status")}
+            for k in ("cost_l2", "cost_l1", "margin", "force_MR_N", "force_l1_SR_N"):
+                assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-15, nan_ok=True), k

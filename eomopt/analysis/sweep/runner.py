@@ -38,10 +38,11 @@ Tasks (:mod:`~eomopt.analysis.sweep.tasks`, each runs a whole chunk as a batch):
   ``exact``) pair are solved in one call of the exact engine, those of any other solver
   by one :class:`~eomopt.solvers.engine.ForceSolver` per (formulation, solver, rtol) per
   worker thread, built once and re-solved for every case.
-* ``search``: ``rows = "summary"`` (one row per case, :data:`SEARCH_SUMMARY_COLUMNS`):
-  the exact engine's vectorised 63-subset search on the whole chunk; ``rows = "subsets"``
-  (one row per tested subset, :data:`eomopt.tables.SEARCH`):
-  :func:`eomopt.analysis.search.search_subsets` per case.
+* ``search``: the checked, vectorised 63-subset search of
+  :func:`eomopt.analysis.search.search_many` on the whole chunk (exact engine, LP path for
+  a target it cannot settle); ``rows = "summary"``: one row per case
+  (:data:`SEARCH_SUMMARY_COLUMNS`), ``rows = "subsets"``: one row per tested subset
+  (:data:`eomopt.tables.SEARCH`).
 * ``simulate``: :func:`eomopt.analysis.simulate.simulate` per case, one summary row
   (:data:`SIMULATE_COLUMNS`).
 

@@ -11,10 +11,10 @@ task turns a list of them into rows of the sweep's table, one list per case:
   (:class:`eomopt.solvers.batch.BatchSolver`), or case by case with one ForceSolver per
   pair, built once per worker thread, for any other solver;
 * :class:`SearchTask` does the same geometry and hands a group's targets to the
-  vectorised 63-subset search (:func:`eomopt.exact.search.search_batch`); summary rows come
-  straight from its arrays. A case whose batch search cannot settle some subset (an
-  ``error`` status) is searched again on its own by
-  :func:`eomopt.analysis.search.search_subsets` (with its LP fallback);
+  vectorised, checked 63-subset search (:func:`eomopt.analysis.search.search_many`: the
+  exact engine, its answers re-checked in numpy, and the LP path for a target it cannot
+  settle); summary rows come straight from its arrays, subset rows from
+  :func:`eomopt.analysis.search.batch_rows`;
 * :class:`SimulateTask` simulates case by case (a trajectory is sequential), with the
   worker's prebuilt ForceSolver.
 
@@ -456,12 +456,12 @@ class SearchTask(Task):
         return rows, {}
 
     def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
-        from eomopt.exact.search import search_batch
+        from eomopt.analysis.search import batch_rows, search_many
 
         spec, schema = payload["spec"], payload["schema"]
-        if spec.options["rows"] != "summary":  # subset rows need the full search records
-            return super().run_batch(payload, items)
-        tested = _SIZES <= spec.options["max_size"]
+        max_size = spec.options["max_size"]
+        tested = _SIZES <= max_size
+        summary = spec.options["rows"] == "summary"
         out: dict[int, Outcome] = {}
         for group in _groups(items).values():
             model = group[0].model
@@ -478,18 +478,30 @@ class SearchTask(Task):
                 T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
                               for it in members])
                 start = time.perf_counter()
-                batch = search_batch(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
-                                     upper=geo.hill_upper[js] if hill else None, rtol=spec.options["rtol"])
-                per_case = (time.perf_counter() - start) / len(members)
+                # Checked arrays; a target the engine cannot settle was searched again by the LP path.
+                batch = search_many(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
+                                    upper=geo.hill_upper[js] if hill else None, rtol=spec.options["rtol"],
+                                    max_size=max_size)
+                timing = {"solve_time_s": (time.perf_counter() - start) / len(members)}
+                source = source_row(payload, group[0].case.problem)
                 for k, it in enumerate(members):
-                    summary = batch_summary(batch, k, tested)
-                    if summary["status"] == "error":  # let the full search (and its LP fallback) settle it
-                        out[it.case.index] = self.run_safely(payload, it)
+                    if summary:
+                        row = schema.blank()
+                        row.update(batch_summary(batch, k, tested))
+                        row.update(it.keys)
+                        out[it.case.index] = [row], timing
                         continue
-                    row = schema.blank()
-                    row.update(summary)
-                    row.update(it.keys)
-                    out[it.case.index] = [row], {"solve_time_s": per_case}
+                    keys = it.keys
+                    base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
+                            "pitch_deg": keys["pitch_deg"], "roll_deg": keys["roll_deg"], "hill": keys["hill"],
+                            **{f"target_{a}_Nm": float(v) for a, v in zip("xyz", T[k])}, **source}
+                    rows = []
+                    for r in batch_rows(batch, k, base=base, max_size=max_size):
+                        row = schema.blank()
+                        row.update({c: v for c, v in r.items() if c in row})
+                        row.update(keys, muscles=r["muscles"])
+                        rows.append(row)
+                    out[it.case.index] = rows, timing
         return out
 
 
