@@ -18,7 +18,8 @@ of its gaze): ``l2``, ``l2-hill`` (l2 with Hill bounds), ``l1``, ``nnls`` and ``
 * ``proxsuite-batch``: ProxQP dense ``BatchQP`` + ``solve_in_parallel`` (solve time only; the
   Python loop that builds the batch is reported apart);
 * ``scipy``: ``scipy.optimize.linprog`` (HiGHS) / ``lsq_linear`` per case;
-* ``eomopt-search``: :func:`eomopt.analysis.search.search_subsets` per target.
+* ``eomopt-search``: :func:`eomopt.analysis.search.search_subsets` per target on the LP path
+  (``engine="lp"``: a HiGHS balance LP and DAQP solves per subset), eomopt's search before the engine.
 
 Per-case contenders are timed on at most ``--cap`` cases of each size (the figure is µs per
 problem measured on those; the "cases timed" column says how many), and on fewer, with
@@ -319,7 +320,7 @@ def run_workload(workload, cases, sizes, repeats, threads, cap, quick, budget):
             problems = [force_problem(model, torque=t[c], orientation=(gaze[c, 0], gaze[c, 1], 0.0))
                         for c in range(m)]
             t0 = time.perf_counter()
-            refs = [search_subsets(model, torque=p.torque, orientation=p.orientation) for p in problems]
+            refs = [search_subsets(model, torque=p.torque, orientation=p.orientation, engine="lp") for p in problems]
             el = time.perf_counter() - t0
             agree = sum(all(ref.get(s).balanced == res.balanced[c, k] for k, s in enumerate(SUBSETS))
                         for c, ref in enumerate(refs))

@@ -277,7 +277,7 @@ SEARCH = Table(
         Column("cost_l1", "float", "N", "sum of l1 forces (balanced sets)"),
         Column("margin", "float", "1", "distance of T from the boundary of the set's reachable torques / |T|"),
         Column("margin_arms", "float", "1", "largest relative error of every moment column that the set tolerates"),
-        Column("distance_rel", "float", "1", "min over the force box of |G F − T|_inf / |T|_2 (the balance test)"),
+        Column("distance_rel", "float", "1", "the balance test's distance of T from what S can make: min over the force box of |G F − T| / |T|_2, with the 2-norm of the residual (exact engine: the nnls residual) or its ∞-norm (the LP path, engine = \"lp\")"),
         Column("residual_Nm", "float", "N·m", "|G F − T| of the row's forces"),
         *per_axis("residual_{a}_Nm", "float", "N·m", "G F − T, {a} component"),
         Column("offaxis_deg", "float", "deg", "off-axis rotation the residual causes over 0.1 s"),

@@ -42,10 +42,10 @@ CASES = [(name, hill, c) for name in ANATOMIES for hill in (False, True) for c i
 
 @pytest.mark.parametrize("name,hill,c", CASES)
 def test_agrees_with_eomopts_search(name, hill, c):
-    """Same balanced and minimal sets as search_subsets; l2 costs, margins to 1e-9; nnls residuals to 1e-6."""
+    """Same balanced and minimal sets as the LP search; l2 costs, margins to 1e-9; nnls residuals to 1e-6."""
     problems, res = _batch(name, hill)
     motion, orientation = list(eomopt.MOTIONS)[c // len(ORIENTATIONS)], ORIENTATIONS[c % len(ORIENTATIONS)]
-    ref = search_subsets(model(name), motion=motion, orientation=orientation, hill=hill)
+    ref = search_subsets(model(name), motion=motion, orientation=orientation, hill=hill, engine="lp")
     for s, sub in enumerate(SUBSETS):
         row = ref.get(sub)
         assert row.balanced == res.balanced[c, s], (sub, row.distance_rel, res.distance[c, s])
