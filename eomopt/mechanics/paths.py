@@ -86,6 +86,18 @@ def _norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(v * v, axis=-1))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis: numpy's own formula, component by component.
+
+    The same products and differences as ``np.cross`` (so the same bits), without its
+    axis juggling, which costs more than the arithmetic on a few vectors (a simulation
+    evaluates six paths thousands of times).
+    """
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def wrap_paths(pulleys, insertions, radii, centres=None, fixed_lengths=None) -> WrapPaths:
     """Paths from pulleys to insertions over wrap spheres, vectorised (see the module docstring).
 
@@ -117,7 +129,7 @@ def wrap_paths(pulleys, insertions, radii, centres=None, fixed_lengths=None) -> 
 
     a, b = P - c, p - c
     d1, d2 = _norm(a), _norm(b)
-    normal = np.cross(a, b)
+    normal = _cross(a, b)
     s = _norm(normal)
     gamma = np.arctan2(s, np.sum(a * b, axis=-1))
     t1 = np.sqrt(np.maximum(d1 * d1 - r * r, 0.0))  # tangent lengths
@@ -134,7 +146,7 @@ def wrap_paths(pulleys, insertions, radii, centres=None, fixed_lengths=None) -> 
     with np.errstate(invalid="ignore", divide="ignore"):
         e1 = a / d1[..., None]
         n_hat = normal / s[..., None]
-        e2 = np.cross(n_hat, e1)  # in the plane, towards the insertion
+        e2 = _cross(n_hat, e1)  # in the plane, towards the insertion
         phi2 = (gamma - beta2)[..., None]
         T1 = c + r[..., None] * (np.cos(beta1)[..., None] * e1 + np.sin(beta1)[..., None] * e2)
         T2 = c + r[..., None] * (np.cos(phi2) * e1 + np.sin(phi2) * e2)
@@ -144,7 +156,7 @@ def wrap_paths(pulleys, insertions, radii, centres=None, fixed_lengths=None) -> 
     leg = np.where(wrapping, t1 + t2 + r * arc, _norm(P - p))
     towards = P - exit_point
     u = towards / _norm(towards)[..., None]
-    arms = np.cross(exit_point, u)
+    arms = _cross(exit_point, u)
     lengths = leg + fixed
     arc_angles = np.where(wrapping, arc, 0.0)
     if degenerate.any():

@@ -36,6 +36,28 @@ import numpy as np
 from eomopt.errors import ProblemError
 from eomopt.model.muscles import MUSCLES
 
+
+def _frozen_array(method):
+    """A property computed once per model (models are immutable); each access returns a copy.
+
+    The path kernel reads these arrays at every evaluation of a simulation; recomputing
+    them from the muscles each time cost as much as the geometry itself. A copy (a few
+    hundred ns) keeps callers free to modify what they get, and scipy, whose Rotation.apply
+    refuses read-only buffers, working.
+    """
+    key = f"_cached_{method.__name__}"
+
+    def get(self):
+        value = self.__dict__.get(key)
+        if value is None:
+            value = np.asarray(method(self))
+            self.__dict__[key] = value  # a frozen dataclass: bypass its __setattr__, as functools.cached_property does
+        return value.copy()
+
+    get.__doc__ = method.__doc__
+    return property(get)
+
+
 #: Maximal isometric force of a muscle of strength 1 (N), 150 gf (docs/conventions.md §4).
 F0_PER_STRENGTH_N = 1.471
 
@@ -328,7 +350,7 @@ class EyeModel:
             return self.moment_of_inertia
         return 0.4 * self.mass * self.radius**2
 
-    @property
+    @_frozen_array
     def wrap_radii(self) -> np.ndarray:
         """Wrapping radius of each muscle (m), shape (6,)."""
         out = []
@@ -343,12 +365,12 @@ class EyeModel:
                 out.append(float(np.linalg.norm(m.insertion)))
         return np.array(out)
 
-    @property
+    @_frozen_array
     def wrap_centres(self) -> np.ndarray:
         """Centre of each muscle's wrap sphere at primary position (m), shape (6, 3); turns with the globe."""
         return np.stack([m.wrap_centre if m.wrap_centre is not None else np.zeros(3) for m in self.muscles])
 
-    @property
+    @_frozen_array
     def wrap_insertions(self) -> np.ndarray:
         """Insertions the paths use at primary position (m), shape (6, 3).
 
@@ -361,7 +383,7 @@ class EyeModel:
             return ins
         return ins * (self.wrap_radii / np.linalg.norm(ins, axis=1))[:, None]
 
-    @property
+    @_frozen_array
     def fixed_lengths(self) -> np.ndarray:
         """Length of each path's orbit-fixed part, origin → via points → pulley (m), shape (6,)."""
         return np.array([m.fixed_length for m in self.muscles])
