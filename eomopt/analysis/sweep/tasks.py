@@ -212,6 +212,18 @@ class Task:
     def run_one(self, payload, it: Resolved) -> Outcome:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def geometries(self, payload, items: list[Resolved], out: dict):
+        """(group, model, geometry) per anatomy of the batch; a group whose batched geometry fails
+        (a degenerate path somewhere) is run case by case into ``out`` instead."""
+        for group in _groups(items).values():
+            model = group[0].model
+            try:
+                geo = _geometry(payload["spec"], model, group)
+            except EomoptError:
+                out.update({it.case.index: self.run_safely(payload, it) for it in group})
+                continue
+            yield group, model, geo
+
 
 # --- geometry of a group of cases -------------------------------------------------------------
 def _groups(items: list[Resolved]) -> dict:
@@ -291,13 +303,7 @@ class SolveTask(Task):
 
         spec = payload["spec"]
         out: dict[int, Outcome] = {}
-        for group in _groups(items).values():
-            model = group[0].model
-            try:
-                geo = _geometry(spec, model, group)
-            except EomoptError:
-                out.update({it.case.index: self.run_safely(payload, it) for it in group})
-                continue
+        for group, model, geo in self.geometries(payload, items, out):
             f0 = model.f0 / model.tension_scale
             problems, by_pair = {}, {}
             for it in group:
@@ -463,13 +469,7 @@ class SearchTask(Task):
         tested = _SIZES <= max_size
         summary = spec.options["rows"] == "summary"
         out: dict[int, Outcome] = {}
-        for group in _groups(items).values():
-            model = group[0].model
-            try:
-                geo = _geometry(spec, model, group)
-            except EomoptError:
-                out.update({it.case.index: self.run_safely(payload, it) for it in group})
-                continue
+        for group, model, geo in self.geometries(payload, items, out):
             for hill in (False, True):
                 members = [it for it in group if bool(it.keys["hill"]) is hill]
                 if not members:
