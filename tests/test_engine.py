@@ -16,6 +16,7 @@ from eomopt.mechanics.orientation import Orientation
 from eomopt.solvers.backends.base import Backend, ProgramClass
 from eomopt.solvers.engine import ForceSolver, solve
 from eomopt.solvers.raw import RawResult
+from eomopt.solvers.registry import resolve_solver
 
 ALL = formulation_names()
 
@@ -109,14 +110,22 @@ def test_solver_exception_becomes_an_error_status(kim):
     assert sol.status == "error" and "exploded" in sol.message and np.isnan(sol.forces).all()
 
 
-@pytest.mark.parametrize("solver", QP_SOLVERS)
-@pytest.mark.parametrize("formulation", ["l2", "activation", "elastic", "nnls", "l1"])
+#: (formulation, solver) pairs of the certification test: l1 only with the solvers that take LPs.
+_CONVEX_PAIRS = [(f, s) for s in QP_SOLVERS for f in ("l2", "activation", "elastic", "nnls", "l1")
+                 if f != "l1" or resolve_solver(s).supports("lp")]
+
+
+@pytest.mark.parametrize(("formulation", "solver"), _CONVEX_PAIRS)
 def test_convex_answers_are_certified(kim, solver, formulation):
     """Every installed QP solver's optimal answer carries eomopt's own certificate (gap <= rtol)."""
-    if formulation == "l1" and not ForceSolver("l2", solver).spec.supports("lp"):
-        pytest.skip(f"{solver} takes no LP")
     sol = ForceSolver(formulation, solver).solve(force_problem(kim, motion="depression", orientation=(10, -5, 0)))
     assert sol.status == "optimal" and sol.certified and sol.optimality_gap <= 1e-6, sol.message
+
+
+def test_lp_is_refused_by_a_qp_only_solver():
+    """A solver that takes no LP (quadprog, a dependency, needs a positive-definite P) refuses l1 by name."""
+    with pytest.raises(FormulationError, match="cannot solve the lp formulation 'l1'"):
+        ForceSolver("l1", "qpsolvers:quadprog")
 
 
 @pytest.mark.parametrize("formulation", ["cardinality", "fewest-muscles"])
