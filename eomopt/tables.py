@@ -131,7 +131,7 @@ class Table:
     def check_row(self, row: dict, where: str = "") -> dict:
         """``row`` restricted to the table, values coerced to the dtypes; raise on a missing column or a bad type."""
         where = where or f"{self.name} row"
-        missing = [c for c in self.names if c not in row]
+        missing = [c for c in self._by_name if c not in row]  # dict order = column order
         if missing:
             raise EomoptError(f"{where}: row misses columns {missing}")
         out = {}

@@ -160,3 +160,24 @@ def test_a_rotation_at_gimbal_lock_reports_angles_without_a_warning():
         warnings.simplefilter("error")
         angles = Orientation(Rotation.from_euler("ZXY", [0, 90, 0], degrees=True)).fick()
     assert angles[1] == pytest.approx(90.0)
+
+
+def test_listing_rotations_equal_one_at_a_time():
+    """The vectorised Listing construction equals Orientation.listing gaze by gaze (to rounding)."""
+    from eomopt.mechanics.orientation import listing_rotations
+
+    yaws, pitches = np.meshgrid(np.arange(-30.0, 31.0, 7.5), np.arange(-30.0, 31.0, 5.0))
+    stacked = listing_rotations(yaws.ravel(), pitches.ravel()).as_matrix()
+    single = np.stack([Orientation.listing(y, p).matrix for y, p in zip(yaws.ravel(), pitches.ravel())])
+    assert np.max(np.abs(stacked - single)) < 1e-15
+    assert np.array_equal(stacked[(yaws.ravel() == 0) & (pitches.ravel() == 0)][0], np.eye(3))
+
+
+def test_fick_rotations_equal_one_at_a_time():
+    """The vectorised Fick construction equals Orientation.from_fick triple by triple."""
+    from eomopt.mechanics.orientation import fick_rotations
+
+    angles = np.array([[10.0, -5.0, 3.0], [-30.0, 25.0, -10.0], [0.0, 0.0, 0.0]])
+    stacked = fick_rotations(angles).as_matrix()
+    single = np.stack([Orientation.from_fick(*a).matrix for a in angles])
+    assert np.max(np.abs(stacked - single)) < 1e-15

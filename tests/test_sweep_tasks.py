@@ -41,8 +41,8 @@ def _spec(task, **axes):
     return spec_from_dict(body)
 
 
-def _same(a: dict, b: dict):
-    """Rows equal up to rounding: strings exactly, torques to 1e-12 |T|, forces to 1e-9 max |F|, others 1e-9."""
+def _same(a: dict, b: dict, force_rtol: float = 1e-9):
+    """Rows equal up to rounding: strings exactly, torques to 1e-12 |T|, forces to force_rtol max |F|, others 1e-9."""
     assert a.keys() == b.keys()
     tnorm = math.hypot(*(b[f"target_{x}_Nm"] for x in "xyz"))
     fmax = max((abs(v) for k, v in b.items() if k.startswith(("force_", "tension_")) and not math.isnan(v)),
@@ -53,8 +53,8 @@ def _same(a: dict, b: dict):
             if math.isnan(x) or math.isnan(y):
                 assert math.isnan(x) and math.isnan(y), k
                 continue
-            tol = 1e-12 * tnorm if k.endswith("_Nm") else 1e-9 * fmax if k.endswith("_N") else 1e-12
-            assert x == pytest.approx(y, rel=1e-9, abs=tol), k
+            tol = 1e-12 * tnorm if k.endswith("_Nm") else force_rtol * fmax if k.endswith("_N") else 1e-12
+            assert x == pytest.approx(y, rel=force_rtol, abs=tol), k
         else:
             assert x == y, k
 
@@ -69,7 +69,9 @@ def test_solve_batch_rows_equal_case_rows(solvers):
     for it in items:
         (alone,), _ = tasks.TASKS["solve"].run_one(payload, it)
         (row,), _ = batch[it.case.index]
-        _same(row, alone)
+        # The batched geometry equals the per-case one to rounding; an interior-point solver's answer
+        # moves with it by its own accuracy (Clarabel: ~1e-7 relative), the exact engine's does not.
+        _same(row, alone, 1e-9 if solvers == ["exact"] else 1e-5)
 
 
 def test_search_summary_batch_equals_full_search():

@@ -138,6 +138,31 @@ class Orientation:
         return self.rotation.apply(_Y)
 
 
+def listing_rotations(yaw_deg, pitch_deg) -> Rotation:
+    """:meth:`Orientation.listing` for N gazes at once, as one stacked Rotation.
+
+    The same construction, vectorised: the line of sight g of Fick yaw and pitch (deg),
+    then the rotation about ŷ × g by arccos(ŷ · g) (no torsional component); the primary
+    gaze is the identity. Equal to the one-at-a-time construction to rounding (~1e-16).
+    Angles are not checked here: callers pass angles already validated (sweep specs).
+    """
+    yp = np.column_stack([np.asarray(yaw_deg, dtype=float).ravel(), np.asarray(pitch_deg, dtype=float).ravel()])
+    g = Rotation.from_euler("ZX", yp, degrees=True).apply(_Y)
+    g = g / np.sqrt(np.sum(g * g, axis=1))[:, None]
+    axis = np.cross(_Y, g)
+    s = np.sqrt(np.sum(axis * axis, axis=1))
+    angle = np.arctan2(s, g @ _Y)
+    primary = s < 1e-15
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rotvec = np.where(primary[:, None], 0.0, axis / s[:, None] * angle[:, None])
+    return Rotation.from_rotvec(rotvec)
+
+
+def fick_rotations(angles_deg) -> Rotation:
+    """:meth:`Orientation.from_fick` for N (yaw, pitch, roll) triples (deg, already validated) at once."""
+    return Rotation.from_euler(_FICK_SEQ, np.asarray(angles_deg, dtype=float).reshape(-1, 3), degrees=True)
+
+
 def listing_roll(yaw: float, pitch: float, *, degrees: bool = True) -> float:
     """Fick roll that Listing's law gives for a Fick yaw and pitch: ψ = −2 atan(tan(θ/2) tan(φ/2))."""
     if degrees:

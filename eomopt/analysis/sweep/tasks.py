@@ -239,11 +239,19 @@ class _Geometry:
     """Batched geometry of a group's orientations: index of each orientation, and the arrays."""
 
     index: dict
+    rotations: object
+    angles: np.ndarray
     G: np.ndarray
     lengths: np.ndarray
     tangent_points: np.ndarray
     hill_lower: np.ndarray | None
     hill_upper: np.ndarray | None
+
+    def orientation(self, j: int):
+        """The Orientation of orientation j, with the Fick angles as given (the sweep's key values)."""
+        from eomopt.mechanics.orientation import Orientation
+
+        return Orientation(self.rotations[j], tuple(float(a) for a in self.angles[j]))
 
 
 def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
@@ -253,23 +261,27 @@ def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
         ProblemError: a degenerate path at one of the orientations (the caller then goes case by case).
     """
     from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.orientation import fick_rotations, listing_rotations
     from eomopt.mechanics.paths import batch_geometry
 
     index: dict = {}
-    orientations = []
+    angles = []
     for it in group:
         o = it.case.orientation
         if o not in index:
-            index[o] = len(orientations)
-            orientations.append(spec.orientation.orientation(it.keys["yaw_deg"], it.keys["pitch_deg"],
-                                                             it.keys["roll_deg"]))
-    geo = batch_geometry(model, orientations)
+            index[o] = len(angles)
+            angles.append((it.keys["yaw_deg"], it.keys["pitch_deg"], it.keys["roll_deg"]))
+    angles = np.array(angles)
+    # All orientations as one stacked Rotation (one Orientation object per gaze cost more than the search).
+    rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+        else fick_rotations(angles)
+    geo = batch_geometry(model, rotations)
     if any(it.keys["hill"] for it in group):
         bounds = hill_bounds(model, lengths=geo.lengths)
         lower, upper = np.atleast_2d(bounds.lower), np.atleast_2d(bounds.upper)
     else:  # the Hill curves need the optimal lengths, i.e. the geometry at primary position: skip them
         lower = upper = None
-    return _Geometry(index, geo.G, geo.lengths, geo.tangent_points, lower, upper)
+    return _Geometry(index, rotations, angles, geo.G, geo.lengths, geo.tangent_points, lower, upper)
 
 
 # --- solve ------------------------------------------------------------------------------------
@@ -305,6 +317,7 @@ class SolveTask(Task):
         out: dict[int, Outcome] = {}
         for group, model, geo in self.geometries(payload, items, out):
             f0 = model.f0 / model.tension_scale
+            orientations = [geo.orientation(j) for j in range(len(geo.angles))]
             problems, by_pair = {}, {}
             for it in group:
                 case = it.case
@@ -318,9 +331,7 @@ class SolveTask(Task):
                         G=geo.G[j], torque=_target_torque(model, target),
                         lower=geo.hill_lower[j] if hill else np.zeros(N_MUSCLES),
                         upper=geo.hill_upper[j] if hill else np.full(N_MUSCLES, np.inf),
-                        active=active, f0=f0, motion=target.get("motion"),
-                        orientation=spec.orientation.orientation(it.keys["yaw_deg"], it.keys["pitch_deg"],
-                                                                 it.keys["roll_deg"])), j)
+                        active=active, f0=f0, motion=target.get("motion"), orientation=orientations[j]), j)
                 except EomoptError:
                     out[case.index] = self.run_safely(payload, it)
                     continue
@@ -415,9 +426,8 @@ def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
 
     bal = batch.balanced[i] & tested
     mini = batch.minimal[i] & tested
-    codes = batch.status_code[i][tested]
-    counts = {ROW_STATUSES[c]: int(n) for c, n in zip(*np.unique(codes, return_counts=True)) if c != 0}
-    bad = dict(sorted(counts.items()))
+    counts = np.bincount(batch.status_code[i][tested], minlength=len(ROW_STATUSES))
+    bad = dict(sorted((ROW_STATUSES[c], int(n)) for c, n in enumerate(counts) if c != 0 and n))
     cost = batch.cost_l2[i]
     order = sorted(np.flatnonzero(mini), key=lambda s: (cost[s], _LABELS[s]))
     out = {
