@@ -84,9 +84,12 @@ def _peer(spec, n: int) -> tuple[float, int]:
     picked = cases[::step][:n]
     prepared = []
     for case in picked:
+        model = model_of(payload, case.problem, case.sample)
+        if isinstance(model, Exception):  # an invalid perturbed anatomy: a row without a search
+            continue
         target, magnitude = target_of(spec, case, payload["models"][case.problem])
         keys = case_keys(spec, case, magnitude_Nm=magnitude)
-        prepared.append((model_of(payload, case.problem, case.sample), target,
+        prepared.append((model, target,
                          spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"])))
     search_subsets(prepared[0][0], orientation=prepared[0][2], engine="lp", **prepared[0][1])  # builds the LPs
     start = time.perf_counter()

@@ -282,11 +282,17 @@ def _report_text(out: Path, steps: Sequence[Step], paper: PaperResults | None, f
               + f"; total {total:.0f} s.", ""]
     for s in steps:
         lines += [f"## {s.title}", "", s.markdown, ""]
-    bench = out / "benchmarks.md"
-    if bench.exists():
-        lines += ["## Benchmarks", "",
-                  f"Speed of every formulation × solver relative to Clarabel l2: [{bench.name}]({bench.name}) "
-                  "(`python benchmarks/bench_formulations.py`; not re-run by this command).", ""]
+    benches = [(name, what, script) for name, what, script in (
+        ("benchmarks.md", "Speed of every formulation × solver relative to Clarabel l2", "bench_formulations.py"),
+        ("benchmarks-exact.md", "The exact engine against every peer, µs per problem for N = 10²–10⁵",
+         "bench_exact.py"),
+        ("benchmarks-studies.md", "The studies end to end, exact engine against the per-case path",
+         "bench_studies.py"),
+    ) if (out / name).exists()]
+    if benches:
+        lines += ["## Benchmarks", "", *[f"- {what}: [{name}]({name}) (`python benchmarks/{script}`)"
+                                           for name, what, script in benches],
+                  "", "Not re-run by this command.", ""]
     files = sorted(p for p in out.rglob("*") if p.is_file() and p.suffix in (".csv", ".png", ".md")
                    and p.name != "REPORT.md" and ".ckpt" not in str(p))
     lines += ["## Every file", ""]
