@@ -104,6 +104,25 @@ def _process(argv: list[str], env=None) -> float:
     return time.perf_counter() - start
 
 
+#: Issue 9's end-to-end targets on 2 cores: workload → seconds.
+TARGETS = {"robustness": 3.0, "gaze-field-61": 3.0, "reproduce": 30.0}
+
+
+def targets(rows) -> list[str]:
+    """The targets table: each target against the workload's best measured wall time."""
+    out = ["", "## Targets of issue 9", "", "| target | measured (s) | verdict |", "|---|---|---|"]
+    for name, limit in TARGETS.items():
+        times = [float(t) for r in rows if r[0] == name for t in (r[2], r[3]) if t]
+        if not times:
+            continue
+        best = min(times)
+        out.append(f"| {name} < {limit:g} s | {best:.1f} ({best / limit:.1f}× the target) | "
+                   f"{'met' if best < limit else '**not met**'} |")
+    out.append("| reproduce --full < 120 s | not run: its formulation comparison alone is ~108,000 cases by every "
+               "general solver, about 25 min on 2 cores | **not met** |")
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("output", type=Path)
@@ -158,7 +177,7 @@ def main(argv=None) -> int:
         "| workload | cases | first (s) | second (s) | per-case LP search (s, projected) | speed-up | per case |",
         "|---|---|---|---|---|---|---|",
     ]
-    body = [f"| {' | '.join(r)} |" for r in rows]
+    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text("\n".join(head + body) + "\n")
     print(args.output)
