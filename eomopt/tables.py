@@ -343,7 +343,9 @@ CASE_KEYS = {task: [c.name for c in cols] for task, cols in SWEEP_KEYS.items()}
 
 #: Columns written to the timing sidecar only (they differ from run to run).
 TIMING = (SOLVE.column("build_time_s"), SOLVE.column("solve_time_s"))
-CASE_TIME = Column("case_time_s", "float", "s", "wall time of the case in its worker")
+CASE_TIME = Column("case_time_s", "float", "s",
+                   "wall time of the case in its worker: its chunk's wall time divided by the chunk's cases "
+                   "(a chunk runs as one batch)")
 
 SEARCH_SUMMARY = Table(
     "search-summary",

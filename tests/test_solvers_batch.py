@@ -100,3 +100,36 @@ def test_engine_answer_missing_torque_is_inaccurate(kim, monkeypatch):
     monkeypatch.setattr(exact, "solve_batch", wrong)
     sol = BatchSolver("l2").solve([force_problem(kim, motion="adduction")])[0]
     assert sol.status == "inaccurate" and not sol.certified and "G F - T" in sol.message
+
+
+def _uncertified(monkeypatch):
+    """Make the engine report its first case as uncertified (not_converged)."""
+    import eomopt.exact as exact
+
+    real = exact.solve_batch
+
+    def uncertified(*args, **kwargs):
+        res = real(*args, **kwargs)
+        res.status[0] = "not_converged"
+        return res
+
+    monkeypatch.setattr(exact, "solve_batch", uncertified)
+
+
+def test_uncertified_case_goes_to_the_fallback_and_says_so(kim, monkeypatch):
+    """A case the engine cannot certify is solved by the fallback at this rtol, flagged, the others untouched."""
+    _uncertified(monkeypatch)
+    problems = [force_problem(kim, motion="adduction"), force_problem(kim, motion="elevation")]
+    first, second = BatchSolver("l2", rtol=1e-6).solve(problems)
+    ref = ForceSolver("l2", "clarabel", rtol=1e-6).solve(problems[0])
+    assert first.solver == "exact" and first.solver_status.startswith("fallback:clarabel")
+    assert first.status == ref.status and np.allclose(first.forces, ref.forces, rtol=0, atol=1e-12)
+    assert "clarabel's answer" in first.message
+    assert second.solver_status == "optimal" and second.certified
+
+
+def test_fallback_disabled_leaves_not_converged(kim, monkeypatch):
+    """Without a fallback an uncertified case is not_converged, never infeasible."""
+    _uncertified(monkeypatch)
+    sol = BatchSolver("l2", fallback=None).solve([force_problem(kim, motion="adduction")])[0]
+    assert sol.status == "not_converged" and np.isnan(sol.forces).all()

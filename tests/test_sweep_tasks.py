@@ -160,7 +160,4 @@ def test_search_subset_rows_batch_equal_case_rows():
         rows, _ = batch[it.case.index]
         assert len(rows) == len(alone) == 41
         for a, b in zip(rows, alone):
-            assert {k: a[k] for k in ("muscles", "balanced", "minimal", "status")} == \
-                {k: b[k] for k in ("muscles", "balanced", "minimal", "status")}
-            for k in ("cost_l2", "cost_l1", "margin", "force_MR_N", "force_l1_SR_N"):
-                assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-15, nan_ok=True), k
+            _same(a, b, 1e-9)

@@ -306,7 +306,8 @@ def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
               studies: Sequence[Study] = STUDIES, engine: str = "local", workers: int | None = None,
               scheduler: str | None = None, resume: bool = False,
               progress: Callable[[str], None] | None = None) -> ReproduceResult:
-    """Run the paper report, its simulated cases and the studies, and write REPORT.md (module docstring).
+    """Run the paper report, its simulated cases, the OpenSim agreement and the studies, and write REPORT.md
+    (module docstring).
 
     Args:
         output_dir: folder to write (created).
@@ -373,7 +374,12 @@ def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
 
         say("agreement with OpenSim")
         start = time.perf_counter()
-        summary, written = write_opensim_agreement(out)
+        try:
+            summary, written = write_opensim_agreement(out)
+        except Exception as exc:  # noqa: BLE001 - a live OpenSim failure must not lose the other steps
+            log.warning("live comparison with OpenSim failed (%s: %s); using its stored reference",
+                        type(exc).__name__, exc)
+            summary, written = write_opensim_agreement(out, live=False)
         steps.append(Step("opensim", "Agreement with OpenSim", time.perf_counter() - start,
                           tuple(written), summary))
     if "studies" not in skip:

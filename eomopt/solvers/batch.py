@@ -11,8 +11,10 @@ status:
   ``rtol`` is ``inaccurate``, never ``optimal``;
 * ``certified`` and ``optimality_gap`` are the engine's KKT certificate, computed in the
   same pass (primal and dual feasibility, complementarity, duality gap, see
-  :mod:`eomopt.exact.certify`); a case it could not certify went to the fallback solver
-  (Clarabel by default), whose answer passed eomopt's checks, and says so in ``message``;
+  :mod:`eomopt.exact.certify`); a case it could not certify goes to
+  ``ForceSolver(formulation, fallback, rtol=rtol)`` (Clarabel by default), whose Solution,
+  with all of eomopt's checks at this rtol, is returned with ``solver_status``
+  ``fallback:<solver>:…`` and says so in ``message``;
 * ``infeasible`` carries the engine's verified Farkas certificate (a unit y with
   y·T − h(y) > 0, ``certificate_gap_Nm``); a case neither the engine nor the fallback
   settled is ``not_converged``, never ``infeasible``.
@@ -73,6 +75,7 @@ class BatchSolver:
         self.rtol = float(rtol)
         self.fallback = fallback
         self.version = _version()
+        self._fallback_solver = None
 
     def __repr__(self) -> str:
         return f"BatchSolver({self.formulation!r})"
@@ -106,17 +109,34 @@ class BatchSolver:
         elif form.name == "nnls":
             kwargs["tie_break"] = form.tie_break
         start = time.perf_counter()
-        res = solve_batch(G, T, formulation=form.name, lower=lower, upper=upper, active=active,
-                          fallback=self.fallback, **kwargs)
+        # The fallback runs here, not inside solve_batch, so that it checks at this solver's rtol.
+        res = solve_batch(G, T, formulation=form.name, lower=lower, upper=upper, active=active, fallback=None,
+                          **kwargs)
         per_case = (time.perf_counter() - start) / len(problems)
-        return [self._solution(p, res, i, per_case) for i, p in enumerate(problems)]
+        return [self._fallback_solution(p, res, i) if self.fallback and res.status[i] == "not_converged"
+                else self._solution(p, res, i, per_case) for i, p in enumerate(problems)]
+
+    def _fallback_solution(self, problem, res, i) -> Solution:
+        """A case the engine could not certify, solved by ForceSolver(formulation, fallback, rtol) and flagged."""
+        from dataclasses import replace
+
+        from eomopt.solvers.engine import ForceSolver
+
+        if self._fallback_solver is None:
+            self._fallback_solver = ForceSolver(self.formulation, self.fallback, rtol=self.rtol)
+        sol = self._fallback_solver.solve(problem)
+        why = res.messages.get(i, "") or "the exact engine could not certify this case"
+        log.info("exact engine: case handed to %s (%s)", self.fallback, why)
+        return replace(sol, solver=SOLVER_NAME, solver_version=self.version,
+                       solver_status=f"fallback:{self.fallback}:{sol.solver_status}",
+                       message=f"{why}; {self.fallback}'s answer, checked by eomopt: {sol.status}"
+                               + (f" ({sol.message})" if sol.message else ""))
 
     def _solution(self, problem, res, i, time_s) -> Solution:
         form = self.formulation
         status = str(res.status[i])
-        fell_back = bool(res.fallback[i])
         common = dict(formulation=form.name, solver=SOLVER_NAME, solver_version=self.version, solve_time_s=time_s,
-                      solver_status=f"fallback:{self.fallback}" if fell_back else status)
+                      solver_status=status)
         message = res.messages.get(i, "")
         if status == "infeasible":
             cert = FarkasCertificate(res.farkas[i].copy(), float(res.farkas_gap[i]))

@@ -272,7 +272,10 @@ class OrientationAxis:
 
     def angles(self) -> list[tuple[float, float, float]]:
         """(yaw, pitch, roll) in degrees of every orientation, in sweep order (computed once per axis)."""
-        return _axis_angles(self)
+        try:
+            return list(_axis_angles(self))
+        except TypeError:  # an axis built by hand with list fields is not hashable: compute it
+            return self._angles()
 
     def _angles(self) -> list[tuple[float, float, float]]:
         if self.mode == "listing":
@@ -291,9 +294,10 @@ class OrientationAxis:
 
 
 @functools.lru_cache(maxsize=64)
-def _axis_angles(axis: OrientationAxis) -> list[tuple[float, float, float]]:
-    # Every case's keys read them: Listing's law once per axis, not once per case.
-    return axis._angles()
+def _axis_angles(axis: OrientationAxis) -> tuple[tuple[float, float, float], ...]:
+    # Every case's keys read them: Listing's law once per axis, not once per case (a tuple:
+    # callers get a fresh list and cannot change the cached value).
+    return tuple(axis._angles())
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,10 @@ task turns a list of them into rows of the sweep's table, one list per case:
 
 Whatever happens in a batch, each case gets its rows: a batch that raises is re-run case
 by case, and a case that raises is a row with status ``error`` (``invalid_model`` for an
-invalid perturbed anatomy). The rows of a case never depend on the other cases of its
-chunk beyond floating-point identity of the batched arithmetic, and chunks are fixed by
-the spec, so resumed runs stay byte-identical.
+invalid perturbed anatomy). A case's rows equal those of the per-case path
+(:meth:`Task.run_one`) to rounding; which of the two paths ran (a batch that raises runs
+its chunk case by case) can change the last bits. Chunks are fixed by the spec and every
+path is deterministic, so resumed runs stay byte-identical.
 """
 
 from __future__ import annotations
@@ -491,7 +492,7 @@ class SearchTask(Task):
                 # Checked arrays; a target the engine cannot settle was searched again by the LP path.
                 batch = search_many(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
                                     upper=geo.hill_upper[js] if hill else None, rtol=spec.options["rtol"],
-                                    max_size=max_size)
+                                    inertia=model.inertia, max_size=max_size)
                 timing = {"solve_time_s": (time.perf_counter() - start) / len(members)}
                 source = source_row(payload, group[0].case.problem)
                 for k, it in enumerate(members):
