@@ -118,6 +118,32 @@ class ForceProblem:
         return replace(self, torque=np.asarray(torque, dtype=float))
 
 
+def target_torque(model: EyeModel, *, motion: str | None = None, torque=None,
+                  magnitude: float | None = None) -> np.ndarray:
+    """The target torque T (N·m) of a motion or a torque vector, as :func:`force_problem` builds it.
+
+    Args:
+        model: the eye model (its inertia gives a motion's default magnitude I α).
+        motion: a primitive motion name (exclusive with ``torque``).
+        torque: a torque vector (N·m) (exclusive with ``motion``).
+        magnitude: torque magnitude (N·m); with ``torque``, rescales it to this norm.
+    """
+    if (motion is None) == (torque is None):
+        raise InputError("give exactly one of a motion or a torque vector")
+    if motion is not None:
+        motion_axis(motion)
+        return motion_torque(model, motion, magnitude)
+    target = np.asarray(torque, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise InputError(f"torque must be 3 finite numbers (N·m), got {torque!r}")
+    if magnitude is not None:
+        norm = float(np.hypot.reduce(target))  # |T| without overflow or underflow of the squares
+        if norm == 0:
+            raise InputError("cannot rescale a zero torque to a magnitude")
+        target = target / norm * float(magnitude)
+    return target
+
+
 def force_problem(
     model: EyeModel,
     *,
@@ -143,21 +169,10 @@ def force_problem(
     Formulation settings (l1 weights, ρ, k, the null vector e) are parameters of the
     formulation: ``get_formulation("l1", weights=...)``.
     """
-    if (motion is None) == (torque is None):
+    if (motion is None) == (torque is None):  # refused before the orientation is read, as always
         raise InputError("give exactly one of a motion or a torque vector")
     orient = as_orientation(orientation)
-    if motion is not None:
-        motion_axis(motion)
-        target = motion_torque(model, motion, magnitude)
-    else:
-        target = np.asarray(torque, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise InputError(f"torque must be 3 finite numbers (N·m), got {torque!r}")
-        if magnitude is not None:
-            norm = float(np.hypot.reduce(target))  # |T| without overflow or underflow of the squares
-            if norm == 0:
-                raise InputError("cannot rescale a zero torque to a magnitude")
-            target = target / norm * float(magnitude)
+    target = target_torque(model, motion=motion, torque=torque, magnitude=magnitude)
     geom = muscle_geometry(model, orient)
     bounds = hill_bounds(model, lengths=geom.lengths) if hill else ForceBounds.unbounded()
     if muscles is None:

@@ -135,15 +135,10 @@ def target_of(spec, case, model) -> tuple[dict, float]:
 
 
 def _target_torque(model, target: dict) -> np.ndarray:
-    """The torque (N·m) force_problem would build from these target arguments."""
-    from eomopt.mechanics.motions import motion_torque
+    """The torque (N·m) force_problem builds from these target arguments."""
+    from eomopt.formulations.problem import target_torque
 
-    if "motion" in target:
-        return motion_torque(model, target["motion"], target["magnitude"])
-    vec = np.asarray(target["torque"], dtype=float)
-    if target["magnitude"] is not None:
-        vec = vec / float(np.hypot.reduce(vec)) * float(target["magnitude"])
-    return vec
+    return target_torque(model, **target)
 
 
 def failed_row(schema, keys, status, exc, payload) -> dict:
