@@ -167,7 +167,7 @@ def prepare_all(contender, G, T, lo, up):
 
 def qp_terms(workload, Gh, Th):
     if workload == "nnls":
-        from eomopt.exact.scaling import NNLS_TIE_BREAK
+        NNLS_TIE_BREAK = eomopt.get_formulation("nnls").tie_break
 
         return 2.0 * (Gh.T @ Gh + NNLS_TIE_BREAK * np.eye(6)), -2.0 * Gh.T @ Th
     if workload == "l1":
@@ -268,7 +268,7 @@ def force_solver(workload, hill):
 def scipy_solver(workload):
     from scipy.optimize import linprog, lsq_linear
 
-    from eomopt.exact.scaling import NNLS_TIE_BREAK
+    NNLS_TIE_BREAK = eomopt.get_formulation("nnls").tie_break
 
     def prepare(G, T, lo, up):
         Gh, Th, lb, ub, f = scaled_qp(G, T, np.zeros(6), np.full(6, np.inf))
@@ -329,7 +329,7 @@ def run_workload(workload, cases, sizes, repeats, threads, cap, quick, budget):
                              note="ok = same balanced sets; search_subsets builds its G per target"))
             continue
         kw = dict(lower=lw, upper=u) if hill else {}
-        dt, res, peak = best_of(lambda: solve_batch(g, t, formulation=form, fallback=None, threads=threads, **kw),
+        dt, res, peak = best_of(lambda: solve_batch(g, t, formulation=eomopt.get_formulation(form), threads=threads, **kw),
                                 repeats)
         rows.append(dict(contender="exact", n=n, cap=n, us=dt / n * 1e6, peak=peak, diff=0.0,
                          ok=float((res.status == "optimal").mean()), reps=repeats,

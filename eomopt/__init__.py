@@ -1,14 +1,32 @@
 """eomopt: extraocular muscle forces by convex and mixed-integer optimisation.
 
-The layers, bottom up: ``model`` (eye anatomy from problem files, SI units) →
-``mechanics`` (orientation, muscle paths, moment matrix G, Hill bounds, motions) →
-``formulations`` (what is optimised) → ``solvers`` (cvxpy, qpsolvers, closed forms; one
-checked Solution record) → ``analysis`` (muscle-set search, simulation, sweeps) →
-``report`` (console tables, figures, study reports) → ``paper`` (the paper's claims checked,
-``reproduce``) → ``cli``.
+The layers, bottom up. A module imports only from its own layer or from the layers below
+it, at module level and inside functions alike, and no import cycle exists anywhere
+(``tests/test_layers.py`` builds the import graph with ``ast`` and checks both):
 
-The public names below are imported on first use (PEP 562): ``import eomopt`` itself
-loads no solver, scipy, pandas or matplotlib, so the command line starts at once.
+1. the bottom: ``errors`` (the exception hierarchy), ``names`` (the muscles' canonical
+   order), ``checks`` (the certificate arithmetic every checker uses: support function,
+   Farkas gap and tilt, norms, the tolerance checks), ``tables`` (every table's columns),
+   ``files`` and ``progress``; they import numpy and each other only;
+2. ``exact``: the exact engine, a pure array kernel (stacked arrays and a formulation's
+   kernel code and parameters in; forces, multipliers and Farkas vectors out); it imports
+   nothing of eomopt but the bottom layer, and calls no other solver;
+3. ``model``: eye anatomy from problem files (SI units);
+4. ``mechanics``: orientation, muscle paths, the moment matrix G, Hill bounds, motions;
+5. ``formulations``: what is optimised (each says whether, and how, the exact kernel solves it);
+6. ``solvers``: ForceSolver and the backends (cvxpy, qpsolvers, closed forms, the exact
+   kernel), the fallback between them, one checked Solution record;
+7. ``analysis``: muscle-set search, simulation, sweeps;
+8. ``report``: console tables, figures, study reports;
+9. ``paper``: the paper's claims checked;
+10. ``tools``: orchestrators that run the layers below end to end (``reproduce``; today
+    still ``eomopt.paper.reproduce``, the one known exception, to move here);
+11. ``cli``: the command line.
+
+The root package itself imports nothing: the public names below are imported on first
+use (PEP 562), so ``import eomopt`` loads no solver, scipy, pandas or matplotlib and the
+command line starts at once; ``from eomopt import X`` inside the package counts as an
+import of the module that defines X.
 """
 
 import importlib

@@ -9,8 +9,9 @@ dimensionless and an empty unit a label, count or flag.
 
 The analyses build their rows from these declarations (:meth:`Table.blank`,
 :meth:`Table.check_row`, :meth:`Table.frame`); the writers validate a frame against its
-table before writing (:meth:`Table.validate`). This module sits low in the stack (it
-imports only the muscle names), so that nothing in ``analysis/`` needs ``report/``.
+table before writing (:meth:`Table.validate`). This module sits at the bottom of the
+layers (it imports only :mod:`eomopt.errors` and the muscle names of :mod:`eomopt.names`),
+so that nothing in ``analysis/`` needs ``report/`` and the declarations depend on nothing above them.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 from eomopt.errors import EomoptError
-from eomopt.model.muscles import MUSCLES
+from eomopt.names import MUSCLES
 
 #: Column dtypes. An empty ``str`` and a NaN ``float`` mean "none".
 DTYPES = ("str", "float", "int", "bool")

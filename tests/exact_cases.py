@@ -109,30 +109,34 @@ def rational_qp(G, T, lower, upper, active, p, q, F):
 
 
 def support_h(G, y, lower, upper, active):
-    """h(y) = Σ_{i active} max(l_i yᵀg_i, u_i yᵀg_i), plain numpy (+inf when unbounded)."""
-    c = np.asarray(y) @ np.asarray(G)
-    total = 0.0
-    for ci, li, ui, ai in zip(c, lower, upper, active):
-        if not ai:
-            continue
-        if ci > 0:
-            if not np.isfinite(ui):
-                return float("inf")
-            total += ci * ui
-        elif ci < 0:
-            total += ci * li
-    return float(total)
+    """h(y) = max over the force box of y·(G F), by an LP (scipy's HiGHS), +inf when unbounded.
+
+    An oracle independent of the code it checks: no formula of h, only the definition
+    (inactive muscles have F = 0).
+    """
+    from scipy.optimize import linprog
+
+    c = np.asarray(y, dtype=float) @ np.asarray(G, dtype=float)
+    act = np.asarray(active, dtype=bool)
+    bounds = [(float(lo), None if not np.isfinite(up) else float(up)) if a else (0.0, 0.0)
+              for lo, up, a in zip(lower, upper, act)]
+    if any(ci > 0 and a and not np.isfinite(up) for ci, up, a in zip(c, upper, act)):
+        return float("inf")  # a direction of ascent without a bound (HiGHS might drop a tiny cost)
+    res = linprog(-c, bounds=bounds, method="highs")
+    assert res.status == 0, res.message
+    return float(c @ res.x)  # at the LP's vertex: every force at one of its bounds
 
 
 def farkas_holds(G, T, y, lower, upper, active) -> bool:
-    """Independent check of a Farkas certificate: y·T > h(y)."""
+    """Independent check of a Farkas certificate: y·T > h(y), h by an LP (:func:`support_h`)."""
     return bool(float(np.asarray(y) @ np.asarray(T)) > support_h(G, y, lower, upper, active))
 
 
-def packed(G, T, lower=None, upper=None, active=None, formulation="l2", f0=None, weights=None, rho=1e-3):
+def packed(G, T, lower=None, upper=None, active=None, formulation="l2", f0=None, weights=None, rho=1e-3,
+           tie_break=1e-9):
     """One case scaled into the packed arrays: (D, W, IW, am, k, e_tau, E) (see eomopt.exact.layout)."""
     from eomopt.exact.layout import IW_K, new_work
-    from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK, load_case, objective_coefficients, scale_case
+    from eomopt.exact.scaling import FORMULATION_CODES, load_case, objective_coefficients, scale_case
 
     one = lambda v, d: np.full((1, 6), d) if v is None else np.asarray(v, dtype=float).reshape(1, 6)  # noqa: E731
     D, W, IW = new_work()
@@ -140,5 +144,5 @@ def packed(G, T, lower=None, upper=None, active=None, formulation="l2", f0=None,
     am = load_case(0, np.asarray(G, float)[None], np.asarray(T, float)[None], one(lower, 0.0), one(upper, np.inf),
                    act, one(f0, 1.0), one(weights, 1.0), D)
     etau, gs = scale_case(D, IW, am)
-    _, E = objective_coefficients(FORMULATION_CODES[formulation], D, IW, am, rho, NNLS_TIE_BREAK, gs)
+    _, E = objective_coefficients(FORMULATION_CODES[formulation], D, IW, am, rho, tie_break, gs)
     return D, W, IW, am, IW[IW_K, :6].copy(), int(etau), int(E)

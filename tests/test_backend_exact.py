@@ -42,23 +42,44 @@ def _rel(a, b):
     return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
-def _solve_raw(program):
-    return ExactBackend.from_name("exact").solve(program, Settings.for_solver("exact"))
+def _backend(formulation):
+    return ExactBackend.from_name("exact").for_formulation(get_formulation(formulation))
+
+
+def _solve_raw(program, formulation):
+    return _backend(formulation).solve(program, Settings.for_solver("exact"))
 
 
 # --- mapping ----------------------------------------------------------------------------
-@pytest.mark.parametrize("formulation,engine", [("l2", "activation"), ("activation", "activation"),
-                                                ("elastic", "elastic"), ("l1", "l1"), ("nnls", "nnls")])
-def test_each_formulation_maps_to_its_engine_formulation(kim, formulation, engine):
-    """l2 and activation map to the engine's activation, elastic, l1 and nnls to their own."""
+@pytest.mark.parametrize("formulation", ["l2", "activation", "elastic", "l1", "nnls"])
+def test_each_formulation_maps_to_its_own_kernel_code(kim, formulation):
+    """Each formulation is solved by the kernel code it declares (formulation.kernel), never a guessed one."""
+    form = get_formulation(formulation)
     prog = _scaled(formulation, force_problem(kim, motion="adduction", orientation=(10, 5, 0), hill=True))
-    assert map_program(prog).formulation == engine
+    assert form.kernel == formulation and map_program(prog, form.kernel, form.kernel_params()).formulation == formulation
+
+
+def test_an_unbound_backend_refuses_to_guess(kim):
+    """Without a formulation's kernel code the backend refuses the program instead of recognising it."""
+    prog = _scaled("l2", force_problem(kim, motion="adduction"))
+    raw = ExactBackend.from_name("exact").solve(prog, Settings.for_solver("exact"))
+    assert raw.status == "error" and "kernel code" in raw.message
+
+
+def test_a_formulation_without_kernel_is_refused_by_the_exact_solver():
+    """A formulation whose kernel is None is refused by the exact solver whatever its program's shape."""
+    from eomopt.formulations.convex import L2
+
+    class Other(L2):
+        name, kernel = "other", None
+
+    assert "no exact kernel" in resolve_solver("exact").refuses(Other())
 
 
 def test_activation_mapping_reproduces_the_quadratic_term(kim):
     """f0 = √(2/p): Σ (x/f0)² equals the program's ½ Σ p x² at any x."""
     prog = _scaled("activation", force_problem(kim, motion="elevation"))
-    f0 = map_program(prog).kwargs["f0"][:prog.n]
+    f0 = map_program(prog, "activation").kwargs["f0"][:prog.n]
     x = np.linspace(0.1, 1.3, prog.n)
     assert np.sum((x / f0) ** 2) == pytest.approx(0.5 * np.sum(prog.p_diagonal * x * x), rel=1e-14)
 
@@ -66,7 +87,7 @@ def test_activation_mapping_reproduces_the_quadratic_term(kim):
 def test_elastic_mapping_gives_rho_as_twice_c_over_p(kim):
     """ρ = 2c/p, so that (p/2)(Σ x² + ρ Σ x) is the program's objective."""
     prog = _scaled("elastic", force_problem(kim, motion="elevation"))
-    m = map_program(prog)
+    m = map_program(prog, "elastic")
     p, c = prog.p_diagonal[0], prog.q_total[0]
     assert m.kwargs["rho"] == pytest.approx(2 * c / p, rel=1e-15) and m.kappa == pytest.approx(2 / p)
 
@@ -76,25 +97,26 @@ def test_l1_mapping_takes_the_linear_term_as_weights(kim):
     form = get_formulation("l1", weights=[1, 3, 1, 2, 1, 1])
     prob = force_problem(kim, motion="elevation", muscles="SR,IO,MR,LR")
     prog = Chain([DropFixed(), Scale()]).apply(form.program(prob))[0]
-    w = map_program(prog).kwargs["weights"]
+    w = map_program(prog, "l1").kwargs["weights"]
     np.testing.assert_array_equal(w[:prog.n], prog.q)
     assert prog.n == 4 and (w[4:] == 1).all()
 
 
-def test_nnls_mapping_reproduces_the_tie_break(kim):
-    """The nnls tie-break t with t g_s² = s² is eomopt's ε = 1e-9 after scaling."""
+def test_nnls_mapping_takes_the_formulations_tie_break(kim):
+    """The nnls tie-break is the formulation's own ε, and the program's s² = ε g_s² agrees with it."""
+    form = get_formulation("nnls")
     prog = _scaled("nnls", force_problem(kim, motion="depression", muscles="SO,IR"))
-    m = map_program(prog)
+    m = map_program(prog, "nnls", form.kernel_params())
     G = m.kwargs["G"]
     s = prog.R[-1, -1] / math.sqrt(2)
-    assert m.kwargs["tie_break"] == pytest.approx((s / np.abs(G).max()) ** 2, rel=1e-15)
-    assert m.kwargs["tie_break"] == pytest.approx(get_formulation("nnls").tie_break, rel=1e-12)
+    assert m.kwargs["tie_break"] == form.tie_break
+    assert (s / np.abs(G).max()) ** 2 == pytest.approx(form.tie_break, rel=1e-12)
 
 
 def test_subsets_are_padded_with_inactive_columns(kim):
     """A 3-muscle program is solved as six columns of which three are inactive and zero."""
     prog = _scaled("l2", force_problem(kim, motion="adduction", muscles="SR,MR,IR"))
-    m = map_program(prog)
+    m = map_program(prog, "l2")
     assert prog.n == 3 and m.kwargs["active"].tolist() == [True] * 3 + [False] * 3
     assert not m.kwargs["G"][:, 3:].any()
 
@@ -103,24 +125,27 @@ def test_subsets_are_padded_with_inactive_columns(kim):
 _A = np.array([[1.0, 0.5, -0.3], [0.2, -1.0, 0.4], [0.0, 0.3, 1.0]])
 
 
-@pytest.mark.parametrize("program,message", [
-    (Program(q=np.zeros(3), A=_A, b=np.ones(3), lower=[-1, 0, 0], R=np.eye(3)), "lower bounds"),
-    (Program(q=np.array([0.1, 0.2, 0.1]), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.eye(3)), "linear term"),
-    (Program(q=np.full(3, 0.1), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.diag([1.0, 2.0, 1.0])), "linear term"),
-    (Program(q=np.array([1.0, 0.0, 1.0]), A=_A, b=np.ones(3), lower=np.zeros(3), kind="lp"), "weights"),
-    (Program(q=np.full(3, -0.1), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.eye(3)), "linear term"),
-    (Program(q=np.zeros(3), lower=np.zeros(3), R=np.vstack([_A, np.diag([1e-4, 2e-4, 1e-4])]),
-             r=np.r_[np.ones(3), np.zeros(3)]), "not eomopt's nnls"),
-    (Program(q=np.zeros(3), lower=np.zeros(3), R=np.ones((2, 3))), "not eomopt's nnls"),
-    (Program(q=np.zeros(3), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.ones((3, 3))), "equality rows"),
+@pytest.mark.parametrize("kernel,program,message", [
+    ("l2", Program(q=np.zeros(3), A=_A, b=np.ones(3), lower=[-1, 0, 0], R=np.eye(3)), "lower bounds"),
+    ("elastic", Program(q=np.array([0.1, 0.2, 0.1]), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.eye(3)),
+     "linear term"),
+    ("elastic", Program(q=np.full(3, 0.1), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.diag([1.0, 2.0, 1.0])),
+     "linear term"),
+    ("l2", Program(q=np.full(3, 0.1), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.eye(3)), "linear term"),
+    ("l1", Program(q=np.array([1.0, 0.0, 1.0]), A=_A, b=np.ones(3), lower=np.zeros(3), kind="lp"), "weights"),
+    ("elastic", Program(q=np.full(3, -0.1), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.eye(3)), "linear term"),
+    ("nnls", Program(q=np.zeros(3), lower=np.zeros(3), R=np.vstack([_A, np.diag([1e-4, 2e-4, 1e-4])]),
+                     r=np.r_[np.ones(3), np.zeros(3)]), "not eomopt's nnls"),
+    ("nnls", Program(q=np.zeros(3), lower=np.zeros(3), R=np.ones((2, 3))), "not eomopt's nnls"),
+    ("nnls", Program(q=np.zeros(3), A=_A, b=np.ones(3), lower=np.zeros(3), R=np.ones((3, 3))), "equality rows"),
 ])
-def test_programs_outside_the_engine_are_refused_with_the_reason(program, message):
-    """A program that is none of the engine's formulations is an 'error' claim saying what it cannot take."""
-    raw = _solve_raw(program)
+def test_programs_outside_their_kernels_layout_are_refused_with_the_reason(kernel, program, message):
+    """A program not in the layout of its formulation's kernel code is an 'error' claim saying what it cannot take."""
+    raw = _solve_raw(program, kernel)
     assert raw.status == "error" and raw.x is None and message in raw.message
     assert "cannot take" in raw.message
     with pytest.raises(Refused, match=message):
-        map_program(program)
+        map_program(program, kernel, get_formulation(kernel).kernel_params())
 
 
 @pytest.mark.parametrize("formulation", ["cardinality", "fewest-muscles", "pinv", "pinv-augmented"])
@@ -262,7 +287,7 @@ def test_rank_deficient_rows_are_taken(kim):
     """A program whose A has a zero row (and zero b there) is solved as the 2-row problem it is."""
     A = np.array([[1.0, 0.5, -0.3, 0.2], [0.2, -1.0, 0.4, 0.7], [0.0, 0.0, 0.0, 0.0]])
     prog = Program(q=np.zeros(4), A=A, b=np.array([0.5, 0.2, 0.0]), lower=np.zeros(4), R=math.sqrt(2) * np.eye(4))
-    raw = _solve_raw(prog)
+    raw = _solve_raw(prog, "l2")
     ref = resolve_solver("qpsolvers:daqp").make().solve(prog, Settings.for_solver("daqp"))
     assert raw.status == "optimal" and _rel(raw.x, ref.x) <= 1e-12
     assert dual_bound(prog, raw.x, raw.duals).gap <= 1e-12
@@ -271,7 +296,7 @@ def test_rank_deficient_rows_are_taken(kim):
 def test_infeasible_subset_is_infeasible_with_a_certificate(kim):
     """MR alone cannot elevate: the engine claims infeasible and the ForceSolver proves it (Farkas)."""
     prob = force_problem(kim, motion="elevation", muscles="MR")
-    raw = _solve_raw(_scaled("l2", prob))
+    raw = _solve_raw(_scaled("l2", prob), "l2")
     assert raw.status == "infeasible" and raw.x is None and "Farkas" in raw.message
     for formulation in ("l2", "l1", "elastic"):
         sol = _solver(formulation, "exact").solve(prob)
@@ -283,7 +308,7 @@ def test_infeasible_subset_is_infeasible_with_a_certificate(kim):
 def test_duals_follow_the_documented_convention(kim, formulation):
     """∇f + Aᵀ eq + bound = 0, bound <= 0 at lower bounds, and they certify x through the dual bound alone."""
     prog = _scaled(formulation, force_problem(kim, motion="depression", orientation=(10, 5, 0), hill=True))
-    raw = _solve_raw(prog)
+    raw = _solve_raw(prog, formulation)
     d = raw.duals
     eq_term = prog.A.T @ d.eq if d.eq is not None else 0.0
     terms = [prog.gradient(raw.x), eq_term, d.bound]
@@ -304,9 +329,9 @@ def test_duals_follow_the_documented_convention(kim, formulation):
 def test_duals_of_elastic_are_rescaled_by_kappa(kim):
     """The engine's multipliers of its objective Σx² + ρΣx become the program's by the factor p/2."""
     prog = _scaled("elastic", force_problem(kim, motion="adduction"))
-    raw = _solve_raw(prog)
+    raw = _solve_raw(prog, "elastic")
     from eomopt.exact import solve_one
 
-    m = map_program(prog)
-    res = solve_one(formulation="elastic", fallback=None, **m.kwargs)
+    m = map_program(prog, "elastic")
+    res = solve_one(formulation="elastic", **m.kwargs)
     np.testing.assert_allclose(raw.duals.eq, -res.multipliers * prog.p_diagonal[0] / 2, rtol=1e-14)

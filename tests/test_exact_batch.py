@@ -8,6 +8,7 @@ from exact_cases import TORQUE_NM, geometry
 
 from eomopt.errors import InputError
 from eomopt.exact import FORMULATIONS, STATUS_NAMES, solve_batch, solve_one
+from eomopt.formulations import get_formulation
 
 
 def _G(n=4):
@@ -20,10 +21,10 @@ def test_every_formulation_returns_certified_arrays(formulation):
     """Each formulation gives (N, 6) forces, statuses from eomopt's vocabulary and certificates."""
     G = _G()
     T = np.tile([0.0, 0.0, TORQUE_NM], (4, 1))
-    res = solve_batch(G, T, formulation=formulation, fallback=None)
+    res = solve_batch(G, T, formulation=get_formulation(formulation))
     assert res.forces.shape == (4, 6) and res.multipliers.shape == (4, 3) and len(res) == 4
     assert set(res.status) <= set(STATUS_NAMES)
-    assert res.ok.all() and res.certified.all() and not res.fallback.any()
+    assert res.ok.all() and res.certified.all()
     np.testing.assert_allclose(res.residual, np.einsum("nij,nj->ni", G, res.forces) - T, atol=1e-20)
 
 
@@ -112,6 +113,11 @@ def test_nan_input_is_refused_naming_the_case(field):
     (dict(formulation="elastic", rho=-1.0), "rho must be"),
     (dict(formulation="elastic", rho=np.nan), "rho must be"),
     (dict(formulation="pinv"), "solves formulations"),
+    (dict(formulation=get_formulation("pinv")), "has no exact kernel"),
+    (dict(formulation="elastic"), "needs rho"),
+    (dict(formulation="nnls"), "needs tie_break"),
+    (dict(formulation="nnls", tie_break=0.0), "needs tie_break"),
+    (dict(fallback="clarabel"), "calls no other solver"),
     (dict(upper=np.ones(5)), r"upper must have shape"),
 ])
 def test_bad_parameters_are_refused(kwargs, match):
@@ -148,6 +154,8 @@ def test_unrepresentable_scale_is_an_error_not_a_wrong_answer():
     (dict(rho=-1.0), "rho must be"),
     (dict(lower=np.zeros(5)), r"lower must have shape \(6,\)"),
     (dict(formulation="fewest-muscles"), "solves formulations"),
+    (dict(formulation="nnls"), "needs tie_break"),
+    (dict(fallback="clarabel"), "calls no other solver"),
 ])
 def test_solve_one_error_paths(kwargs, match):
     """solve_one refuses bad input with the same InputError messages as solve_batch."""
@@ -164,8 +172,8 @@ def test_solve_one_matches_batch_for_every_formulation(formulation):
     G = _G(1)
     T = np.array([1e-6, -2e-6, TORQUE_NM])
     kw = dict(lower=np.full(6, 1e-4), upper=np.full(6, 0.5), f0=np.linspace(0.5, 1.5, 6), weights=np.arange(1, 7.0))
-    one = solve_one(G[0], T, formulation=formulation, **kw)
-    batch = solve_batch(G, T[None], formulation=formulation, **kw)
+    one = solve_one(G[0], T, formulation=get_formulation(formulation), **kw)
+    batch = solve_batch(G, T[None], formulation=get_formulation(formulation), **kw)
     np.testing.assert_array_equal(one.forces, batch.forces[0])
     np.testing.assert_array_equal(one.multipliers, batch.multipliers[0])
     assert one.status == batch.status[0] and one.objective == batch.objective[0]
@@ -209,7 +217,7 @@ def test_fuzz_every_case_is_certified_optimal_or_proven_infeasible(formulation):
     from exact_cases import farkas_holds
 
     G, T, lo, up, act = _fuzz_batch()
-    res = solve_batch(G, T, formulation=formulation, lower=lo, upper=up, active=act, rho=3e-4, fallback=None)
+    res = solve_batch(G, T, formulation=get_formulation(formulation), lower=lo, upper=up, active=act, rho=3e-4)
     assert set(res.status) <= {"optimal", "infeasible"}
     assert res.certified.all()
     for c in np.flatnonzero(res.status == "infeasible"):
@@ -222,3 +230,15 @@ def test_fuzz_every_case_is_certified_optimal_or_proven_infeasible(formulation):
         scale = np.maximum(np.abs(T[opt]).max(axis=1), np.einsum("nk,nk->n", np.linalg.norm(G[opt], axis=1), np.abs(F)))
         resid = np.abs(np.einsum("nij,nj->ni", G[opt], F) - T[opt]).max(axis=1)
         assert np.all(resid <= 1e-12 * scale)
+
+
+def test_a_formulation_object_supplies_its_own_parameters():
+    """An object with kernel and kernel_params() is solved with its parameters: elastic ρ, the nnls tie-break."""
+    G = _G(1)
+    T = np.array([[1e-6, 2e-6, TORQUE_NM]])
+    by_object = solve_batch(G, T, formulation=get_formulation("elastic", rho=2e-4))
+    by_code = solve_batch(G, T, formulation="elastic", rho=2e-4)
+    np.testing.assert_array_equal(by_object.forces, by_code.forces)
+    nnls = get_formulation("nnls")
+    np.testing.assert_array_equal(solve_batch(G, T, formulation=nnls).forces,
+                                  solve_batch(G, T, formulation="nnls", tie_break=nnls.tie_break).forces)

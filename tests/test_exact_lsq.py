@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.optimize import lsq_linear
 
 from eomopt.exact import solve_batch
+from eomopt.formulations import get_formulation
 from eomopt.exact.lsq import LSQ_OK, bvls_numpy
 from eomopt.formulations.problem import ForceProblem
 from eomopt.solvers.engine import ForceSolver
@@ -56,7 +57,7 @@ def test_zero_column_stays_at_its_lower_bound():
 def test_nnls_agrees_with_eomopt_nnls_through_daqp(case):
     """solve_batch('nnls') (eomopt's tie-break) agrees with ForceSolver('nnls', DAQP): residual and objective."""
     G, T, lower, upper = case
-    res = solve_batch(G[None], T[None], formulation="nnls", lower=lower, upper=upper, fallback=None)
+    res = solve_batch(G[None], T[None], formulation=get_formulation("nnls"), lower=lower, upper=upper)
     sol = ForceSolver("nnls", "qpsolvers:daqp").solve(ForceProblem(G=G, torque=T, lower=lower, upper=upper))
     assert res.status[0] == "optimal" and res.certified[0] and sol.ok
     Tn = np.linalg.norm(T)
@@ -70,14 +71,16 @@ def test_nnls_of_a_balanced_problem_is_the_least_norm_solution():
     G = geometry("kim2020", (10, 5, 0))[0]
     F = np.array([1e-4, 8e-4, 2e-4, 3e-4, 4e-4, 1e-4])
     T = G @ F
-    nnls = solve_batch(G[None], T[None], formulation="nnls", fallback=None)
+    nnls = solve_batch(G[None], T[None], formulation=get_formulation("nnls"))
     l2 = solve_batch(G[None], T[None], formulation="l2", fallback=None)
     np.testing.assert_allclose(nnls.forces[0], l2.forces[0], rtol=0, atol=1e-7 * np.abs(l2.forces[0]).max())
 
 
-def test_nnls_tie_break_constant_is_eomopts():
-    """The engine's default tie-break is eomopt's nnls formulation's."""
-    from eomopt.exact.scaling import NNLS_TIE_BREAK
+def test_nnls_tie_break_is_the_formulations_own():
+    """The engine has no tie-break of its own: eomopt's nnls formulation supplies it, and a code without one is refused."""
+    from eomopt.errors import InputError
     from eomopt.formulations.convex import Nnls
 
-    assert NNLS_TIE_BREAK == Nnls.tie_break
+    assert get_formulation("nnls").kernel_params() == {"tie_break": Nnls.tie_break}
+    with pytest.raises(InputError, match="tie_break"):
+        solve_batch(np.zeros((1, 3, 6)), np.zeros((1, 3)), formulation="nnls")

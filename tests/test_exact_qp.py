@@ -12,6 +12,7 @@ from exact_cases import DERANDOMISED, TORQUE_NM, cases, farkas_holds, geometry, 
 from hypothesis import given
 
 from eomopt.exact import solve_batch
+from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem
 from eomopt.solvers.engine import ForceSolver
 
@@ -82,9 +83,9 @@ def test_batch_agrees_with_single_cases(formulation):
     rng = np.random.default_rng(0)
     Gs = np.stack([geometry("kim2020", (y, p, 0))[0] for y, p in rng.uniform(-30, 30, (50, 2))])
     T = rng.normal(size=(50, 3)) * TORQUE_NM
-    res = solve_batch(Gs, T, formulation=formulation, fallback=None)
+    res = solve_batch(Gs, T, formulation=formulation, rho=RHO)
     for c in range(0, 50, 7):
-        one = solve_batch(Gs[c:c + 1], T[c:c + 1], formulation=formulation, fallback=None)
+        one = solve_batch(Gs[c:c + 1], T[c:c + 1], formulation=formulation, rho=RHO)
         assert one.status[0] == res.status[c]
         np.testing.assert_array_equal(one.forces[0], res.forces[c])
 
@@ -95,7 +96,8 @@ def _kim(orientation=(0, 0, 0)):
 
 
 def _one(G, T, **kw):
-    kw.setdefault("fallback", None)
+    if isinstance(kw.get("formulation"), str):
+        kw["formulation"] = get_formulation(kw["formulation"])  # the formulation supplies ρ and the tie-break
     return solve_batch(np.asarray(G)[None], np.asarray(T, dtype=float)[None], **kw)
 
 
@@ -270,56 +272,6 @@ def test_feasible_but_suboptimal_point_is_not_certified():
         W[W_X, :6] = np.ldexp(point, -k)
         W[W_LAM, :3] = np.ldexp(l2.multipliers[0], etau - E)
         assert certify.kkt_figures(D, W, am, W_X, W_LAM, 0, W_FIG) == ok
-
-
-def _engine_fails(monkeypatch):
-    """Make every case look uncertified by the engine (so that it goes to the fallback)."""
-    from eomopt.exact import batch as batch_mod
-    from eomopt.exact.drivers import NOT_CONVERGED
-
-    real = batch_mod._run
-
-    def failing(code, arrays, out, threads, tie_break):
-        real(code, arrays, out, threads, tie_break)
-        out["status"][:] = NOT_CONVERGED
-        out["certified"][:] = False
-
-    monkeypatch.setattr(batch_mod, "_run", failing)
-
-
-def test_fallback_is_used_and_flagged(monkeypatch):
-    """An uncertified case goes to ForceSolver(formulation, fallback), flagged, with its own certificate flag."""
-    _engine_fails(monkeypatch)
-    G = _kim()
-    T = np.array([0.0, 0.0, TORQUE_NM])
-    ref = _one(G, T)
-    res = solve_batch(G[None], T[None], formulation="elastic", rho=RHO, fallback="clarabel")
-    assert res.fallback[0] and res.status[0] == "optimal" and "clarabel" in res.messages[0]
-    assert np.isnan(res.multipliers[0]).all()
-    res = solve_batch(G[None], T[None], fallback="clarabel")
-    np.testing.assert_allclose(res.forces[0], ref.forces[0], rtol=0, atol=1e-6 * ref.forces[0].max())
-    res = solve_batch(G[None], T[None], fallback=None)
-    assert not res.fallback[0] and res.status[0] == "not_converged" and 0 in res.messages
-
-
-def test_fallback_infeasible_needs_a_certificate_that_checks_here(monkeypatch):
-    """The fallback's 'infeasible' is kept only with a Farkas certificate this module verifies."""
-    _engine_fails(monkeypatch)
-    G = _kim()
-    active = np.zeros(6, bool)
-    active[[0, 2]] = True
-    T = np.array([0.0, 0.0, TORQUE_NM])
-    res = solve_batch(G[None], T[None], active=active[None], fallback="clarabel")
-    assert res.status[0] == "infeasible" and res.fallback[0] and res.certified[0]
-    assert farkas_holds(G, T, res.farkas[0], np.zeros(6), np.full(6, np.inf), active)
-    # a claim without a certificate is not a proof
-    from eomopt.solvers import engine
-
-    real_solve = engine.ForceSolver.solve
-    monkeypatch.setattr(engine.ForceSolver, "solve",
-                        lambda self, p: dataclasses.replace(real_solve(self, p), certificate=None))
-    res = solve_batch(G[None], T[None], active=active[None], fallback="clarabel")
-    assert res.status[0] == "not_converged" and "did not pass" in res.messages[0]
 
 
 def test_result_is_a_dataclass_with_consistent_shapes():

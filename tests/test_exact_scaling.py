@@ -69,9 +69,12 @@ def test_l1_and_elastic_coefficients():
                                rtol=1e-15)
 
 
-def test_default_rho_is_eomopts():
-    """The engine's default ρ is the default of eomopt's elastic formulation."""
-    from eomopt.exact.validate import DEFAULT_RHO_N
+def test_the_engine_has_no_rho_of_its_own():
+    """ρ belongs to the elastic formulation: the engine takes it from the formulation or refuses without it."""
+    from eomopt.errors import InputError
+    from eomopt.exact import solve_batch
     from eomopt.formulations.convex import Elastic
 
-    assert DEFAULT_RHO_N == Elastic().rho
+    assert Elastic().kernel_params() == {"rho": Elastic().rho}
+    with pytest.raises(InputError, match="needs rho"):
+        solve_batch(np.zeros((1, 3, 6)), np.zeros((1, 3)), formulation="elastic")

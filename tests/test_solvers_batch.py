@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 
 from eomopt.errors import FormulationError
-from eomopt.formulations import get_formulation
+from eomopt.formulations import formulation_names, get_formulation
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import MOTIONS
-from eomopt.solvers.batch import EXACT_FORMULATIONS, BatchSolver
+from eomopt.solvers.batch import BatchSolver
 from eomopt.solvers.engine import ForceSolver
+
+#: The formulations with an exact kernel (formulation.kernel is not None).
+EXACT_FORMULATIONS = tuple(n for n in formulation_names() if get_formulation(n).kernel)
 
 
 def _problems(model, hill=False):
@@ -77,7 +80,7 @@ def test_l1_weights_and_elastic_rho_are_used(kim):
 
 def test_refuses_formulations_the_engine_does_not_solve():
     """pinv and the mixed-integer formulations are refused by name."""
-    with pytest.raises(FormulationError, match="exact engine solves"):
+    with pytest.raises(FormulationError, match="has no exact kernel"):
         BatchSolver("pinv")
 
 
@@ -133,3 +136,20 @@ def test_fallback_disabled_leaves_not_converged(kim, monkeypatch):
     _uncertified(monkeypatch)
     sol = BatchSolver("l2", fallback=None).solve([force_problem(kim, motion="adduction")])[0]
     assert sol.status == "not_converged" and np.isnan(sol.forces).all()
+
+
+def test_the_kernel_takes_the_formulations_code_and_parameters(kim, monkeypatch):
+    """BatchSolver hands the kernel the formulation object itself (its code and parameters), not a copy of them."""
+    import eomopt.exact as exact
+
+    seen = {}
+    real = exact.solve_batch
+
+    def spy(*args, **kwargs):
+        seen.update(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(exact, "solve_batch", spy)
+    form = get_formulation("elastic", rho=3e-4)
+    BatchSolver(form).solve([force_problem(kim, motion="adduction")])
+    assert seen["formulation"] is form and form.kernel_params() == {"rho": 3e-4}

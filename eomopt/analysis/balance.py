@@ -13,6 +13,7 @@ from itertools import combinations
 import cvxpy as cp
 import numpy as np
 
+from eomopt.checks import column_norms, farkas_gap, safe_norm, support_from_c, support_function, tilt
 from eomopt.mechanics.motions import DEFAULT_DURATION_S
 from eomopt.model.muscles import N_MUSCLES
 from eomopt.solvers.quiet import quiet_fd1
@@ -29,14 +30,8 @@ LP_OPTIONS = {
 RANK_RTOL = 1e-10
 
 
-def _norm(v) -> float:
-    """Euclidean norm without overflow or underflow of the squares (torques of 1e160 or 1e-200 N·m)."""
-    return float(np.hypot.reduce(np.ravel(v))) if np.size(v) else 0.0
-
-
-def _column_norms(G) -> np.ndarray:
-    """‖g_i‖ of each column, by hypot (no overflow or underflow)."""
-    return np.hypot.reduce(np.asarray(G, dtype=float), axis=0)
+_norm = safe_norm
+_column_norms = column_norms
 
 
 # --- certificates -------------------------------------------------------------------
@@ -52,11 +47,13 @@ def support_value(G: np.ndarray, y: np.ndarray, subset, lower=None, upper=None) 
     Returns:
         Σ_{i∈S} max(l_i c_i, u_i c_i) with c = Gᵀ y; +inf when some c_i > 0 has u_i = inf.
     """
-    idx = list(subset)
-    c = (np.asarray(y, dtype=float) @ np.asarray(G, dtype=float))[idx]
-    lo = np.zeros(len(idx)) if lower is None else np.asarray(lower, dtype=float)[idx]
-    hi = np.full(len(idx), np.inf) if upper is None else np.asarray(upper, dtype=float)[idx]
-    return _support_from_c(c, lo, hi)
+    return support_function(G, y, lower, upper, _members(G, subset))
+
+
+def _members(G, subset) -> np.ndarray:
+    mask = np.zeros(np.shape(G)[1], dtype=bool)
+    mask[list(subset)] = True
+    return mask
 
 
 def verify_certificate(G, torque, y, subset, lower=None, upper=None) -> tuple[bool, float]:
@@ -70,39 +67,21 @@ def verify_certificate(G, torque, y, subset, lower=None, upper=None) -> tuple[bo
         over B_S when valid.
     """
     y = np.asarray(y, dtype=float)
-    norm = _norm(y)
-    if not (norm > 0 and np.all(np.isfinite(y))):
+    if not (_norm(y) > 0 and np.all(np.isfinite(y))):
         return False, float("nan")
-    h = support_value(G, y, subset, lower, upper)
-    gap = (float(y @ np.asarray(torque, dtype=float)) - h) / norm
+    gap = farkas_gap(G, torque, y, lower, upper, _members(G, subset))
     return bool(gap > 0), gap
 
 
 def _tilt(G_S: np.ndarray, y: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """Make a Farkas direction strict: y·g_i < 0 for every column of G_S.
+    """Make a Farkas direction strict: y·g_i < 0 for the columns of G_S it touches (to rounding).
 
     A dual vertex has y·g_i = 0 (to rounding, either sign) for the muscles K of the
-    nearest point. Adding η w with w·g_k = −|g_k| (k ∈ K, least-norm w) makes those
-    strictly negative, while η is small enough to keep the others negative and y·T > 0.
-    Returns y unchanged when K is empty or its columns are dependent.
+    nearest point; :func:`eomopt.checks.tilt` (the cone: no upper bounds) adds η w with
+    w·ĝ_k = −1 on K, η small enough to keep the others negative and y·T > 0. Returns y
+    unchanged when K is empty or its columns are dependent.
     """
-    norms = _column_norms(G_S)
-    norms = np.where(norms > 0, norms, 1.0)
-    c = (y @ G_S) / norms
-    yt = float(y @ (np.asarray(torque, dtype=float) / _norm(torque)))
-    ny = _norm(y)
-    zero = np.abs(c) <= 1e-9 * ny
-    if not zero.any():
-        return y
-    A = (G_S[:, zero] / norms[zero]).T  # rows: unit g_k, k in K
-    w, *_ = np.linalg.lstsq(A, -np.ones(A.shape[0]), rcond=None)
-    if not np.allclose(A @ w, -1.0, atol=1e-9):
-        return y
-    others = c[~zero]
-    room = min([ny] + [-v for v in others if v < 0] + [yt])
-    nw = float(np.linalg.norm(w))
-    eta = 1e-3 * room / max(nw, 1e-300)
-    return y + eta * w
+    return tilt(G_S, y, torque)
 
 
 # --- margin -------------------------------------------------------------------------
@@ -151,17 +130,7 @@ def balance_margin(G: np.ndarray, torque: np.ndarray, subset, lower=None, upper=
     return float(best)
 
 
-def _support_from_c(c, lo, hi) -> float:
-    """Σ max(l_i c_i, u_i c_i) over the entries of c (inf when c_i > 0 and u_i = inf)."""
-    total = 0.0
-    for ci, li, ui in zip(c, lo, hi):
-        if ci > 0:
-            if not math.isfinite(ui):
-                return math.inf
-            total += ci * ui
-        elif ci < 0:
-            total += ci * li
-    return float(total)
+_support_from_c = support_from_c
 
 
 def arm_margin(G: np.ndarray, torque: np.ndarray, subset) -> float:

@@ -17,6 +17,7 @@ from itertools import combinations
 import numpy as np
 
 from eomopt.analysis.balance import DEFAULT_LP_SOLVER
+from eomopt.checks import check_rtol, safe_norm  # noqa: F401 - part of this module's API
 from eomopt.errors import InputError
 from eomopt.formulations.problem import ForceProblem
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label
@@ -59,11 +60,6 @@ def check_engine(engine) -> str:
     if not isinstance(engine, str) or engine.strip().lower() not in ENGINES:
         raise InputError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     return engine.strip().lower()
-
-
-def safe_norm(v) -> float:
-    """Euclidean norm without overflow or underflow of the squares (|(1e160, 0, 0)| = 1e160)."""
-    return float(np.hypot.reduce(np.ravel(np.asarray(v, dtype=float)))) if np.size(v) else 0.0
 
 
 # --- results ------------------------------------------------------------------------
@@ -277,17 +273,6 @@ def _hypot3(v) -> float:
 
 def _nan_last(v: float) -> float:
     return math.inf if not math.isfinite(v) else v
-
-
-def check_rtol(rtol) -> float:
-    """The balance tolerance, validated (a number in (0, 1))."""
-    try:
-        value = float(rtol)
-    except (TypeError, ValueError):
-        raise InputError(f"rtol must be a number, got {rtol!r}") from None
-    if not (math.isfinite(value) and 0 < value < 1):
-        raise InputError(f"rtol must be a number between 0 and 1 (exclusive), got {rtol!r}")
-    return value
 
 
 def check_max_size(max_size) -> int:

@@ -1,7 +1,11 @@
 """The exact batched engine (issue 9): every case solved exactly, certified, in microseconds.
 
-Arrays in, arrays out; nothing here builds a ForceProblem unless a case has to fall back
-to the general path. Modules, bottom up:
+A pure array kernel: stacked arrays and a formulation's kernel code and parameters in
+(``formulation.kernel`` and ``formulation.kernel_params()``, see
+:mod:`eomopt.formulations.base`), raw forces, multipliers, certificates and Farkas vectors
+out. It imports nothing of eomopt but :mod:`eomopt.errors` and :mod:`eomopt.checks`, and
+calls no other solver: a case it cannot certify is handed on by the solver layer
+(:class:`eomopt.solvers.batch.BatchSolver`, option ``fallback``). Modules, bottom up:
 
 * :mod:`~eomopt.exact.jit` — the numba decorators, and the on-disk cache of the entry points;
 * :mod:`~eomopt.exact.layout` — the packed per-case arrays the kernels work on;
@@ -23,7 +27,8 @@ and are then cached on disk (:mod:`~eomopt.exact.jit`): later processes load the
 about 0.2 s.
 """
 
-from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, CaseResult, solve_batch, solve_one
+from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, CaseResult, kernel_of, solve_batch, solve_one
 from eomopt.exact.drivers import STATUS_NAMES
 
-__all__ = ["FORMULATIONS", "METHOD_NAMES", "STATUS_NAMES", "BatchResult", "CaseResult", "solve_batch", "solve_one"]
+__all__ = ["FORMULATIONS", "METHOD_NAMES", "STATUS_NAMES", "BatchResult", "CaseResult", "kernel_of", "solve_batch",
+           "solve_one"]

@@ -60,8 +60,12 @@ GAP_RTOL = 1e-10
 FIGURES = ("primal_residual_rel", "bound_violation", "dual_infeasibility", "complementarity", "gap")
 
 _EPS = 2.0**-52
-#: Unit-column products below this fraction of |y| count as "touching" (tilted), as in balance._tilt.
+#: The tilt's constants: copies of :data:`eomopt.checks.TILT_ZERO`, ``TILT_STEP`` and ``TILT_ATOL``
+#: (numba compiles globals in, and the engine's cache stamp covers eomopt/exact only, so the kernel
+#: keeps its own copy; tests/test_checks.py asserts they are equal).
 TILT_ZERO = 1e-9
+TILT_STEP = 1e-3
+TILT_ATOL = 1e-9
 
 
 @jit
@@ -247,7 +251,7 @@ def farkas_check(D, am, y0, y1, y2):
 
 @jit
 def tilt(D, am, W, IW, y0, y1, y2, bounded_too=False):
-    """Make y·a_i strictly negative where a_i is touched and has no upper bound (as balance._tilt).
+    """Make y·a_i strictly negative where a_i is touched and has no upper bound (:func:`eomopt.checks.tilt`).
 
     For K = {i : u_i = inf, a_iᵀy / ‖a_i‖ > −TILT_ZERO ‖y‖} (with ``bounded_too``, touched
     columns with an upper bound as well: their rounding-level y·a_i times a large u_i can
@@ -294,12 +298,12 @@ def tilt(D, am, W, IW, y0, y1, y2, bounded_too=False):
         lstsq_small(nk, 3, W, W_N, W_RHS, W_W3, W_R, W_QTB, IW, IW_PERM, 1e-12)
         w0, w1, w2 = W[W_W3, 0], W[W_W3, 1], W[W_W3, 2]
     for j in range(nk):
-        if abs(W[W_N + j, 0] * w0 + W[W_N + j, 1] * w1 + W[W_N + j, 2] * w2 + 1.0) > 1e-9:
+        if abs(W[W_N + j, 0] * w0 + W[W_N + j, 1] * w1 + W[W_N + j, 2] * w2 + 1.0) > TILT_ATOL:
             return False, y0, y1, y2
     wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     if not (wn > 0.0):
         return False, y0, y1, y2
-    eta = 1e-3 * room / wn
+    eta = TILT_STEP * room / wn
     return True, y0 + eta * w0, y1 + eta * w1, y2 + eta * w2
 
 
@@ -330,24 +334,6 @@ def certify_infeasible(D, am, W, IW, y0, y1, y2, outrow, outcol):
     yn = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
     W[outrow, outcol], W[outrow, outcol + 1], W[outrow, outcol + 2] = y0 / yn, y1 / yn, y2 / yn
     return True, gap
-
-
-# --- plain-numpy re-checks (tests, users) ----------------------------------------------
-def support_function(G, y, lower, upper, active=None) -> float:
-    """h(y) = Σ_i max(l_i a_iᵀy, u_i a_iᵀy) over the active columns (numpy; +inf if unbounded)."""
-    c = np.asarray(y, dtype=float) @ np.asarray(G, dtype=float)
-    act = np.ones(c.shape, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    total = 0.0
-    for ci, li, ui, ai in zip(c, lower, upper, act):
-        if not ai:
-            continue
-        if ci > 0:
-            if not np.isfinite(ui):
-                return float("inf")
-            total += ci * ui
-        elif ci < 0:
-            total += ci * li
-    return float(total)
 
 
 @jit

@@ -28,7 +28,7 @@ Objectives are rescaled by a positive constant 2^{E} (E returned by
 * ``l1``:          Σ w_i F_i = 2^{E} Σ q̂_i x̂_i, q̂_i in (0, 1];
 * ``nnls``:        ‖G F − T‖² + t g_s² ‖F‖² = 4^{e_τ} (‖Â x̂ − b̂‖² + Σ ε̂_i x̂_i²),
   ε̂_i = t (g_s 2^{−e_i})², with g_s = max |G_ki| over the active columns and t the
-  tie-break of eomopt's ``nnls`` formulation (1e-9: the least-norm minimiser).
+  tie-break the formulation gives (``kernel_params()["tie_break"]`` of eomopt's ``nnls``).
 
 A zero (or inactive) column keeps Â_i = 0 and takes the reference exponent of the
 largest active column, so its scales stay in range. An upper bound whose scaled value
@@ -50,8 +50,6 @@ from eomopt.exact.layout import D_A, D_B, D_EPS, D_L, D_NRM, D_P, D_Q, D_U, D_ZE
 L2, ACTIVATION, ELASTIC, L1, NNLS = 0, 1, 2, 3, 4
 #: Names of the formulation codes, in code order.
 FORMULATION_CODES = {"l2": L2, "activation": ACTIVATION, "elastic": ELASTIC, "l1": L1, "nnls": NNLS}
-#: Tie-break t of eomopt's nnls formulation (``eomopt.formulations.convex.Nnls.tie_break``).
-NNLS_TIE_BREAK = 1e-9
 
 #: Return codes of :func:`scale_case` / :func:`objective_coefficients`.
 SCALE_OK = 0

@@ -65,6 +65,7 @@ from itertools import combinations
 
 import numpy as np
 
+from eomopt.checks import check_rtol
 from eomopt.errors import InputError
 from eomopt.exact.certify import PRIMAL_RTOL, TILT_ZERO, certify_infeasible, cone_proof_mask, tilt
 from eomopt.exact.jit import entry, jit
@@ -711,12 +712,7 @@ def search_batch(G, torque, *, lower=None, upper=None, active=None, weights=None
         bad = int(np.flatnonzero(~(np.abs(torque).max(axis=1) > 0))[0])
         raise InputError(f"torque is zero in case {bad}: every muscle set balances it with F = 0; "
                          "give non-zero torques")
-    try:
-        rtol = float(rtol)
-    except (TypeError, ValueError):
-        raise InputError(f"rtol must be a number, got {rtol!r}") from None
-    if not (math.isfinite(rtol) and 0 < rtol < 1):
-        raise InputError(f"rtol must be a number between 0 and 1 (exclusive), got {rtol!r}")
+    rtol = check_rtol(rtol)
     bounded = lower is not None or upper is not None
     lower, upper = bounds(lower, upper, n)
     weights = positive("weights", weights, n)

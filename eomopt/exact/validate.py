@@ -11,10 +11,6 @@ import numpy as np
 
 from eomopt.errors import InputError
 
-#: Default elastic-net weight ρ (N), as the default of ``eomopt.formulations.convex.Elastic``.
-DEFAULT_RHO_N = 1e-3
-
-
 def first_bad(mask) -> int:
     """Index of the first case (leading axis) where mask is True somewhere."""
     mask = np.asarray(mask)
@@ -107,7 +103,7 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
     f0 = positive("f0", f0, n)
     weights = positive("weights", weights, n)
     try:
-        rho = np.asarray(DEFAULT_RHO_N if rho is None else rho, dtype=float)
+        rho = np.asarray(rho, dtype=float)
         rho = kernel_array(np.broadcast_to(rho, (n,)))
     except (TypeError, ValueError) as exc:
         raise InputError(f"rho must be a number of N or an (N,) array: {exc}") from None

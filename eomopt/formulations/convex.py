@@ -51,7 +51,7 @@ class L2(Formulation):
     without F >= 0). Program: R = √2 I.
     """
 
-    name, kind = "l2", "qp"
+    name, kind, kernel = "l2", "qp", "l2"
 
     def program(self, problem):
         return _torque_program(problem, R=_R_L2)
@@ -69,7 +69,7 @@ class Activation(Formulation):
     default). Program: R = √2 diag(1 / F0).
     """
 
-    name, kind = "activation", "qp"
+    name, kind, kernel = "activation", "qp", "activation"
 
     def program(self, problem):
         return _torque_program(problem, R=_SQRT2 * np.diag(1.0 / problem.f0))
@@ -89,7 +89,7 @@ class L1(Formulation):
         weights: w (dimensionless, positive), shape (6,); None for all ones.
     """
 
-    name, kind = "l1", "lp"
+    name, kind, kernel = "l1", "lp", "l1"
     parameters = {"weights": Param(Optional_(Vector(N_MUSCLES, positive=True)), None, "1",
                                    "per-muscle weights w_i, LR, MR, SR, IR, SO, IO (default all 1)")}
 
@@ -97,6 +97,9 @@ class L1(Formulation):
     def w(self) -> np.ndarray:
         """The weights in use (dimensionless)."""
         return np.ones(N_MUSCLES) if self.weights is None else self.weights
+
+    def kernel_params(self):
+        return {"weights": self.w}
 
     def program(self, problem):
         return _torque_program(problem, q=self.w, kind="lp")
@@ -116,8 +119,11 @@ class Elastic(Formulation):
         rho: ρ (N), >= 0; default 1e-3 N, comparable to the forces of a 10°/0.1 s saccade.
     """
 
-    name, kind = "elastic", "qp"
+    name, kind, kernel = "elastic", "qp", "elastic"
     parameters = {"rho": Param(Interval(0.0, None), 1e-3, "N", "weight ρ of the linear term Σ F_i")}
+
+    def kernel_params(self):
+        return {"rho": float(self.rho)}
 
     def program(self, problem):
         return _torque_program(problem, R=_R_L2, q=np.full(N_MUSCLES, self.rho))
@@ -138,10 +144,13 @@ class Nnls(Formulation):
     with a residual changed by O(ε) relative. Program: R = √2 (G; √ε g_s I), r = √2 (T; 0).
     """
 
-    name, kind = "nnls", "qp"
+    name, kind, kernel = "nnls", "qp", "nnls"
     exact_torque = False
     #: ε of the tie-break (dimensionless).
     tie_break = 1e-9
+
+    def kernel_params(self):
+        return {"tie_break": self.tie_break}
 
     def shape(self):
         return ProgramShape(kind="qp", n=N_MUSCLES, n_eq=0, separable=False)

@@ -11,10 +11,9 @@ from collections.abc import Iterable
 import numpy as np
 
 from eomopt.errors import InputError
+from eomopt.names import MUSCLES, N_MUSCLES  # noqa: F401 - N_MUSCLES: part of this module's API
 
-MUSCLES: tuple[str, ...] = ("LR", "MR", "SR", "IR", "SO", "IO")
 PAPER_ORDER: tuple[str, ...] = ("SR", "SO", "LR", "MR", "IR", "IO")
-N_MUSCLES = len(MUSCLES)
 
 #: PAPER_TO_CANONICAL[j] is the canonical index of the paper's j-th muscle.
 PAPER_TO_CANONICAL = np.array([MUSCLES.index(m) for m in PAPER_ORDER])

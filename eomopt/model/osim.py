@@ -56,6 +56,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from eomopt.errors import ProblemError
+from eomopt.model.bundled import bundled_name
 from eomopt.model.eye import F0_PER_STRENGTH_N, EyeModel, Muscle
 from eomopt.model.muscles import MUSCLES
 
@@ -360,8 +361,6 @@ def read_osim(path: str | os.PathLike, *, eye: str | None = None, name: str | No
 
     digest = hashlib.sha256(data).hexdigest()[:12]
     if name is None:
-        from eomopt.model.problem_file import bundled_name
-
         name = bundled_name(path) or model_name
     mapping = ", ".join(f"{chosen[c]['name']} → {c}" for c in MUSCLES)
     coord_text = ", ".join(f"{axis} = {'+' if s > 0 else '−'}{c}" for (axis, _, _), (c, s) in zip(FICK_AXES, coords))

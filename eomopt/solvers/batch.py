@@ -40,8 +40,6 @@ from eomopt.solvers.result import DEFAULT_RTOL, Solution, failed_solution, feasi
 
 log = logging.getLogger(__name__)
 
-#: Formulations the exact engine solves (as :data:`eomopt.exact.FORMULATIONS`, without importing numba).
-EXACT_FORMULATIONS = ("l2", "activation", "elastic", "l1", "nnls")
 #: The solver name written in results.
 SOLVER_NAME = "exact"
 
@@ -56,8 +54,8 @@ class BatchSolver:
     """Solve lists of ForceProblems with one formulation on the exact engine.
 
     Args:
-        formulation: a formulation name or object the engine solves (:data:`EXACT_FORMULATIONS`),
-            with its parameters (l1 ``weights``, elastic ``rho``).
+        formulation: a formulation name or object with an exact kernel (``formulation.kernel``,
+            see :mod:`eomopt.formulations.base`), with its parameters (l1 ``weights``, elastic ``rho``).
         rtol: relative tolerance of the recomputed torque residual and bound checks.
         fallback: solver of the cases the engine cannot certify (default Clarabel), or None.
         **params: formulation parameters, with a formulation name.
@@ -69,9 +67,9 @@ class BatchSolver:
     def __init__(self, formulation="l2", *, rtol: float = DEFAULT_RTOL, fallback: str | None = "clarabel",
                  **params):
         self.formulation = get_formulation(formulation, **params)
-        if self.formulation.name not in EXACT_FORMULATIONS:
-            raise FormulationError(f"the exact engine solves {', '.join(EXACT_FORMULATIONS)}; "
-                                   f"not {self.formulation.name!r}")
+        if self.formulation.kernel is None:
+            raise FormulationError(f"the formulation {self.formulation.name!r} has no exact kernel; solve it with "
+                                   "ForceSolver and a general solver")
         self.rtol = float(rtol)
         self.fallback = fallback
         self.version = _version()
@@ -94,24 +92,11 @@ class BatchSolver:
         form = self.formulation
         for p in problems:
             form.check(p)
-        G = np.stack([p.G for p in problems])
-        T = np.stack([p.torque for p in problems])
-        lower = np.stack([p.lower for p in problems])
-        upper = np.stack([p.upper for p in problems])
-        active = np.stack([p.active for p in problems])
-        kwargs = {}
-        if form.name == "activation":
-            kwargs["f0"] = np.stack([p.f0 for p in problems])
-        elif form.name == "l1":
-            kwargs["weights"] = form.w
-        elif form.name == "elastic":
-            kwargs["rho"] = float(form.rho)
-        elif form.name == "nnls":
-            kwargs["tie_break"] = form.tie_break
+        cases = [form.kernel_case(p) for p in problems]
+        arrays = {key: np.stack([c[key] for c in cases]) for key in ("G", "torque", "lower", "upper", "active", "f0")}
         start = time.perf_counter()
-        # The fallback runs here, not inside solve_batch, so that it checks at this solver's rtol.
-        res = solve_batch(G, T, formulation=form.name, lower=lower, upper=upper, active=active, fallback=None,
-                          **kwargs)
+        # The fallback runs here, in the solver layer, at this solver's rtol; the kernel calls no other solver.
+        res = solve_batch(arrays.pop("G"), arrays.pop("torque"), formulation=form, **arrays)
         per_case = (time.perf_counter() - start) / len(problems)
         return [self._fallback_solution(p, res, i) if self.fallback and res.status[i] == "not_converged"
                 else self._solution(p, res, i, per_case) for i, p in enumerate(problems)]
@@ -145,7 +130,7 @@ class BatchSolver:
                 + (f" ({message})" if message else "")), **common)
         if status != "optimal":
             return failed_solution(problem, status=status, message=message or f"exact engine: {status}", **common)
-        forces = res.forces[i].copy()
+        forces = np.array(form.forces(problem, res.forces[i]), dtype=float)
         feas = feasibility(problem, forces)
         why = message
         ok = True
@@ -163,4 +148,4 @@ class BatchSolver:
         )
 
 
-__all__ = ["EXACT_FORMULATIONS", "SOLVER_NAME", "BatchSolver"]
+__all__ = ["SOLVER_NAME", "BatchSolver"]

@@ -33,9 +33,10 @@ Infeasibility. G F = T has no solution in a force box B = {ℓ <= F <= u} when s
 has y·T > h_B(y) = max_{F∈B} y·(G F) = Σ_j max(ℓ_j c_j, u_j c_j), c = Gᵀy (the LP dual,
 Farkas' lemma without upper bounds). The candidate is y = T − G F* with F* the nearest
 point (bounded least squares, :func:`scipy.optimize.lsq_linear`), tilted so that columns
-with y·g_j = 0 to rounding and no upper bound get y·g_j < 0 strictly; then the check
-y·T − h_B(y) > 0 is exact arithmetic on the returned y, and (y·T − h_B(y)) / |y| (N·m) is
-a proven lower bound on |G F − T| over B.
+with y·g_j = 0 to rounding and no upper bound get y·g_j < 0 strictly
+(:func:`eomopt.checks.certify_direction`); then the check y·T − h_B(y) > 0
+(:func:`eomopt.checks.farkas_gap`) is exact arithmetic on the returned y, and
+(y·T − h_B(y)) / |y| (N·m) is a proven lower bound on |G F − T| over B.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eomopt.checks import certify_direction, farkas_gap, safe_norm, support_function
 from eomopt.formulations.program import max_abs
 
 #: Coefficients within this fraction of the largest are rounding towards an infinite bound.
@@ -200,23 +202,9 @@ class FarkasCertificate:
     gap_Nm: float
 
 
-def support_value(G, y, lower, upper) -> float:
-    """h_B(y) = max over lower <= F <= upper of y·(G F) = Σ max(ℓ_j c_j, u_j c_j), c = Gᵀy; +inf if unbounded."""
-    c = np.asarray(y, dtype=float) @ np.asarray(G, dtype=float)
-    pos, neg = c > 0, c < 0
-    if np.any(pos & ~np.isfinite(upper)):
-        return np.inf
-    return float(np.sum(c[pos] * upper[pos]) + np.sum(c[neg] * lower[neg]))
-
-
-def verify_farkas(G, torque, y, lower, upper) -> float:
-    """(y·T − h_B(y)) / |y| (N·m): positive iff y proves that G F = T has no solution in the box."""
-    y = np.asarray(y, dtype=float)
-    ny = float(np.hypot.reduce(y))
-    if not (ny > 0 and np.all(np.isfinite(y))):
-        return -np.inf
-    h = support_value(G, y, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
-    return (float(y @ np.asarray(torque, dtype=float)) - h) / ny
+#: h_B(y) and the Farkas check, from the one module of the certificate arithmetic (:mod:`eomopt.checks`).
+support_value = support_function
+verify_farkas = farkas_gap
 
 
 def farkas_certificate(G, torque, lower, upper) -> FarkasCertificate | None:
@@ -249,11 +237,11 @@ def farkas_certificate(G, torque, lower, upper) -> FarkasCertificate | None:
         lo, hi = lower[cols] * s, upper[cols] * s
     res = lsq_linear(Gh, th, bounds=(lo, hi), method="bvls", tol=1e-15, lsmr_tol=None)
     y = th - Gh @ res.x
-    ny = float(np.hypot.reduce(y))
-    if not ny > 1e-12 * max(1.0, float(np.hypot.reduce(th))):
+    ny = safe_norm(y)
+    if not ny > 1e-12 * max(1.0, safe_norm(th)):
         return None
-    y = _tilt(Gh, y / ny, th, lo, hi)
-    return _certify(G, T, lower, upper, y)
+    got = certify_direction(Gh, th, y / ny, lo, hi)  # tilted where it touches an unbounded column
+    return _certify(G, T, lower, upper, y / ny if got is None else got[0])
 
 
 def _certify(G, T, lower, upper, y) -> FarkasCertificate | None:
@@ -261,26 +249,4 @@ def _certify(G, T, lower, upper, y) -> FarkasCertificate | None:
     if not gap > 0:
         return None
     y = np.asarray(y, dtype=float)
-    return FarkasCertificate(y / float(np.hypot.reduce(y)), float(gap))
-
-
-def _tilt(Gh, y, th, lo, hi) -> np.ndarray:
-    """Make y·ĝ_j < 0 strictly for the columns with y·ĝ_j = 0 to rounding and no upper bound."""
-    c = y @ Gh
-    norms = np.hypot.reduce(Gh, axis=0)
-    free_up = ~np.isfinite(hi)
-    near = free_up & (c > -1e-9 * norms)
-    if not near.any():
-        return y
-    A = (Gh[:, near] / norms[near]).T
-    w, *_ = np.linalg.lstsq(A, -np.ones(A.shape[0]), rcond=None)
-    if not np.allclose(A @ w, -1.0, atol=1e-9):
-        return y
-    gap = float(y @ th) - float(np.sum(np.where(c > 0, c * np.where(np.isfinite(hi), hi, 0.0), c * lo)))
-    nw = float(np.hypot.reduce(w))
-    bounds_scale = float(np.sum(norms * np.where(np.isfinite(hi), np.maximum(np.abs(lo), np.abs(hi)), np.abs(lo))))
-    eta = 0.25 * max(gap, 0.0) / (nw * (float(np.hypot.reduce(th)) + bounds_scale) + 1e-300)
-    others = free_up & ~near
-    if others.any():
-        eta = min(eta, 0.5 * float(np.min(-c[others] / (norms[others] * nw))))
-    return y + eta * w
+    return FarkasCertificate(y / safe_norm(y), float(gap))

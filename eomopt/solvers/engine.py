@@ -27,7 +27,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from eomopt.errors import EomoptError, InputError
+from eomopt.checks import check_rtol
+from eomopt.errors import EomoptError
 from eomopt.formulations import get_formulation
 from eomopt.solvers.certificates import dual_bound, farkas_certificate
 from eomopt.solvers.raw import RawResult
@@ -62,13 +63,8 @@ class ForceSolver:
                  options: dict | None = None, **params):
         self.formulation = get_formulation(formulation, **params)
         self.spec = solver_for(self.formulation, solver)
-        try:
-            self.rtol = float(rtol)
-        except (TypeError, ValueError):
-            raise InputError(f"rtol must be a number between 0 and 1, got {rtol!r}") from None
-        if not 0 < self.rtol < 1:
-            raise InputError(f"rtol must be a number between 0 and 1, got {rtol!r}")
-        self.backend = self.spec.make()
+        self.rtol = check_rtol(rtol)
+        self.backend = self.spec.make().for_formulation(self.formulation)
         self.settings = Settings.for_solver(self.spec.native, options)
         self.reductions = Chain([DropFixed(), Scale()])
         self._polisher = None

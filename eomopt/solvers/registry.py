@@ -66,9 +66,10 @@ class SolverSpec:
 
     def refuses(self, formulation_or_shape) -> str | None:
         """Why this solver cannot solve a formulation (or a program shape), or None when it can."""
-        shape = formulation_or_shape if isinstance(formulation_or_shape, ProgramShape) \
-            else formulation_or_shape.shape()
-        return _probe(self).refuses(shape)
+        if isinstance(formulation_or_shape, ProgramShape):
+            return _probe(self).refuses(formulation_or_shape)
+        return _probe(self).refuses_formulation(formulation_or_shape) or \
+            _probe(self).refuses(formulation_or_shape.shape())
 
     def supports(self, kind_or_formulation) -> bool:
         """Whether this solver can solve a formulation, or any formulation of a kind (``qp``, ``milp``, ...)."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from eomopt.checks import relative_residual, safe_norm, within_rtol  # noqa: F401 - safe_norm: part of this module's API
 from eomopt.formulations.base import SUPPORT_RTOL
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, subset_label
 
@@ -35,11 +36,6 @@ STATUSES = {
 
 #: Relative tolerance on |G F - T| / |T|, on bound violations / force scale and on the duality gap.
 DEFAULT_RTOL = 1e-6
-
-
-def safe_norm(v) -> float:
-    """Euclidean norm without overflow or underflow of the squares (|(1e160, 0, 0)| = 1e160)."""
-    return float(np.hypot.reduce(np.ravel(v))) if np.size(v) else 0.0
 
 
 @dataclass(frozen=True)
@@ -159,11 +155,11 @@ class Feasibility:
 
     def torque_ok(self, rtol: float) -> bool:
         """|G F − T| within rtol (relative)."""
-        return self.residual_rel <= rtol
+        return within_rtol(self.residual_rel, rtol)
 
     def bounds_ok(self, rtol: float) -> bool:
         """Bound violation within rtol of the force scale."""
-        return self.violation_rel <= rtol
+        return within_rtol(self.violation_rel, rtol)
 
 
 def bound_violation(problem, forces: np.ndarray) -> float:
@@ -178,14 +174,7 @@ def feasibility(problem, forces) -> Feasibility:
     Forces and torques within double precision cannot overflow here: |G F| is at most the
     torque the forces make, and the norms are taken with hypot.
     """
-    achieved = problem.G @ forces
-    residual = float(np.hypot.reduce(achieved - problem.torque))
-    tnorm = problem.torque_norm
-    if tnorm > 0:
-        rel = residual / tnorm
-    else:  # T = 0: relative to the torque the forces could make
-        made = float(np.hypot.reduce(problem.G, axis=0) @ np.abs(forces))
-        rel = residual / made if made > 0 else (0.0 if residual == 0 else math.inf)
+    achieved, residual, rel = relative_residual(problem.G, forces, problem.torque)
     violation = bound_violation(problem, forces)
     scale = max(float(np.abs(forces).max()), problem.force_scale)
     vrel = violation / scale if scale > 0 else (0.0 if violation == 0 else math.inf)

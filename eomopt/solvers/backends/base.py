@@ -91,6 +91,14 @@ class Backend:
                 first = why
         return first
 
+    def refuses_formulation(self, formulation) -> str | None:
+        """Why this backend cannot solve a formulation whatever its program's shape, or None (default)."""
+        return None
+
+    def for_formulation(self, formulation) -> "Backend":
+        """This backend for one formulation (default: itself; the exact engine binds the kernel code)."""
+        return self
+
     def solve(self, program, settings):  # pragma: no cover - abstract
         """Solve a reduced, scaled Program with these Settings; return a RawResult."""
         raise NotImplementedError

@@ -1,31 +1,34 @@
 r"""``exact``: the exact batched engine (:mod:`eomopt.exact`) as a backend, one program per call.
 
-The engine solves the formulations of a force problem (G F = T, lower <= F <= upper,
-F >= 0), not a general program, so the adapter *recognises* which of them a reduced,
-scaled :class:`~eomopt.formulations.program.Program` is and refuses (claim ``error``, with
-what it cannot take) anything else. With n <= 6 variables, A (m <= 3, n), b, P = RᵀR and
-the linear term c = q − Rᵀr:
+The formulation says which of the engine's objectives it is (``formulation.kernel`` and
+``formulation.kernel_params()``, see :mod:`eomopt.formulations.base`): the ForceSolver
+binds it to this backend (:meth:`ExactBackend.for_formulation`), and a formulation
+without a kernel is refused before any solve. The engine never guesses a formulation
+back from a program. The program it is given (reduced and scaled by the ForceSolver's
+reductions) supplies the arrays in the layout the code fixes. With n <= 6 variables,
+A (m <= 3, n), b, P = RᵀR and the linear term c = q − Rᵀr:
 
-* QP, P diagonal with p_i > 0, c = 0: ``activation`` with f0_i = √(2 / p_i), since
-  Σ (x_i / f0_i)² = ½ Σ p_i x_i² (``l2`` and ``activation`` programs);
-* QP, p uniform and c uniform (c > 0): ``elastic`` with ρ = 2c / p, since
-  ½ p Σ x² + c Σ x = (p / 2)(Σ x² + ρ Σ x) (``elastic`` programs);
-* LP with c = q > 0: ``l1`` with weights c;
-* QP without equality rows and R = √2 (Ĝ; s I), r = √2 (T̂; 0), q = 0 (``nnls``; Ĝ has at
-  most 3 rows): ``nnls`` with G = Ĝ, T = T̂ and the tie-break t = (s / g_s)², g_s = max |Ĝ|,
-  so that the engine's ‖Ĝ x − T̂‖² + t g_s² ‖x‖² is the program's objective exactly.
+* ``l2``: P = p I, c = 0 (the scaled ‖x‖²: p = 2);
+* ``activation``: P diagonal, p_i > 0, c = 0: f0_i = √(2 / p_i), since
+  Σ (x_i / f0_i)² = ½ Σ p_i x_i²;
+* ``elastic``: P = p I, c uniform: ρ = 2c / p in the program's units, since
+  ½ p Σ x² + c Σ x = (p / 2)(Σ x² + ρ Σ x);
+* ``l1``: an LP with weights c > 0 (the formulation's weights times the scale's factor);
+* ``nnls``: no equality rows, R = √2 (Ĝ; s I), r = √2 (T̂; 0), q = 0 (Ĝ has at most 3
+  rows): G = Ĝ, T = T̂ and the formulation's own tie-break t (scale-free).
 
-Every lower bound must be finite and >= 0. The program is padded to the engine's six
-columns with inactive muscles and to three rows with zero rows (the engine's QP, LP and
-certificates take rank-deficient G).
+A program that is not in the layout of its formulation's code is refused (claim
+``error``, with what it cannot take). Every lower bound must be finite and >= 0. The
+program is padded to the engine's six columns with inactive muscles and to three rows
+with zero rows (the engine's QP, LP and certificates take rank-deficient G).
 
 Claims: ``optimal`` only for an answer the engine certified by its KKT figures; the
 engine's ``infeasible`` (with a Farkas certificate it verified) as ``infeasible``, for
 which the ForceSolver seeks its own proof; an uncertified case is ``not_converged`` (no
 fallback solver is called: the ForceSolver's checks are the only judge of a backend's
 answer). Duals: the engine's multipliers λ of A x = b satisfy ∇f_e = Aᵀλ + z for its
-objective f_e = κ f (κ = 1 for activation and l1, 2 / p for elastic), so in the
-convention of :mod:`eomopt.solvers.raw` eq = −λ / κ and bound = −(∇f + Aᵀ eq).
+objective f_e = κ f (κ = 1 for l2, activation, l1 and nnls, 2 / p for elastic), so in
+the convention of :mod:`eomopt.solvers.raw` eq = −λ / κ and bound = −(∇f + Aᵀ eq).
 """
 
 from __future__ import annotations
@@ -87,12 +90,18 @@ def _nnls_parts(program):
     return R[:k] / _SQRT2, r[:k] / _SQRT2, s
 
 
-def map_program(program) -> Mapping:
-    """The engine formulation and arguments of a reduced, scaled program (module docstring).
+def map_program(program, kernel: str, params: dict | None = None) -> Mapping:
+    """The engine's arguments for a reduced, scaled program of a formulation with kernel code ``kernel``.
+
+    Args:
+        program: the reduced, scaled Program.
+        kernel: the formulation's kernel code (``formulation.kernel``).
+        params: the formulation's ``kernel_params()`` (the nnls tie-break is taken from it).
 
     Raises:
-        Refused: the program is not one of the engine's formulations.
+        Refused: the program is not in the layout of its code (module docstring).
     """
+    params = params or {}
     n = program.n
     if program.kind not in ("qp", "lp"):
         raise Refused(f"a {program.kind} program")
@@ -103,37 +112,40 @@ def map_program(program) -> Mapping:
         raise Refused("a program without variables")
     if not (np.isfinite(program.lower).all() and (program.lower >= 0).all()):
         raise Refused("lower bounds that are negative or infinite (the engine solves F >= lower >= 0)")
-    if program.kind == "lp":
+    if kernel == "l1":
         c = program.q
-        if not (c > 0).all():
-            raise Refused("an LP whose weights are not all positive (the engine's l1 needs w > 0)")
+        if program.kind != "lp" or not (c > 0).all():
+            raise Refused("an l1 program that is not an LP with positive weights")
         return Mapping("l1", dict(_padded(program, program.A, program.b), weights=np.r_[c, np.ones(6 - n)]), 1.0)
-    if not program.separable:
-        if program.n_eq:
-            raise Refused("a non-diagonal quadratic term with equality rows")
-        G, T, s = _nnls_parts(program)
-        gs = float(np.abs(G).max()) if G.size else 0.0
-        tie_break = (s / gs) ** 2 if gs > 0 else s * s  # the engine takes g_s = 1 for an all-zero G
-        if not (0 < tie_break < np.inf):
-            raise Refused(f"an nnls tie-break outside the float range ({tie_break:.3g})")
-        return Mapping("nnls", dict(_padded(program, G, T), tie_break=tie_break), 1.0)
+    if kernel == "nnls":
+        if program.kind != "qp" or program.n_eq:
+            raise Refused("an nnls program with equality rows")
+        G, T, _ = _nnls_parts(program)
+        tie_break = params.get("tie_break")
+        if tie_break is None:
+            raise Refused("an nnls formulation without its tie-break")
+        return Mapping("nnls", dict(_padded(program, G, T), tie_break=float(tie_break)), 1.0)
+    if program.kind != "qp" or not program.separable:
+        raise Refused(f"a {kernel} program that is not a separable QP")
     p, c = program.p_diagonal, program.q_total
     if not (p > 0).all():
         raise Refused("a QP with a variable outside the quadratic term (p_i = 0)")
     args = _padded(program, program.A, program.b)
-    if not c.any():
+    if kernel == "l2" and not c.any() and (p == p[0]).all():
+        return Mapping("l2", args, 2.0 / p[0])
+    if kernel == "activation" and not c.any():
         f0 = np.ones(6)
         f0[:n] = np.sqrt(2.0 / p)
         if not np.isfinite(f0).all():
             raise Refused("quadratic weights outside the float range")
         return Mapping("activation", dict(args, f0=f0), 1.0)
-    if (p == p[0]).all() and (c == c[0]).all() and c[0] > 0:
+    if kernel == "elastic" and (p == p[0]).all() and (c == c[0]).all() and c[0] >= 0:
         rho = 2.0 * c[0] / p[0]
         if not rho < np.inf:
             raise Refused("an elastic weight ρ = 2c/p outside the float range")
         return Mapping("elastic", dict(args, rho=rho), 2.0 / p[0])
-    raise Refused("a QP whose linear term is not zero (l2, activation) or uniform and positive with a uniform "
-                  "quadratic term (elastic)")
+    raise Refused(f"a QP that is not in the layout of the {kernel} kernel (zero linear term for l2 and activation, "
+                  "uniform quadratic and linear terms for elastic)")
 
 
 class ExactBackend(Backend):
@@ -151,24 +163,41 @@ class ExactBackend(Backend):
         """The solver names this backend serves."""
         return ["exact"]
 
+    def __init__(self, solver: str, native: str, version: str, kernel: str | None = None,
+                 params: dict | None = None):
+        super().__init__(solver, native, version)
+        self.kernel, self.params = kernel, dict(params or {})
+
     @classmethod
     def from_name(cls, name: str) -> "ExactBackend":
         from eomopt import __version__
 
         return cls("exact", "exact", __version__)
 
+    def refuses_formulation(self, formulation) -> str | None:
+        if getattr(formulation, "kernel", None) is None:
+            return f"the formulation '{formulation.name}', which has no exact kernel"
+        return None
+
+    def for_formulation(self, formulation) -> "ExactBackend":
+        """This backend bound to a formulation's kernel code and parameters."""
+        return ExactBackend(self.solver, self.native, self.version, formulation.kernel, formulation.kernel_params())
+
     def solve(self, program, settings) -> RawResult:
         start = time.perf_counter()
         if settings.options:
             return RawResult(None, "error", "refused", message=(
                 f"the exact engine takes no options, got {', '.join(sorted(settings.options))}"))
+        if self.kernel is None:
+            return RawResult(None, "error", "refused", message=(
+                "the exact engine needs the formulation's kernel code (ForceSolver binds it)"))
         try:
-            mapped = map_program(program)
+            mapped = map_program(program, self.kernel, self.params)
         except Refused as why:
             return RawResult(None, "error", "refused", message=f"the exact engine cannot take {why}")
         from eomopt.exact import solve_one
 
-        res = solve_one(formulation=mapped.formulation, fallback=None, **mapped.kwargs)
+        res = solve_one(formulation=mapped.formulation, **mapped.kwargs)
         elapsed = time.perf_counter() - start
         n = program.n
         if res.status == "optimal" and res.certified:
