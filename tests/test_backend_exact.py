@@ -335,3 +335,12 @@ def test_duals_of_elastic_are_rescaled_by_kappa(kim):
     m = map_program(prog, "elastic")
     res = solve_one(formulation="elastic", **m.kwargs)
     np.testing.assert_allclose(raw.duals.eq, -res.multipliers * prog.p_diagonal[0] / 2, rtol=1e-14)
+
+
+def test_one_muscle_nnls_is_solved_not_refused(kim):
+    """nnls on MR alone (a one-column program, which looks separable) is solved by its own kernel code:
+    the recognising backend refused it; the forces agree with Clarabel's."""
+    prob = force_problem(kim, motion="elevation", muscles="MR")
+    ex, ref = _solver("nnls", "exact").solve(prob), _solver("nnls", "clarabel").solve(prob)
+    assert ex.status == "optimal" and ex.certified
+    assert ex.forces[1] == pytest.approx(ref.forces[1], rel=1e-6) and ex.residual_Nm == pytest.approx(ref.residual_Nm)

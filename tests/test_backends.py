@@ -89,7 +89,7 @@ def test_duals_follow_the_documented_convention(kim, solver):
     """Where a backend gives duals they satisfy ∇f + Aᵀ eq + bound = 0 (sign convention of eomopt.solvers.raw)."""
     prob = force_problem(kim, motion="depression", orientation=(10, 5, 0))
     prog = _scaled("l2", prob)
-    backend = resolve_solver(solver).make()
+    backend = resolve_solver(solver).make().for_formulation(get_formulation("l2"))
     raw = backend.solve(prog, Settings.for_solver(resolve_solver(solver).native))
     if raw.duals is None or raw.duals.eq is None or raw.duals.bound is None:
         pytest.skip(f"{solver} gives no duals")

@@ -104,3 +104,15 @@ def test_support_value_and_verify_farkas_agree_with_the_formula():
     assert support_value(G, y, lo, np.array([np.inf, 3.0])) == np.inf
     assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), y, lo, hi) == pytest.approx(4.0)
     assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), np.zeros(3), lo, hi) == -np.inf
+
+
+def test_farkas_bound_of_a_ray_is_the_distance_to_it(kim):
+    """MR alone cannot elevate: the proven lower bound is the distance from T to the ray {F g_MR, F >= 0}
+    (computed here in closed form) to 1e-4, not a loose fraction of it."""
+    from eomopt.formulations.problem import force_problem
+
+    prob = force_problem(kim, motion="elevation", muscles="MR")
+    g, T = prob.G[:, 1], prob.torque
+    distance = np.linalg.norm(T - max(g @ T, 0.0) / (g @ g) * g)
+    cert = farkas_certificate(prob.G, T, prob.effective_lower, prob.effective_upper)
+    assert cert is not None and distance * (1 - 1e-4) <= cert.gap_Nm <= distance

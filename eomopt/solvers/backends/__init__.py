@@ -23,10 +23,14 @@ time. It declares::
     )
 
 that is: separable QPs (diagonal P = RᵀR: l2, activation, elastic) and LPs (l1) with at
-most 3 equality rows and 6 variables, and bound-constrained least squares; it receives
-the same reduced, scaled Program as every backend (so it never sees an inactive muscle or
-a unit), recognises which of the engine's formulations it is (and refuses, with the
-reason, a program of that shape that is none of them, such as a negative lower bound),
-returns x with its KKT multipliers as :class:`~eomopt.solvers.raw.Duals`, and the
-ForceSolver certifies its answer like any other's (:mod:`.exact_`).
+most 3 equality rows and 6 variables, and bound-constrained least squares, of a
+formulation that declares an exact kernel (``formulation.kernel``; others are refused by
+:meth:`~eomopt.solvers.backends.base.Backend.refuses_formulation`). The ForceSolver binds
+the formulation's kernel code and parameters to it
+(:meth:`~eomopt.solvers.backends.base.Backend.for_formulation`); it receives the same
+reduced, scaled Program as every backend (so it never sees an inactive muscle or a unit),
+reads the engine's arrays from it in the layout of that code (and refuses, with the
+reason, a program not in that layout, such as a negative lower bound), returns x with its
+KKT multipliers as :class:`~eomopt.solvers.raw.Duals`, and the ForceSolver certifies its
+answer like any other's (:mod:`.exact_`).
 """
