@@ -153,3 +153,28 @@ def test_the_kernel_takes_the_formulations_code_and_parameters(kim, monkeypatch)
     form = get_formulation("elastic", rho=3e-4)
     BatchSolver(form).solve([force_problem(kim, motion="adduction")])
     assert seen["formulation"] is form and form.kernel_params() == {"rho": 3e-4}
+
+
+def test_a_formulation_in_other_variables_supplies_its_kernel_case(kim):
+    """A formulation whose variables are not the forces (x = F / 2 here, as activations are for the physiological
+    formulations) gives the kernel its own arrays (kernel_case) and maps x back (forces): same forces as activation."""
+    import numpy as np
+
+    from eomopt.formulations.convex import Activation
+
+    class Halved(Activation):
+        name = "halved"
+
+        def kernel_case(self, problem):
+            return dict(G=problem.G * 2.0, torque=problem.torque, lower=problem.lower / 2, upper=problem.upper / 2,
+                        active=problem.active, f0=problem.f0 / 2)
+
+        def forces(self, problem, x):
+            return 2.0 * np.asarray(x[:6], dtype=float)
+
+    problems = _problems(kim, hill=True)[:6]
+    mine = BatchSolver(Halved()).solve(problems)
+    ref = BatchSolver("activation").solve(problems)
+    for a, b in zip(mine, ref):
+        assert a.status == b.status == "optimal" and a.certified
+        np.testing.assert_allclose(a.forces, b.forces, rtol=1e-12, atol=1e-15 * np.abs(b.forces).max())
