@@ -1,4 +1,13 @@
-"""Writing files: checked, atomic writers shared by every command, report and checkpoint.
+"""Reading and writing files: bounded readers of input files, checked atomic writers.
+
+Every input file eomopt reads (problem files, OpenSim models, sweep specs) goes through
+:func:`input_file_problem` and :func:`read_input_bytes` / :func:`read_toml`: a path that
+is not a regular file is named for what it is (a directory, a symbolic link loop, ...),
+and the reader refuses, before parsing, a file larger than :data:`MAX_INPUT_BYTES` and
+a TOML document nested deeper than :data:`MAX_TOML_DEPTH` (Python's TOML parser is
+recursive: 5000 nested arrays were a ``RecursionError``).
+
+The writers are shared by every command, report and checkpoint.
 
 Low in the stack (it imports only pandas, lazily): the analyses write their checkpoints
 and tables through it without importing ``report``.
@@ -48,6 +57,146 @@ REPORT_PRECISION = 10
 
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
+
+
+#: Largest input file read (problem file, OpenSim model, sweep spec), bytes (16 MiB; the bundled ones are < 100 kB).
+MAX_INPUT_BYTES = 16 * 1024 * 1024
+#: Deepest nesting of arrays and inline tables in a TOML input (a problem file needs 3).
+MAX_TOML_DEPTH = 32
+
+
+class InputFileError(ValueError):
+    """An input file cannot be read as asked (not a regular file, too large, too deeply nested, not UTF-8).
+
+    The callers turn it into the error of their kind (ProblemError, SweepSpecError) naming the file.
+    """
+
+
+def describe_kind(mode: int) -> str:
+    """What a non-regular file is, in words (``a directory``, ``a FIFO (named pipe)``, ...)."""
+    return _kind(mode)
+
+
+def input_file_problem(path) -> str | None:
+    """Why ``path`` cannot be read as an input file, or None if it is a regular file.
+
+    Returns ``"not found"`` for a missing path (a dangling link included), ``"it is a
+    symbolic link loop"`` for one, ``"it is a directory, not a file"`` and so on.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "not found"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "it is a symbolic link loop, not a file"
+        if exc.errno == errno.ENOTDIR:
+            return "not found (a parent of it is not a directory)"
+        return f"cannot use it: {_reason(exc)}"
+    if stat.S_ISREG(st.st_mode):
+        return None
+    return f"it is {_kind(st.st_mode)}, not a file"
+
+
+def read_input_bytes(path, *, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file, refused above ``limit`` bytes (checked before and while reading).
+
+    Raises:
+        InputFileError: not a regular file, or larger than the limit.
+        OSError: the operating system refused the read.
+    """
+    problem = input_file_problem(path)
+    if problem is not None:
+        raise InputFileError(problem)
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        data = fh.read(limit + 1) if size <= limit else b""
+    if size > limit or len(data) > limit:
+        raise InputFileError(f"the file has {max(size, len(data)):,} bytes, more than the {limit:,} an input file "
+                             "may have")
+    return data
+
+
+_TOML_TOKENS = None
+
+
+def toml_depth(text: str, *, limit: int = MAX_TOML_DEPTH) -> int:
+    """Deepest nesting of ``[ ]`` and ``{ }`` in a TOML document, outside strings and comments.
+
+    Stops (and returns) as soon as the depth exceeds ``limit``. Table headers count too
+    (``[[a]]`` is 2). A malformed document may be measured loosely; the parser then reports it.
+    """
+    import re
+
+    global _TOML_TOKENS
+    if _TOML_TOKENS is None:
+        _TOML_TOKENS = re.compile(r"[\[\]{}#\"']")
+    depth = deepest = 0
+    i, n = 0, len(text)
+    while True:
+        m = _TOML_TOKENS.search(text, i)
+        if m is None:
+            return deepest
+        c, i = m.group(), m.start()
+        if c == "#":
+            end = text.find("\n", i)
+            i = n if end < 0 else end + 1
+        elif c in "\"'":
+            i = _string_end(text, i, c)
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+            if deepest > limit:
+                return deepest
+            i += 1
+        else:
+            depth = max(depth - 1, 0)
+            i += 1
+
+
+def _string_end(text: str, i: int, quote: str) -> int:
+    """Index after the TOML string starting at ``text[i]`` (basic strings have backslash escapes)."""
+    n = len(text)
+    triple = text.startswith(quote * 3, i)
+    j = i + (3 if triple else 1)
+    while j < n:
+        c = text[j]
+        if c == "\\" and quote == '"':
+            j += 2
+            continue
+        if c == quote:
+            if not triple:
+                return j + 1
+            if text.startswith(quote * 3, j):
+                j += 3
+                while j < n and text[j] == quote:  # up to two quotes may end the content
+                    j += 1
+                return j
+        elif c == "\n" and not triple:
+            return j + 1  # an unterminated string: the parser reports it
+        j += 1
+    return n
+
+
+def read_toml(path, *, limit: int = MAX_INPUT_BYTES, depth: int = MAX_TOML_DEPTH) -> dict:
+    """Parse a TOML input file within the size and nesting limits.
+
+    Raises:
+        InputFileError: not a regular file, too large, not UTF-8, or nested deeper than ``depth``.
+        tomllib.TOMLDecodeError: invalid TOML.
+        OSError: the operating system refused the read.
+    """
+    import tomllib
+
+    data = read_input_bytes(path, limit=limit)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputFileError(f"not UTF-8 text: {exc}") from None
+    found = toml_depth(text, limit=depth)
+    if found > depth:
+        raise InputFileError(f"arrays or tables nested more than {depth} deep; at most {depth} levels are read")
+    return tomllib.loads(text)
 
 
 _PRECISION = contextvars.ContextVar("eomopt_float_precision", default=FULL_PRECISION)

@@ -100,6 +100,15 @@ _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 #: each step costs four solves (about 10 ms with Clarabel), so 100 000 steps already take
 #: some 15 minutes; more is almost surely a typo, refused before any work.
 MAX_STEPS = 100_000
+#: Most right-hand-side evaluations (each one force solve) the adaptive integrator may spend:
+#: the work of MAX_STEPS fixed RK4 steps. A run that needs more (a tolerance too tight for a
+#: stiff case) is stopped there with an InputError instead of running on for hours.
+MAX_RHS_EVALUATIONS = 4 * MAX_STEPS
+#: Angles a simulation may reach about its axis (deg): above zero's round-off, at most one turn.
+ANGLE_RANGE_DEG = (1e-6, 360.0)
+#: Simulated durations accepted (s): from a microsecond to ten seconds (eye movements last
+#: well under a second; longer is a typo, and 1e308 s overflows the acceleration).
+DURATION_RANGE_S = (1e-6, 10.0)
 #: Seconds before a simulation shows progress (shorter runs stay silent).
 PROGRESS_DELAY_S = 2.0
 
@@ -314,15 +323,35 @@ def _rk4(dyn: _Dynamics, y0: np.ndarray, duration: float, n_steps: int, progress
     return ts, np.array(ys), records, 4 * n_steps
 
 
+class _WorkLimit(Exception):
+    """Raised inside solve_ivp's right-hand side when MAX_RHS_EVALUATIONS is spent."""
+
+    def __init__(self, t):
+        super().__init__(t)
+        self.t = float(t)
+
+
 def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, output_points, progress=None):
     ts = np.linspace(0.0, duration, output_points)
-    rhs = dyn.rhs
-    if progress is not None:  # progress in simulated time (ms): the furthest time evaluated so far
-        def rhs(t, y):
+    calls = 0
+
+    def rhs(t, y):
+        nonlocal calls
+        calls += 1
+        if calls > MAX_RHS_EVALUATIONS:  # solve_ivp has no work limit of its own
+            raise _WorkLimit(t)
+        if progress is not None:  # progress in simulated time (ms): the furthest time evaluated so far
             progress.set(1e3 * min(t, duration))
-            return dyn.rhs(t, y)
-    sol = solve_ivp(rhs, (0.0, duration), y0, method=method, t_eval=ts, rtol=rtol, atol=atol,
-                    max_step=max_step)
+        return dyn.rhs(t, y)
+
+    try:
+        sol = solve_ivp(rhs, (0.0, duration), y0, method=method, t_eval=ts, rtol=rtol, atol=atol,
+                        max_step=max_step)
+    except _WorkLimit as stop:
+        raise InputError(
+            f"the adaptive integrator ({method}, rtol={rtol:g}) used {MAX_RHS_EVALUATIONS:,} force solves, its "
+            f"limit, and reached t = {stop.t:.4g} of {duration:g} s; give a looser --rtol, a shorter motion or "
+            "fixed --steps") from None
     if not sol.success:
         raise EomoptError(f"integration failed: {sol.message}")
     ys = sol.y.T.copy()
@@ -351,15 +380,30 @@ def _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s):
         if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0:
             raise InputError(f"torque axis must be 3 finite numbers, not all zero, got {torque_axis!r}")
         axis = axis / np.linalg.norm(axis)
-    duration = _positive_number(duration_s, "duration", "seconds")
+    duration = _in_range(_positive_number(duration_s, "duration", "seconds"), DURATION_RANGE_S, "duration", "s")
     if angle_deg is not None and accel is not None:
         raise InputError("give either a final angle or an angular acceleration, not both")
     if accel is not None:
         alpha = _positive_number(accel, "angular acceleration", "rad/s²")
+        # the angle it reaches, ½ α t_f², is bounded like a given angle (the work grows with it)
+        reached = math.degrees(0.5 * alpha * duration * duration)
+        low, high = ANGLE_RANGE_DEG
+        if not low <= reached <= high:
+            raise InputError(f"angular acceleration {alpha:g} rad/s² over {duration:g} s reaches {reached:.3g} deg; "
+                             f"expected an angle from {low:g} to {high:g} deg (½ α t_f²)")
     else:
         angle = _positive_number(DEFAULT_ANGLE_DEG if angle_deg is None else angle_deg, "angle", "degrees")
+        angle = _in_range(angle, ANGLE_RANGE_DEG, "angle", "deg")
         alpha = 2.0 * math.radians(angle) / duration**2
     return motion, axis, alpha, duration
+
+
+def _in_range(value: float, bounds, name: str, unit: str) -> float:
+    """value if low <= value <= high, else an InputError stating the range."""
+    low, high = bounds
+    if not low <= value <= high:
+        raise InputError(f"{name} must be from {low:g} to {high:g} {unit}, got {value:g} {unit}")
+    return value
 
 
 def _check_can_move(model, dyn: _Dynamics, start: Orientation, motion_label: str):

@@ -83,13 +83,20 @@ def split_list(text, option: str, *, allowed=None, what: str = "value") -> list[
     return items
 
 
-def check_number(value, option: str, *, unit: str = "", positive: bool = False, nonneg: bool = False):
-    """Refuse a non-finite (or non-positive / negative) number given to ``option``; None passes."""
+def check_number(value, option: str, *, unit: str = "", positive: bool = False, nonneg: bool = False,
+                 within=None):
+    """Refuse a non-finite (or non-positive / negative, or outside ``within = (low, high)``) number; None passes.
+
+    Every message states what is allowed (the range, when there is one), NaN's included.
+    """
     if value is None:
         return None
     unit = f" {unit}" if unit else ""
+    allowed = f" from {within[0]:g} to {within[1]:g}" if within is not None else ""
     if not math.isfinite(value):
-        raise InputError(f"{option} expects a finite number{unit}, got {value!r}")
+        raise InputError(f"{option} expects a finite number{allowed}{unit}, got {value!r}")
+    if within is not None and not within[0] <= value <= within[1]:
+        raise InputError(f"{option} expects a number{allowed}{unit}, got {value!r}")
     if positive and not value > 0:
         raise InputError(f"{option} expects a positive number{unit}, got {value!r}")
     if nonneg and value < 0:

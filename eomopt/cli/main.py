@@ -20,6 +20,7 @@ import argparse
 import importlib
 import logging
 import os
+import re
 import signal
 import sys
 import threading
@@ -43,13 +44,37 @@ COMMANDS = {
 EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
+#: Exit code of a run in which no case succeeded (every row ``error``, ``infeasible`` or ``not_converged``).
+EXIT_NO_CASE_SUCCEEDED = 3
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the CLI's two promises: negative numbers are values, every error is one line.
+
+    argparse takes any word starting with ``-`` for an option unless it is a plain number
+    (``-10``), so ``--orientation -10,0,0`` failed with "expected one argument". Here a
+    word that starts with a minus sign followed by a digit, a point or ``inf`` / ``nan``
+    (``-10,0,0``, ``-.5``, ``-1e-5,0,0``, ``-inf``) is a value (no option of eomopt looks
+    like that). Errors are printed as ``eomopt CMD: error: <message>`` on one line, without
+    the usage, with exit code 2.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+    def error(self, message):
+        text = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {text} (see '{self.prog} --help')\n")
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (workers stopped, files kept)."""
 
 
 def _verbosity_parent() -> argparse.ArgumentParser:
     """``-v`` accepted after the sub-command too (``eomopt solve -v``); added to the one before it."""
-    parent = argparse.ArgumentParser(add_help=False)
+    parent = Parser(add_help=False)
     parent.add_argument("-v", "--verbose", action="count", default=0, dest="verbose_after",
                         help="more log output (-vv for debug)")
     return parent
@@ -72,7 +97,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
         argv: the arguments about to be parsed; only the sub-command they name gets its
             full parser (its module is imported). ``None``: every sub-command's.
     """
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="eomopt",
         description="Extraocular muscle forces by optimisation (six muscles, three torque axes).",
         epilog="Exit codes: 0 done; 1 a fault while writing (disk full, file-size limit) or another "
@@ -122,7 +147,8 @@ def main(argv=None) -> int:
     # progress lines (off a terminal) show by default; each command's --no-progress turns them off
     logging.getLogger("eomopt.progress").setLevel(logging.INFO)
     if not getattr(args, "_run", None):
-        parser.print_help()
+        print(f"eomopt: error: no command given; expected one of {', '.join(COMMANDS)} (see 'eomopt --help')",
+              file=sys.stderr)
         return 2
     previous = None
     if threading.current_thread() is threading.main_thread():  # handlers can only be set there

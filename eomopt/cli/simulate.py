@@ -21,6 +21,11 @@ from eomopt.mechanics.fick import FICK_RULE
 
 #: Most fixed steps accepted (equal to :data:`eomopt.analysis.simulate.MAX_STEPS`, tested; not imported here).
 MAX_STEPS = 100_000
+#: Most force solves of the adaptive integrator (equal to :data:`eomopt.analysis.simulate.MAX_RHS_EVALUATIONS`, tested).
+MAX_RHS_EVALUATIONS = 4 * MAX_STEPS
+#: Accepted --angle (deg) and --duration (s) (equal to the library's ANGLE_RANGE_DEG, DURATION_RANGE_S, tested).
+ANGLE_RANGE_DEG = (1e-6, 360.0)
+DURATION_RANGE_S = (1e-6, 10.0)
 #: solve_ivp methods (equal to those :func:`eomopt.analysis.simulate.simulate` accepts, tested).
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
@@ -40,10 +45,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="solver name (default: exact where the exact engine takes the formulation, else per "
                         "formulation; see 'eomopt solve --list')")
     p.add_argument("--angle", type=float, default=None, metavar="DEG",
-                   help="angle reached from rest at the end (deg, default 10)")
+                   help=f"angle reached from rest at the end (deg, default 10; {ANGLE_RANGE_DEG[0]:g} to "
+                        f"{ANGLE_RANGE_DEG[1]:g})")
     p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",
-                   help="angular acceleration instead of --angle (rad/s²)")
-    p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
+                   help="angular acceleration instead of --angle (rad/s²; the angle ½ α t² it reaches is bounded "
+                        "like --angle)")
+    p.add_argument("--duration", type=float, default=0.1, metavar="S", help=f"simulated time (s, default 0.1; {DURATION_RANGE_S[0]:g} to {DURATION_RANGE_S[1]:g})")
     p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help=f"start orientation, Fick angles (deg); {FICK_RULE}")
     p.add_argument("--orbital-load", action="store_true",
                    help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5; a model read from "
@@ -55,7 +62,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "10 ms with Clarabel)")
     p.add_argument("--max-step", type=float, default=None, metavar="S",
                    help=f"largest adaptive step (s; duration / S at most {MAX_STEPS:,})")
-    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive integrator")
+    p.add_argument("--rtol", type=float, default=None,
+                   help=f"relative tolerance of the adaptive integrator (default 1e-9; a run stops with exit 2 "
+                        f"after {MAX_RHS_EVALUATIONS:,} force solves)")
     p.add_argument("--method", default="RK45", choices=METHODS,
                    help="solve_ivp method (default RK45; Radau or BDF for the stiff case of an unbalanced "
                         "set with --orbital-load)")
@@ -127,13 +136,20 @@ def run(args) -> int:
         check_outputs(dirs=[args.output])
     check_outputs(args.sto, what="--sto")
     check_positive_int(args.steps, "--steps", maximum=MAX_STEPS)
-    check_number(args.duration, "--duration", unit="(s)", positive=True)
+    check_number(args.duration, "--duration", unit="(s)", positive=True, within=DURATION_RANGE_S)
     check_number(args.max_step, "--max-step", unit="(s)", positive=True)
     if args.max_step is not None and args.duration / args.max_step > MAX_STEPS:
         raise InputError(f"--max-step {args.max_step:g}: {args.duration / args.max_step:.3g} steps over "
                          f"{args.duration:g} s, more than {MAX_STEPS:,}; give a larger step")
-    check_number(args.angle, "--angle", unit="(deg)", positive=True)
+    check_number(args.angle, "--angle", unit="(deg)", positive=True, within=ANGLE_RANGE_DEG)
     check_number(args.accel, "--accel", unit="(rad/s²)", positive=True)
+    if args.accel is not None:
+        import math
+
+        reached = math.degrees(0.5 * args.accel * args.duration**2)
+        if not ANGLE_RANGE_DEG[0] <= reached <= ANGLE_RANGE_DEG[1]:
+            raise InputError(f"--accel {args.accel:g}: reaches {reached:.3g} deg in {args.duration:g} s; expected "
+                             f"an angle ½ α t² from {ANGLE_RANGE_DEG[0]:g} to {ANGLE_RANGE_DEG[1]:g} deg")
     if not args.formulation.strip():
         raise InputError("--formulation '': no formulation given (default l2)")
     if args.solver is not None and not args.solver.strip():

@@ -288,8 +288,12 @@ def read_osim(path: str | os.PathLike, *, eye: str | None = None, name: str | No
     ctx = _Ctx(file)
     if eye not in (None, "right", "left"):
         raise ctx.error(f"eye must be 'right' or 'left', got {eye!r}")
+    from eomopt.files import InputFileError, read_input_bytes
+
     try:
-        data = path.read_bytes()
+        data = read_input_bytes(path)  # at most MAX_INPUT_BYTES
+    except InputFileError as exc:
+        raise ctx.error(str(exc)) from None
     except OSError as exc:
         raise ctx.error(f"cannot read the file: {exc.strerror or exc}") from None
     try:

@@ -128,10 +128,15 @@ def resolve_problem(spec: str | os.PathLike) -> Path:
         The path as given if it exists, else the bundled file in :data:`PROBLEMS_DIR`.
 
     Raises:
-        ProblemError: neither exists; the message lists the bundled problems.
+        ProblemError: neither exists (the message lists the bundled problems), or the path
+            exists and is not a regular file (the message says what it is: a directory, a
+            symbolic link loop, ...).
     """
+    from eomopt.files import input_file_problem
+
     path = Path(spec)
-    if path.is_file():
+    problem = input_file_problem(path)
+    if problem is None:
         return path
     if path.parent == Path("."):
         if path.name in BUNDLED_OSIM:
@@ -140,8 +145,11 @@ def resolve_problem(spec: str | os.PathLike) -> Path:
         bundled = PROBLEMS_DIR / f"{stem}.toml"
         if bundled.is_file():
             return bundled
-    names = ", ".join(bundled_problems())
-    raise ProblemError(f"file not found; bundled problems: {names}", file=spec)
+    if problem == "not found":
+        names = ", ".join(bundled_problems())
+        raise ProblemError(f"file not found; bundled problems: {names}", file=spec)
+    # a directory, a symbolic link loop, a FIFO ...: say what it is, not "file not found"
+    raise ProblemError(f"{problem}; expected a problem file (.toml or .osim)", file=spec)
 
 
 def problem_hash(spec: str | os.PathLike, short: bool = False) -> str:
@@ -178,15 +186,18 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
 
         return load_osim(path)
     file = str(path)
+    from eomopt.files import InputFileError, read_toml
+
     try:
-        with open(path, "rb") as fp:
-            data = tomllib.load(fp)
+        data = read_toml(path)  # at most MAX_INPUT_BYTES, nested at most MAX_TOML_DEPTH deep
+    except InputFileError as exc:
+        raise ProblemError(str(exc), file=file) from None
+    except OSError as exc:
+        raise ProblemError(f"cannot read it: {exc.strerror or exc}", file=file) from None
     except tomllib.TOMLDecodeError as exc:
         # e.g. "Cannot declare ('muscles', 'LR') twice (at line 20, column 13)"
         dup = re.search(r"\('muscles', '([^']+)'", str(exc))
         raise ProblemError(f"invalid TOML: {exc}", file=file, muscle=dup and dup.group(1)) from None
-    except UnicodeDecodeError as exc:
-        raise ProblemError(f"not UTF-8 text: {exc}", file=file) from None
 
     _check_table(data, _TOP_KEYS, "the top level", file=file)
     problem = _check_table(data["problem"], _PROBLEM_KEYS, "[problem]", file=file, field="problem")

@@ -629,8 +629,11 @@ def resolve_spec(spec: str | os.PathLike) -> Path:
         bundled = PROBLEMS_DIR / "sweeps" / f"{path.name.removesuffix('.toml')}.toml"
         if bundled.is_file():
             return bundled
-    what = "is not a file" if path.exists() else "not found"
-    raise SweepSpecError(f"sweep spec {what}; bundled specs: {', '.join(bundled_specs())}", file=str(spec))
+    from eomopt.files import input_file_problem
+
+    what = input_file_problem(path) or "not found"  # a directory, a symbolic link loop, ... by name
+    what = "sweep spec not found" if what == "not found" else f"{what}; expected a sweep spec (TOML)"
+    raise SweepSpecError(f"{what}; bundled specs: {', '.join(bundled_specs())}", file=str(spec))
 
 
 def load_spec(path: str | os.PathLike) -> SweepSpec:
@@ -647,13 +650,14 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     """
     path = resolve_spec(path)
     file = str(path)
+    from eomopt.files import InputFileError, read_toml
+
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        data = read_toml(path)  # at most MAX_INPUT_BYTES, nested at most MAX_TOML_DEPTH deep
     except tomllib.TOMLDecodeError as exc:
         raise SweepSpecError(f"invalid TOML: {exc}", file=file) from None
-    except UnicodeDecodeError as exc:
-        raise SweepSpecError(f"not UTF-8 text: {exc}", file=file) from None
+    except InputFileError as exc:
+        raise SweepSpecError(str(exc), file=file) from None
     except OSError as exc:
         raise SweepSpecError(f"cannot read it: {exc.strerror or exc}", file=file) from None
     return spec_from_dict(data, file=file, base=path.parent)
