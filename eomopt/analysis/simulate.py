@@ -116,6 +116,33 @@ PROGRESS_DELAY_S = 2.0
 HISTORY_COLUMNS: list[str] = HISTORY.names
 
 
+def case_label(problem: str, motion: str | None, muscles: str, formulation: str) -> str:
+    """File-name-safe label of a simulation: ``problem-motion-muscles-formulation``.
+
+    Args:
+        problem: the model's name.
+        motion: the motion's name (``None`` or ``"torque"`` for a torque axis).
+        muscles: ``"all"`` or the set's label (``IR+SO``).
+        formulation: the formulation's name.
+    """
+    text = f"{problem}-{motion or 'torque'}-{muscles}-{formulation}"
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+
+
+def planned_label(model: EyeModel, *, motion=None, muscles=None, formulation="l2") -> str:
+    """The label :func:`simulate` will give a run with these arguments (before running it), to
+    check output paths before any work."""
+    subset = parse_muscles(muscles)
+    label = "all" if subset is None else subset_label(subset)
+    return case_label(model.name, None if motion is None else str(motion).strip().lower(), label,
+                      get_formulation(formulation).name)
+
+
+def output_names(label: str) -> dict[str, str]:
+    """File names in the output folder: ``{"csv": ..., "png": ..., "summary": ...}``."""
+    return {"csv": f"{label}.csv", "png": f"{label}.png", "summary": f"{label}-summary.json"}
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """Time history and summary of one simulated motion.
@@ -135,8 +162,7 @@ class SimulationResult:
     def label(self) -> str:
         """File-name-safe label of the case, e.g. ``kim2020-depression-IR_SO-nnls``."""
         s = self.summary
-        text = f"{s['problem']}-{s['motion']}-{s['muscles']}-{s['formulation']}"
-        return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+        return case_label(s["problem"], s["motion"], s["muscles"], s["formulation"])
 
     def write_csv(self, path, *, precision: int | None = None) -> Path:
         """Write the history to ``path`` (atomic; floats with ``precision`` significant digits, default 17)."""

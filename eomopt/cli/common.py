@@ -50,6 +50,34 @@ def check_outputs(*files, dirs=(), what: str = "--output") -> None:
             check_output_dir(path, what=what)
 
 
+def check_distinct_outputs(*named) -> None:
+    """Refuse two outputs of one command on one path (the second would overwrite the first).
+
+    Args:
+        named: ``(how it was given, path)`` pairs (``("--sto", "x.csv")``); ``None`` paths
+            are skipped. Paths are compared after resolving symbolic links, ``..`` and case
+            of the working folder, and by device and inode when both exist (hard links).
+
+    Raises:
+        InputError: naming both options and the path.
+    """
+    import os
+
+    seen = []
+    for what, path in named:
+        if path is None:
+            continue
+        real = os.path.realpath(os.path.abspath(os.fspath(path)))
+        for other_what, other_path, other_real in seen:
+            same = real == other_real
+            if not same and os.path.exists(real) and os.path.exists(other_real):
+                same = os.path.samefile(real, other_real)
+            if same:
+                raise InputError(f"{other_what} {os.fspath(other_path)!r} and {what} {os.fspath(path)!r} are the "
+                                 "same file: one output would overwrite the other; give two different paths")
+        seen.append((what, path, real))
+
+
 def split_list(text, option: str, *, allowed=None, what: str = "value") -> list[str]:
     """Split a comma-separated option value; refuse empty lists, empty items and duplicates.
 

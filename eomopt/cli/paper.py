@@ -10,6 +10,10 @@ from pathlib import Path
 #: imported here, so that ``eomopt paper --help`` does not load the solvers).
 DEFAULT_PROBLEMS = ("kim2020", "seekid", "volkmann")
 
+#: The CSV tables written next to the report (equal to the values of
+#: :data:`eomopt.paper.markdown.CSV_NAMES`, tested; not imported here).
+CSV_NAMES = ("paper-claims.csv", "paper-sets.csv", "paper-loading.csv")
+
 #: Default output file of ``eomopt paper``.
 DEFAULT_OUTPUT = Path("reports") / "paper-claims.md"
 
@@ -30,9 +34,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from eomopt.cli.common import check_outputs, split_list
+    from eomopt.cli.common import check_distinct_outputs, check_outputs, split_list
 
     check_outputs(args.output)
+    folder = Path(args.output).parent
+    check_distinct_outputs(("--output", args.output),
+                           *((f"the table {name} written next to it", folder / name) for name in CSV_NAMES))
     problems = DEFAULT_PROBLEMS if args.problem is None else split_list(args.problem, "--problem", what="problem")
 
     from eomopt.paper.evaluation import evaluate_paper

@@ -14,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from eomopt.cli.common import check_number, check_outputs, check_positive_int, load_problem_arg, naming
+from eomopt.cli.common import check_distinct_outputs, check_number, check_outputs, check_positive_int, load_problem_arg, naming
 from eomopt.errors import InputError
 from eomopt.files import write_text_atomic
 from eomopt.mechanics.fick import FICK_RULE
@@ -173,14 +173,20 @@ def run(args) -> int:
     with naming("--start", args.start):
         start = _parse_start(args.start)
 
-    from eomopt.analysis.simulate import simulate
+    from eomopt.analysis.simulate import output_names, planned_label, simulate
+    from eomopt.errors import FormulationError, SolverNotFoundError
+
+    with naming("--formulation", args.formulation, FormulationError):
+        names = output_names(planned_label(model, motion=args.motion, muscles=args.muscles,
+                                           formulation=args.formulation))
+    out = None if args.output is None else Path(args.output)
+    check_distinct_outputs(*(("--output", None if out is None else out / name) for name in names.values()),
+                           ("--sto", args.sto))
 
     kwargs = {}
     if args.rtol is not None:
         kwargs["rtol"] = args.rtol
         kwargs["atol"] = args.rtol * 1e-3  # the default ratio atol / rtol
-    from eomopt.errors import FormulationError, SolverNotFoundError
-
     with naming("--formulation", args.formulation, FormulationError), \
             naming("--solver", args.solver, SolverNotFoundError):
         result = simulate(
@@ -194,11 +200,11 @@ def run(args) -> int:
     if args.output:
         from eomopt.report.figures import simulation_figure
 
-        out = Path(args.output)
         out.mkdir(parents=True, exist_ok=True)
-        csv = result.write_csv(out / f"{result.label}.csv")
-        png = simulation_figure(result, out / f"{result.label}.png")
-        summary_path = out / f"{result.label}-summary.json"
+        names = output_names(result.label)
+        csv = result.write_csv(out / names["csv"])
+        png = simulation_figure(result, out / names["png"])
+        summary_path = out / names["summary"]
         _write_json(result.summary, summary_path)
         print(f"wrote {csv}, {png} and {summary_path}")
     if args.sto:

@@ -7,6 +7,7 @@ import sys
 
 from eomopt.cli.common import (
     add_case_arguments,
+    check_distinct_outputs,
     check_number,
     check_outputs,
     check_positive_int,
@@ -91,6 +92,7 @@ def run(args) -> int:
         return 0
     check_outputs(args.output)
     check_outputs(args.sto, what="--sto")
+    check_distinct_outputs(("--output", args.output), ("--sto", args.sto))
     formulations = split_list(args.formulation, "--formulation", what="formulation")
     if args.solver is not None and not args.solver.strip():
         raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
