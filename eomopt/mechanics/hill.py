@@ -33,6 +33,11 @@ from eomopt.model.eye import EyeModel
 _GAMMA = 0.45  # Thelen's active force-length shape factor
 _KPE = 5.0  # passive exponential shape factor
 _E0 = 0.6  # passive strain at F0
+#: Longest normalised fibre length l~ = l_f / l_opt the Hill bounds are computed for. f_PE
+#: grows as e^(8.3 l~): at 10 it is already 2.5e30 F0, and from about 86 it overflows the
+#: float range (an optimal length of 1 µm on a 40 mm path gave inf bounds and a numpy
+#: overflow warning). Beyond it the optimal length (or tendon slack length) is refused.
+MAX_NORMALISED_LENGTH = 10.0
 
 
 def active_force_length(l_norm):
@@ -91,7 +96,28 @@ def hill_bounds(model: EyeModel, orientation=None, *, lengths=None, l_opt=None) 
     else:
         fibre, cos_alpha = along, 1.0
     l_norm = fibre / l_opt
+    _check_stretch(model, l_norm * (along > 0), l_opt, fibre)
     f_pe = passive_force_length(l_norm)
     f_l = active_force_length(l_norm)
     scale = model.f0 / model.tension_scale * cos_alpha * (along > 0)
     return ForceBounds(scale * f_pe, scale * (f_l + f_pe))
+
+
+def _check_stretch(model: EyeModel, l_norm, l_opt, fibre) -> None:
+    """ProblemError naming the muscle and its field when a fibre is stretched beyond MAX_NORMALISED_LENGTH."""
+    l_norm = np.asarray(l_norm, dtype=float)
+    bad = np.flatnonzero(~(l_norm <= MAX_NORMALISED_LENGTH))
+    if not len(bad):
+        return
+    from eomopt.errors import ProblemError
+
+    i = int(bad[0])
+    m = model.muscles[i]
+    field = "optimal_length" if m.optimal_length is not None else (
+        "tendon_slack_length" if m.tendon_slack_length is not None else None)
+    l_opt, fibre = np.broadcast_to(l_opt, (6,)), np.broadcast_to(fibre, (6,))
+    raise ProblemError(
+        f"the fibre is {l_norm[i]:.3g} times its optimal length here (fibre {fibre[i] * 1e3:.4g} mm, l_opt "
+        f"{l_opt[i] * 1e3:.4g} mm); the Hill bounds are defined up to {MAX_NORMALISED_LENGTH:g} times; expected an "
+        "optimal length (and tendon slack length) that leave the fibre near its optimal length",
+        file=model.source, muscle=m.name, field=field)
