@@ -58,7 +58,7 @@ from eomopt.exact.drivers import (
 )
 from eomopt.exact.parallel import run_chunks
 from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK
-from eomopt.exact.validate import DEFAULT_RHO_N, validated
+from eomopt.exact.validate import DEFAULT_RHO_N, out_of_range, thread_count, validated
 
 log = logging.getLogger(__name__)
 
@@ -175,29 +175,38 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
         tie_break: nnls tie-break t (eomopt's ``nnls``: 1e-9, see :mod:`eomopt.exact.scaling`).
         fallback: solver name for ``ForceSolver`` on the cases the engine cannot certify
             (default ``clarabel``), or None.
-        threads: threads for large batches (default: all available CPUs).
+        threads: threads for large batches, an integer >= 1 (default: all available CPUs).
 
     Returns:
         A :class:`BatchResult`.
 
     Raises:
         InputError: wrong shapes, non-finite input, lower < 0, upper < lower, a case with
-            no active muscle, non-positive f0 or weights, negative ρ, unknown formulation.
+            no active muscle, non-positive f0 or weights, negative ρ, unknown formulation,
+            a complex, boolean or string array (real floats and integers only), threads < 1.
+        A case whose magnitudes leave double precision (a subnormal torque, say) gets
+        status ``error`` with the reason in ``messages``, as on the command line.
     """
     start = time.perf_counter()
     code = _code(formulation)
     name = str(formulation).strip().lower()
     arrays = validated(G, torque, lower, upper, active, f0, weights, rho)
+    threads = thread_count(threads)
     n = arrays[0].shape[0]
     out = _outputs(n)
     if n:
         _run(code, arrays, out, threads, tie_break)
+    outside = out_of_range(arrays[0], arrays[1], arrays[2])  # the command line's magnitude rule
+    for c in outside:
+        out["status"][c], out["certified"][c] = ERROR, False
+        for key in ("forces", "objective", "multipliers", "residual"):
+            out[key][c] = np.nan
     status = _STATUS[out["status"]] if n else np.empty(0, dtype=object)
     fallback_mask = np.zeros(n, dtype=bool)
     messages: dict[int, str] = {}
     todo = np.flatnonzero(out["status"] == NOT_CONVERGED)
     for c in np.flatnonzero(out["status"] == ERROR):
-        messages[int(c)] = "forces or objective weights outside the float range after scaling"
+        messages[int(c)] = outside.get(int(c), "forces or objective weights outside the float range after scaling")
     if len(todo):
         if fallback:
             _fallback(name, fallback, todo, arrays, out, status, fallback_mask, messages, tie_break)

@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from eomopt.arrays import real_array
 from eomopt.errors import InputError
+
+#: The magnitudes a case may have (the force, moment and torque scales of
+#: :class:`eomopt.solvers.reductions.Scale`, the same rule the command line applies).
+TINY = float(np.finfo(float).tiny)
+HUGE = float(np.finfo(float).max)
 
 #: Default elastic-net weight ρ (N), as the default of ``eomopt.formulations.convex.Elastic``.
 DEFAULT_RHO_N = 1e-3
@@ -36,10 +42,7 @@ def per_case(name, value, n, default, *, dtype=float, width=6) -> np.ndarray:
     """C-contiguous (n, width) array from None (the default), a (width,) row or an (n, width) array."""
     if value is None:
         return np.full((n, width), default, dtype=dtype)
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a numeric array: {exc}") from None
+    arr = real_array(value, name, kinds="biu" if dtype is bool else "fiu", dtype=dtype)
     if arr.shape == (width,):
         arr = np.broadcast_to(arr, (n, width))
     if arr.shape != (n, width):
@@ -49,11 +52,8 @@ def per_case(name, value, n, default, *, dtype=float, width=6) -> np.ndarray:
 
 def geometry(G, torque):
     """G (N, 3, 6) and torque (N, 3) (or (3,)) as finite contiguous float arrays."""
-    try:
-        G = np.asarray(G, dtype=float)
-        torque = np.asarray(torque, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"G and torque must be numeric arrays: {exc}") from None
+    G = real_array(G, "G")
+    torque = real_array(torque, "torque")
     if G.ndim != 3 or G.shape[1:] != (3, 6):
         raise InputError(f"G must have shape (N, 3, 6) (N·m per unit force), got {G.shape}")
     n = G.shape[0]
@@ -106,12 +106,49 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
                          "has none")
     f0 = positive("f0", f0, n)
     weights = positive("weights", weights, n)
+    rho = real_array(DEFAULT_RHO_N if rho is None else rho, "rho")
     try:
-        rho = np.asarray(DEFAULT_RHO_N if rho is None else rho, dtype=float)
         rho = kernel_array(np.broadcast_to(rho, (n,)))
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"rho must be a number of N or an (N,) array: {exc}") from None
+    except ValueError:
+        raise InputError(f"rho must be a number of N or an ({n},) array, got shape {rho.shape}") from None
     bad = ~np.isfinite(rho) | (rho < 0)
     if n and bad.any():
         raise InputError(f"rho must be a non-negative number of N; case {int(np.flatnonzero(bad)[0])} is not")
     return G, torque, lower, upper, active, f0, weights, rho
+
+
+def thread_count(threads) -> int | None:
+    """``threads`` of :func:`~eomopt.exact.batch.solve_batch`: None (every CPU) or an integer >= 1."""
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise InputError(f"threads must be an integer >= 1 (or None: every available CPU), got {threads!r}")
+    return int(threads)
+
+
+def out_of_range(G, torque, lower) -> dict[int, str]:
+    """Cases whose magnitudes leave double precision: {case: why}, the rule of the command line.
+
+    With g = max |G|, f = max(max finite |lower|, max |T| / g) (the force scale) and g·f
+    (the torque scale), each non-zero scale must lie in [TINY, HUGE] (2.2e-308 to
+    1.8e308), as :class:`eomopt.solvers.reductions.Scale` requires of a single problem:
+    a torque of 5e-324 N·m (subnormal) would otherwise be "solved" with forces that are
+    round-off. These cases get status ``error``.
+    """
+    n = G.shape[0]
+    if not n:
+        return {}
+    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+        g = np.abs(G).reshape(n, -1).max(axis=1)
+        t = np.abs(torque).max(axis=1)
+        low = np.where(np.isfinite(lower), np.abs(lower), 0.0).max(axis=1)
+        f = np.maximum(low, np.where(g > 0, t / np.where(g > 0, g, 1.0), 0.0))
+        gf = g * f
+    out = {}
+    for name, scale, given in (("moment", g, g > 0), ("force", f, f > 0), ("torque", gf, (g > 0) & (f > 0))):
+        bad = given & ~((scale >= TINY) & (scale <= HUGE))
+        for c in np.flatnonzero(bad):
+            out.setdefault(int(c), f"the problem's {name} scale is {scale[c]:.3g}, outside the range of double "
+                                   f"precision ({TINY:.1e} to {HUGE:.1e}); give torques, moment arms and forces of "
+                                   "sane magnitude")
+    return out

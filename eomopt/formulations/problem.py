@@ -17,6 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from eomopt.errors import InputError
+from eomopt.arrays import real_array
 from eomopt.mechanics.hill import ForceBounds, hill_bounds
 from eomopt.mechanics.motions import motion_axis, motion_torque
 from eomopt.mechanics.orientation import Orientation, as_orientation
@@ -26,7 +27,7 @@ from eomopt.model.muscles import N_MUSCLES, parse_muscles, subset_mask
 
 
 def _vec(name, value, n):
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(value, name)  # real floats and integers only (a complex array is refused, not truncated)
     if arr.shape != (n,):
         raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
     return arr
@@ -58,7 +59,7 @@ class ForceProblem:
     orientation: Orientation = field(default_factory=Orientation.primary)
 
     def __post_init__(self):
-        G = np.asarray(self.G, dtype=float)
+        G = real_array(self.G, "G")
         if G.shape != (3, N_MUSCLES) or not np.all(np.isfinite(G)):
             raise InputError(f"G must be a finite (3, 6) matrix, got shape {G.shape}")
         object.__setattr__(self, "G", G)
@@ -71,7 +72,7 @@ class ForceProblem:
             raise InputError("bounds must satisfy 0 <= lower <= upper (lower finite)")
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
-        active = np.asarray(self.active, dtype=bool)
+        active = real_array(self.active, "active", kinds="biu", dtype=bool)
         if active.shape != (N_MUSCLES,) or not active.any():
             raise InputError("at least one muscle must be active")
         object.__setattr__(self, "active", active)
@@ -133,7 +134,7 @@ def target_torque(model: EyeModel, *, motion: str | None = None, torque=None,
     if motion is not None:
         motion_axis(motion)
         return motion_torque(model, motion, magnitude)
-    target = np.asarray(torque, dtype=float)
+    target = real_array(torque, "torque")
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise InputError(f"torque must be 3 finite numbers (N·m), got {torque!r}")
     if magnitude is not None:

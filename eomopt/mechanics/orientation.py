@@ -179,15 +179,16 @@ def as_orientation(value) -> Orientation:
         return value
     if isinstance(value, Rotation):
         return Orientation(value)
+    from eomopt.arrays import real_array
+
     try:
-        angles = [float(a) for a in value]
-    except (TypeError, ValueError):
+        angles = real_array(value, "orientation")  # a complex or string angle is refused, not truncated
+    except InputError:
         raise InputError(f"orientation must be Fick angles (yaw, pitch, roll) in degrees, got {value!r}") from None
-    if len(angles) == 2:
-        angles.append(0.0)
-    if len(angles) != 3:
-        raise InputError(f"orientation needs 3 Fick angles (yaw, pitch, roll) in degrees, got {len(angles)}")
-    return Orientation.from_fick(*angles)
+    if angles.shape != (3,):  # (yaw, pitch) is refused too: roll is not silently 0
+        raise InputError(f"orientation needs 3 Fick angles (yaw, pitch, roll) in degrees, got {angles.size} "
+                         f"({value!r})")
+    return Orientation.from_fick(*angles.tolist())
 
 
 def parse_orientation(text: str | None, what: str = "--orientation") -> Orientation:

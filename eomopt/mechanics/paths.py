@@ -238,14 +238,25 @@ def _as_rotations(orientations) -> Rotation:
         return orientations if not orientations.single else Rotation.concatenate([orientations])
     if isinstance(orientations, Orientation):
         return Rotation.concatenate([orientations.rotation])
-    if isinstance(orientations, np.ndarray) and orientations.dtype.kind in "fiu":
-        angles = np.atleast_2d(orientations).astype(float)
+    if isinstance(orientations, np.ndarray):
+        from eomopt.arrays import real_array
+
+        angles = real_array(orientations, "orientations")  # real floats and integers only
+        if angles.ndim == 1:
+            angles = angles[None, :]
         if angles.ndim != 2 or angles.shape[1] != 3:
-            raise InputError(f"orientations must be an (N, 3) array of Fick angles in degrees, got {angles.shape}")
-        return Rotation.concatenate([Orientation.from_fick(*row).rotation for row in angles])
-    items = list(orientations)
+            raise InputError(f"orientations must be an (N, 3) array of Fick angles in degrees, got "
+                             f"{orientations.shape}")
+        if not len(angles):
+            return Rotation.from_quat(np.empty((0, 4)))  # an empty batch: an empty result
+        return Rotation.concatenate([Orientation.from_fick(*row).rotation for row in angles.tolist()])
+    try:
+        items = list(orientations)
+    except TypeError:
+        raise InputError(f"orientations must be a sequence of orientations or an (N, 3) array of Fick angles "
+                         f"in degrees, got {type(orientations).__name__}") from None
     if not items:
-        raise InputError("no orientations given")
+        return Rotation.from_quat(np.empty((0, 4)))
     return Rotation.concatenate([as_orientation(o).rotation for o in items])
 
 
