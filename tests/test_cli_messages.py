@@ -40,7 +40,7 @@ BAD = [
     (["simulate", "--motion", "up"], "--motion 'up'", "unknown motion"),
     (["simulate", "--motion", "adduction", "--steps", "0"], "--steps", "from 1 to 100000"),
     (["simulate", "--motion", "adduction", "--duration", "inf"], "--duration", "finite number"),
-    (["simulate", "--motion", "adduction", "--angle", "0"], "--angle", "positive number"),
+    (["simulate", "--motion", "adduction", "--angle", "0"], "--angle", "from 1e-06 to 360 (deg)"),
     (["simulate", "--motion", "adduction", "--start", "1,2"], "--start", "3 numbers"),
     (["simulate", "--torque-axis", "0,0,0"], "--torque-axis", "not all zero"),
     (["simulate", "--motion", "adduction", "--muscles", ","], "--muscles ','", "no muscle given"),

@@ -50,6 +50,33 @@ def check_outputs(*files, dirs=(), what: str = "--output") -> None:
             check_output_dir(path, what=what)
 
 
+#: Exit code of a command that ran but in which no case succeeded (equal to
+#: :data:`eomopt.cli.main.EXIT_NO_CASE_SUCCEEDED`).
+EXIT_NO_CASE_SUCCEEDED = 3
+#: Row statuses that carry no answer: a case with one of these did not succeed.
+FAILED_STATUSES = ("error", "not_converged")
+
+
+def no_case_succeeded(command: str, statuses) -> int:
+    """The exit code for a finished command: 0, or 3 when it had cases and every one failed.
+
+    A case failed when its status is one of :data:`FAILED_STATUSES` (an ``infeasible``
+    with its certificate, an ``unproven`` search row, ... are answers). Prints one line on
+    stderr saying so, after the outputs were written.
+    """
+    statuses = [str(s) for s in statuses]
+    if not statuses or not all(s in FAILED_STATUSES for s in statuses):
+        return 0
+    import sys
+    from collections import Counter
+
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(Counter(statuses).items()))
+    n = len(statuses)
+    print(f"eomopt {command}: no case succeeded ({n} case{'s' if n != 1 else ''}: {counts}); exit code "
+          f"{EXIT_NO_CASE_SUCCEEDED}", file=sys.stderr)
+    return EXIT_NO_CASE_SUCCEEDED
+
+
 def check_distinct_outputs(*named) -> None:
     """Refuse two outputs of one command on one path (the second would overwrite the first).
 
@@ -120,7 +147,8 @@ def check_number(value, option: str, *, unit: str = "", positive: bool = False, 
     if value is None:
         return None
     unit = f" {unit}" if unit else ""
-    allowed = f" from {within[0]:g} to {within[1]:g}" if within is not None else ""
+    allowed = f" from {within[0]:g} to {within[1]:g}" if within is not None else (
+        " > 0" if positive else (" >= 0" if nonneg else ""))
     if not math.isfinite(value):
         raise InputError(f"{option} expects a finite number{allowed}{unit}, got {value!r}")
     if within is not None and not within[0] <= value <= within[1]:

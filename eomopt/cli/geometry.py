@@ -54,7 +54,7 @@ def run(args) -> int:
     orientation = parse_orientation(args.orientation)
     frame = GEOMETRY.frame(geometry_rows(model, orientation))
     yaw, pitch, roll = orientation.fick()
-    print(f"problem {model.name}, orientation (yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, "
+    print(f"problem {model.name}, orientation (yaw, pitch, roll) = ({yaw:.6g}, {pitch:.6g}, {roll:.6g}) deg, "
           f"wrap mode {model.wrap_mode}" + (" (a left eye, mirrored)" if model.mirrored else ""))
     print(f"{'muscle':6} {'length mm':>10} {'yaw mm':>9} {'pitch mm':>9} {'roll mm':>9} {'wraps':>6} "
           f"{'radius mm':>9}   moment arms −∂l/∂angle per rad")

@@ -6,7 +6,8 @@ get a one-line entry from :data:`COMMANDS`), and the command modules import the 
 libraries (cvxpy, scipy, pandas, matplotlib, dask) inside ``run``, so that ``--help`` and
 errors in the arguments come back at once.
 
-Exit codes: 0 success; 1 a fault of the machine while writing an output (disk full, a
+Exit codes: 0 success; 3 the command ran, but no case succeeded (every row has status
+``error`` or ``not_converged``; the outputs are written); 1 a fault of the machine while writing an output (disk full, a
 file-size limit) or any other operating-system error, one line; 2 bad input (arguments,
 problem files, sweep specs, an output path that cannot be written, a sweep already
 running on the same output), one line naming the input, checked before any work where it
@@ -44,7 +45,7 @@ COMMANDS = {
 EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
-#: Exit code of a run in which no case succeeded (every row ``error``, ``infeasible`` or ``not_converged``).
+#: Exit code of a run in which no case succeeded (every row ``error`` or ``not_converged``).
 EXIT_NO_CASE_SUCCEEDED = 3
 
 
@@ -102,6 +103,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
         description="Extraocular muscle forces by optimisation (six muscles, three torque axes).",
         epilog="Exit codes: 0 done; 1 a fault while writing (disk full, file-size limit) or another "
                "operating-system error; 2 bad input or an output path that cannot be written; "
+               "3 ran, but no case succeeded (every row error or not_converged; outputs written); "
                "130 interrupted (Ctrl-C); 143 terminated (SIGTERM).",
     )
     parser.add_argument("--version", action="version", version=f"eomopt {__version__}")

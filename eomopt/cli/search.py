@@ -11,7 +11,7 @@ import argparse
 import sys
 import time
 
-from eomopt.cli.common import add_case_arguments, check_number, check_outputs, check_positive_int
+from eomopt.cli.common import add_case_arguments, check_number, check_outputs, check_positive_int, no_case_succeeded
 from eomopt.errors import InputError
 
 #: Shown in --help; equals :data:`eomopt.analysis.search.DEFAULT_RTOL` (tested), which is not imported here.
@@ -65,7 +65,7 @@ def run(args) -> int:
     out = sys.stdout
     yaw, pitch, roll = orientation.fick()
     print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
-          f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
+          f"(yaw, pitch, roll) = ({yaw:.6g}, {pitch:.6g}, {roll:.6g}) deg, Hill bounds "
           f"{'on' if args.hill else 'off'}, rtol {rtol:g}, engine {args.engine}", file=out)
     rows = []
     start = time.perf_counter()
@@ -79,7 +79,7 @@ def run(args) -> int:
     if args.output:
         write_csv(SEARCH.frame(rows), args.output)
         print(f"wrote {len(rows)} rows to {args.output}", file=out)
-    return 0
+    return no_case_succeeded("search", [r["status"] for r in rows])
 
 
 def _print_result(result, out) -> None:

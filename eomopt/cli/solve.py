@@ -13,6 +13,7 @@ from eomopt.cli.common import (
     check_positive_int,
     load_problem_arg,
     naming,
+    no_case_succeeded,
     split_list,
 )
 from eomopt.errors import InputError
@@ -130,4 +131,4 @@ def run(args) -> int:
 
         solve_sto(frame, load_problem(args.problem or DEFAULT_PROBLEM), args.sto)
         print(f"wrote {len(frame)} cases to {args.sto}")
-    return 0
+    return no_case_succeeded("solve", frame["status"])

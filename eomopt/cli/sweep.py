@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eomopt.cli.common import check_outputs, check_positive_int
+from eomopt.cli.common import check_outputs, check_positive_int, no_case_succeeded
 
 #: The sweep engines (equal to :data:`eomopt.analysis.sweep.engines.ENGINES`, tested; not imported here).
 ENGINES = ("local", "dask")
@@ -61,4 +61,4 @@ def run(args) -> int:
     counts = ", ".join(f"{k} {v}" for k, v in result.statuses.items())
     print(f"{spec.name}: {result.n_cases} cases, {result.n_rows} rows ({counts}) -> {result.output} "
           f"in {result.elapsed_s:.1f} s ({result.engine}; {result.chunks_resumed} chunks resumed)")
-    return 0
+    return no_case_succeeded("sweep", [k for k, v in result.statuses.items() for _ in range(v)])

@@ -32,7 +32,7 @@ def check_fick_angles(angles, what: str = "orientation") -> tuple[float, ...]:
         raise InputError(f"{what}: Fick angles must be numbers (deg), got {angles!r}") from None
     for v in values:
         if not math.isfinite(v):
-            raise InputError(f"{what}: Fick angles must be finite numbers (deg), got {values}")
+            raise InputError(f"{what}: Fick angles must be finite numbers (deg); {FICK_RULE}; got {values}")
         if abs(v) >= FICK_LIMIT_DEG:
             raise InputError(f"{what}: {FICK_RULE} (pitch ±90 is gimbal lock); got {v:g}")
     return values

@@ -114,7 +114,10 @@ def _number(value, *, file, muscle, name, optional=False, low=None, high=None, u
         raise ProblemError(f"expected a number, got {value!r}", file=file, muscle=muscle, field=name)
     value = float(value)
     if not math.isfinite(value):
-        raise ProblemError("expected a finite number", file=file, muscle=muscle, field=name)
+        u = f" {unit}" if unit else ""
+        allowed = "" if low is None or high is None else \
+            f" from {low:g}{u} to {'below ' if high_open else ''}{high:g}{u}"
+        raise ProblemError(f"expected a finite number{allowed}, got {value}", file=file, muscle=muscle, field=name)
     too_high = high is not None and (value >= high if high_open else value > high)
     if (low is not None and value < low) or too_high:
         u = f" {unit}" if unit else ""

@@ -34,7 +34,7 @@ def print_forces_table(frame: pd.DataFrame, stream) -> None:
         return
     first = frame.iloc[0]
     print(f"problem {first['problem']}, orientation (yaw, pitch, roll) = "
-          f"({first['yaw_deg']:.2f}, {first['pitch_deg']:.2f}, {first['roll_deg']:.2f}) deg, "
+          f"({first['yaw_deg']:.6g}, {first['pitch_deg']:.6g}, {first['roll_deg']:.6g}) deg, "
           f"hill bounds {'on' if first['hill'] else 'off'}, muscles {first['muscles']}", file=stream)
     print("forces F of Eq. 5 in mN (tension = λ·F in moment strength mode; tensions in the CSV)", file=stream)
     print(forces_table(frame).to_string(index=False), file=stream)
