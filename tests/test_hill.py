@@ -93,3 +93,19 @@ def test_a_path_shorter_than_its_tendon_carries_no_force(kim):
     muscles = tuple(dataclasses.replace(m, tendon_slack_length=0.2) for m in kim.muscles)
     bounds = hill_bounds(kim.replace(muscles=muscles), lengths=[0.05] * 6, l_opt=[0.04] * 6)
     assert (bounds.lower == 0).all() and (bounds.upper == 0).all()
+
+
+def test_overstretched_fibre_in_a_batch_names_the_muscle(kim):
+    """hill_bounds of (N, 6) lengths (the sweep's batched geometry) names the muscle of a fibre stretched beyond the limit."""
+    import dataclasses
+
+    from eomopt.errors import ProblemError
+    from eomopt.mechanics.hill import MAX_NORMALISED_LENGTH
+    from eomopt.mechanics.paths import batch_geometry
+
+    muscles = tuple(dataclasses.replace(m, optimal_length=1e-6) if m.name == "IO" else m for m in kim.muscles)
+    model = dataclasses.replace(kim, muscles=muscles)
+    lengths = batch_geometry(model, np.array([[0.0, 0, 0], [10, 0, 0], [-10, 5, 0]])).lengths
+    assert lengths[:, 5].min() / 1e-6 > MAX_NORMALISED_LENGTH  # the oracle: IO is overstretched everywhere
+    with pytest.raises(ProblemError, match="muscle IO, field 'optimal_length'"):
+        hill_bounds(model, lengths=lengths)

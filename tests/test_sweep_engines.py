@@ -120,7 +120,7 @@ def _cleanup(sid: int):
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_workers_exit_when_the_sweep_is_killed(tmp_path, sig):
-    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker after 5 s."""
+    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker after 5 s, and no resource-tracker warning."""
     proc = _start_sweep(tmp_path)
     sid = proc.pid
     try:
@@ -129,8 +129,10 @@ def test_workers_exit_when_the_sweep_is_killed(tmp_path, sig):
         proc.wait(timeout=30)
         left = _survivors(sid, timeout=5.0)
         assert not left, f"processes left after {sig.name}: {left}"
+        err = (tmp_path / "stderr.txt").read_text()
+        # the pool holds no named semaphores: the resource tracker has nothing to clean up and stays quiet
+        assert "resource_tracker" not in err and "leaked" not in err, err
         if sig == signal.SIGTERM:
-            err = (tmp_path / "stderr.txt").read_text()
             assert proc.returncode == 143 and "eomopt sweep: terminated" in err, err
     finally:
         _cleanup(sid)

@@ -25,6 +25,7 @@ import re
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from eomopt import __version__
 from eomopt.errors import EomoptError
@@ -136,6 +137,52 @@ def _raise_terminated(signum, frame):
     raise Terminated()
 
 
+def _usable_folder(path: Path) -> bool:
+    """matplotlib's own test of its folder: create it if missing, then a writable directory."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return path.is_dir() and os.access(path, os.W_OK)
+
+
+def matplotlib_config_dir() -> str | None:
+    """Point matplotlib at a temporary folder when its own config or cache folder cannot be written.
+
+    Without a writable ``~/.config/matplotlib`` and ``~/.cache/matplotlib`` (a read-only
+    HOME, a container without one) matplotlib prints two warnings when it is imported and
+    then uses a temporary folder anyway. The command line does the same, quietly: it sets
+    ``MPLCONFIGDIR`` to a temporary folder (removed at exit) only when ``MPLCONFIGDIR`` is
+    unset and a default folder is not writable. Nothing is changed otherwise; the library
+    never changes the environment.
+
+    Returns:
+        The folder set, or None.
+    """
+    if os.environ.get("MPLCONFIGDIR"):
+        return None
+    try:
+        home = Path.home()
+    except (RuntimeError, KeyError):  # no HOME and no password entry
+        home = None
+    if sys.platform.startswith(("linux", "freebsd")):
+        bases = [os.environ.get("XDG_CONFIG_HOME") or (home and home / ".config"),
+                 os.environ.get("XDG_CACHE_HOME") or (home and home / ".cache")]
+        folders = [None if b is None else Path(b) / "matplotlib" for b in bases]
+    else:
+        folders = [None if home is None else home / ".matplotlib"]
+    if all(f is not None and _usable_folder(f) for f in folders):
+        return None
+    import atexit
+    import shutil
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="eomopt-matplotlib-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    os.environ["MPLCONFIGDIR"] = folder
+    return folder
+
+
 def main(argv=None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -152,6 +199,7 @@ def main(argv=None) -> int:
         print(f"eomopt: error: no command given; expected one of {', '.join(COMMANDS)} (see 'eomopt --help')",
               file=sys.stderr)
         return 2
+    matplotlib_config_dir()
     previous = None
     if threading.current_thread() is threading.main_thread():  # handlers can only be set there
         previous = signal.signal(signal.SIGTERM, _raise_terminated)

@@ -104,20 +104,27 @@ def hill_bounds(model: EyeModel, orientation=None, *, lengths=None, l_opt=None) 
 
 
 def _check_stretch(model: EyeModel, l_norm, l_opt, fibre) -> None:
-    """ProblemError naming the muscle and its field when a fibre is stretched beyond MAX_NORMALISED_LENGTH."""
+    """ProblemError naming the muscle and its field when a fibre is stretched beyond MAX_NORMALISED_LENGTH.
+
+    ``l_norm`` and ``fibre`` are (6,) or (N, 6) (one row per orientation, as the sweep's
+    batched geometry gives them); the first offending case's muscle is named.
+    """
     l_norm = np.asarray(l_norm, dtype=float)
-    bad = np.flatnonzero(~(l_norm <= MAX_NORMALISED_LENGTH))
+    bad = np.argwhere(~(l_norm.reshape(-1, 6) <= MAX_NORMALISED_LENGTH))
     if not len(bad):
         return
     from eomopt.errors import ProblemError
 
-    i = int(bad[0])
+    row, i = (int(v) for v in bad[0])
     m = model.muscles[i]
     field = "optimal_length" if m.optimal_length is not None else (
         "tendon_slack_length" if m.tendon_slack_length is not None else None)
-    l_opt, fibre = np.broadcast_to(l_opt, (6,)), np.broadcast_to(fibre, (6,))
+    shape = l_norm.reshape(-1, 6).shape
+    l_opt = np.broadcast_to(np.asarray(l_opt, dtype=float), shape)
+    fibre = np.broadcast_to(np.asarray(fibre, dtype=float), shape)
     raise ProblemError(
-        f"the fibre is {l_norm[i]:.3g} times its optimal length here (fibre {fibre[i] * 1e3:.4g} mm, l_opt "
-        f"{l_opt[i] * 1e3:.4g} mm); the Hill bounds are defined up to {MAX_NORMALISED_LENGTH:g} times; expected an "
-        "optimal length (and tendon slack length) that leave the fibre near its optimal length",
+        f"the fibre is {l_norm.reshape(-1, 6)[row, i]:.3g} times its optimal length here (fibre "
+        f"{fibre[row, i] * 1e3:.4g} mm, l_opt {l_opt[row, i] * 1e3:.4g} mm); the Hill bounds are defined up to "
+        f"{MAX_NORMALISED_LENGTH:g} times; expected an optimal length (and tendon slack length) that leave the "
+        "fibre near its optimal length",
         file=model.source, muscle=m.name, field=field)

@@ -5,8 +5,8 @@ complete*, in any order; the runner checkpoints each one and assembles the table
 order, so the engine never changes the output.
 
 * ``local``: ``workers == 1`` runs the chunks one after the other in this process;
-  ``workers > 1`` uses a :class:`concurrent.futures.ProcessPoolExecutor` (spawned
-  processes, one chunk at a time each).
+  ``workers > 1`` uses a pool of spawned processes, one chunk at a time each, fed through
+  pipes (no semaphores, so a SIGKILL leaves nothing for the resource tracker to clean up).
 * ``dask``: a :class:`distributed.Client`. Without a scheduler address a
   :class:`distributed.LocalCluster` with ``workers`` single-threaded worker processes is
   started (and stopped at the end); with ``scheduler="tcp://host:8786"`` the chunks go to
@@ -36,7 +36,6 @@ import os
 import sys
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from eomopt.errors import InputError
 
@@ -92,6 +91,108 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def _pool_worker(conn, parent_pid: int, interval: float) -> None:
+    """A local worker process: run ``(fn, payload, task)`` messages from ``conn`` until ``None``.
+
+    Each reply is ``(True, result)`` or ``(False, exception)``.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
+    worker_initializer(parent_pid, interval)
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):  # the parent closed its end or is gone
+            return
+        if message is None:
+            return
+        fn, payload, task = message
+        try:
+            reply = (True, fn(payload, *task))
+        except BaseException as exc:  # returned to the parent, raised there
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:  # an unpicklable result or exception: say what it was
+            conn.send((False, RuntimeError(f"a sweep worker could not return its result: {exc!r}; "
+                                           f"the chunk gave {type(reply[1]).__name__}")))
+
+
+class WorkerDied(RuntimeError):
+    """A local worker process ended without returning its chunk (killed, out of memory, a crash)."""
+
+
+class _PipePool:
+    """Spawned worker processes, each fed one chunk at a time through its own pipe.
+
+    Not a :class:`concurrent.futures.ProcessPoolExecutor`: its queues hold five named POSIX
+    semaphores, which multiprocessing's resource tracker must unlink when the main process
+    is killed (SIGKILL), and it then printed "There appear to be 5 leaked semaphore objects"
+    on stderr. Pipes are plain file descriptors, which the kernel closes; nothing is left
+    to clean up.
+    """
+
+    def __init__(self, workers: int):
+        ctx = multiprocessing.get_context("spawn")
+        self._workers = []
+        for _ in range(workers):
+            parent_end, child_end = ctx.Pipe(duplex=True)
+            proc = ctx.Process(target=_pool_worker, args=(child_end, os.getpid(), PARENT_WATCH_INTERVAL_S),
+                               daemon=True, name="eomopt-sweep-worker")
+            proc.start()
+            child_end.close()
+            self._workers.append((proc, parent_end))
+
+    def map_unordered(self, fn, payload, tasks):
+        """Yield ``fn(payload, *task)`` for every task, in completion order (one chunk per worker at a time)."""
+        from multiprocessing.connection import wait as wait_ready
+
+        it = iter(tasks)
+        busy = {}
+        for proc, conn in self._workers:
+            task = next(it, None)
+            if task is None:
+                break
+            conn.send((fn, payload, task))
+            busy[conn] = proc
+        while busy:
+            for conn in wait_ready(list(busy)):
+                proc = busy.pop(conn)
+                try:
+                    ok, value = conn.recv()
+                except (EOFError, OSError):
+                    proc.join(timeout=1)
+                    raise WorkerDied(f"a sweep worker (pid {proc.pid}) ended without returning its chunk "
+                                     f"(exit code {proc.exitcode})") from None
+                if not ok:
+                    raise value
+                task = next(it, None)
+                if task is not None:
+                    conn.send((fn, payload, task))
+                    busy[conn] = proc
+                yield value
+
+    def close(self, *, now: bool = False):
+        """Stop the workers: ask them to finish (after their chunk), or terminate them at once."""
+        for proc, conn in self._workers:
+            if now:
+                if proc.is_alive():
+                    proc.terminate()
+            else:
+                try:
+                    conn.send(None)
+                except OSError:
+                    pass
+        for proc, conn in self._workers:
+            proc.join(timeout=None if not now else 5)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=5)
+            conn.close()
+        self._workers = []
+
+
 class LocalEngine:
     """Chunks in this process (1 worker) or in a pool of spawned processes.
 
@@ -106,9 +207,7 @@ class LocalEngine:
         self._pool = None
         self._interrupted = False
         if self.workers > 1:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=worker_initializer, initargs=(os.getpid(),))
+            self._pool = _PipePool(self.workers)
 
     def map_unordered(self, fn, payload, tasks):
         """Yield ``fn(payload, *task)`` for every task, in completion order."""
@@ -116,24 +215,10 @@ class LocalEngine:
             for task in tasks:
                 yield fn(payload, *task)
             return
-        pending = set()
-        tasks = list(tasks)
-        # Keep at most 2 chunks per worker queued, so that an interrupted run loses little.
-        it = iter(tasks)
-        for task in it:
-            pending.add(self._pool.submit(fn, payload, *task))
-            if len(pending) >= 2 * self.workers:
-                break
         finished = False
         self._interrupted = True
         try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    yield fut.result()
-                    nxt = next(it, None)
-                    if nxt is not None:
-                        pending.add(self._pool.submit(fn, payload, *nxt))
+            yield from self._pool.map_unordered(fn, payload, tasks)
             finished = True
             self._interrupted = False
         finally:
@@ -144,13 +229,7 @@ class LocalEngine:
         """Stop the worker processes now, without waiting for the chunks they run."""
         if self._pool is None:
             return
-        processes = list(getattr(self._pool, "_processes", {}).values())
-        for p in processes:
-            if p.is_alive():
-                p.terminate()
-        self._pool.shutdown(wait=True, cancel_futures=True)
-        for p in processes:
-            p.join(timeout=5)
+        self._pool.close(now=True)
         self._pool = None
 
     def close(self):
@@ -158,7 +237,7 @@ class LocalEngine:
         if self._interrupted:
             self.terminate()
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.close()
             self._pool = None
 
     def describe(self) -> str:
