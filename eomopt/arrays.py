@@ -40,5 +40,6 @@ def real_array(value, name: str, *, kinds: str = REAL_KINDS, dtype=float) -> np.
         what = {"c": "complex", "b": "boolean", "U": "string", "S": "bytes", "O": "object (mixed or non-numeric)",
                 "M": "datetime", "m": "timedelta"}.get(arr.dtype.kind, str(arr.dtype))
         allowed = "real floating-point or integer" if kinds == REAL_KINDS else f"of dtype kind {kinds!r}"
-        raise InputError(f"{name} must be {allowed} numbers, got a {what} array")
+        article = "an" if what[0] in "aeiou" else "a"
+        raise InputError(f"{name} must be {allowed} numbers, got {article} {what} array")
     return arr.astype(dtype, copy=False)

@@ -80,7 +80,7 @@ def test_threads_give_identical_answers():
     (np.zeros((2, 6)), np.zeros((2, 3)), "shape"),
     (np.zeros((2, 3, 5)), np.zeros((2, 3)), "shape"),
     (np.zeros((2, 3, 6)), np.zeros((3, 3)), "torque must have shape"),
-    ("abc", np.zeros(3), "numeric"),
+    ("abc", np.zeros(3), "real floating-point or integer numbers, got a string"),
 ])
 def test_bad_shapes_are_refused(G, T, match):
     """Wrong shapes raise InputError naming the argument."""

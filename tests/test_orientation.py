@@ -83,9 +83,10 @@ def test_non_finite_fick_angles_are_rejected():
         Orientation.from_fick(np.inf, 0, 0)
 
 
-def test_as_orientation_accepts_two_angles():
-    """Two angles mean (yaw, pitch) with zero roll."""
-    assert np.allclose(as_orientation([5, 6]).fick(), [5, 6, 0])
+def test_as_orientation_refuses_two_angles():
+    """Two angles are refused: roll is not silently 0 (issue 19; the message says three are needed)."""
+    with pytest.raises(InputError, match="needs 3 Fick angles"):
+        as_orientation([5, 6])
 
 
 def test_zero_gaze_is_rejected():

@@ -220,7 +220,7 @@ def test_bad_input_raises_clear_error(model, kwargs, message):
 def test_cli_bad_input_exits_2(capsys):
     """`eomopt simulate` with a negative duration exits 2 with a one-line error naming --duration."""
     assert main(["simulate", "--motion", "adduction", "--duration", "-1"]) == 2
-    assert "--duration expects a positive number" in capsys.readouterr().err
+    assert "--duration expects a number from 1e-06 to 10 (s), got -1.0" in capsys.readouterr().err
 
 
 def test_cli_set_that_cannot_move_exits_2(capsys):

@@ -83,24 +83,47 @@ class ForceBounds:
 
 def hill_bounds(model: EyeModel, orientation=None, *, lengths=None, l_opt=None) -> ForceBounds:
     """Hill bounds on F at an orientation (or for given path lengths in m)."""
-    if lengths is None:
-        lengths = muscle_geometry(model, orientation).lengths
-    if l_opt is None:
-        l_opt = optimal_lengths(model)
+    lengths = muscle_geometry(model, orientation).lengths if lengths is None else \
+        _length_array(lengths, "lengths", batch=True)
+    l_opt = optimal_lengths(model) if l_opt is None else _length_array(l_opt, "l_opt", batch=False)
+    if lengths.ndim == 2 and not len(lengths):  # an empty batch: empty bounds
+        return ForceBounds(np.empty((0, 6)), np.empty((0, 6)))
     slack, pennation = _tendons(model)
-    along = np.asarray(lengths, dtype=float) - slack  # fibre length projected on the tendon
-    if np.any(pennation > 0):
-        height = l_opt * np.sin(pennation)
-        fibre = np.sqrt(height**2 + np.maximum(along, 0.0) ** 2)
-        cos_alpha = np.where(fibre > 0, np.maximum(along, 0.0) / np.where(fibre > 0, fibre, 1.0), 0.0)
-    else:
-        fibre, cos_alpha = along, 1.0
-    l_norm = fibre / l_opt
+    along = lengths - slack  # fibre length projected on the tendon
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by _check_stretch
+        if np.any(pennation > 0):
+            height = l_opt * np.sin(pennation)
+            fibre = np.sqrt(height**2 + np.maximum(along, 0.0) ** 2)
+            cos_alpha = np.where(fibre > 0, np.maximum(along, 0.0) / np.where(fibre > 0, fibre, 1.0), 0.0)
+        else:
+            fibre, cos_alpha = along, 1.0
+        l_norm = fibre / l_opt
     _check_stretch(model, l_norm * (along > 0), l_opt, fibre)
     f_pe = passive_force_length(l_norm)
     f_l = active_force_length(l_norm)
     scale = model.f0 / model.tension_scale * cos_alpha * (along > 0)
     return ForceBounds(scale * f_pe, scale * (f_l + f_pe))
+
+
+def _length_array(value, name: str, *, batch: bool) -> np.ndarray:
+    """Path lengths (``batch``: (6,) or (N, 6), >= 0) or optimal lengths ((6,), > 0) in m, finite and real.
+
+    Raises:
+        InputError: a complex, boolean, string or object array, another shape, a non-finite
+            or negative (an optimal length: non-positive) value.
+    """
+    from eomopt.arrays import real_array
+    from eomopt.errors import InputError
+
+    arr = real_array(value, name)
+    shapes = "(6,) or (N, 6)" if batch else "(6,)"
+    if not (arr.shape == (6,) or (batch and arr.ndim == 2 and arr.shape[1] == 6)):
+        raise InputError(f"{name} must be an array of shape {shapes} (m, one per muscle), got shape {arr.shape}")
+    bad = ~np.isfinite(arr) | ((arr <= 0) if not batch else (arr < 0))
+    if bad.any():
+        raise InputError(f"{name} must be finite {'non-negative' if batch else 'positive'} lengths in m; got "
+                         f"{arr.reshape(-1)[np.flatnonzero(bad.reshape(-1))[0]]!r}")
+    return arr
 
 
 def _check_stretch(model: EyeModel, l_norm, l_opt, fibre) -> None:
@@ -122,9 +145,12 @@ def _check_stretch(model: EyeModel, l_norm, l_opt, fibre) -> None:
     shape = l_norm.reshape(-1, 6).shape
     l_opt = np.broadcast_to(np.asarray(l_opt, dtype=float), shape)
     fibre = np.broadcast_to(np.asarray(fibre, dtype=float), shape)
+    in_mm = np.float64(1e3)
+    with np.errstate(over="ignore"):  # a length of 1e308 m is inf mm in the message
+        fibre_mm, l_opt_mm = float(fibre[row, i] * in_mm), float(l_opt[row, i] * in_mm)
     raise ProblemError(
         f"the fibre is {l_norm.reshape(-1, 6)[row, i]:.3g} times its optimal length here (fibre "
-        f"{fibre[row, i] * 1e3:.4g} mm, l_opt {l_opt[row, i] * 1e3:.4g} mm); the Hill bounds are defined up to "
+        f"{fibre_mm:.4g} mm, l_opt {l_opt_mm:.4g} mm); the Hill bounds are defined up to "
         f"{MAX_NORMALISED_LENGTH:g} times; expected an optimal length (and tendon slack length) that leave the "
         "fibre near its optimal length",
         file=model.source, muscle=m.name, field=field)
