@@ -38,8 +38,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
-def parse_vector6(text, option):
-    """Parse six comma-separated finite numbers (muscle order LR, MR, SR, IR, SO, IO), or None."""
+def parse_vector6(text, option, *, positive: bool = False):
+    """Parse six comma-separated finite (``positive``: and positive) numbers (LR, MR, SR, IR, SO, IO), or None."""
     if text is None:
         return None
     try:
@@ -49,7 +49,7 @@ def parse_vector6(text, option):
     if len(values) != 6:
         raise InputError(f"{option} expects 6 numbers (LR, MR, SR, IR, SO, IO), got {text!r}")
     for v in values:
-        check_number(v, option)
+        check_number(v, option, positive=positive)
     return values
 
 
@@ -99,7 +99,7 @@ def run(args) -> int:
         raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
     check_number(args.rho, "--rho", unit="(N)", nonneg=True)
     check_positive_int(args.max_muscles, "--max-muscles", maximum=6)
-    weights = parse_vector6(args.weights, "--weights")
+    weights = parse_vector6(args.weights, "--weights", positive=True)
     null_vector = parse_vector6(args.null_vector, "--null-vector")
     check_case_arguments(args)
 
