@@ -180,7 +180,8 @@ def test_every_value_option_takes_a_leading_minus(command, option, value, capsys
 
 @pytest.mark.parametrize("argv, fragment", [
     (["solve", "--motion", "adduction", "--torque", "1,2,3"], "not allowed with argument --motion"),
-    (["solve", "--bogus"], "unrecognized arguments: --bogus"),
+    (["solve", "--bogus"], "eomopt solve: error: unrecognized arguments: --bogus"),
+    (["--bogus"], "eomopt: error: unrecognized arguments: --bogus"),
     (["solve", "--orientation"], "expected one argument"),
     (["simulate", "--steps", "x"], "invalid int value: 'x'"),
     (["simulate", "--method", "euler"], "invalid choice: 'euler'"),
@@ -350,3 +351,24 @@ def test_nan_message_states_the_range(capsys):
     """A NaN given to a bounded option names the range allowed."""
     assert main(["simulate", "--motion", "adduction", "--duration", "nan"]) == 2
     _one_line_error(capsys, "--duration expects a finite number from 1e-06 to 10 (s), got nan")
+
+
+def test_deeply_nested_sweep_spec_is_one_line(tmp_path, capsys):
+    """A sweep spec nested 5000 deep: exit 2, one line naming the spec and the limit."""
+    spec = tmp_path / "deep.toml"
+    spec.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n", encoding="utf-8")
+    assert main(["sweep", str(spec), "--output", str(tmp_path / "x.csv")]) == 2
+    _one_line_error(capsys, "deep.toml", f"nested more than {MAX_TOML_DEPTH} deep")
+
+
+def test_oversized_opensim_model_is_refused(tmp_path, monkeypatch):
+    """An OpenSim model larger than the input limit is refused naming the file, before XML parsing."""
+    from eomopt import files
+    from eomopt.model.osim import read_osim
+
+    path = tmp_path / "big.osim"
+    path.write_bytes(b"<OpenSimDocument>" + b" " * 2000 + b"</OpenSimDocument>")
+    monkeypatch.setattr(files, "MAX_INPUT_BYTES", 1000)
+    monkeypatch.setattr(files.read_input_bytes, "__kwdefaults__", {"limit": 1000})
+    with pytest.raises(ProblemError, match="big.osim.*more than the 1,000"):
+        read_osim(path)

@@ -187,7 +187,11 @@ def main(argv=None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(argv)
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named by the sub-command's parser ("eomopt solve: error: ..."), one line, exit 2
+        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        own = sub.choices.get(getattr(args, "command", None)) if sub is not None else None
+        (own or parser).error(f"unrecognized arguments: {' '.join(extra)}")
     verbose = args.verbose + getattr(args, "verbose_after", 0)
     logging.basicConfig(
         level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)],
