@@ -145,3 +145,19 @@ def test_worker_initializer_exits_when_the_parent_is_gone(monkeypatch):
     monkeypatch.setattr(engines.threading, "Thread", lambda **kw: type("T", (), {"start": lambda self: None})())
     engines.worker_initializer(parent_pid=os.getppid() + 1)
     assert exited == [1]
+
+
+def test_local_pool_returns_results_and_reports_a_dead_worker():
+    """The pipe pool yields every result; a worker that dies mid-chunk is a WorkerDied (exit code 1), not a hang."""
+    import operator
+
+    from eomopt.analysis.sweep.engines import LocalEngine, WorkerDied
+
+    engine = LocalEngine(2)
+    try:
+        assert sorted(engine.map_unordered(operator.add, 10, [(i,) for i in range(5)])) == [10, 11, 12, 13, 14]
+        with pytest.raises(WorkerDied, match="ended without returning its chunk") as exc:
+            list(engine.map_unordered(os._exit, 3, [()]))  # the worker calls os._exit(3)
+        assert exc.value.exit_code == 1
+    finally:
+        engine.close()

@@ -37,7 +37,7 @@ import sys
 import threading
 import time
 
-from eomopt.errors import InputError
+from eomopt.errors import EomoptError, InputError
 
 log = logging.getLogger(__name__)
 
@@ -119,8 +119,13 @@ def _pool_worker(conn, parent_pid: int, interval: float) -> None:
                                            f"the chunk gave {type(reply[1]).__name__}")))
 
 
-class WorkerDied(RuntimeError):
-    """A local worker process ended without returning its chunk (killed, out of memory, a crash)."""
+class WorkerDied(EomoptError):
+    """A local worker process ended without returning its chunk (killed, out of memory, a crash).
+
+    A fault of the machine, not of the input: exit code 1. The chunks checkpointed are kept.
+    """
+
+    exit_code = 1
 
 
 class _PipePool:
@@ -150,12 +155,21 @@ class _PipePool:
 
         it = iter(tasks)
         busy = {}
+
+        def send(proc, conn, task):
+            try:
+                conn.send((fn, payload, task))
+            except OSError:  # BrokenPipeError: the worker is gone (not the CLI's closed stdout)
+                proc.join(timeout=1)
+                raise WorkerDied(f"a sweep worker (pid {proc.pid}) ended before it took its chunk (exit code "
+                                 f"{proc.exitcode}); run the same command with --resume") from None
+            busy[conn] = proc
+
         for proc, conn in self._workers:
             task = next(it, None)
             if task is None:
                 break
-            conn.send((fn, payload, task))
-            busy[conn] = proc
+            send(proc, conn, task)
         while busy:
             for conn in wait_ready(list(busy)):
                 proc = busy.pop(conn)
@@ -164,13 +178,12 @@ class _PipePool:
                 except (EOFError, OSError):
                     proc.join(timeout=1)
                     raise WorkerDied(f"a sweep worker (pid {proc.pid}) ended without returning its chunk "
-                                     f"(exit code {proc.exitcode})") from None
+                                     f"(exit code {proc.exitcode}); run the same command with --resume") from None
                 if not ok:
                     raise value
                 task = next(it, None)
                 if task is not None:
-                    conn.send((fn, payload, task))
-                    busy[conn] = proc
+                    send(proc, conn, task)
                 yield value
 
     def close(self, *, now: bool = False):
