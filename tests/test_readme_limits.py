@@ -31,8 +31,8 @@ def _constants():
     from eomopt.files import MAX_INPUT_BYTES, MAX_TOML_DEPTH
 
     return {
-        r"nested at most (\d+) deep": MAX_TOML_DEPTH,
-        r"has at most ([\d,]+) bytes": MAX_INPUT_BYTES,
+        r"may be nested at most (\d+) deep": MAX_TOML_DEPTH,
+        r"may have at most ([\d,]+) bytes": MAX_INPUT_BYTES,
         r"\(([\d.]+) MiB\)": MAX_INPUT_BYTES / 2**20,
         r"an `--angle` from ([\de.+-]+) to": simulate.ANGLE_RANGE_DEG[0],
         r"an `--angle` from [\de.+-]+ to ([\d.]+) deg": simulate.ANGLE_RANGE_DEG[1],
