@@ -495,6 +495,8 @@ PAPER_LOADING = Table(
         Column("tension_total_N", "float", "N", "total tension Σ t_i"),
         *per_axis("net_force_{a}_N", "float", "N", "net force on the globe, {a} component"),
         Column("net_over_total", "float", "1", "|net force| / Σ t_i"),
+        Column("tension_abs_total_N", "float", "N", "Σ |t_i| (differs from Σ t_i where a muscle must push)"),
+        Column("net_over_abs_total", "float", "1", "|net force| / Σ |t_i|"),
         Column("cocontraction_torque", "float", "1", "1 − |Σ τ_i| / Σ |τ_i|"),
         Column("cocontraction_force", "float", "1", "1 − |Σ t_i u_i| / Σ t_i"),
         Column("stiffness_min_Nm_per_rad", "float", "N·m/rad", "smallest eigenvalue of the tension stiffness K"),

@@ -70,13 +70,18 @@ class AmplitudeStudy:
         return self.offaxis_deg[k]
 
     @property
+    def static_yz_ratio(self) -> float:
+        """|y| / |z| of the static residual at primary position: exactly independent of the amplitude."""
+        return float(abs(self.static_slope[1] / self.static_slope[2]))
+
+    @property
     def yz_ratio(self) -> np.ndarray:
         """|y| / |z| of the simulated residual rotation at each amplitude (amplitude-free to first order)."""
         return np.abs(self.offaxis_deg[:, 1]) / np.abs(self.offaxis_deg[:, 2])
 
 
 def amplitude_study(model: EyeModel, *, amplitudes_deg=AMPLITUDES_DEG, known: dict | None = None,
-                    bracket_deg=(1.0, 60.0), xtol_deg: float = 1e-3) -> AmplitudeStudy:
+                    bracket_deg=(1.0, 60.0), xtol_deg: float = 1e-3, formulation="nnls") -> AmplitudeStudy:
     """Simulate SO+IR depression at each amplitude and solve for the paper's 0.86°.
 
     Args:
@@ -85,18 +90,23 @@ def amplitude_study(model: EyeModel, *, amplitudes_deg=AMPLITUDES_DEG, known: di
         known: already simulated results {amplitude_deg: SimulationResult} to re-use.
         bracket_deg: bracket of the root search on |z(θ)| = 0.86°.
         xtol_deg: absolute tolerance of the root (deg of amplitude).
+        formulation: the force rule (``nnls`` or a Formulation, e.g. eomopt.paper.rules.TwoAxes); the
+            static slope is nnls's when the rule is nnls, else the simulated slope at small amplitude.
     """
     known = dict(known or {})
     amps = np.asarray(amplitudes_deg, dtype=float)
 
     def off(theta: float) -> np.ndarray:
         if theta not in known:
-            known[theta] = simulate_case(model, CASE, "nnls", angle_deg=theta, output_points=2)
+            known[theta] = simulate_case(model, CASE, formulation, angle_deg=theta, output_points=2)
         return offaxis(known[theta])
 
     table = np.array([off(float(a)) for a in amps])
     target = abs(SO_IR_RESIDUAL_Z_DEG)
-    slope = static_offaxis(model, CASE, angle_deg=DEFAULT_ANGLE_DEG) / DEFAULT_ANGLE_DEG
+    if formulation == "nnls":
+        slope = static_offaxis(model, CASE, angle_deg=DEFAULT_ANGLE_DEG) / DEFAULT_ANGLE_DEG
+    else:  # the frozen-geometry slope of another rule: its simulated off-axis rotation at the smallest amplitude
+        slope = table[0] / amps[0]
     lo, hi = bracket_deg
     f = lambda theta: abs(off(float(theta))[2]) - target  # noqa: E731
     try:

@@ -19,6 +19,7 @@ from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES
 from eomopt.paper.amplitude import CASE, AmplitudeStudy, amplitude_study
+from eomopt.paper.rules import TwoAxes
 from eomopt.paper.simulation import as_case, simulate_case
 from eomopt.solvers.engine import ForceSolver
 
@@ -43,7 +44,7 @@ class Anatomy:
     variant: str = "as given"
     hill: bool = False
     amplitude_from: "Anatomy | None" = field(default=None, repr=False)
-    _amplitude: AmplitudeStudy | None = field(default=None, repr=False)
+    _amplitude: dict = field(default_factory=dict, repr=False)
     _searches: dict = field(default_factory=dict, repr=False)
     _eq9: dict = field(default_factory=dict, repr=False)
     _sims: dict = field(default_factory=dict, repr=False)
@@ -95,17 +96,20 @@ class Anatomy:
         """A simulated paper case (see :mod:`eomopt.paper.simulation`), simulated once and cached."""
         key = (as_case(case).key, formulation, float(angle_deg))
         if key not in self._sims:
-            self._sims[key] = simulate_case(self.model, case, formulation, angle_deg=angle_deg)
+            form = TwoAxes() if formulation == TwoAxes.name else formulation
+            self._sims[key] = simulate_case(self.model, case, form, angle_deg=angle_deg)
         return self._sims[key]
 
-    def amplitude(self) -> AmplitudeStudy:
-        """The SO+IR depression residual as a function of the amplitude (cached; see eomopt.paper.amplitude)."""
+    def amplitude(self, formulation: str = "nnls") -> AmplitudeStudy:
+        """The SO+IR depression residual as a function of the amplitude under one force rule (``nnls`` or
+        ``two-axes``; cached; see eomopt.paper.amplitude)."""
         if self.amplitude_from is not None:
-            return self.amplitude_from.amplitude()
-        if self._amplitude is None:
-            known = {DEFAULT_ANGLE_DEG: self.simulation(CASE, "nnls")}
-            self._amplitude = amplitude_study(self.model, known=known)
-        return self._amplitude
+            return self.amplitude_from.amplitude(formulation)
+        if formulation not in self._amplitude:
+            known = {DEFAULT_ANGLE_DEG: self.simulation(CASE, formulation)}
+            form = TwoAxes() if formulation == TwoAxes.name else formulation
+            self._amplitude[formulation] = amplitude_study(self.model, known=known, formulation=form)
+        return self._amplitude[formulation]
 
     def simulations(self) -> dict:
         """Every simulation run so far: {(case key, formulation, angle_deg): SimulationResult}."""

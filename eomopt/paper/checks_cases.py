@@ -10,12 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from eomopt.analysis.balance import offaxis_rotation
+from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.hill import optimal_lengths, passive_force_length
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.paper_data import PAPER_CASES, SO_IR_RESIDUAL_Z_DEG
+from eomopt.paper.checks_tables import eq9_readings
+from eomopt.paper.rules import LITERAL_READING, RULE_LITERAL, RULE_NNLS, RULE_TWO_AXES, RULES, TwoAxes, two_axes_forces
 from eomopt.paper.simulation import ZERO_DEG, kinetic_energy, muscle_work, offaxis, tensions_history
 from eomopt.paper.text import num, pct, rotation_words, signed
-from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, UNTESTABLE, Finding
+from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, UNTESTABLE, Finding, by_rule
+
+#: The paper's two-muscle case.
+SO_IR = "depression-SO+IR"
 
 
 def _min_tension(result, active) -> float:
@@ -50,59 +57,104 @@ def balanced_case_check(case_key: str):
     return check
 
 
+def rule_offaxis_static(anat, motion: str, pair: str) -> dict[str, np.ndarray]:
+    """Static off-axis rotation (deg, x, y, z; 10° in 0.1 s) a pair leaves under each force rule (eomopt.paper.rules)."""
+    sub = parse_muscles(pair)
+    problem = force_problem(anat.model, motion=motion, muscles=sub)
+    F = two_axes_forces(problem.G, problem.torque, sub)
+    two = offaxis_rotation(problem.G @ F - problem.torque, problem.torque, anat.model.inertia)
+    literal = eq9_readings(anat.model, motion, sub)[LITERAL_READING]["offaxis_deg"]
+    return {RULE_NNLS: np.asarray(anat.search(motion).get(sub).offaxis_deg, dtype=float),
+            RULE_TWO_AXES: np.asarray(two, dtype=float), RULE_LITERAL: np.asarray(literal, dtype=float)}
+
+
+def so_ir_by_rule(anat) -> dict[str, np.ndarray]:
+    """Off-axis rotation (deg, x, y, z) of depression by SO+IR under each rule: nnls and two axes simulated with the
+    geometry following the eye, the literal Eq. 9 static (10° in 0.1 s)."""
+    static = rule_offaxis_static(anat, "depression", "SO+IR")
+    return {RULE_NNLS: offaxis(anat.simulation(SO_IR)), RULE_TWO_AXES: offaxis(anat.simulation(SO_IR, TwoAxes.name)),
+            RULE_LITERAL: static[RULE_LITERAL]}
+
+
+def _per_rule(verdicts: dict, words: dict) -> str:
+    return "; ".join(f"{rule}: {verdicts[rule]} ({words[rule]})" for rule in RULES)
+
+
 def so_ir_sign_check(anat) -> Finding:
-    """Depression by SO+IR leaves a clockwise rotation about z."""
-    off = offaxis(anat.simulation("depression-SO+IR"))
-    z = float(off[2])
-    verdict = HOLDS if z < -ZERO_DEG else FAILS
-    return Finding(verdict, rotation_words(z, 2), f"simulated, 10° in 0.1 s: {rotation_words(z, 2)} and "
-                   f"{rotation_words(float(off[1]), 1)}; the sign does not depend on the amplitude",
-                   values={"offaxis_deg": off.tolist()})
+    """Depression by SO+IR leaves a clockwise rotation about z (under each force rule)."""
+    offs = so_ir_by_rule(anat)
+    verdicts = {r: HOLDS if off[2] < -ZERO_DEG else FAILS for r, off in offs.items()}
+    words = {r: f"{rotation_words(float(off[2]), 2, 4)}, {rotation_words(float(off[1]), 1, 4)}" for r, off in offs.items()}
+    z = float(offs[RULE_NNLS][2])
+    return Finding(by_rule(verdicts), rotation_words(z, 2) + f" (nnls; two axes {abs(offs[RULE_TWO_AXES][2]):.3f}°)",
+                   "10° in 0.1 s, per force rule: " + _per_rule(verdicts, words)
+                   + "; the sign does not depend on the amplitude",
+                   values={"offaxis_deg": offs[RULE_NNLS].tolist(),
+                           "by_rule": {r: off.tolist() for r, off in offs.items()}, "verdicts": verdicts})
 
 
 def so_ir_size_check(anat) -> Finding:
-    """0.86° clockwise about z: a size, so it depends on the amplitude the paper does not give."""
+    """0.86° clockwise about z: a size, so it depends on the amplitude the paper does not give (and on the rule)."""
     study = anat.amplitude()
+    two = anat.amplitude(TwoAxes.name)
+    literal_z = float(so_ir_by_rule(anat)[RULE_LITERAL][2])
+    literal_root = abs(SO_IR_RESIDUAL_Z_DEG) / abs(literal_z / 10.0) if literal_z else float("inf")
     z10 = float(study.at(10.0)[2])
+    z10_two = float(two.at(10.0)[2])
     paper_z = float(study.offaxis_at_paper_torque_deg[2])
     root = study.amplitude_for_paper_deg
-    detail = (f"{abs(z10):.3f}° at eomopt's assumed 10° in 0.1 s ({abs(z10) / 10:.4f}° per degree); "
+    detail = (f"nnls: {abs(z10):.3f}° at eomopt's assumed 10° in 0.1 s ({abs(z10) / 10:.4f}° per degree); "
               f"{abs(SO_IR_RESIDUAL_Z_DEG):.2f}° follows at {root:.2f}° in 0.1 s (static slope: "
-              f"{study.static_amplitude_for_paper_deg:.2f}°); the paper's own T_z = 4.8e-8 N·m means "
-              f"{study.paper_torque_amplitude_deg:.3f}° in 0.1 s and {abs(paper_z):.4f}° about z")
-    return Finding(UNTESTABLE, f"amplitude not given: 0.86° at {root:.1f}°; {abs(z10):.2f}° at 10°", detail,
-                   values={"z_at_10deg": z10, "amplitude_for_paper_deg": root,
+              f"{study.static_amplitude_for_paper_deg:.2f}°); two axes: {abs(z10_two):.3f}° at 10°, "
+              f"{abs(SO_IR_RESIDUAL_Z_DEG):.2f}° at {two.amplitude_for_paper_deg:.2f}°; literal Eq. 9 (paper's units, "
+              f"static): {abs(literal_z):.4f}° at 10°, {abs(SO_IR_RESIDUAL_Z_DEG):.2f}° only at {literal_root:.0f}°. "
+              f"The paper's T_z = 4.8e-8 N·m belongs to adduction (Fig. 8): if depression used the same amplitude "
+              f"(the paper does not say), it means {study.paper_torque_amplitude_deg:.3f}° in 0.1 s and "
+              f"{abs(paper_z):.4f}° about z (nnls)")
+    return Finding(UNTESTABLE, f"amplitude not given: 0.86° at {root:.1f}° (nnls), {two.amplitude_for_paper_deg:.1f}° "
+                   f"(two axes); {abs(z10):.2f}° at 10°", detail,
+                   values={"z_at_10deg": z10, "amplitude_for_paper_deg": root, "z_at_10deg_two_axes": z10_two,
+                           "amplitude_for_paper_deg_two_axes": two.amplitude_for_paper_deg,
+                           "amplitude_for_paper_deg_literal": literal_root,
                            "paper_torque_amplitude_deg": study.paper_torque_amplitude_deg})
 
 
 def so_ir_y_check(anat) -> Finding:
-    """Depression by SO+IR: "the y-directional torque has zero sum" (no rotation about y)."""
-    off = offaxis(anat.simulation("depression-SO+IR"))
-    ratio = abs(off[1]) / abs(off[2]) if off[2] != 0 else float("inf")
-    verdict = HOLDS if ratio < MARGINAL_FRACTION else FAILS
-    return Finding(verdict, f"y residual {ratio:.0%} of the z residual",
-                   f"{rotation_words(float(off[1]), 1)} against {rotation_words(float(off[2]), 2)} at 10° in "
-                   f"0.1 s; the ratio |y|/|z| = {ratio:.3f} does not depend on the amplitude (it is "
-                   f"{anat.amplitude().yz_ratio.min():.3f}–{anat.amplitude().yz_ratio.max():.3f} over 1–20°)",
-                   values={"yz_ratio": float(ratio)})
+    """Depression by SO+IR: "the y-directional torque has zero sum" (no rotation about y), under each force rule."""
+    offs = so_ir_by_rule(anat)
+    ratios = {r: abs(off[1]) / abs(off[2]) if off[2] != 0 else float("inf") for r, off in offs.items()}
+    verdicts = {r: HOLDS if q < MARGINAL_FRACTION else FAILS for r, q in ratios.items()}
+    words = {r: f"|y|/|z| = {ratios[r]:.4f}, {rotation_words(float(offs[r][1]), 1, 4)}" for r in RULES}
+    study = anat.amplitude()
+    return Finding(by_rule(verdicts), "; ".join(f"{r} {ratios[r]:.0%}" for r in RULES) + " y/z",
+                   "y against z residual at 10° in 0.1 s, per force rule: " + _per_rule(verdicts, words)
+                   + f". Under nnls only the static ratio (primary position, {study.static_yz_ratio:.3f}) does not "
+                   f"depend on the amplitude; simulated with the geometry following the eye it falls from "
+                   f"{study.yz_ratio[0]:.3f} at {study.amplitudes_deg[0]:g}° to {study.yz_ratio[-1]:.3f} at "
+                   f"{study.amplitudes_deg[-1]:g}°. Solving the x and y rows exactly leaves y at round-off of the "
+                   "geometry's drift",
+                   values={"yz_ratio": float(ratios[RULE_NNLS]), "yz_ratio_by_rule": ratios, "verdicts": verdicts})
 
 
 def two_muscle_one_axis_check(anat) -> Finding:
     """Section IV: with two muscles (elevation, depression) "some residual motion remains in one direction"."""
-    parts, one_axis, values = [], [], {}
+    parts, values, verdicts = [], {}, {}
+    ratios = {r: {} for r in RULES}
     for motion, pair in (("elevation", "SR+IO"), ("depression", "SO+IR")):
-        s = anat.search(motion).get(pair)
-        off = np.abs(s.offaxis_deg)
-        order = np.sort(off)[::-1]
-        ratio = float(order[1] / order[0]) if order[0] > 0 else 0.0
-        one_axis.append(ratio < MARGINAL_FRACTION)
-        values[motion] = ratio
-        parts.append(f"{motion} by {pair}: residual rotation " + ", ".join(
-            rotation_words(float(s.offaxis_deg[a]), a) for a in np.argsort(-off) if off[a] > 0)
-            + f" (second/first {ratio:.0%})")
-    verdict = HOLDS if all(one_axis) else (PARTLY if any(one_axis) else FAILS)
-    return Finding(verdict, "; ".join(f"{m} 2nd/1st {v:.0%}" for m, v in values.items()),
-                   "static nnls residual at primary position, 10° in 0.1 s; the ratios do not depend on the "
+        for rule, off_signed in rule_offaxis_static(anat, motion, pair).items():
+            off = np.abs(off_signed)
+            order = np.sort(off)[::-1]
+            ratios[rule][motion] = float(order[1] / order[0]) if order[0] > 0 else 0.0
+            parts.append(f"{motion} by {pair}, {rule}: " + ", ".join(
+                rotation_words(float(off_signed[a]), a, 4) for a in np.argsort(-off) if off[a] > 0)
+                + f" (second/first {ratios[rule][motion]:.1%})")
+    for rule in RULES:
+        one_axis = [q < MARGINAL_FRACTION for q in ratios[rule].values()]
+        verdicts[rule] = HOLDS if all(one_axis) else (PARTLY if any(one_axis) else FAILS)
+    values = dict(ratios[RULE_NNLS])
+    values.update({"by_rule": ratios, "verdicts": verdicts})
+    return Finding(by_rule(verdicts), "; ".join(f"{r}: {verdicts[r]}" for r in RULES),
+                   "static residual at primary position, 10° in 0.1 s; the ratios do not depend on the "
                    "amplitude: " + "; ".join(parts), values=values)
 
 
@@ -128,19 +180,31 @@ def lengths_check(anat) -> Finding:
 
 
 def force_change_check(anat) -> Finding:
-    """Figs. 9a → 11a: adding MR changes the forces, "which would generate extra antagonistic internal loading"."""
-    two = anat.simulation("depression-SO+IR", "nnls").history.iloc[0]
+    """Figs. 9a → 11a: adding MR changes the forces, "which would generate extra antagonistic internal loading".
+
+    Compared under each simulated rule for SO+IR (nnls; two axes): under the two-axes rule SO
+    and IR already carry nearly the three-muscle set's tensions, and the change is MR's alone.
+    """
     three = anat.simulation("depression-SO+IR+MR", "pinv-augmented").history.iloc[0]
-    c2, c3 = float(two["cocontraction_torque"]), float(three["cocontraction_torque"])
-    t2, t3 = float(two["tension_total_N"]), float(three["tension_total_N"])
-    change = ", ".join(f"{m} {two[f'tension_{m}_N'] * 1e3:.3f} → {three[f'tension_{m}_N'] * 1e3:.3f}"
-                       for m in ("SO", "IR", "MR"))
-    detail = (f"tensions at the start (mN): {change}; total {t2 * 1e3:.3f} → {t3 * 1e3:.3f} mN; torque "
-              f"co-contraction c_τ {c2:.3f} → {c3:.3f}; the ratios do not depend on the amplitude")
-    verdict = HOLDS if c3 > c2 else FAILS
-    return Finding(verdict, f"c_τ {c2:.3f} → {c3:.3f}, total tension {pct(t3 / t2 - 1)}", detail,
-                   values={"cocontraction_before": c2, "cocontraction_after": c3, "tension_before_N": t2,
-                           "tension_after_N": t3})
+    c3, t3 = float(three["cocontraction_torque"]), float(three["tension_total_N"])
+    verdicts, parts, values = {}, [], {"cocontraction_after": c3, "tension_after_N": t3}
+    for rule, form in ((RULE_NNLS, "nnls"), (RULE_TWO_AXES, TwoAxes.name)):
+        two = anat.simulation(SO_IR, form).history.iloc[0]
+        c2, t2 = float(two["cocontraction_torque"]), float(two["tension_total_N"])
+        change = ", ".join(f"{m} {two[f'tension_{m}_N'] * 1e3:.3f} → {three[f'tension_{m}_N'] * 1e3:.3f}"
+                           for m in ("SO", "IR", "MR"))
+        so_ir = max(abs(three[f"tension_{m}_N"] / two[f"tension_{m}_N"] - 1) for m in ("SO", "IR"))
+        verdicts[rule] = HOLDS if c3 > c2 else FAILS
+        parts.append(f"{rule}: tensions at the start (mN) {change}; total {t2 * 1e3:.3f} → {t3 * 1e3:.3f} mN; "
+                     f"c_τ {c2:.3f} → {c3:.3f}; SO and IR change by at most {pct(so_ir)}")
+        key = "" if rule == RULE_NNLS else "_two_axes"
+        values.update({f"cocontraction_before{key}": c2, f"tension_before_N{key}": t2, f"so_ir_change{key}": so_ir})
+    values["verdicts"] = verdicts
+    detail = ("; ".join(parts) + ". Under the two-axes rule the 9a → 11a change nearly vanishes: SO and IR keep "
+              "their tensions and only MR's is added; the ratios do not depend on the amplitude")
+    return Finding(by_rule(verdicts), f"c_τ {values['cocontraction_before']:.3f} → {c3:.3f} (nnls), "
+                   f"{values['cocontraction_before_two_axes']:.3f} → {c3:.3f} (two axes: SO, IR change "
+                   f"{pct(values['so_ir_change_two_axes'])})", detail, values=values)
 
 
 def negligible_others_check(anat) -> Finding:

@@ -206,6 +206,20 @@ def parallel_check(anat) -> Finding:
               + f") with nothing off-axis to cancel; making every torque needs {k_par} muscles with parallel "
               f"axes against {k_real} in the real geometry")
     one_each = all(s != "none" for s in singles)
-    verdict = FAILS if one_each else HOLDS
-    return Finding(verdict, f"1 muscle per motion with parallel axes; every torque: {k_par} vs {k_real} real",
-                   detail, values={"parallel_spanning": k_par, "real_spanning": k_real})
+    six = k_par == 6 and k_par > k_real
+    detail += (". The paper's count (six muscles with parallel axes) is what making every torque needs: "
+               + ("reproduced" if six else "not reproduced")
+               + "; its split (two for the motion, four for the internal loading) is not: "
+               + ("one muscle makes each primitive motion and there is no off-axis part to load against"
+                  if one_each else "some motion needs more than one"))
+    if six and one_each:
+        verdict, short = PARTLY, (f"every torque needs {k_par} with parallel axes (vs {k_real} real), as the paper "
+                                  "says; but 1 muscle per motion, not 2")
+    elif six:
+        verdict, short = HOLDS, f"every torque: {k_par} vs {k_real} real; a motion needs more than one"
+    elif not one_each:
+        verdict, short = PARTLY, f"a motion needs more than one muscle, but every torque: {k_par} vs {k_real} real"
+    else:
+        verdict, short = FAILS, f"1 muscle per motion with parallel axes; every torque: {k_par} vs {k_real} real"
+    return Finding(verdict, short, detail, values={"parallel_spanning": k_par, "real_spanning": k_real,
+                                                   "one_muscle_each": one_each})

@@ -66,23 +66,29 @@ CLAIMS: list[Claim] = [
           "holds: Eq. 9 tensions > 0 all along the simulated motion and the nnls simulation leaves < 1e-4° off the "
           "axis; fails otherwise", cases.balanced_case_check("adduction-SR+MR+IR")),
     Claim("sim-so-ir-sign", CASES_GROUP, "depression by SO+IR alone leaves a clockwise rotation about z",
-          "Section IV, Fig. 10", "holds: the simulated z rotation is clockwise (< −1e-4°)", cases.so_ir_sign_check),
+          "Section IV, Fig. 10", "holds: the z rotation is clockwise (< −1e-4°); under each force rule (nnls and two "
+          "axes simulated, literal Eq. 9 static); depends on the force rule where they disagree",
+          cases.so_ir_sign_check),
     Claim("sim-so-ir-size", CASES_GROUP, "that rotation is 0.86°", "Section IV",
           "a size: not testable without the amplitude, which the paper does not give; the amplitude at which "
-          "0.86° follows is reported", cases.so_ir_size_check, amplitude=AMPLITUDE_DEPENDS),
+          "0.86° follows is reported under each force rule", cases.so_ir_size_check, amplitude=AMPLITUDE_DEPENDS),
     Claim("sim-so-ir-y", CASES_GROUP, "depression by SO+IR: the y torque sum is zero (no rotation about y)",
           "Section IV, Fig. 10",
-          f"holds: the y rotation is below {_FRAC} of the z rotation (a ratio independent of the amplitude)",
+          f"holds: the y rotation is below {_FRAC} of the z rotation at 10° in 0.1 s, under each force rule (nnls, "
+          "exact on the x and y rows, literal Eq. 9 in the paper's units); depends on the force rule where they "
+          "disagree",
           cases.so_ir_y_check),
     Claim("sim-one-direction", CASES_GROUP, "with two muscles (elevation, depression) the residual motion remains "
           "in one direction", "Section IV",
           f"holds: for SR+IO (elevation) and SO+IR (depression) the second off-axis component is below {_FRAC} of "
-          "the first; partly: for one of the two", cases.two_muscle_one_axis_check),
+          "the first; partly: for one of the two; under each force rule (static), depends on the force rule where "
+          "they disagree", cases.two_muscle_one_axis_check),
     Claim("sim-so-ir-mr", CASES_GROUP, "adding MR cancels the residual: depression by SO+IR+MR", "Figs. 11–12, Eq. 13",
           "holds: Eq. 9 tensions > 0 all along and < 1e-4° off the axis", cases.balanced_case_check("depression-SO+IR+MR")),
     Claim("sim-extra-loading", CASES_GROUP, "from Fig. 9a to 11a the forces change, generating extra antagonistic "
           "internal loading", "Section IV",
-          "holds: the torque co-contraction c_τ of SO+IR+MR (Eq. 9) exceeds that of SO+IR (nnls) at the start",
+          "holds: the torque co-contraction c_τ of SO+IR+MR (Eq. 9) exceeds that of SO+IR at the start, under nnls "
+          "and under the two-axes rule; the size of the change is given for each",
           cases.force_change_check),
     Claim("sim-lengths", CASES_GROUP, "the muscle length changes of Figs. 7b, 9b, 11b", "Figs. 7b, 9b, 11b",
           "not testable: the paper shows curves without values; the model's length changes and each muscle's work "
@@ -109,8 +115,9 @@ CLAIMS: list[Claim] = [
           count.n_plus_one_check),
     Claim("parallel", COUNT_GROUP, "with muscle axes parallel to the anatomical axes six muscles would be needed "
           "(two for the motion, four for internal loading)", "Section II.B, Discussion",
-          "counterfactual G with each column on its first-effect axis; holds: a primitive motion then needs more "
-          "muscles than in the real geometry", count.parallel_check),
+          "counterfactual G with each column on its first-effect axis; holds: making every torque then needs six "
+          "muscles (the real geometry fewer) and a primitive motion needs two; partly: one of the two",
+          count.parallel_check),
     # --- internal loading -----------------------------------------------------------------------
     Claim("load-elevation-x", LOADING_GROUP, "SR and IO (elevation) oppose along x: this keeps the eyeball from "
           "translation along the x-axis", "Section II.B, Fig. 4(a)",
@@ -121,12 +128,15 @@ CLAIMS: list[Claim] = [
           "along z", "Section II.B, Fig. 4(c)", "as above, along z, Eq. 9 tensions",
           loading.translation_check("adduction", "SR+MR+IR", 2, forces_from="eq9")),
     Claim("load-depression-x", LOADING_GROUP, "SO+IR+MR (depression): the internal loading along x is completely "
-          "cancelled", "Section IV, Fig. 12", "as above, along x, Eq. 9 tensions",
-          loading.translation_check("depression", "SO+IR+MR", 0, forces_from="eq9")),
+          "cancelled", "Section IV, Fig. 12",
+          "as above, along x, Eq. 9 tensions; the sentence is ambiguous (a force along x, or the torque components "
+          "of Fig. 12's other plots): both readings are given, partly when they disagree",
+          loading.translation_check("depression", "SO+IR+MR", 0, forces_from="eq9", torque_reading=True)),
     Claim("load-disturbance", LOADING_GROUP, "the antagonistic internal loading resists external disturbances in "
           "the other directions", "Introduction, Section II.B, IV.B, Conclusion",
           f"holds: every Table 4 set tolerates disturbance torques of {_FRAC} of |T| in every direction (torque "
-          "margin) and its tensions' stiffness K is positive definite; partly: one of the two; fails: neither",
+          "margin) and its stiffness K = K_t + K_m (tensions, and the muscles' own k_i = 10 t_i / L_i) is positive "
+          "definite; partly: one of the two; fails: neither",
           loading.disturbance_check, amplitude=AMPLITUDE_SCALES),
     Claim("load-stability", LOADING_GROUP, "the arrangement ensures stability in the other directions",
           "Abstract", "not testable in this model (no feedback law); the tension stiffness is given",

@@ -9,6 +9,9 @@ Verdicts:
 * **holds**: every part of the claim is what the model computes;
 * **holds only partly**: the main part holds, a secondary part does not (the finding says which);
 * **fails**: the main part is contradicted;
+* **depends on the force rule**: a two-muscle motion's verdict differs between the force
+  rules the paper may have used (nnls, exact on the two axes the motion names, literal
+  Eq. 9; eomopt.paper.rules); the finding gives each;
 * **not testable**: the model cannot decide it (the paper gives no number to compare, or
   the claim needs what the model does not have, e.g. a control law); the finding gives
   the model's numbers anyway.
@@ -29,7 +32,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 HOLDS, PARTLY, FAILS, UNTESTABLE = "holds", "holds only partly", "fails", "not testable"
-VERDICTS = (HOLDS, PARTLY, FAILS, UNTESTABLE)
+#: The verdict of a claim whose verdict differs between the force rules the paper may have used
+#: for a two-muscle motion (eomopt.paper.rules); the finding gives each rule's verdict.
+RULE_DEPENDS = "depends on the force rule"
+VERDICTS = (HOLDS, PARTLY, FAILS, RULE_DEPENDS, UNTESTABLE)
 #: A moment component below this fraction of the muscle's main one is "no effect" in
 #: Table 1's sense, and a sign verdict resting on it is marked marginal (fixed a priori).
 MARGINAL_FRACTION = 0.05
@@ -121,15 +127,30 @@ def tally(claims: Sequence[Claim], findings: dict[str, list[Finding]], column: i
 
     Returns ``{holds, holds only partly, fails, not testable, marginal, not counted}``: the
     first four over the claims the paper makes (``counted``), ``marginal`` how many of
-    those verdicts are marginal, ``not counted`` the views the paper cites and rejects.
+    those verdicts are marginal, ``not counted`` the views the paper cites and rejects;
+    and, per verdict v, ``marginal v``: how many of the v verdicts are marginal.
     """
     counts = {v: 0 for v in VERDICTS}
     counts.update({"marginal": 0, "not counted": 0})
+    counts.update({marginal_key(v): 0 for v in (HOLDS, PARTLY, FAILS)})
     for claim in claims:
         f = findings[claim.key][column]
         if not claim.counted:
             counts["not counted"] += 1
         elif f.verdict in counts:
             counts[f.verdict] += 1
-            counts["marginal"] += int(f.marginal and f.verdict != UNTESTABLE)
+            if f.marginal and f.verdict != UNTESTABLE:
+                counts["marginal"] += 1
+                counts[marginal_key(f.verdict)] += 1
     return counts
+
+
+def by_rule(verdicts: dict[str, str]) -> str:
+    """One verdict from each force rule's: the common one, or :data:`RULE_DEPENDS` when they differ."""
+    values = set(verdicts.values())
+    return values.pop() if len(values) == 1 else RULE_DEPENDS
+
+
+def marginal_key(verdict: str) -> str:
+    """Key of :func:`tally`'s count of the marginal verdicts among those that are ``verdict``."""
+    return f"marginal {verdict}"
