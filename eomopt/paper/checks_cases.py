@@ -207,30 +207,83 @@ def force_change_check(anat) -> Finding:
                    f"{pct(values['so_ir_change_two_axes'])})", detail, values=values)
 
 
+#: SEE-KID's relaxed muscle lengths L0 (mm), LR, MR, SR, IR, SO, IO: the SEE++ default model (Buchberger 2004;
+#: problems/seekid.toml's header), which eomopt's model does not otherwise use.
+SEEKID_L0_MM = (37.5, 31.92, 33.82, 35.6, 34.15, 30.55)
+#: The UPAT OpenSim model whose optimal fibre and tendon slack lengths are one of the l_opt choices.
+UPAT_PROBLEM = "upat-v1"
+#: Relative changes of the primary-position l_opt tried.
+L_OPT_SCALES = (0.9, 1.1)
+
+
+def _share(q: float) -> str:
+    """``410%`` for a ratio up to 10, ``28650×`` above."""
+    return f"{q:.0%}" if q <= 10 else f"{q:.0f}×"
+
+
+def optimal_length_choices(model) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The l_opt choices of the Hill check: {name: (l_opt (m), tendon slack length (m))}, shape (6,) each.
+
+    The paper names the Hill model but gives none of its lengths: eomopt's default is the
+    path length at primary position (no tendon); the others are that ±10 %, SEE-KID's
+    relaxed lengths L0 and the UPAT OpenSim model's optimal fibre and tendon slack lengths.
+    """
+    from eomopt.model.problem_file import load_problem
+
+    primary = optimal_lengths(model)
+    none = np.zeros(6)
+    upat = load_problem(UPAT_PROBLEM)
+    choices = {"primary-position length (eomopt's default)": (primary, none)}
+    choices.update({f"primary-position length {k - 1:+.0%}": (k * primary, none) for k in L_OPT_SCALES})
+    choices["SEE-KID's relaxed length L0"] = (np.asarray(SEEKID_L0_MM) * 1e-3, none)
+    choices[f"UPAT ({UPAT_PROBLEM}) optimal fibre + tendon slack length"] = (
+        np.array([m.optimal_length for m in upat.muscles]), np.array([m.tendon_slack_length or 0.0
+                                                                      for m in upat.muscles]))
+    return choices
+
+
 def negligible_others_check(anat) -> Finding:
-    """Figs. 7a, 9a, 11a: the muscles outside the set carry negligible force, under the paper's Hill model."""
-    l_opt = optimal_lengths(anat.model)
-    parts, worst, values = [], 0.0, {}
+    """Figs. 7a, 9a, 11a: the muscles outside the set carry negligible force, under the paper's Hill model.
+
+    The Thelen passive curve at the end of each simulated case, under each l_opt choice of
+    :func:`optimal_length_choices` (normalised fibre length (l − l_s) / l_opt): the verdict
+    is the common one, *not testable* when the choices disagree (the paper gives no lengths).
+    """
+    cases = []
     for case in PAPER_CASES:
         res = anat.simulation(case, "nnls")
         sub = list(parse_muscles(case.muscles))
         last = res.history.iloc[-1]
         lengths = np.array([last[f"length_{m}_m"] for m in MUSCLES])
-        passive = anat.model.f0 * passive_force_length(lengths / l_opt)
         active = float(np.max([last[f"tension_{MUSCLES[i]}_N"] for i in sub]))
-        others = [i for i in range(6) if i not in sub]
-        top = max(others, key=lambda i: passive[i])
-        ratio = float(passive[top] / active)
-        worst = max(worst, ratio)
-        values[case.key] = {"passive_N": passive.tolist(), "active_max_N": active}
-        parts.append(f"{case.key.replace('-', ' by ')}: largest passive tension outside the set {MUSCLES[top]} "
-                     f"{passive[top] * 1e3:.3f} mN (stretched {pct(lengths[top] / l_opt[top] - 1)}), "
-                     f"{ratio:.0%} of the largest active tension {active * 1e3:.3f} mN")
-    verdict = HOLDS if worst < MARGINAL_FRACTION else FAILS
-    return Finding(verdict, f"passive tension up to {worst:.0%} of the active", "Thelen passive curve at the end "
-                   "of each simulated case, l_opt = path length at primary position (eomopt's assumption): "
-                   + "; ".join(parts) + "; passive tension grows exponentially with the stretch, active tension "
-                   "linearly with the amplitude", values=values)
+        cases.append((case, sub, lengths, active))
+    per_choice, values, parts = {}, {}, []
+    for name, (l_opt, slack) in optimal_length_choices(anat.model).items():
+        worst, words = 0.0, []
+        for case, sub, lengths, active in cases:
+            stretch = (lengths - slack) / l_opt
+            passive = anat.model.f0 * passive_force_length(stretch)
+            others = [i for i in range(6) if i not in sub]
+            top = max(others, key=lambda i: passive[i])
+            ratio = float(passive[top] / active)
+            worst = max(worst, ratio)
+            words.append(f"{case.key.replace('-', ' by ')}: {MUSCLES[top]} {passive[top] * 1e3:.3f} mN "
+                         f"(fibre at {stretch[top]:.3f} l_opt), {_share(ratio)} of {active * 1e3:.3f} mN")
+        per_choice[name] = worst
+        values[name] = worst
+        parts.append(f"l_opt = {name}: up to {_share(worst)} ({'; '.join(words)})")
+    verdicts = {k: HOLDS if v < MARGINAL_FRACTION else FAILS for k, v in per_choice.items()}
+    verdict = verdicts[next(iter(verdicts))] if len(set(verdicts.values())) == 1 else UNTESTABLE
+    default = next(iter(per_choice))
+    short = (f"passive up to {_share(per_choice[default])} of the active (l_opt = primary length); "
+             + ", ".join(f"{k.split(' (')[0].replace('primary-position length ', '')} {_share(v)}"
+                         for k, v in list(per_choice.items())[1:]))
+    detail = ("Thelen passive curve at the end of each simulated case, largest passive tension outside the set "
+              "against the set's largest active tension, under each l_opt (the paper gives no Hill lengths): "
+              + "; ".join(parts) + ". " + ("The verdict depends on l_opt: not testable without the paper's lengths"
+                                          if verdict == UNTESTABLE else f"Every l_opt choice gives {verdict}")
+              + "; passive tension grows exponentially with the stretch, active tension linearly with the amplitude")
+    return Finding(verdict, short, detail, values={"worst_ratio_by_l_opt": values, "verdicts": verdicts})
 
 
 def cases_table(anat) -> list[dict]:

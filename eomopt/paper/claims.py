@@ -96,7 +96,9 @@ CLAIMS: list[Claim] = [
     Claim("sim-others-negligible", CASES_GROUP, "the other muscles' forces are negligible, with the Hill model the "
           "paper says it employs", "Figs. 7a, 9a, 11a; Section III.C",
           f"holds: at the end of each case the passive (Thelen) tension of every muscle outside the set is below "
-          f"{_FRAC} of the set's largest active tension", cases.negligible_others_check,
+          f"{_FRAC} of the set's largest active tension, under every l_opt tried (primary-position length, ±10 %, "
+          "SEE-KID's L0, UPAT's lengths); not testable when they disagree (the paper gives no Hill lengths)",
+          cases.negligible_others_check,
           amplitude=AMPLITUDE_DEPENDS),
     # --- how many muscles -----------------------------------------------------------------------
     Claim("three", COUNT_GROUP, "every primitive motion needs three muscles", "Abstract, Section IV, Conclusion",
