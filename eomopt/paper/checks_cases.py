@@ -18,7 +18,7 @@ from eomopt.model.paper_data import PAPER_CASES, SO_IR_RESIDUAL_Z_DEG
 from eomopt.paper.checks_tables import eq9_readings
 from eomopt.paper.rules import LITERAL_READING, RULE_LITERAL, RULE_NNLS, RULE_TWO_AXES, RULES, TwoAxes, two_axes_forces
 from eomopt.paper.simulation import ZERO_DEG, kinetic_energy, muscle_work, offaxis, tensions_history
-from eomopt.paper.text import num, pct, rotation_words, signed
+from eomopt.paper.text import num, pct, rotation_words, share, signed
 from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, UNTESTABLE, Finding, by_rule
 
 #: The paper's two-muscle case.
@@ -216,11 +216,6 @@ UPAT_PROBLEM = "upat-v1"
 L_OPT_SCALES = (0.9, 1.1)
 
 
-def _share(q: float) -> str:
-    """``410%`` for a ratio up to 10, ``28650×`` above."""
-    return f"{q:.0%}" if q <= 10 else f"{q:.0f}×"
-
-
 def optimal_length_choices(model) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The l_opt choices of the Hill check: {name: (l_opt (m), tendon slack length (m))}, shape (6,) each.
 
@@ -268,15 +263,15 @@ def negligible_others_check(anat) -> Finding:
             ratio = float(passive[top] / active)
             worst = max(worst, ratio)
             words.append(f"{case.key.replace('-', ' by ')}: {MUSCLES[top]} {passive[top] * 1e3:.3f} mN "
-                         f"(fibre at {stretch[top]:.3f} l_opt), {_share(ratio)} of {active * 1e3:.3f} mN")
+                         f"(fibre at {stretch[top]:.3f} l_opt), {share(ratio)} of {active * 1e3:.3f} mN")
         per_choice[name] = worst
         values[name] = worst
-        parts.append(f"l_opt = {name}: up to {_share(worst)} ({'; '.join(words)})")
+        parts.append(f"l_opt = {name}: up to {share(worst)} ({'; '.join(words)})")
     verdicts = {k: HOLDS if v < MARGINAL_FRACTION else FAILS for k, v in per_choice.items()}
     verdict = verdicts[next(iter(verdicts))] if len(set(verdicts.values())) == 1 else UNTESTABLE
     default = next(iter(per_choice))
-    short = (f"passive up to {_share(per_choice[default])} of the active (l_opt = primary length); "
-             + ", ".join(f"{k.split(' (')[0].replace('primary-position length ', '')} {_share(v)}"
+    short = (f"passive up to {share(per_choice[default])} of the active (l_opt = primary length); "
+             + ", ".join(f"{k.split(' (')[0].replace('primary-position length ', '')} {share(v)}"
                          for k, v in list(per_choice.items())[1:]))
     detail = ("Thelen passive curve at the end of each simulated case, largest passive tension outside the set "
               "against the set's largest active tension, under each l_opt (the paper gives no Hill lengths): "

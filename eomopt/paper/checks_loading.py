@@ -104,7 +104,9 @@ def translation_check(motion: str, muscles: str, axis: int, *, forces_from: str,
                      "; they oppose along no axis"))
         values = {"net_fraction": b["net_fraction"], "oppose": b["oppose"],
                   "net_force_N": load.net_force_N.tolist(),
-                  "oppose_axes": [a for a, o in others.items() if o["oppose"]]}
+                  "oppose_axes": [a for a, o in others.items() if o["oppose"]],
+                  "components_by_axis": {"xyz"[a]: {MUSCLES[i]: float(bb["components_N"][i]) for i in sub}
+                                         for a, bb in {axis: b, **others}.items()}}
         if not b["oppose"]:
             verdict = FAILS
             short = f"all pull the same way along {name} (net {pct(b['net_fraction'])})" + (

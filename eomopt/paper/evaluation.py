@@ -18,7 +18,8 @@ from eomopt.errors import InputError
 from eomopt.model.problem_file import load_problem
 from eomopt.paper.anatomy import Anatomy
 from eomopt.paper.claims import CLAIMS
-from eomopt.paper.sensitivity import Consequences, column_label, consequences, sign_variants
+from eomopt.paper.sensitivity import (ANATOMY_CONSISTENT, Consequences, column_label, consequences, sign_role,
+                                      sign_variants)
 from eomopt.paper.verdicts import Claim, Finding, evaluate, tally
 
 logger = logging.getLogger(__name__)
@@ -71,6 +72,15 @@ class PaperResults:
     def variants_of(self, base: str) -> list[int]:
         """Positions of one anatomy's sign variants (as given first)."""
         return [k for k, a in enumerate(self.anatomies) if a.base == base]
+
+    @property
+    def lead(self) -> int:
+        """The column the summary leads with: the paper's anatomy under the anatomy-consistent signs (LR −, MR −)
+        when it has unsigned heights, else as given (see eomopt.paper.sensitivity.sign_role)."""
+        for k in self.variants_of(self.main):
+            if sign_role(self.anatomies[k]) == ANATOMY_CONSISTENT:
+                return k
+        return self.index(self.main)
 
     @property
     def columns(self) -> list[int]:

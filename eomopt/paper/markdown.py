@@ -28,16 +28,18 @@ from eomopt.model.paper_data import SO_IR_RESIDUAL_Z_DEG, TRAJECTORY_DURATION_S,
 from eomopt.model.source import file_source
 from eomopt.paper.checks_cases import cases_table
 from eomopt.paper.checks_count import best_pairs
-from eomopt.paper.checks_loading import loading_rows
+from eomopt.paper.checks_loading import direction_words, loading_rows
 from eomopt.paper.checks_tables import eq9_readings
 from eomopt.paper.claims import GROUPS
-from eomopt.paper.sensitivity import minimal_set_changes
-from eomopt.paper.text import md_escape, num, pct, signed
-from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, UNTESTABLE
+from eomopt.paper.rules import RULES
+from eomopt.paper.sensitivity import TUNED, minimal_set_changes, sign_role
+from eomopt.paper.text import md_escape, num, pct, share, signed
+from eomopt.paper.verdicts import FAILS, HOLDS, MARGINAL_FRACTION, PARTLY, RULE_DEPENDS, UNTESTABLE, marginal_key
 from eomopt.solvers.registry import solver_versions
 from eomopt.tables import PAPER_CLAIMS, PAPER_LOADING, PAPER_SETS
 
-_SHORT = {HOLDS: "holds", PARTLY: "partly", FAILS: "**fails**", UNTESTABLE: "not testable"}
+_SHORT = {HOLDS: "holds", PARTLY: "partly", FAILS: "**fails**", RULE_DEPENDS: "depends on the rule",
+          UNTESTABLE: "not testable"}
 #: CSV files written next to the Markdown report.
 CSV_NAMES = {"claims": "paper-claims.csv", "sets": "paper-sets.csv", "loading": "paper-loading.csv"}
 
@@ -114,55 +116,113 @@ def _provenance(results) -> list[str]:
     return lines
 
 
+def tally_words(t: dict) -> str:
+    """``16 hold (2 marginal), 4 partly, 14 fail (3 marginal), 2 depend on the force rule``: counted from a tally."""
+    def part(n, word, verdict):
+        m = t.get(marginal_key(verdict), 0)
+        return f"{n} {word}" + (f" ({m} marginal)" if m else "")
+    return ", ".join([part(t[HOLDS], "hold", HOLDS), part(t[PARTLY], "partly", PARTLY), part(t[FAILS], "fail", FAILS),
+                      f"{t[RULE_DEPENDS]} depend on the force rule", f"{t[UNTESTABLE]} not testable"])
+
+
 def summary_lines(results, *, link: str = "") -> list[str]:
-    """The findings in a few sentences with their numbers (also used by REPORT.md).
+    """The findings in a few sentences with their numbers (also used by REPORT.md and ``eomopt reproduce``).
+
+    The summary leads with the paper's anatomy under its anatomy-consistent sign choice
+    (:attr:`PaperResults.lead`) and shows the tuned one beside it.
 
     Args:
         results: the evaluated claims.
         link: prefix of the links to the report's sections (``paper-claims.md`` from another file).
     """
     main = results.main
-    k0 = results.index(main)
+    k0 = results.lead
+    lead = results.anatomies[k0]
     t0 = results.tally(k0)
     n_counted = sum(c.counted for c in results.claims)
     cq = results.consequences()
-    amp = results.anatomy(main).amplitude()
-    pairs = best_pairs(results.anatomy(main))
+    on = f"on {results.label(k0)}"
+    others = [k for k in results.variants_of(main) if k != k0]
+    tuned = [k for k in others if sign_role(results.anatomies[k]) == TUNED]
+    rest = [k for k in others if k not in tuned]
+    pairs = best_pairs(lead)
     closest = min(pairs.items(), key=lambda kv: kv[1]["residual_rel"])
-    disturbance = results.finding("load-disturbance", main).values
+    f = {key: results.findings[key][k0] for key in ("sim-so-ir-sign", "sim-so-ir-size", "sim-so-ir-y",
+                                                      "sim-one-direction", "sim-extra-loading", "load-disturbance",
+                                                      "load-elevation-x", "load-depression-x", "parallel",
+                                                      "sim-others-negligible")}
+    by_rule = f["sim-so-ir-sign"].values["by_rule"]
+    size = f["sim-so-ir-size"].values
+    amp = lead.amplitude()
+    disturbance = f["load-disturbance"].values
     margins = list(disturbance["margins"].values())
-    so_ir = results.anatomy(main).simulation("depression-SO+IR")
-    z10, y10 = so_ir.summary["off_axis_z_deg"], so_ir.summary["off_axis_y_deg"]
-    net = [r for r in loading_rows(results.anatomy(main)) if r["role"].startswith("Table 4")]
-    net_frac = [r["net_over_total"] for r in net]
-    per_variant = "; ".join(f"{results.label(k)}: {results.tally(k)[HOLDS]} hold, {results.tally(k)[PARTLY]} partly, "
-                            f"{results.tally(k)[FAILS]} fail" for k in results.variants_of(main))
+    definite = [m for m, d in zip(MOTIONS, disturbance["positive_definite"]) if d]
+    c_star = {m: c for m, c in disturbance["factor_for_definite"].items() if np.isfinite(c)}
+    net = [r for r in loading_rows(lead) if r["role"].startswith("Table 4")]
+    net_frac = [r["net_over_abs_total"] for r in net]
+    forwards = [r for r in net if r["net_force_y_N"] > 0]
+    backwards = [r for r in net if r["net_force_y_N"] <= 0]
+    extra = f["sim-extra-loading"].values
+    elevation_x = f["load-elevation-x"].values
+    sr_io = ", ".join(f"{m} {signed(v * 1e3)}" for m, v in elevation_x.get("components_by_axis", {}).get("y", {}).items())
+    hill = f["sim-others-negligible"].values["worst_ratio_by_l_opt"]
     lines = [
         f"- **Tally** ({n_counted} claims the paper makes; {t0['not counted']} views it cites and rejects are shown "
-        f"but not counted): on {main} as given {t0[HOLDS]} hold, {t0[PARTLY]} hold only partly, {t0[FAILS]} fail "
-        f"({t0['marginal']} of these verdicts marginal), {t0[UNTESTABLE]} cannot be tested in the model. Under the "
-        f"four sign choices of the two unsigned pulley heights: {per_variant}.",
+        f"but not counted), led by the anatomy-consistent sign choice of the two unsigned pulley heights (both "
+        f"below the horizontal, as SEE-KID's own LR and MR pulleys are, z = −0.3 mm): {on}: {tally_words(t0)}. "
+        + "".join(f"The tuned choice (kim2020.toml's, chosen so the paper's worked examples hold), "
+                  f"{results.label(k)}: {tally_words(results.tally(k))}. " for k in tuned)
+        + "The other two: " + "; ".join(f"{results.label(k)}: {tally_words(results.tally(k))}" for k in rest) + ".",
         f"- **Three muscles**: every primitive motion needs three muscles in every anatomy and sign choice; no "
         f"single muscle or pair balances any, each refuted by a checked certificate. This is exact balance: the "
         f"closest pair, {closest[1]['pair']} for {closest[0]}, leaves {pct(closest[1]['residual_rel'], 2)} of |T|, "
         "so at that torque tolerance a pair would pass. Several minimal triples exist per motion; three is what "
         "three torque dimensions and one-way muscles require generically (Carathéodory), not evidence for the "
-        "paper's particular groups.",
+        "paper's particular groups. With muscle axes parallel to the anatomical axes making every torque needs "
+        f"{f['parallel'].values['parallel_spanning']} muscles (against {f['parallel'].values['real_spanning']}), "
+        "the paper's six, but each motion then needs one muscle, not two: the claim holds only partly.",
         f"- **Signs decide**: {len(cq.decided)} of the paper's claims change verdict with the two pulley signs on "
         f"{main}; {len(cq.exclusive)} pairs of them cannot hold together under any sign (see "
         f"[what the signs decide]({link}#what-the-pulley-signs-decide)).",
-        f"- **Depression by SO+IR** leaves a clockwise rotation about z, as the paper says, but also "
-        f"{abs(y10):.3f}° about y (the paper: none); the ratio |y|/|z| = {abs(y10 / z10):.2f} does not depend on the "
-        f"amplitude. The size does: {abs(z10):.3f}° at the assumed 10°; the paper's {abs(SO_IR_RESIDUAL_Z_DEG)}° "
-        f"follows at {amp.amplitude_for_paper_deg:.1f}° in 0.1 s, and the paper's own torque figure (4.8e-8 N·m, "
-        f"{amp.paper_torque_amplitude_deg:.3f}° in 0.1 s) would give {abs(amp.offaxis_at_paper_torque_deg[2]):.4f}°.",
+        "- **Two muscles: the verdicts depend on the force rule** (see "
+        f"[the force rules]({link}#two-muscle-motions-under-each-force-rule)). Depression by SO+IR leaves a clockwise "
+        "rotation about z under every rule, as the paper says; the y rotation the paper says is balanced is "
+        + "; ".join(f"{r} {abs(v[1]):.4f}° (z {abs(v[2]):.4f}°)" for r, v in by_rule.items())
+        + f" at 10° in 0.1 s. So \"no rotation about y\" and \"the residual remains in one direction\" (also SR+IO "
+        "elevation, which leaves z only under the two-axes rule) hold under the two-axes rule and fail under nnls "
+        f"and the literal Eq. 9. The paper's {abs(SO_IR_RESIDUAL_Z_DEG)}° follows at "
+        f"{size['amplitude_for_paper_deg']:.1f}° in 0.1 s under nnls and at "
+        f"{size['amplitude_for_paper_deg_two_axes']:.1f}° under the two-axes rule. Under nnls only the static ratio "
+        f"|y|/|z| = {amp.static_yz_ratio:.3f} does not depend on the amplitude; simulated with the geometry following "
+        f"the eye it falls from {amp.yz_ratio[0]:.3f} at {amp.amplitudes_deg[0]:g}° to {amp.yz_ratio[-1]:.3f} at "
+        f"{amp.amplitudes_deg[-1]:g}°. The force change from Fig. 9a to 11a nearly vanishes under the two-axes rule "
+        f"(SO and IR change by {pct(extra['so_ir_change_two_axes'])}, against {pct(extra['so_ir_change'])} under "
+        "nnls; MR is added). The paper's torque figure T_z = 4.8e-8 N·m is adduction's (Fig. 8), not depression's: "
+        f"only if both motions used one amplitude (the paper does not say) would it mean "
+        f"{amp.paper_torque_amplitude_deg:.3f}° in 0.1 s and {abs(amp.offaxis_at_paper_torque_deg[2]):.4f}° about z.",
         f"- **Internal loading**: the net force Table 4's sets put on the globe is {pct(min(net_frac), 0)}–"
-        f"{pct(max(net_frac), 0)} of their total tension, pointing back and nasally (the orbit bears it, Assumption "
-        "1); the pulls of SR and IO (Fig. 4a) and of SO+IR+MR (Fig. 12) do not oppose along x at all. The tension "
-        f"stiffness is indefinite and at most {pct(disturbance['stiffness_over_orbit'], 1)} of the orbit's passive "
-        f"stiffness; Table 4's sets absorb disturbance torques of only {pct(min(margins), 0)}–{pct(max(margins), 0)} "
-        "of |T| in their weakest direction (0 where a set needs a muscle to push; all six muscles together absorb "
-        "any). Stability in the control sense cannot be tested: the paper gives no feedback law.",
+        f"{pct(max(net_frac), 0)} of their total tension Σ|t| (the orbit bears it, Assumption 1): "
+        + "; ".join(f"{r['motion']} {r['set']} {direction_words([r[f'net_force_{a}_N'] for a in 'xyz'])} "
+                    f"(y {signed(r['net_force_y_N'] * 1e3, 2)} mN" + (", a muscle must push" if r["negative"] else "")
+                    + ")" for r in backwards + forwards)
+        + (f"; {len(forwards)} of {len(net)} point forwards (anteriorly), not back" if forwards else "")
+        + f". SR and IO (Fig. 4a) pull the same way along x; they oppose along y ({sr_io} mN). For SO+IR+MR "
+        "(Fig. 12) the paper's sentence is ambiguous: the torque components it plots cancel, the pulls along x do "
+        "not. Disturbance rejection, under a stated stiffness model: with constant tensions the stiffness is "
+        f"indefinite for every set and at most {pct(disturbance['stiffness_over_orbit'], 1)} of the orbit's passive "
+        f"stiffness; adding the muscles' own stiffness k_i = {disturbance['intrinsic_factor']:g} t_i/L_i makes it "
+        f"positive definite for {len(definite)} of 6 sets ({', '.join(definite) or 'none'}); the factor that "
+        "would make each definite is "
+        + ", ".join(f"{m} {c:.1f}" for m, c in c_star.items())
+        + f" (none where a muscle must push); off equilibrium an antisymmetric part up to "
+        f"{disturbance['antisymmetric_Nm_per_rad'] * 1e6:.1f} µN·m/rad, as large as these eigenvalues, remains. "
+        f"Table 4's sets absorb disturbance torques of only {pct(min(margins), 0)}–{pct(max(margins), 0)} of |T| in "
+        "their weakest direction (0 where a set needs a muscle to push; all six muscles together absorb any). "
+        "Stability in the control sense cannot be tested: the paper gives no feedback law.",
+        "- **The Hill claim** (the other muscles' forces are negligible) rests on l_opt, which the paper does not "
+        "give; the largest passive tension outside the set, as a share of the largest active one, is "
+        + ", ".join(f"{share(v)} with l_opt = {k}" for k, v in hill.items())
+        + f": {f['sim-others-negligible'].verdict} (it fails only for some l_opt).",
     ]
     return lines
 
@@ -189,8 +249,9 @@ def _main_table(results) -> list[str]:
     tallies = [results.tally(k) for k in cols]
     lines += ["### Tally of the claims the paper makes", "",
               *_table(["", *[results.label(k) for k in cols]],
-                      [[v, *[str(t[v]) for t in tallies]] for v in (HOLDS, PARTLY, FAILS, UNTESTABLE, "marginal",
-                                                                     "not counted")]), ""]
+                      [[v, *[str(t[v]) for t in tallies]]
+                       for v in (HOLDS, marginal_key(HOLDS), PARTLY, marginal_key(PARTLY), FAILS, marginal_key(FAILS),
+                                 RULE_DEPENDS, UNTESTABLE, "marginal", "not counted")]), ""]
     return lines
 
 
@@ -265,9 +326,38 @@ def _amplitude_section(results) -> list[str]:
         st = results.anatomy(base).amplitude()
         lines.append(f"| {base} | {st.amplitude_for_paper_deg:.2f}° | {st.static_amplitude_for_paper_deg:.2f}° | "
                      f"{st.paper_torque_amplitude_deg:.4f}° | {signed(st.offaxis_at_paper_torque_deg[2], 5)}° |")
-    lines += ["", f"Amplitudes shown: {', '.join(f'{a:g}' for a in amps)}°. The paper's torque figure and its 0.86° "
-              "cannot both hold for the same motion in this model: the torque would turn the globe by a few "
-              "hundredths of a degree.", ""]
+    st = results.anatomy(results.main).amplitude()
+    lines += ["", f"Amplitudes shown: {', '.join(f'{a:g}' for a in amps)}°. Only the static ratio |y|/|z| "
+              f"({st.static_yz_ratio:.3f} on {results.main}, from the residual at primary position) is independent "
+              "of the amplitude; the simulated one drifts with it (column |y| / |z|). The paper's torque figure "
+              "T_z = 4.8e-8 N·m is that of adduction (Fig. 8); it and the 0.86° of depression cannot both hold "
+              "only under the unstated assumption that both motions used one amplitude: that torque would turn the "
+              "globe by a few hundredths of a degree.", ""]
+    return lines
+
+
+def _rules_section(results) -> list[str]:
+    """The two-muscle claims under each force rule, side by side (eomopt.paper.rules)."""
+    k0 = results.lead
+    lines = ["## Two-muscle motions under each force rule", "",
+             "With two muscles the three torque rows have no exact solution, and the paper does not say which rule "
+             "picked its forces. Three rules: **nnls** (F ≥ 0, the torque closest to the target), **two axes** "
+             "(the x and y torque rows the paper's text refers to solved exactly with the two muscles; z left as it "
+             "falls) and the **literal Eq. 9** F = B⁺(T; α) in the paper's units. nnls and two axes are simulated "
+             "with the geometry following the eye, the literal Eq. 9 is static; 10° in 0.1 s, "
+             f"{results.label(k0)}. A claim whose verdict differs between the rules is *depends on the force "
+             "rule*.", ""]
+    rows = []
+    for key in ("sim-so-ir-sign", "sim-so-ir-y", "sim-one-direction", "sim-extra-loading"):
+        c = next(c for c in results.claims if c.key == key)
+        fnd = results.findings[key][k0]
+        verdicts = fnd.values.get("verdicts", {})
+        rows.append([c.text, *[verdicts.get(r, "—") for r in RULES], fnd.verdict])
+    lines += _table(["claim", *RULES, "verdict"], rows)
+    offs = results.findings["sim-so-ir-sign"][k0].values["by_rule"]
+    lines += ["", "Depression by SO+IR, off-axis rotation at the end (°): "
+              + "; ".join(f"{r}: y {signed(v[1], 4)}, z {signed(v[2], 4)}" for r, v in offs.items()) + ". "
+              + results.findings["sim-so-ir-size"][k0].detail + ".", ""]
     return lines
 
 
@@ -314,21 +404,25 @@ def _loading_section(results) -> list[str]:
     rows = []
     for r in loading_rows(main):
         rows.append([r["motion"], r["set"], r["role"], f"{r['tension_total_N'] * 1e3:.3f}",
+                     f"{r['tension_abs_total_N'] * 1e3:.3f}",
                      "(" + ", ".join(signed(r[f"net_force_{a}_N"] * 1e3) for a in "xyz") + ")",
-                     pct(r["net_over_total"], 0), f"{r['cocontraction_torque']:.2f}", f"{r['cocontraction_force']:.2f}",
+                     direction_words([r[f"net_force_{a}_N"] for a in "xyz"]),
+                     pct(r["net_over_abs_total"], 0), f"{r['cocontraction_torque']:.2f}",
+                     f"{r['cocontraction_force']:.2f}",
                      f"{signed(r['stiffness_min_Nm_per_rad'] * 1e6, 2)} … {signed(r['stiffness_max_Nm_per_rad'] * 1e6, 2)}",
                      "does not balance" if math.isnan(r["margin"]) else f"{r['margin']:.3f}"])
     return ["## Internal loading of the globe", "",
             "The paper's title. For each motion on "
-            f"{results.main} (10° in 0.1 s): the total tension Σ t_i, the net force f = Σ t_i u_i the muscles put on "
-            "the globe (u_i the unit pull from the tangent point to the pulley; for a wrapped muscle the "
+            f"{results.main} (10° in 0.1 s): the total tension Σ t_i and Σ |t_i| (they differ where a muscle must "
+            "push), the net force f = Σ t_i u_i the muscles put on the globe (u_i the unit pull from the tangent point to the pulley; for a wrapped muscle the "
             "frictionless arc hands the globe the same total force), which the orbit bears (Assumption 1); the "
             "co-contraction c_τ = 1 − |Σ τ_i|/Σ|τ_i| (share of the muscle moments that cancel) and c_f = 1 − "
             "|f|/Σ t_i; the eigenvalues of the tension stiffness K = ∂²(Σ t_i l_i)/∂δ² (µN·m/rad; the orbit's "
             "passive stiffness is 2225 µN·m/rad); and the set's torque margin (the largest disturbance torque, as a "
             "share of |T|, it can still balance). The other anatomies: "
             f"[{CSV_NAMES['loading']}]({CSV_NAMES['loading']}).", "",
-            *_table(["motion", "set", "forces", "Σ t (mN)", "net force x, y, z (mN)", "|f| / Σ t", "c_τ", "c_f",
+            *_table(["motion", "set", "forces", "Σ t (mN)", "Σ |t| (mN)", "net force x, y, z (mN)", "pointing",
+                     "|f| / Σ |t|", "c_τ", "c_f",
                      "K eigenvalues (µN·m/rad)", "margin"], rows), ""]
 
 
@@ -443,7 +537,7 @@ def render(results, *, figures: Sequence[tuple[str, str]] = ()) -> str:
         figures: (caption, relative link) of figures to show in the simulated-cases section.
     """
     sections = [_provenance(results), _summary(results), _main_table(results), _signs_section(results),
-                _amplitude_section(results), _eq9_section(results), _tolerance_section(results),
+                _amplitude_section(results), _rules_section(results), _eq9_section(results), _tolerance_section(results),
                 _loading_section(results), _cases_section(results, figures), _details(results),
                 _minimal_section(results), _why_three(results), _moments(results), _notes()]
     return "\n".join(line for s in sections for line in s).rstrip("\n") + "\n"

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from eomopt.model.eye import EyeModel
+from eomopt.model.paper_data import UNSIGNED_PULLEY_HEIGHTS_MM
 from eomopt.paper.anatomy import Anatomy
 from eomopt.paper.verdicts import HOLDS
 
@@ -53,10 +54,33 @@ def sign_variants(model: EyeModel, *, hill: bool = False) -> list[Anatomy]:
     return out
 
 
+#: The role of a sign choice of the paper's own data (Table 2 with the unsigned heights of
+#: UNSIGNED_PULLEY_HEIGHTS_MM): the one its problem file uses was chosen so that the paper's
+#: worked examples hold (problems/kim2020.toml; docs/conventions.md §1); the one with both
+#: pulleys below the horizontal is the anatomy's (SEE-KID's own LR and MR pulleys are at
+#: z = −0.3 mm).
+TUNED, ANATOMY_CONSISTENT = "tuned", "anatomy-consistent"
+
+
+def has_unsigned_heights(anat: Anatomy) -> bool:
+    """The anatomy is the paper's Table 2: its LR and MR pulley heights are the unsigned ones, in either sign."""
+    return all(abs(abs(anat.pulley_z_mm(m)) - v) < 1e-9 for m, v in UNSIGNED_PULLEY_HEIGHTS_MM.items())
+
+
+def sign_role(anat: Anatomy) -> str:
+    """:data:`TUNED`, :data:`ANATOMY_CONSISTENT` or ``""`` for a sign variant of the paper's Table 2."""
+    if not has_unsigned_heights(anat):
+        return ""
+    if anat.pulley_z_mm("LR") < 0 and anat.pulley_z_mm("MR") < 0:
+        return ANATOMY_CONSISTENT
+    return TUNED if anat.as_given else ""
+
+
 def column_label(anat: Anatomy) -> str:
-    """Header of a report column: ``kim2020, LR −0.33 MR +0.14 (as given)``."""
+    """Header of a report column: ``kim2020: LR −0.33 MR +0.14 (as given, tuned)``."""
     signs = " ".join(f"{m} {anat.pulley_z_mm(m):+.2f}".replace("-", "−") for m in ("LR", "MR"))
-    return f"{anat.base}: {signs}" + (" (as given)" if anat.as_given else "")
+    notes = [n for n in ("as given" if anat.as_given else "", sign_role(anat)) if n]
+    return f"{anat.base}: {signs}" + (f" ({', '.join(notes)})" if notes else "")
 
 
 @dataclass(frozen=True)
@@ -109,5 +133,5 @@ def minimal_set_changes(variants: Sequence[Anatomy], motions) -> list[dict]:
     return rows
 
 
-__all__ = ["VARIANTS", "Consequences", "column_label", "consequences", "flip_pulley_z",
+__all__ = ["ANATOMY_CONSISTENT", "TUNED", "VARIANTS", "has_unsigned_heights", "sign_role", "Consequences", "column_label", "consequences", "flip_pulley_z",
            "minimal_set_changes", "sign_variants"]

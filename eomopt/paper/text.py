@@ -37,6 +37,11 @@ def pct(x: float, digits: int = 1) -> str:
     return f"{100 * x:.{digits}f} %"
 
 
+def share(q: float) -> str:
+    """``410%`` for a ratio up to 10, ``28650×`` above."""
+    return f"{q:.0%}" if q <= 10 else f"{q:.0f}×"
+
+
 def rotation_words(theta_deg: float, axis: int, digits: int = 3) -> str:
     """``0.636° clockwise about z`` for a signed angle about an axis (counter-clockwise positive)."""
     sense = "counter-clockwise" if theta_deg > 0 else "clockwise"
