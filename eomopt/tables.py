@@ -360,7 +360,10 @@ SEARCH_SUMMARY = Table(
         Column("best_cost_l2", "float", "N^2", "l2 cost of best_set"),
         Column("best_cost_l1", "float", "N", "l1 cost of best_set"),
         Column("best_margin", "float", "1", "torque margin of best_set"),
-        *per_muscle("force_{m}_N", "float", "N", "l2 force of {m} on best_set"),
+        *per_muscle("force_{m}_N", "float", "N", "l2 scaled force F of {m} on best_set (tension / λ in moment "
+                                                  "strength mode: not a physical force there)"),
+        *per_muscle("tension_{m}_N", "float", "N", "physical tension of {m} on best_set, as in the solve table: "
+                                                   "λ F in moment strength mode, F in capacity mode"),
         MESSAGE,
     ),
     doc="one row per search case (sweep task search with rows = 'summary'), after the case keys",

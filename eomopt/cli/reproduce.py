@@ -53,5 +53,10 @@ def run(args) -> int:
         print("\nThe paper's claims (details in paper-claims.md):")
         for line in summary_lines(result.paper):
             print(re.sub(r"\[([^\]]+)\]\([^)]*\)", r"\1", line.replace("**", "")))
+    studies = [f for s in result.steps if s.name != "paper" for f in s.findings]
+    if studies:
+        print("\nThe simulations and studies (details in REPORT.md):")
+        for line in studies:
+            print(f"- {line}")
     print(f"\nwrote {result.report} ({len(result.files)} files linked) in {result.elapsed_s:.0f} s")
     return 0

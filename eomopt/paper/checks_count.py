@@ -19,6 +19,7 @@ from itertools import combinations
 import numpy as np
 from scipy.optimize import linprog
 
+from eomopt.analysis.proportions import proportion_text, wilson_interval
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.mechanics.orientation import Orientation
 from eomopt.mechanics.paths import muscle_geometry
@@ -163,20 +164,27 @@ def mixed_check(anat) -> Finding:
                 where = f"{list(MOTIONS)[k[0]]} at gaze ({yaw}°, {pitch}°) by {subset_label(SMALL_SETS[k[1]])}"
     dirs = fibonacci_directions()
     d = small_cone_distance(anat.G, dirs).min(axis=1)
-    shares = {tol: float(np.mean(d <= tol)) for tol in TOLERANCES}
+    counts = {tol: int(np.sum(d <= tol)) for tol in TOLERANCES}
+    shares = {tol: k / len(d) for tol, k in counts.items()}
+    cis = {tol: wilson_interval(k, len(d)) for tol, k in counts.items()}
     exact = int(np.sum(d <= EXACT))
+    ptext = lambda k: proportion_text(k, len(d), percent=True, digits=1)  # noqa: E731
     g = anat.G[:, MUSCLES.index("MR")]
     detail = (f"gaze field (Listing, {GAZE_DEG[0]}…{GAZE_DEG[-1]}° in {GAZE_DEG[1] - GAZE_DEG[0]}° steps, six "
               f"primitive torques): no single muscle or pair balances any, the closest leaves {pct(field_min, 2)} "
               f"of |T| ({where}); {len(dirs)} torque directions at primary position: {exact} balanced exactly by "
-              "≤ 2 muscles; within a tolerance of " + ", ".join(f"{pct(t, 1)}: {pct(v)}" for t, v in shares.items())
-              + " of the directions. Exceptions of measure zero exist: T along one muscle's moment (e.g. MR's, "
+              f"≤ 2 muscles ({ptext(exact)}); within a tolerance of "
+              + ", ".join(f"{pct(t, 1)}: {ptext(k)}" for t, k in counts.items())
+              + " of the directions (95 % Wilson intervals, the Fibonacci directions taken as a sample of the "
+              "sphere). Exceptions of measure zero exist: T along one muscle's moment (e.g. MR's, "
               f"({', '.join(f'{v / np.linalg.norm(g):+.3f}' for v in g)}), a mixed adduction with x and y parts) "
               "needs that muscle alone, and T in the sector of a pair needs two")
-    values = {"field_min_rel": field_min, "exact_directions": exact,
-              **{f"share_within_{t:g}": v for t, v in shares.items()}}
+    values = {"field_min_rel": field_min, "exact_directions": exact, "directions": len(d),
+              **{f"share_within_{t:g}": v for t, v in shares.items()},
+              **{f"share_within_{t:g}_ci": list(c) for t, c in cis.items()}}
     return Finding(PARTLY, f"every sampled torque needs 3; one muscle suffices along its own moment; "
-                           f"{pct(shares[1e-2])} within 1 %", detail, values=values)
+                           f"{ptext(counts[1e-2])} within 1 %", detail,
+                   values=values)
 
 
 def n_plus_one_check(anat) -> Finding:

@@ -209,8 +209,9 @@ def _simulation_outputs(anat: Anatomy, folder: Path) -> tuple[dict, list[Path], 
                      "per-muscle torques about x, y, z and the net force on the globe (nnls forces, geometry "
                      "following the eye).", png),
                     (f"{anat.base}, right eye, {label}: muscle paths at rest and after the motion (thick: the set; "
-                     "dotted: at rest), top, side and 3-D views, like the paper's Figs. 7b, 9b, 11b. 2-D views are "
-                     "projections: paths behind the globe are drawn over it.", globe)]
+                     "dotted: at rest), top, side and 3-D views, like the paper's Figs. 7b, 9b, 11b; each row's "
+                     "orientation as a rotation vector (x, y, z components in degrees, + = counter-clockwise: the "
+                     "convention of the text). 2-D views are projections: paths behind the globe are drawn over it.", globe)]
         rows.append(f"| {case.motion} | {s['muscles']} | {case.figures} | {s['final_angle_deg']:.4f} | "
                     f"{s['off_axis_deg']:.4f} | {s['off_axis_words']} | [{csv.name}](simulations/{csv.name}) | "
                     f"[{png.name}](simulations/{png.name}), [{globe.name}](simulations/{globe.name}) |")

@@ -12,6 +12,10 @@ One figure per simulated case, eight panels:
   sum (grey) and the target (dashed) — Figs. 8, 10, 12 (Eq. 11–13);
 * the net force the muscles put on the globe, x, y, z and its size (mN): what the orbit bears.
 
+Muscles keep their colours of :data:`MUSCLE_COLORS` everywhere; the x, y, z components
+use :data:`AXIS_COLORS`, none of which is a muscle's. Muscles outside the set are drawn
+dotted in the length panel and have their own (dotted) legend entries.
+
 The title names the anatomy (right eye), the motion, the set, the force rule, the
 amplitude and whether Hill bounds and the orbital load were on. matplotlib is imported
 inside the functions and used without pyplot: importing this module changes no global state.
@@ -30,9 +34,10 @@ from eomopt.report.globe import MUSCLE_COLORS
 
 log = logging.getLogger(__name__)
 
-__all__ = ["MUSCLE_COLORS", "simulation_figure", "simulation_figures", "simulation_title"]
+__all__ = ["AXIS_COLORS", "MUSCLE_COLORS", "simulation_figure", "simulation_figures", "simulation_title"]
 
-_AXIS_COLORS = {"x": "tab:blue", "y": "tab:green", "z": "tab:red"}
+#: Colours of the x, y, z components: none of them is a muscle's colour (MUSCLE_COLORS).
+AXIS_COLORS = {"x": "#bcbd22", "y": "#e377c2", "z": "#17becf"}
 
 
 def _pulling(history, active) -> list[str]:
@@ -104,7 +109,7 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
     for k, a in enumerate("xyz"):
         if abs(abs(axis[k]) - 1.0) < 1e-12:
             continue  # the motion axis itself: nothing off-axis about it
-        ax_off.plot(t_ms, h[f"off_axis_{a}_deg"], ":", color=_AXIS_COLORS[a], lw=2,
+        ax_off.plot(t_ms, h[f"off_axis_{a}_deg"], ":", color=AXIS_COLORS[a], lw=2,
                     label=f"off-axis about {a} (right scale)")
     ax_off.axhline(0, color="0.6", lw=0.8)
     _symmetric_small(ax_off, h[["off_axis_x_deg", "off_axis_y_deg", "off_axis_z_deg"]].to_numpy(), 0.01)
@@ -114,7 +119,7 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
                 ncol=2, fontsize=8, frameon=False)  # below the panel: the curves can be anywhere
 
     for a in "xyz":
-        ax_res.plot(t_ms, h[f"residual_{a}_Nm"] * 1e6, color=_AXIS_COLORS[a], lw=2, label=f"{a}")
+        ax_res.plot(t_ms, h[f"residual_{a}_Nm"] * 1e6, color=AXIS_COLORS[a], lw=2, label=f"{a}")
     ax_res.axhline(0, color="0.6", lw=0.8)
     _symmetric_small(ax_res, h[["residual_x_Nm", "residual_y_Nm", "residual_z_Nm"]].to_numpy() * 1e6, 0.01)
     ax_res.set(title="residual torque G F − T", xlabel="time (ms)",
@@ -131,7 +136,7 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
                ylabel=f"T_{a} (µN·m)")
 
     for a in "xyz":
-        ax_n.plot(t_ms, h[f"net_force_{a}_N"] * 1e3, color=_AXIS_COLORS[a], lw=2, label=f"{a}")
+        ax_n.plot(t_ms, h[f"net_force_{a}_N"] * 1e3, color=AXIS_COLORS[a], lw=2, label=f"{a}")
     ax_n.plot(t_ms, h["net_force_N"] * 1e3, color="k", lw=1.4, label="|f|")
     ax_n.axhline(0, color="0.6", lw=0.8)
     ax_n.set(title="net force on the globe Σ t·u", xlabel="time (ms)", ylabel="force on the globe (mN; the orbit bears it)")
@@ -140,9 +145,11 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
     for ax in axes.flat:
         ax.grid(alpha=0.3)
     handles = [Line2D([], [], color=MUSCLE_COLORS[m], lw=2, label=m) for m in names]
+    handles += [Line2D([], [], color=MUSCLE_COLORS[m], lw=1.2, ls=":", label=f"{m} (not pulling; length only)")
+                for m in MUSCLES if m not in names]
     handles += [Line2D([], [], color="k", lw=3.2, alpha=0.45, label="sum G F (delivered)"),
                 Line2D([], [], color="0.3", lw=1.4, ls="--", label="target T")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False, fontsize=10)
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 8), frameon=False, fontsize=10)
     fig.suptitle(title or simulation_title(s), fontsize=12)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

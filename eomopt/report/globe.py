@@ -10,7 +10,9 @@ orbit frame of docs/conventions.md (+x temporal, +y anterior, +z superior, right
 * 3-D view: from above, in front and temporal.
 
 :func:`globe_figure` draws one row of the three views per orientation (e.g. at rest and
-at the end of a simulated motion). matplotlib is imported inside the functions and used
+at the end of a simulated motion), each row titled with its orientation as a rotation
+vector (angle × unit axis in degrees, + = counter-clockwise: the convention the reports'
+text uses for off-axis rotations), never in Fick angles. matplotlib is imported inside the functions and used
 without pyplot, so importing this module changes no global state.
 """
 
@@ -181,8 +183,8 @@ def globe_figure(model, orientations: dict, path, *, highlight=None, title: str 
     for r, ((label, orientation), sub) in enumerate(zip(rows, subfigs)):
         o = as_orientation(orientation)
         paths = muscle_paths(model, o)
-        yaw, pitch, roll = o.fick()
-        sub.suptitle(f"{label}: Fick yaw {yaw:+.2f}°, pitch {pitch:+.2f}°, roll {roll:+.2f}°"
+        rv = np.degrees(o.rotation.as_rotvec())
+        sub.suptitle(f"{label}: rotation vector (x, y, z) = ({rv[0]:+.3f}°, {rv[1]:+.3f}°, {rv[2]:+.3f}°)"
                      + (f" (dotted: {rows[0][0]})" if reference is not None else ""), fontsize=10)
         for c, view in enumerate(("top", "side")):
             _draw_2d(sub.add_subplot(1, 3, c + 1), model, paths, o.rotation, view, highlight, reference)

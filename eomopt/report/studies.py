@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.stats import binomtest
 
+from eomopt.analysis.proportions import CONFIDENCE, proportion_text, wilson_interval
 from eomopt.files import save_figure
 from eomopt.formulations.closed_form import table4_active
 from eomopt.mechanics.motions import MOTIONS
@@ -40,8 +40,6 @@ from eomopt.tables import FORCE_COLUMNS
 
 log = logging.getLogger(__name__)
 
-#: Confidence level of the robustness intervals.
-CONFIDENCE = 0.95
 #: Reference solver of each formulation kind in the formulation comparison.
 REFERENCE_SOLVER = {"qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs", "closed-form": "numpy"}
 #: Gaze-map axis labels (right eye).
@@ -87,9 +85,29 @@ def _grid(sub: pd.DataFrame, value: str):
 
 
 
-def _label_gaze_axes(ax, motion: str):
-    """Title and gaze-angle labels of one heat-map panel."""
-    ax.set_title(f"{motion} (Table 4: {paper_set(motion)})" if paper_set(motion) else motion, fontsize=10)
+#: tab10, then shades of tab20b, tab20c, Set1 and Dark2 each ≥ 0.25 (RGB) from every colour before it.
+_PALETTE = (
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
+    "#393b79", "#9c9ede", "#b5cf6b", "#e7cb94", "#d6616b", "#c6dbef", "#74c476", "#ffff33", "#1b9e77", "#e7298a",
+)
+#: Number of distinct colours of :func:`set_palette`.
+PALETTE_SIZE = len(_PALETTE)
+
+
+def set_palette(n: int) -> list[str]:
+    """``n`` distinct colours for the best-set map: tab10's ten hues, then ten more distinct shades.
+
+    (Resampling tab20 evenly gave two sets a dark and a light shade of one hue.) Every two
+    of the first :data:`PALETTE_SIZE` colours differ by ≥ 0.25 in RGB (tests check it);
+    beyond that the colours repeat.
+    """
+    return [_PALETTE[i % len(_PALETTE)] for i in range(max(n, 1))]
+
+
+def _label_gaze_axes(ax, motion: str, what: str = ""):
+    """Title and gaze-angle labels of one heat-map panel (``what``: what the colours show, if not the best set)."""
+    head = f"{motion}: {what}" if what else motion
+    ax.set_title(f"{head} (Table 4: {paper_set(motion)})" if paper_set(motion) else head, fontsize=10)
     ax.set_xlabel(YAW_LABEL, fontsize=8)
     ax.set_ylabel(PITCH_LABEL, fontsize=8)
 
@@ -145,7 +163,6 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         folder: where to write ``{stem}-{problem}-best-set.png`` and ``…-margin.png``.
         stem: file name prefix.
     """
-    import matplotlib
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
@@ -161,8 +178,7 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
         # best set: one categorical colour per set, shared by every panel
         sets = sorted(s for s in pframe["best_set"].unique() if s)
         codes = {s: i for i, s in enumerate(sets)}
-        palette = matplotlib.colormaps["tab20"].resampled(max(len(sets), 1))
-        cmap = ListedColormap([palette(i) for i in range(max(len(sets), 1))]).with_extremes(bad="white")
+        cmap = ListedColormap(set_palette(len(sets))).with_extremes(bad="white")
         norm = BoundaryNorm(np.arange(-0.5, max(len(sets), 1) + 0.5), cmap.N)
         fig = Figure(figsize=(4.8 * ncols, 4.9 * nrows + 1.8), layout="constrained")
         fig.get_layout_engine().set(h_pad=0.12, hspace=0.04)
@@ -199,7 +215,7 @@ def gaze_field_figures(frame: pd.DataFrame, folder, *, stem: str = "gaze-field")
             image = ax.imshow(table.to_numpy(dtype=float), origin="lower", cmap="viridis", vmin=0, vmax=vmax,
                               extent=_extent(yaws, pitches), aspect="equal", interpolation="nearest")
             _boundaries(ax, grids[motion][2], yaws, pitches, color="w", lw=1.6)
-            _label_gaze_axes(ax, motion)
+            _label_gaze_axes(ax, motion, "margin of the best set")
         _hide_unused(axes, len(motions))
         if image is not None:
             fig.colorbar(image, ax=axes, shrink=0.8,
@@ -220,7 +236,7 @@ def gaze_field_table(frame: pd.DataFrame) -> pd.DataFrame:
         for best, grp in sub.groupby("best_set"):
             rows.append({
                 "problem": problem, "motion": motion, "best set": best or "(none balances)",
-                "share of field": f"{len(grp) / n:.0%}", "gazes": len(grp),
+                "share of field [95% CI]": proportion_text(len(grp), n, percent=True), "gazes": len(grp),
                 "margin min": f"{grp['best_margin'].min():.3g}", "margin median": f"{grp['best_margin'].median():.3g}",
                 "l2 cost median (mN²)": f"{grp['best_cost_l2'].median() * 1e6:.3g}",
             })
@@ -240,11 +256,13 @@ def gaze_field_summary(frame: pd.DataFrame) -> pd.DataFrame:
         target = paper_set(motion)
         n = len(sub)
         counts = sub["best_set"].replace("", "(none balances)").value_counts()
-        balances = sub["balanced_sets"].map(lambda s: target in str(s).split(";")).mean() if target else np.nan
+        best_k = int((sub["best_set"] == target).sum()) if target else 0
+        bal_k = int(sub["balanced_sets"].map(lambda s: target in str(s).split(";")).sum()) if target else 0
         rows.append({"problem": problem, "motion": motion, "Table 4 set": target or "—",
-                     "Table 4 set best at": f"{(sub['best_set'] == target).mean():.0%}" if target else "—",
-                     "Table 4 set balances at": f"{balances:.0%}" if target else "—",
-                     "most common best set": f"{counts.index[0]} ({counts.iloc[0] / n:.0%})",
+                     "Table 4 set best at [95% CI]": proportion_text(best_k, n, percent=True) if target else "—",
+                     "Table 4 set balances at [95% CI]": proportion_text(bal_k, n, percent=True) if target else "—",
+                     "most common best set [95% CI]": f"{counts.index[0]} "
+                                                      f"({proportion_text(int(counts.iloc[0]), n, percent=True)})",
                      "best sets": len(counts), "gazes": n})
     return pd.DataFrame(rows)
 
@@ -263,7 +281,10 @@ def gaze_field_report(csv, folder, *, stem="gaze-field", link=lambda p: p.name) 
         f"({len(yaws)}×{len(pitches)} gazes, Listing's-law torsion, right eye), {frame['motion'].nunique()} motions, "
         f"{len(frame)} searches ({n_fail} with a failed subset). *Best set*: the minimal balancing set with the "
         "lowest l2 cost ‖F‖²; *margin*: distance of the target torque from the boundary of the set's cone of "
-        "torques, relative to |T| (eomopt.analysis.search). Where each set is best, with its margins and costs: "
+        "torques, relative to |T| (eomopt.analysis.search). Shares of the field carry a "
+        f"{CONFIDENCE:.0%} Wilson interval, treating the {len(yaws) * len(pitches)} grid gazes as a sample of the "
+        "field (the grid is regular, not random: the interval is a guide to what the grid's resolution can "
+        "tell). Where each set is best, with its margins and costs: "
         f"[{table_csv.name}]({link(table_csv)}).",
         "",
         _md_table(gaze_field_summary(frame)),
@@ -272,9 +293,10 @@ def gaze_field_report(csv, folder, *, stem="gaze-field", link=lambda p: p.name) 
     captions = {"best-set": "Best minimal set at each gaze (colour); hatched where it is the paper's Table 4 set, a "
                             "dot where Table 4's set balances without being the cheapest. Right eye; axes are gaze "
                             "angles (yaw + = adduction, pitch + = up).",
-                "margin": "Torque margin of the best set at each gaze; white lines separate regions with different "
-                          "best sets. A margin near 0 means a small error of the torque or the geometry breaks the "
-                          "set."}
+                "margin": "Torque margin of the best set at each gaze (the set the best-set map shows there, "
+                          "not Table 4's, whose set each panel title names for reference); white lines separate "
+                          "regions with different best sets. A margin near 0 means a small error of the torque or "
+                          "the geometry breaks the set."}
     for p in figures:
         kind = "best-set" if p.stem.endswith("best-set") else "margin"
         lines += [f"![{p.stem}]({link(p)})", "", f"*{captions[kind]}*", ""]
@@ -285,26 +307,20 @@ def gaze_field_findings(frame: pd.DataFrame) -> list[str]:
     """One sentence per problem: where the paper's sets are best and balance over the field."""
     out = []
     for problem, sub in gaze_field_summary(frame).groupby("problem", sort=False):
-        parts = [f"{r['motion']} {r['Table 4 set']} best at {r['Table 4 set best at']}, balances at "
-                 f"{r['Table 4 set balances at']}" for _, r in sub.iterrows()]
+        parts = [f"{r['motion']} {r['Table 4 set']} best at {r['Table 4 set best at [95% CI]']}, balances at "
+                 f"{r['Table 4 set balances at [95% CI]']}" for _, r in sub.iterrows()]
         out.append(f"{problem}: " + "; ".join(parts))
     return out
 
 
 # --- robustness ------------------------------------------------------------------------------
-def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k / n (scipy.stats.binomtest)."""
-    if n == 0:
-        return float("nan"), float("nan")
-    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
-    return float(ci.low), float(ci.high)
-
-
 def robustness_table(frame: pd.DataFrame) -> pd.DataFrame:
     """Probability that each minimal set balances each motion over the perturbed anatomies.
 
     Sets listed: every set that is minimal for the nominal anatomy (sample 0) or for at
-    least one perturbed sample. Samples whose perturbed anatomy is invalid, or whose
+    least one perturbed sample, and the paper's Table 4 set of the motion always (with its
+    count, possibly 0, and the interval of that count: a zero is "at most the upper
+    bound", not "never"). Samples whose perturbed anatomy is invalid, or whose
     search failed, are excluded from n and counted in ``excluded``.
 
     Returns:
@@ -321,6 +337,8 @@ def robustness_table(frame: pd.DataFrame) -> pd.DataFrame:
         balanced = [set(s.split(";")) - {""} for s in valid["balanced_sets"]]
         minimal = [set(s.split(";")) - {""} for s in valid["minimal_sets"]]
         candidates = nominal_sets.union(*minimal) if minimal else set(nominal_sets)
+        if paper_set(motion):
+            candidates.add(paper_set(motion))
         for s in candidates:
             k = sum(s in b for b in balanced)
             lo, hi = wilson_interval(k, n)
@@ -364,9 +382,18 @@ def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0, sigma_mm
             vals = np.array([ps["p_balanced"].get(s, np.nan) for s in sets], dtype=float)
             lo = np.array([ps["ci_low"].get(s, np.nan) for s in sets], dtype=float)
             hi = np.array([ps["ci_high"].get(s, np.nan) for s in sets], dtype=float)
-            ax.barh(y + (j - (len(problems) - 1) / 2) * h, vals, height=h, color=colors[problem],
+            yy = y + (j - (len(problems) - 1) / 2) * h
+            ax.barh(yy, vals, height=h, color=colors[problem],
                     xerr=np.vstack([vals - lo, hi - vals]), capsize=2, label=problem, error_kw={"elinewidth": 0.8},
                     edgecolor=["k" if s == target else "none" for s in sets], linewidth=1.2)
+            # a zero bar has no width: mark it (and its interval stays drawn); an absent set says so
+            for v, u, yk in zip(vals, hi, yy):
+                if np.isnan(v):
+                    ax.text(0.005, yk, "– not minimal in any sample", va="center", fontsize=6, color="0.35")
+                elif v == 0:
+                    ax.plot([0], [yk], marker="D", ms=3.5, color=colors[problem], mec="k", mew=0.6, zorder=4,
+                            clip_on=False)
+                    ax.text(u + 0.01, yk, f"0 (≤ {u:.2f})", va="center", fontsize=7, color="0.15")
         ax.set_yticks(y, [f"{s} (Table 4)" if s == target else s for s in sets], fontsize=8)
         for tick, s in zip(ax.get_yticklabels(), sets):
             if s == target:
@@ -382,7 +409,7 @@ def robustness_figure(table: pd.DataFrame, path, *, min_p: float = 0.0, sigma_mm
     n = int(table["n"].max()) if len(table) else 0
     sigma = f"σ = {sigma_mm:g} mm on every origin, pulley and insertion coordinate, " if sigma_mm is not None else ""
     fig.suptitle(f"Robustness of the minimal muscle sets to anatomical noise\n({sigma}n = {n} valid samples per "
-                 "anatomy; bold, black edge: the paper's Table 4 set)")
+                 "anatomy; bold, black edge: the paper's Table 4 set; ◆ 0 (≤ upper bound): balances in no sample)")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, path, dpi=100)
@@ -396,15 +423,18 @@ def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
         target = paper_set(motion)
         paper = sub[sub["set"] == target]
         nominal = sub[sub["nominal_minimal"]].sort_values(["p_balanced", "set"], ascending=[False, True])
-        ci = lambda r: f"{r['p_balanced']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"  # noqa: E731
+        n = int(sub["n"].max())
+        ci = lambda r: proportion_text(int(r["balanced"]), int(r["n"]))  # noqa: E731
         rows.append({
             "problem": problem, "motion": motion, "Table 4 set": target,
-            "P(Table 4 set balances) [95% CI]": ci(paper.iloc[0]) if len(paper) else "0 (minimal in no sample)",
+            "P(Table 4 set balances) [95% CI]": (ci(paper.iloc[0]) + (" (minimal in no sample)"
+                                                                     if paper.iloc[0]["p_minimal"] == 0 else ""))
+            if len(paper) else "—",
             "Table 4 set minimal for the nominal anatomy": "yes" if len(paper) and paper.iloc[0]["nominal_minimal"]
             else "no",
             "most robust nominal minimal set": (f"{nominal.iloc[0]['set']}: {ci(nominal.iloc[0])}" if len(nominal)
                                                 else "none"),
-            "n": int(sub["n"].max()), "excluded": int(sub["excluded"].max())})
+            "n": n, "excluded": int(sub["excluded"].max())})
     return pd.DataFrame(rows)
 
 
@@ -435,7 +465,9 @@ def robustness_report(csv, folder, *, stem="robustness", link=lambda p: p.name) 
         "",
         f"*P(set balances the motion) over the perturbed anatomies, {CONFIDENCE:.0%} Wilson intervals, one colour per "
         "anatomy; the paper's Table 4 set in bold with a black edge. Sets shown: the nominal minimal sets and "
-        "Table 4's.*",
+        "Table 4's (in every panel, also where it balances in no sample). A set that balances in no sample is "
+        "drawn as a diamond at 0 labelled with its upper bound; \"not minimal in any sample\" marks a set listed "
+        "for another anatomy only.*",
     ]
     return "\n".join(lines), [table_csv, figure]
 

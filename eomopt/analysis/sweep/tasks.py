@@ -441,6 +441,15 @@ def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
     return out
 
 
+def add_tensions(row: dict, model) -> dict:
+    """Fill a summary row's ``tension_{m}_N`` from its ``force_{m}_N``: t = tension_scale ∘ F (N), as the solve table."""
+    for m, scale in zip(MUSCLES, model.tension_scale):
+        f = row.get(f"force_{m}_N")
+        if f is not None and np.isfinite(f):
+            row[f"tension_{m}_N"] = float(f) * float(scale)
+    return row
+
+
 class SearchTask(Task):
     """The ``search`` task (module docstring)."""
 
@@ -456,6 +465,7 @@ class SearchTask(Task):
         if spec.options["rows"] == "summary":
             row = schema.blank()
             row.update(search_summary(result.rows()))
+            add_tensions(row, it.model)
             row.update(keys)
             return [row], {}
         source = source_row(payload, case.problem)
@@ -494,6 +504,7 @@ class SearchTask(Task):
                     if summary:
                         row = schema.blank()
                         row.update(batch_summary(batch, k, tested))
+                        add_tensions(row, model)
                         row.update(it.keys)
                         out[it.case.index] = [row], timing
                         continue
