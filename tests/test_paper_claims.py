@@ -127,11 +127,11 @@ def test_eq9_literal_reading_depends_on_the_units(kim):
 
 # --- the simulated cases -------------------------------------------------------------------
 def test_so_ir_y_verdict_follows_the_simulated_ratio(kim, anat):
-    """'no rotation about y' fails iff the simulated |y| ≥ 5 % of |z| (simulated here)."""
+    """Under nnls 'no rotation about y' fails iff the simulated |y| ≥ 5 % of |z| (simulated here)."""
     res = simulate(kim, motion="depression", muscles="SO,IR", formulation="nnls", output_points=2)
     y, z = res.summary["off_axis_y_deg"], res.summary["off_axis_z_deg"]
     f = checks_cases.so_ir_y_check(anat)
-    assert (f.verdict == FAILS) == (abs(y) >= 0.05 * abs(z))
+    assert (f.values["verdicts"]["nnls"] == FAILS) == (abs(y) >= 0.05 * abs(z))
     assert f.values["yz_ratio"] == pytest.approx(abs(y / z), rel=1e-6)
 
 
@@ -149,7 +149,8 @@ def test_size_of_the_residual_is_not_testable_and_names_the_amplitude(anat):
 
 
 def test_hill_passive_tension_verdict(kim, anat):
-    """'others negligible' fails iff some outsider's Thelen passive tension is ≥ 5 % of the set's largest active one."""
+    """With l_opt = the primary length, 'others negligible' fails iff some outsider's Thelen passive tension is ≥ 5 % of
+    the set's largest active one."""
     from eomopt.mechanics.hill import optimal_lengths, passive_force_length
     from eomopt.model.paper_data import PAPER_CASES
 
@@ -163,7 +164,10 @@ def test_hill_passive_tension_verdict(kim, anat):
         active = max(last[f"tension_{MUSCLES[i]}_N"] for i in inside)
         worst = max(worst, max(passive[i] for i in range(6) if i not in inside) / active)
     expected = FAILS if worst >= 0.05 else HOLDS
-    assert checks_cases.negligible_others_check(anat).verdict == expected
+    f = checks_cases.negligible_others_check(anat)
+    primary = next(iter(f.values["worst_ratio_by_l_opt"]))  # l_opt = the primary-position length
+    assert f.values["worst_ratio_by_l_opt"][primary] == pytest.approx(worst, rel=1e-9)
+    assert f.values["verdicts"][primary] == expected
 
 
 # --- how many muscles --------------------------------------------------------------------------
@@ -202,9 +206,11 @@ def test_mixed_motions_have_exceptions_along_a_muscles_moment(kim, anat):
 
 
 def test_parallel_axes_need_one_muscle_per_motion(anat):
-    """With each column on its first-effect axis every primitive motion has a one-muscle set and 6 span R³."""
+    """6 muscles with parallel axes against 4 real make every torque (the paper's count), but one muscle makes each
+    motion (not the paper's two): the claim holds only partly, not fails (issue 17, point 3)."""
     f = checks_count.parallel_check(anat)
-    assert f.verdict == FAILS and f.values["parallel_spanning"] == 6 and f.values["real_spanning"] == 4
+    assert f.values["parallel_spanning"] == 6 and f.values["real_spanning"] == 4 and f.values["one_muscle_each"]
+    assert f.verdict == PARTLY
 
 
 # --- internal loading ---------------------------------------------------------------------------
@@ -234,3 +240,166 @@ def test_third_muscle_of_depression(kim, anat):
     res = search_subsets(kim, motion="depression")
     expect = res.get(parse_muscles("SO,IR,MR")).minimal and not res.get("SO+IR").balanced
     assert (checks_tables.third_muscle_check("depression")(anat).verdict == HOLDS) == expect
+
+
+# --- issue 17: the referee's points, each recomputed here ------------------------------------------
+def _two_axes_tensions(kim, motion, pair):
+    """F of the pair solving the x and y torque rows exactly (a 2×2 solve here), as tensions (N), and the residual."""
+    problem = force_problem(kim, motion=motion)
+    G = moment_matrix(kim)
+    idx = [MUSCLES.index(m) for m in pair]
+    F = np.zeros(6)
+    F[idx] = np.linalg.solve(G[np.ix_([0, 1], idx)], problem.torque[[0, 1]])
+    return F * np.asarray(kim.tension_scale), G @ F - problem.torque
+
+
+def test_two_axes_rule_gives_positive_tensions_and_a_z_residual_only(kim):
+    """Point 1: SO+IR solved on x and y: IR ≈ 0.892, SO ≈ 0.569 mN, both pulling; the residual is along z only."""
+    t, r = _two_axes_tensions(kim, "depression", ("IR", "SO"))
+    assert t[MUSCLES.index("IR")] == pytest.approx(0.892e-3, abs=2e-6)
+    assert t[MUSCLES.index("SO")] == pytest.approx(0.569e-3, abs=2e-6)
+    assert abs(r[0]) < 1e-15 and abs(r[1]) < 1e-15 and abs(r[2]) > 1e-8
+    from eomopt.paper.rules import two_axes_forces
+
+    problem = force_problem(kim, motion="depression")
+    F = two_axes_forces(problem.G, problem.torque, parse_muscles("IR,SO"))
+    assert F * np.asarray(kim.tension_scale) == pytest.approx(t, rel=1e-12)
+
+
+def test_so_ir_y_verdict_is_given_per_rule_and_depends_on_it(anat):
+    """Point 1: 'no rotation about y' holds iff |y|/|z| < 5 % under each rule; nnls fails, two axes holds."""
+    from eomopt.paper.rules import RULE_NNLS, RULE_TWO_AXES
+    from eomopt.paper.verdicts import RULE_DEPENDS
+
+    f = checks_cases.so_ir_y_check(anat)
+    ratios, verdicts = f.values["yz_ratio_by_rule"], f.values["verdicts"]
+    for rule, q in ratios.items():
+        assert verdicts[rule] == (HOLDS if q < 0.05 else FAILS), rule
+    assert verdicts[RULE_NNLS] == FAILS and verdicts[RULE_TWO_AXES] == HOLDS
+    assert f.verdict == RULE_DEPENDS
+    assert ratios[RULE_TWO_AXES] < 1e-3  # the paper's 0.0002° of y against 0.77° of z
+
+
+def test_one_direction_verdict_per_rule_follows_the_static_residuals(kim, anat):
+    """Point 1: SR+IO and SO+IR under the two-axes rule leave z only (second/first = 0 here), so that rule holds."""
+    from eomopt.paper.rules import RULE_TWO_AXES
+
+    f = checks_cases.two_muscle_one_axis_check(anat)
+    for motion, pair in (("elevation", ("SR", "IO")), ("depression", ("IR", "SO"))):
+        _, r = _two_axes_tensions(kim, motion, pair)
+        order = np.sort(np.abs(r))[::-1]
+        assert f.values["by_rule"][RULE_TWO_AXES][motion] == pytest.approx(order[1] / order[0], abs=1e-9)
+    for rule, ratios in f.values["by_rule"].items():
+        expect = [q < 0.05 for q in ratios.values()]
+        assert f.values["verdicts"][rule] == (HOLDS if all(expect) else PARTLY if any(expect) else FAILS)
+
+
+def test_force_change_nearly_vanishes_under_the_two_axes_rule(anat):
+    """Point 1: from Fig. 9a to 11a SO and IR change far less under the two-axes rule than under nnls."""
+    v = claim("sim-extra-loading").check(anat).values
+    assert v["so_ir_change_two_axes"] < 0.25 * v["so_ir_change"]
+
+
+def _eq9_loading(kim, motion):
+    sol = ForceSolver("pinv-augmented").solve(force_problem(kim, motion=motion))
+    t = sol.forces * np.asarray(kim.tension_scale)
+    u = pull_directions(kim, muscle_geometry(kim).tangent_points)
+    return t, u, (t[:, None] * u).sum(axis=0)
+
+
+def test_net_force_points_forwards_for_abduction_and_intorsion(kim, anat):
+    """Point 2: Σ t_i u_i of Table 4's abduction and intorsion sets has y > 0; intorsion's |f|/Σ|t| ≈ 51 %."""
+    rows = {r["motion"]: r for r in checks_loading.loading_rows(anat) if r["role"].startswith("Table 4")}
+    for motion in MOTIONS:
+        t, _, net = _eq9_loading(kim, motion)
+        assert rows[motion]["net_force_y_N"] == pytest.approx(net[1], rel=1e-9, abs=1e-15)
+        assert rows[motion]["net_over_abs_total"] == pytest.approx(np.linalg.norm(net) / np.abs(t).sum(), rel=1e-9)
+    assert rows["abduction"]["net_force_y_N"] > 0 and rows["intorsion"]["net_force_y_N"] > 0
+    t, _, net = _eq9_loading(kim, "intorsion")
+    assert np.linalg.norm(net) / np.abs(t).sum() == pytest.approx(0.51, abs=0.01)
+    assert np.linalg.norm(net) / t.sum() == pytest.approx(0.74, abs=0.01)
+
+
+def test_sr_and_io_oppose_along_y(kim, anat):
+    """Point 4: Fig. 4a's SR and IO (nnls tensions × pulls, here) oppose along y: SR −0.785, IO +0.393 mN."""
+    sol = ForceSolver("nnls").solve(force_problem(kim, motion="elevation", muscles=parse_muscles("SR,IO")))
+    t = sol.forces * np.asarray(kim.tension_scale)
+    u = pull_directions(kim, muscle_geometry(kim).tangent_points)
+    y = {m: t[MUSCLES.index(m)] * u[MUSCLES.index(m), 1] for m in ("SR", "IO")}
+    assert y["SR"] == pytest.approx(-0.785e-3, abs=2e-6) and y["IO"] == pytest.approx(0.393e-3, abs=2e-6)
+    f = claim("load-elevation-x").check(anat)
+    assert f.values["components_by_axis"]["y"] == pytest.approx(y, rel=1e-6)
+    assert 1 in f.values["oppose_axes"] and "oppose along y" in f.short
+
+
+def test_fig12_reading_is_ambiguous_and_both_are_given(kim, anat):
+    """Point 4: SO+IR+MR's y and z torque components cancel (Eq. 9 here), its x pulls do not: 'holds only partly'."""
+    problem = force_problem(kim, motion="depression", muscles=parse_muscles("SO,IR,MR"))
+    sol = ForceSolver("pinv-augmented").solve(problem)
+    achieved = moment_matrix(kim) @ sol.forces
+    cancel = max(abs(achieved[1]), abs(achieved[2])) / np.linalg.norm(problem.torque) <= 1e-9
+    u = pull_directions(kim, muscle_geometry(kim).tangent_points)
+    x = sol.forces * np.asarray(kim.tension_scale) * u[:, 0]
+    same = len({np.sign(x[MUSCLES.index(m)]) for m in ("SO", "IR", "MR")}) == 1
+    f = claim("load-depression-x").check(anat)
+    assert cancel and same
+    assert f.verdict == PARTLY and f.values["force_reading"] == FAILS
+
+
+def test_intrinsic_stiffness_decides_which_sets_are_definite(kim, anat):
+    """Point 5: K_t + Σ 10 t_i/L_i r_i r_iᵀ (built here) is positive definite exactly for the sets the check says, and
+    the antisymmetric part ½‖J − Jᵀ‖ is ≈ 7.5 µN·m/rad."""
+    from eomopt.mechanics.loading import torque_jacobian
+
+    f = checks_loading.disturbance_check(anat)
+    geo = muscle_geometry(kim)
+    arms = geo.G / np.asarray(kim.tension_scale)
+    worst_antisym = 0.0
+    for k, motion in enumerate(MOTIONS):
+        sol = ForceSolver("pinv-augmented").solve(force_problem(kim, motion=motion))
+        t = np.clip(sol.forces * np.asarray(kim.tension_scale), 0, None)
+        Km = sum(10.0 * t[i] / geo.lengths[i] * np.outer(arms[:, i], arms[:, i]) for i in range(6))
+        J = torque_jacobian(kim, sol.forces)
+        K = 0.5 * (J + J.T) + Km
+        assert f.values["positive_definite"][k] == bool(np.linalg.eigvalsh(K).min() > 0), motion
+        worst_antisym = max(worst_antisym, np.linalg.norm(0.5 * (J - J.T), 2))
+    assert f.values["intrinsic_factor"] == 10.0
+    assert f.values["antisymmetric_Nm_per_rad"] == pytest.approx(worst_antisym, rel=1e-9)
+    assert worst_antisym == pytest.approx(7.5e-6, abs=0.1e-6)
+
+
+def test_paper_torque_figure_is_adductions(kim, anat):
+    """Point 6: 4.8e-8 N·m is adduction's T_z (Fig. 8): as an amplitude it is 10° × 4.8e-8 / |T_adduction(10°)|."""
+    T = force_problem(kim, motion="adduction").torque
+    f = checks_cases.so_ir_size_check(anat)
+    assert f.values["paper_torque_amplitude_deg"] == pytest.approx(10.0 * 4.8e-8 / np.linalg.norm(T), rel=1e-6)
+    assert "belongs to adduction (Fig. 8)" in f.detail and "the paper does not say" in f.detail
+
+
+def test_tally_counts_marginal_verdicts_per_verdict(anat):
+    """Point 7: the marginal count of each verdict is the number of marginal findings with that verdict."""
+    findings = evaluate(CLAIMS, [anat])
+    t = tally(CLAIMS, findings, 0)
+    for v in (HOLDS, PARTLY, FAILS):
+        n = sum(1 for c in CLAIMS if c.counted and findings[c.key][0].verdict == v and findings[c.key][0].marginal)
+        assert t[f"marginal {v}"] == n
+    assert t["marginal"] == sum(t[f"marginal {v}"] for v in (HOLDS, PARTLY, FAILS))
+
+
+def test_only_the_static_ratio_is_amplitude_free(kim, anat):
+    """Point 9: the static |y|/|z| is |r_y|/|r_z| of the nnls residual at primary position (any amplitude); the
+    simulated one changes between 1° and 20°."""
+    study = anat.amplitude()
+    sol = ForceSolver("nnls").solve(force_problem(kim, motion="depression", muscles=parse_muscles("SO,IR")))
+    r = moment_matrix(kim) @ sol.forces - force_problem(kim, motion="depression").torque
+    assert study.static_yz_ratio == pytest.approx(abs(r[1] / r[2]), rel=1e-6)
+    assert abs(study.yz_ratio[0] - study.yz_ratio[-1]) > 0.02
+
+
+def test_hill_claim_under_five_optimal_lengths(anat):
+    """Point 11: the Hill verdict is given for five l_opt choices and is 'not testable' where they disagree at 5 %."""
+    f = checks_cases.negligible_others_check(anat)
+    ratios = f.values["worst_ratio_by_l_opt"]
+    assert len(ratios) == 5
+    sides = {q >= 0.05 for q in ratios.values()}
+    assert f.verdict == (UNTESTABLE if len(sides) == 2 else FAILS if sides == {True} else HOLDS)

@@ -51,10 +51,10 @@ def test_provenance_names_the_file_hash(text):
 
 
 def test_summary_quotes_the_simulated_yz_ratio(kim, results):
-    """The summary's |y|/|z| of SO+IR is the ratio of a simulation run here."""
+    """The summary's nnls y and z rotations of SO+IR are those of a simulation run here."""
     s = simulate(kim, motion="depression", muscles="SO,IR", formulation="nnls", output_points=2).summary
-    ratio = abs(s["off_axis_y_deg"] / s["off_axis_z_deg"])
-    assert f"|y|/|z| = {ratio:.2f}" in " ".join(summary_lines(results))
+    y, z = abs(s["off_axis_y_deg"]), abs(s["off_axis_z_deg"])
+    assert f"nnls {y:.4f}° (z {z:.4f}°)" in " ".join(summary_lines(results))
 
 
 def test_claims_rows_follow_the_declared_table(results):

@@ -28,7 +28,9 @@ def test_four_variants_cover_every_sign_combination(kim):
     assert len(variants) == 4 and signs == {(a, b) for a in (1, -1) for b in (1, -1)}
     assert variants[0].as_given and variants[0].model is kim
     assert all(v.amplitude_from is variants[0] for v in variants[1:])
-    assert "(as given)" in column_label(variants[0]) and "(as given)" not in column_label(variants[1])
+    assert "(as given, tuned)" in column_label(variants[0]) and "as given" not in column_label(variants[1])
+    consistent = [v for v in variants if v.pulley_z_mm("LR") < 0 and v.pulley_z_mm("MR") < 0]
+    assert len(consistent) == 1 and "anatomy-consistent" in column_label(consistent[0])
 
 
 def test_flipping_mr_reverses_its_small_components(kim):

@@ -145,12 +145,15 @@ def summary_lines(results, *, link: str = "") -> list[str]:
     others = [k for k in results.variants_of(main) if k != k0]
     tuned = [k for k in others if sign_role(results.anatomies[k]) == TUNED]
     rest = [k for k in others if k not in tuned]
+    needed = ("sim-so-ir-sign", "sim-so-ir-size", "sim-so-ir-y", "sim-one-direction", "sim-extra-loading",
+              "load-disturbance", "load-elevation-x", "load-depression-x", "parallel", "sim-others-negligible")
+    missing = [key for key in needed if key not in results.findings]
+    if missing:  # a subset of the claims was evaluated: only the tally can be summarised
+        return [f"- **Tally** of the {n_counted} claims evaluated, {on}: {tally_words(t0)} (the rest of the summary "
+                f"needs the claims {', '.join(missing)})."]
     pairs = best_pairs(lead)
     closest = min(pairs.items(), key=lambda kv: kv[1]["residual_rel"])
-    f = {key: results.findings[key][k0] for key in ("sim-so-ir-sign", "sim-so-ir-size", "sim-so-ir-y",
-                                                      "sim-one-direction", "sim-extra-loading", "load-disturbance",
-                                                      "load-elevation-x", "load-depression-x", "parallel",
-                                                      "sim-others-negligible")}
+    f = {key: results.findings[key][k0] for key in needed}
     by_rule = f["sim-so-ir-sign"].values["by_rule"]
     size = f["sim-so-ir-size"].values
     amp = lead.amplitude()
@@ -337,7 +340,11 @@ def _amplitude_section(results) -> list[str]:
 
 
 def _rules_section(results) -> list[str]:
-    """The two-muscle claims under each force rule, side by side (eomopt.paper.rules)."""
+    """The two-muscle claims under each force rule, side by side (eomopt.paper.rules); empty when they were not
+    evaluated."""
+    keys = ("sim-so-ir-sign", "sim-so-ir-y", "sim-one-direction", "sim-extra-loading", "sim-so-ir-size")
+    if any(key not in results.findings for key in keys):
+        return []
     k0 = results.lead
     lines = ["## Two-muscle motions under each force rule", "",
              "With two muscles the three torque rows have no exact solution, and the paper does not say which rule "
