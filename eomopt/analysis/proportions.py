@@ -30,7 +30,9 @@ def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[flo
 
 
 def proportion_text(k: int, n: int, *, percent: bool = False, digits: int | None = None) -> str:
-    """``0.45 [0.26, 0.66]``, ``0.010 [0.003, 0.036]`` for n ≥ 100 (or ``45 % [26, 66 %]`` with ``percent``): k / n and its 95 % Wilson interval.
+    """k / n and its 95 % Wilson interval: ``0.45 [0.26, 0.66]``, ``0.010 [0.003, 0.036]`` for n ≥ 100.
+
+    With ``percent``: ``45 % [26, 66 %]``.
 
     Args:
         k, n: successes and trials.

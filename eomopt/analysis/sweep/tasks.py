@@ -442,7 +442,7 @@ def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
 
 
 def add_tensions(row: dict, model) -> dict:
-    """Fill a summary row's ``tension_{m}_N`` from its ``force_{m}_N``: t = tension_scale ∘ F (N), as the solve table."""
+    """Fill a summary row's ``tension_{m}_N`` from its ``force_{m}_N``: t = tension_scale ∘ F (N), as in SOLVE."""
     for m, scale in zip(MUSCLES, model.tension_scale):
         f = row.get(f"force_{m}_N")
         if f is not None and np.isfinite(f):
