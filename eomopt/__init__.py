@@ -5,12 +5,12 @@ it, at module level and inside functions alike, and no import cycle exists anywh
 (``tests/test_layers.py`` builds the import graph with ``ast`` and checks both):
 
 1. the bottom: ``errors`` (the exception hierarchy), ``names`` (the muscles' canonical
-   order), ``checks`` (the certificate arithmetic every checker uses: support function,
+   order), ``arrays`` (real-array input checks), ``checks`` (the certificate arithmetic every checker uses: support function,
    Farkas gap and tilt, norms, the tolerance checks), ``tables`` (every table's columns),
    ``files`` and ``progress``; they import numpy and each other only;
 2. ``exact``: the exact engine, a pure array kernel (stacked arrays and a formulation's
    kernel code and parameters in; forces, multipliers and Farkas vectors out); it imports
-   nothing of eomopt but the bottom layer, and calls no other solver;
+   nothing of eomopt but ``errors``, ``arrays`` and ``checks``, and calls no other solver;
 3. ``model``: eye anatomy from problem files (SI units);
 4. ``mechanics``: orientation, muscle paths, the moment matrix G, Hill bounds, motions;
 5. ``formulations``: what is optimised (each says whether, and how, the exact kernel solves it);

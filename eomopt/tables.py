@@ -361,7 +361,10 @@ SEARCH_SUMMARY = Table(
         Column("best_cost_l2", "float", "N^2", "l2 cost of best_set"),
         Column("best_cost_l1", "float", "N", "l1 cost of best_set"),
         Column("best_margin", "float", "1", "torque margin of best_set"),
-        *per_muscle("force_{m}_N", "float", "N", "l2 force of {m} on best_set"),
+        *per_muscle("force_{m}_N", "float", "N", "l2 scaled force F of {m} on best_set (tension / λ in moment "
+                                                  "strength mode: not a physical force there)"),
+        *per_muscle("tension_{m}_N", "float", "N", "physical tension of {m} on best_set, as in the solve table: "
+                                                   "λ F in moment strength mode, F in capacity mode"),
         MESSAGE,
     ),
     doc="one row per search case (sweep task search with rows = 'summary'), after the case keys",
@@ -496,6 +499,8 @@ PAPER_LOADING = Table(
         Column("tension_total_N", "float", "N", "total tension Σ t_i"),
         *per_axis("net_force_{a}_N", "float", "N", "net force on the globe, {a} component"),
         Column("net_over_total", "float", "1", "|net force| / Σ t_i"),
+        Column("tension_abs_total_N", "float", "N", "Σ |t_i| (differs from Σ t_i where a muscle must push)"),
+        Column("net_over_abs_total", "float", "1", "|net force| / Σ |t_i|"),
         Column("cocontraction_torque", "float", "1", "1 − |Σ τ_i| / Σ |τ_i|"),
         Column("cocontraction_force", "float", "1", "1 − |Σ t_i u_i| / Σ t_i"),
         Column("stiffness_min_Nm_per_rad", "float", "N·m/rad", "smallest eigenvalue of the tension stiffness K"),

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1] / "eomopt"
 #: The layers, bottom up, as the package docstring declares them: each part of the package
 #: (a top-level module or a sub-package) may import only from its own layer or from below.
 LAYERS = (
-    ("eomopt", "errors", "names", "checks", "tables", "files", "progress"),
+    ("eomopt", "errors", "names", "arrays", "checks", "tables", "files", "progress"),
     ("exact",),
     ("model",),
     ("mechanics",),
@@ -144,15 +144,15 @@ def test_imports_point_down_the_layers():
 
 
 def test_the_exact_kernel_imports_only_the_bottom_layer():
-    """eomopt.exact imports nothing of eomopt above errors and checks (and the root's __version__)."""
-    allowed = {"eomopt", "eomopt.errors", "eomopt.checks"}
+    """eomopt.exact imports nothing of eomopt above errors, arrays and checks (and the root's __version__)."""
+    allowed = {"eomopt", "eomopt.errors", "eomopt.arrays", "eomopt.checks"}
     bad = sorted(f"{m} -> {t}" for m, targets in GRAPH.items() if part_of(m) == "exact"
                  for t in targets if part_of(t) != "exact" and t not in allowed)
     assert not bad, bad
 
 
 def test_the_bottom_layer_imports_only_itself():
-    """errors, names, checks, tables, files and progress import nothing above them (tables: no model)."""
+    """errors, names, arrays, checks, tables, files and progress import nothing above them (tables: no model)."""
     bad = sorted(f"{m} -> {t}" for m, targets in GRAPH.items() if layer_of(m) == 0
                  for t in targets if layer_of(t) != 0)
     assert not bad, bad

@@ -120,7 +120,7 @@ def _cleanup(sid: int):
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_workers_exit_when_the_sweep_is_killed(tmp_path, sig):
-    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker after 5 s."""
+    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker after 5 s, and no resource-tracker warning."""
     proc = _start_sweep(tmp_path)
     sid = proc.pid
     try:
@@ -129,8 +129,10 @@ def test_workers_exit_when_the_sweep_is_killed(tmp_path, sig):
         proc.wait(timeout=30)
         left = _survivors(sid, timeout=5.0)
         assert not left, f"processes left after {sig.name}: {left}"
+        err = (tmp_path / "stderr.txt").read_text()
+        # the pool holds no named semaphores: the resource tracker has nothing to clean up and stays quiet
+        assert "resource_tracker" not in err and "leaked" not in err, err
         if sig == signal.SIGTERM:
-            err = (tmp_path / "stderr.txt").read_text()
             assert proc.returncode == 143 and "eomopt sweep: terminated" in err, err
     finally:
         _cleanup(sid)
@@ -143,3 +145,19 @@ def test_worker_initializer_exits_when_the_parent_is_gone(monkeypatch):
     monkeypatch.setattr(engines.threading, "Thread", lambda **kw: type("T", (), {"start": lambda self: None})())
     engines.worker_initializer(parent_pid=os.getppid() + 1)
     assert exited == [1]
+
+
+def test_local_pool_returns_results_and_reports_a_dead_worker():
+    """The pipe pool yields every result; a worker that dies mid-chunk is a WorkerDied (exit code 1), not a hang."""
+    import operator
+
+    from eomopt.analysis.sweep.engines import LocalEngine, WorkerDied
+
+    engine = LocalEngine(2)
+    try:
+        assert sorted(engine.map_unordered(operator.add, 10, [(i,) for i in range(5)])) == [10, 11, 12, 13, 14]
+        with pytest.raises(WorkerDied, match="ended without returning its chunk") as exc:
+            list(engine.map_unordered(os._exit, 3, [()]))  # the worker calls os._exit(3)
+        assert exc.value.exit_code == 1
+    finally:
+        engine.close()

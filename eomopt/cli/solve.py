@@ -7,11 +7,13 @@ import sys
 
 from eomopt.cli.common import (
     add_case_arguments,
+    check_distinct_outputs,
     check_number,
     check_outputs,
     check_positive_int,
     load_problem_arg,
     naming,
+    no_case_succeeded,
     split_list,
 )
 from eomopt.errors import InputError
@@ -36,8 +38,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
-def parse_vector6(text, option):
-    """Parse six comma-separated finite numbers (muscle order LR, MR, SR, IR, SO, IO), or None."""
+def parse_vector6(text, option, *, positive: bool = False):
+    """Parse six comma-separated finite (``positive``: and positive) numbers (LR, MR, SR, IR, SO, IO), or None."""
     if text is None:
         return None
     try:
@@ -47,7 +49,7 @@ def parse_vector6(text, option):
     if len(values) != 6:
         raise InputError(f"{option} expects 6 numbers (LR, MR, SR, IR, SO, IO), got {text!r}")
     for v in values:
-        check_number(v, option)
+        check_number(v, option, positive=positive)
     return values
 
 
@@ -91,12 +93,13 @@ def run(args) -> int:
         return 0
     check_outputs(args.output)
     check_outputs(args.sto, what="--sto")
+    check_distinct_outputs(("--output", args.output), ("--sto", args.sto))
     formulations = split_list(args.formulation, "--formulation", what="formulation")
     if args.solver is not None and not args.solver.strip():
         raise InputError("--solver '': no solver given; see 'eomopt solve --list' for the installed ones")
     check_number(args.rho, "--rho", unit="(N)", nonneg=True)
     check_positive_int(args.max_muscles, "--max-muscles", maximum=6)
-    weights = parse_vector6(args.weights, "--weights")
+    weights = parse_vector6(args.weights, "--weights", positive=True)
     null_vector = parse_vector6(args.null_vector, "--null-vector")
     check_case_arguments(args)
 
@@ -128,4 +131,4 @@ def run(args) -> int:
 
         solve_sto(frame, load_problem(args.problem or DEFAULT_PROBLEM), args.sto)
         print(f"wrote {len(frame)} cases to {args.sto}")
-    return 0
+    return no_case_succeeded("solve", frame["status"])

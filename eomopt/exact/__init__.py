@@ -3,7 +3,7 @@
 A pure array kernel: stacked arrays and a formulation's kernel code and parameters in
 (``formulation.kernel`` and ``formulation.kernel_params()``, see
 :mod:`eomopt.formulations.base`), raw forces, multipliers, certificates and Farkas vectors
-out. It imports nothing of eomopt but :mod:`eomopt.errors` and :mod:`eomopt.checks`, and
+out. It imports nothing of eomopt but :mod:`eomopt.errors`, :mod:`eomopt.arrays` and :mod:`eomopt.checks`, and
 calls no other solver: a case it cannot certify is handed on by the solver layer
 (:class:`eomopt.solvers.batch.BatchSolver`, option ``fallback``). Modules, bottom up:
 

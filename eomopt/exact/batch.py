@@ -24,8 +24,8 @@ Statuses: ``optimal`` (the KKT figures are within their tolerances), ``infeasibl
 engine could not certify the case; never a claim of infeasibility) and ``error``
 (numbers outside the float range).
 
-The engine is a kernel: it imports nothing of eomopt above :mod:`eomopt.errors` and
-:mod:`eomopt.checks` and calls no other solver. The formulation is given by its kernel
+The engine is a kernel: it imports nothing of eomopt above :mod:`eomopt.errors`,
+:mod:`eomopt.arrays` and :mod:`eomopt.checks` and calls no other solver. The formulation is given by its kernel
 code (``l2``, ``activation``, ``elastic``, ``l1``, ``nnls``) with its parameters, or by an
 object that carries them, as eomopt's formulations do (``formulation.kernel``, the code,
 and ``formulation.kernel_params()``, the parameters: l1 ``weights``, elastic ``rho``,
@@ -56,7 +56,7 @@ from eomopt.exact.drivers import (
 )
 from eomopt.exact.parallel import run_chunks
 from eomopt.exact.scaling import ELASTIC, FORMULATION_CODES, NNLS
-from eomopt.exact.validate import validated
+from eomopt.exact.validate import out_of_range, thread_count, validated
 
 #: Names of the ``method`` codes.
 METHOD_NAMES = ("newton", "enumeration", "farkas", "none")
@@ -206,7 +206,7 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
             the active columns, see :mod:`eomopt.exact.scaling`); required for ``nnls``.
         fallback: must be None: the engine calls no other solver (the solver layer's
             :class:`eomopt.solvers.batch.BatchSolver` has the option).
-        threads: threads for large batches (default: all available CPUs).
+        threads: threads for large batches, an integer >= 1 (default: all available CPUs).
 
     Returns:
         A :class:`BatchResult`.
@@ -214,20 +214,29 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
     Raises:
         InputError: wrong shapes, non-finite input, lower < 0, upper < lower, a case with
             no active muscle, non-positive f0 or weights, negative ρ, unknown formulation,
-            a missing ρ or tie-break, a fallback solver.
+            a missing ρ or tie-break, a fallback solver, a complex, boolean or string array
+            (real floats and integers only), threads < 1.
+        A case whose magnitudes leave double precision (a subnormal torque, say) gets
+        status ``error`` with the reason in ``messages``, as on the command line.
     """
     start = time.perf_counter()
     _no_fallback(fallback)
     code, name, weights, rho, tie_break = kernel_of(formulation, weights, rho, tie_break)
     arrays = validated(G, torque, lower, upper, active, f0, weights, rho)
+    threads = thread_count(threads)
     n = arrays[0].shape[0]
     out = _outputs(n)
     if n:
         _run(code, arrays, out, threads, tie_break)
+    outside = out_of_range(arrays[0], arrays[1], arrays[2])  # the command line's magnitude rule
+    for c in outside:
+        out["status"][c], out["certified"][c] = ERROR, False
+        for key in ("forces", "objective", "multipliers", "residual"):
+            out[key][c] = np.nan
     status = _STATUS[out["status"]] if n else np.empty(0, dtype=object)
     messages: dict[int, str] = {}
     for c in np.flatnonzero(out["status"] == ERROR):
-        messages[int(c)] = "forces or objective weights outside the float range after scaling"
+        messages[int(c)] = outside.get(int(c), "forces or objective weights outside the float range after scaling")
     for c in np.flatnonzero(out["status"] == NOT_CONVERGED):
         messages[int(c)] = "the exact engine could not certify this case"
     fig = out["figures"]
