@@ -67,7 +67,7 @@ def test_exact_engine_refuses_mixed_integer_formulations_by_name(capsys):
     (["solve", "--formulation", "cardinality", "--solver", "clarabel"], "use one of"),
     (["solve", "--weights", "1,2"], "6 numbers"),
     (["solve", "--torque", "0,0,1e-5", "--formulation", "pinv-augmented"], "needs a primitive motion"),
-    (["solve", "--formulation", "l1", "--weights", "1,1,1,1,1,0"], "weights must be positive"),
+    (["solve", "--formulation", "l1", "--weights", "1,1,1,1,1,0"], "--weights expects a positive number"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
     """Bad input gives exit code 2 and a one-line message, no traceback."""
