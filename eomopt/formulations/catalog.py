@@ -13,10 +13,12 @@ from eomopt.formulations.base import Formulation
 from eomopt.formulations.closed_form import Pinv, PinvAugmented
 from eomopt.formulations.convex import L1, L2, Activation, Elastic, Nnls
 from eomopt.formulations.mixed_integer import Cardinality, FewestMuscles
+from eomopt.formulations.physiological import Physiological, PhysiologicalTonic
 
 #: Every formulation, by name, in the order tables and reports list them.
 FORMULATIONS: dict[str, type[Formulation]] = {
-    cls.name: cls for cls in (Pinv, PinvAugmented, L2, Activation, L1, Elastic, Nnls, Cardinality, FewestMuscles)
+    cls.name: cls for cls in (Pinv, PinvAugmented, L2, Activation, L1, Elastic, Nnls, Cardinality, FewestMuscles,
+                                Physiological, PhysiologicalTonic)
 }
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from eomopt.errors import InputError
 from eomopt.mechanics.hill import ForceBounds, hill_bounds
 from eomopt.mechanics.motions import motion_axis, motion_torque
+from eomopt.mechanics.orbit import OrbitalTissue, load_torque, parse_load
 from eomopt.mechanics.orientation import Orientation, as_orientation
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.eye import EyeModel
@@ -46,6 +47,10 @@ class ForceProblem:
         motion: name of the primitive motion, if the torque is one.
         orientation: eye orientation the matrix was computed at (it keeps the Fick angles
             it was given, see :attr:`fick_deg`).
+        load: what the torque answers: ``inertial`` (the motion alone), ``orbital`` (the
+            motion against the orbit's tissues) or ``hold`` (static fixation), see
+            :mod:`eomopt.mechanics.orbit`.
+        load_torque: the orbit's part of ``torque`` (N·m), shape (3,); zero for ``inertial``.
     """
 
     G: np.ndarray
@@ -56,6 +61,8 @@ class ForceProblem:
     f0: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES))
     motion: str | None = None
     orientation: Orientation = field(default_factory=Orientation.primary)
+    load: str = "inertial"
+    load_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self):
         G = np.asarray(self.G, dtype=float)
@@ -82,6 +89,11 @@ class ForceProblem:
         if self.motion is not None and not isinstance(self.motion, str):
             raise InputError(f"motion must be a name or None, got {self.motion!r}")
         object.__setattr__(self, "orientation", as_orientation(self.orientation))
+        object.__setattr__(self, "load", parse_load(self.load))
+        load_torque = _vec("load_torque", self.load_torque, 3)
+        if not np.all(np.isfinite(load_torque)):
+            raise InputError("load_torque must be finite")
+        object.__setattr__(self, "load_torque", load_torque)
 
     @cached_property
     def effective_lower(self) -> np.ndarray:
@@ -153,6 +165,9 @@ def force_problem(
     orientation=None,
     hill: bool = False,
     muscles=None,
+    load: str = "inertial",
+    angular_velocity=None,
+    tissue: OrbitalTissue | None = None,
 ) -> ForceProblem:
     """Build the ForceProblem of a motion or a torque at an orientation.
 
@@ -165,14 +180,28 @@ def force_problem(
         orientation: Orientation or Fick angles (deg); default primary position.
         hill: apply the Hill force bounds at this orientation.
         muscles: the muscle subset allowed to pull (names or indices); default all.
+        load: ``inertial`` (default, the paper's: T = I α), ``orbital`` (T = I α + the orbit's
+            elastic and viscous torque k_p θ + k_c |θ|² θ + k_v ω) or ``hold`` (static
+            fixation: T = k_p θ + k_c |θ|² θ; no motion or torque is given), see
+            :mod:`eomopt.mechanics.orbit`.
+        angular_velocity: ω (rad/s, orbit frame) for the viscous term of ``orbital``; default at rest.
+        tissue: the orbit's parameters; default the model's (:meth:`OrbitalTissue.of`).
 
     Formulation settings (l1 weights, ρ, k, the null vector e) are parameters of the
     formulation: ``get_formulation("l1", weights=...)``.
     """
-    if (motion is None) == (torque is None):  # refused before the orientation is read, as always
+    load = parse_load(load)
+    if load == "hold":
+        if motion is not None or torque is not None or magnitude is not None:
+            raise InputError("the hold load is static fixation: give no motion, torque or magnitude")
+    elif (motion is None) == (torque is None):  # refused before the orientation is read, as always
         raise InputError("give exactly one of a motion or a torque vector")
     orient = as_orientation(orientation)
-    target = target_torque(model, motion=motion, torque=torque, magnitude=magnitude)
+    target = np.zeros(3) if load == "hold" else target_torque(model, motion=motion, torque=torque,
+                                                                 magnitude=magnitude)
+    tissue = OrbitalTissue.of(model) if tissue is None else tissue
+    orbit = load_torque(load, tissue, orient.rotvec, angular_velocity)
+    target = target + orbit
     geom = muscle_geometry(model, orient)
     bounds = hill_bounds(model, lengths=geom.lengths) if hill else ForceBounds.unbounded()
     if muscles is None:
@@ -190,4 +219,6 @@ def force_problem(
         f0=model.f0 / model.tension_scale,
         motion=None if motion is None else str(motion).strip().lower(),
         orientation=orient,
+        load=load,
+        load_torque=orbit,
     )

@@ -21,7 +21,7 @@ moment of inertia                      1e-15 … 1                    kg·m²
 strength λ                             1e-6 … 1e6                   1
 f0                                     1e-6 … 1e4                   N
 pennation angle                        0 … < π/2                    rad
-orbital stiffness / damping            0 … 1                        N·m/rad, N·m·s/rad
+orbital stiffness / damping / cubic    0 … 1                        N·m/rad, N·m·s/rad, N·m/rad³
 =====================================  ===========================  ==============
 """
 
@@ -252,6 +252,8 @@ class EyeModel:
         orbital_stiffness: passive orbital stiffness k_p (N·m/rad) used by the orbital
             load; ``None`` = eomopt's default (docs/conventions.md §5).
         orbital_damping: passive orbital damping k_v (N·m·s/rad); ``None`` = default.
+        orbital_cubic_stiffness: cubic orbital stiffness k_c (N·m/rad³) of the ``orbital`` and
+            ``hold`` loads (:mod:`eomopt.mechanics.orbit`); ``None`` = default.
         mirrored: the data are a left eye, mirrored (x → −x) into eomopt's right-eye frame.
         source: the problem file, if any.
         provenance: free text on where the data come from.
@@ -267,6 +269,7 @@ class EyeModel:
     orbital_stiffness: float | None = None
     orbital_damping: float | None = None
     mirrored: bool = False
+    orbital_cubic_stiffness: float | None = None
     source: str | None = field(default=None, compare=False)
     provenance: str = field(default="", compare=False)
 
@@ -280,7 +283,8 @@ class EyeModel:
         object.__setattr__(self, "moment_of_inertia", _number(
             self.moment_of_inertia, name="inertia", optional=True, low=INERTIA_RANGE_KGM2[0],
             high=INERTIA_RANGE_KGM2[1], unit="kg·m²", **num))
-        for key, unit in (("orbital_stiffness", "N·m/rad"), ("orbital_damping", "N·m·s/rad")):
+        for key, unit in (("orbital_stiffness", "N·m/rad"), ("orbital_damping", "N·m·s/rad"),
+                          ("orbital_cubic_stiffness", "N·m/rad³")):
             object.__setattr__(self, key, _number(getattr(self, key), name=key, optional=True, low=GAIN_RANGE[0],
                                                   high=GAIN_RANGE[1], unit=unit, **num))
         if not isinstance(self.mirrored, bool):

@@ -24,6 +24,7 @@ Schema::
     [orbit]                                    # optional: passive orbital tissue
     stiffness = 2.225e-3                       # N·m/rad
     damping = 0.0                              # N·m·s/rad
+    cubic_stiffness = 3.453e-3                 # optional: N·m/rad³ (orbital and hold loads)
 
     [muscles.LR]                               # all six of LR, MR, SR, IR, SO, IO
     origin = [-13.0, -34.0, -1.0]
@@ -83,7 +84,7 @@ _PROBLEM_KEYS = {"name": True, "provenance": False, "units": True, "wrap_mode": 
                  "mirrored": False}
 _UNIT_KEYS = {"length": True, "mass": True}
 _GLOBE_KEYS = {"mass": True, "radius": True, "inertia": False}
-_ORBIT_KEYS = {"stiffness": False, "damping": False}
+_ORBIT_KEYS = {"stiffness": False, "damping": False, "cubic_stiffness": False}
 _POINTS = ("origin", "insertion", "pulley")
 _MUSCLE_KEYS = {
     **dict.fromkeys(_POINTS, True), "strength": True, "wrap_radius": False, "optimal_length": False, "f0": False,
@@ -216,7 +217,8 @@ def load_problem(spec: str | os.PathLike = DEFAULT_PROBLEM) -> EyeModel:
         options["mirrored"] = problem["mirrored"]
     if "inertia" in globe:
         options["moment_of_inertia"] = _number(globe["inertia"], file=file, field="inertia") * mass * length**2
-    for key, name in (("stiffness", "orbital_stiffness"), ("damping", "orbital_damping")):
+    for key, name in (("stiffness", "orbital_stiffness"), ("damping", "orbital_damping"),
+                      ("cubic_stiffness", "orbital_cubic_stiffness")):
         if key in orbit:
             options[name] = _number(orbit[key], file=file, field=f"orbit.{key}")
     model = EyeModel(
@@ -262,7 +264,8 @@ def dump_problem(model: EyeModel, path: str | os.PathLike) -> Path:
           if model.moment_of_inertia is not None else []),
     ]
     orbit = [(key, getattr(model, name)) for key, name in (("stiffness", "orbital_stiffness"),
-                                                           ("damping", "orbital_damping"))]
+                                                           ("damping", "orbital_damping"),
+                                                           ("cubic_stiffness", "orbital_cubic_stiffness"))]
     if any(v is not None for _, v in orbit):
         lines += ["", "[orbit]"] + [f"{key} = {_toml_float(v)}" for key, v in orbit if v is not None]
     vec = lambda v: f"[{', '.join(_toml_float(x / mm) for x in v)}]"  # noqa: E731
