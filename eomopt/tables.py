@@ -186,7 +186,8 @@ ORIENTATION = (
     Column("roll_deg", "float", "deg", "Fick roll ψ (about the rotated y, positive = extorsion)"),
 )
 PROBLEM = Column("problem", "str", "", "name of the anatomy (the problem file's [problem] name)")
-MOTION = Column("motion", "str", "", "primitive motion, or 'torque' for a torque vector")
+MOTION = Column("motion", "str", "", "primitive motion, 'torque' for a torque vector, or 'hold' for static "
+                                    "fixation (the hold load)")
 HILL = Column("hill", "bool", "", "Hill-model force bounds on")
 SUBSET = Column("muscles", "str", "", "muscle set allowed to pull ('all' or e.g. MR+SR+IR)")
 STATUS = Column("status", "str", "", "outcome of the row (see the table's statuses)")
@@ -196,6 +197,17 @@ FORCES = per_muscle("force_{m}_N", "float", "N",
 TENSIONS = per_muscle("tension_{m}_N", "float", "N",
                       "physical tension of {m}: λ F in moment strength mode, F in capacity mode")
 TARGET = per_axis("target_{a}_Nm", "float", "N·m", "target torque T, {a} component")
+#: The load the target torque answers (eomopt.mechanics.orbit) and the orbit's part of it.
+LOAD = (
+    Column("load", "str", "", "load of the target torque: inertial (the motion alone, the paper's), orbital (the "
+                              "motion against the orbit's tissues) or hold (static fixation)"),
+    *per_axis("load_{a}_Nm", "float", "N·m", "the orbit's part of the target torque (k_p θ + k_c |θ|² θ "
+              "[+ k_v ω]), {a} component; 0 for the inertial load"),
+)
+#: Activations under the Hill curves (eomopt.formulations.physiological).
+ACTIVATIONS = per_muscle("activation_{m}", "float", "1",
+                         "activation a of {m}: (tension − F0 f_PE) / (F0 f_L) under the Hill curves; NaN "
+                         "without Hill bounds or for a muscle that is off or slack")
 #: Internal loading of the globe (eomopt.mechanics.loading).
 LOADING = (
     *per_axis("net_force_{a}_N", "float", "N",
@@ -237,6 +249,8 @@ SOLVE = Table(
         *TENSIONS,
         *per_axis("torque_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *TARGET,
+        *LOAD,
+        *ACTIVATIONS,
         Column("residual_Nm", "float", "N·m", "|G F − T|, recomputed by eomopt"),
         Column("residual_rel", "float", "1", "|G F − T| / |T| (for T = 0: relative to Σ |g_i| |F_i|, 0 for F = 0)"),
         Column("bound_violation_N", "float", "N", "largest violation of the force bounds and of the muscle set"),
@@ -257,7 +271,7 @@ SOLVE = Table(
         *SOURCE,
         MESSAGE,
     ),
-    keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles", "formulation", "solver"),
+    keys=("problem", "motion", "load", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles", "formulation", "solver"),
     doc="one row per solved case (eomopt solve --output, sweep task solve)",
 )
 

@@ -18,9 +18,10 @@ from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.loading import internal_loading, warn_if_exceeds_f0
 from eomopt.mechanics.motions import parse_motions, parse_torque
+from eomopt.mechanics.orbit import parse_load
 from eomopt.mechanics.orientation import as_orientation, parse_orientation
 from eomopt.mechanics.paths import muscle_geometry
-from eomopt.model.muscles import parse_muscles, subset_label
+from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem, resolve_problem
 from eomopt.model.source import ProblemSource, file_source
 from eomopt.solvers.engine import ForceSolver
@@ -40,19 +41,34 @@ def solution_extras(model, problem, solution, *, warn: bool = True) -> dict:
     return loading.row()
 
 
+def load_row(problem, solution=None) -> dict:
+    """The load columns of a row (``load``, ``load_{x,y,z}_Nm``) and, with a solution, its activations
+    a = (F − lower) / (upper − lower) under the Hill bounds (NaN without them, or for a muscle that is off
+    or slack)."""
+    row = {"load": problem.load, **{f"load_{a}_Nm": float(v) for a, v in zip("xyz", problem.load_torque)}}
+    if solution is not None:
+        capacity = problem.effective_upper - problem.effective_lower
+        free = problem.active & np.isfinite(capacity) & (capacity > 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            a = np.where(free, (solution.forces - problem.effective_lower) / np.where(free, capacity, 1.0), np.nan)
+        row.update({f"activation_{m}": float(v) for m, v in zip(MUSCLES, a)})
+    return row
+
+
 def case_row(problem_name, problem, solution, *, hill, muscles, model, source=None) -> dict:
     """One tidy row: case keys (the Fick angles as given), the solution's own fields, its tensions and
     loading, the problem's source."""
     yaw, pitch, roll = problem.fick_deg
     row = {
         "problem": problem_name,
-        "motion": problem.motion or "torque",
+        "motion": problem.motion or ("hold" if problem.load == "hold" else "torque"),
         "yaw_deg": float(yaw), "pitch_deg": float(pitch), "roll_deg": float(roll),
         "hill": bool(hill),
         "muscles": "all" if muscles is None else subset_label(muscles),
     }
     row.update(solution.row())
     row.update(solution_extras(model, problem, solution))
+    row.update(load_row(problem, solution))
     row.update((source or ProblemSource()).row())
     return row
 
@@ -66,7 +82,7 @@ def formulation_params(name, *, weights=None, rho=None, max_muscles=None, null_v
 
 def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orientation=None, muscles=None,
                 hill=False, formulations="l2", solver=None, weights=None, rho=None, max_muscles=3,
-                null_vector=None) -> list[dict]:
+                null_vector=None, load="inertial") -> list[dict]:
     """Solve every (motion, formulation) case; one row per case.
 
     Args:
@@ -82,6 +98,8 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
         weights: l1 weights (6,); rho: elastic-net ρ (N); max_muscles: k of
             ``cardinality``; null_vector: e (N) of the pseudo-inverses. Each goes to the
             formulations that declare it.
+        load: ``inertial`` (default), ``orbital`` or ``hold`` (static fixation at the orientation;
+            no motion or torque), see :mod:`eomopt.mechanics.orbit`.
 
     Raises:
         EomoptError: bad input, before any case is solved.
@@ -100,12 +118,18 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
     settings = dict(weights=weights, rho=rho, max_muscles=max_muscles, null_vector=null_vector)
     solvers = [ForceSolver(get_formulation(f, **formulation_params(f, **settings)) if isinstance(f, str) else f,
                            solver) for f in formulations]
-    if torque is not None:
+    load = parse_load(load)
+    if load == "hold":
+        if torque is not None or motion is not None or magnitude is not None:
+            raise InputError("--load hold is static fixation at --orientation: give no --motion, --torque or "
+                             "--magnitude")
+        targets = [dict()]
+    elif torque is not None:
         vec = parse_torque(torque) if isinstance(torque, str) else np.asarray(torque, dtype=float)
         targets = [dict(torque=vec)]
     else:
         targets = [dict(motion=m) for m in parse_motions(motion or "all")]
-    problems = [force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset, **t)
+    problems = [force_problem(model, magnitude=magnitude, orientation=orient, hill=hill, muscles=subset, load=load, **t)
                 for t in targets]
     for fp in problems:  # refuse what cannot apply before any work
         for fs in solvers:

@@ -21,6 +21,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("solve", help="muscle forces for a motion or torque",
                        description="Solve G F = T for the six muscle forces with a chosen formulation and solver.")
     add_case_arguments(p)
+    p.add_argument("--load", choices=("inertial", "orbital", "hold"), default="inertial",
+                   help="what the torque answers: inertial (the motion alone, default), orbital (the motion "
+                        "against the orbit's tissues) or hold (static fixation at --orientation, no --motion)")
     p.add_argument("--formulation", default="l2",
                    help="formulation, or several separated by commas (default l2; see 'eomopt solve --list')")
     p.add_argument("--solver", default=None, help="solver name (default per formulation: numpy, clarabel, scip, highs)")
@@ -51,7 +54,7 @@ def parse_vector6(text, option):
     return values
 
 
-def check_case_arguments(args, *, muscles: bool = True):
+def check_case_arguments(args, *, muscles: bool = True, hold: bool = False):
     """Check the case arguments (problem, target, orientation, muscles) before any solver is imported.
 
     Returns:
@@ -61,7 +64,9 @@ def check_case_arguments(args, *, muscles: bool = True):
     from eomopt.model.muscles import parse_muscles
 
     model = load_problem_arg(args.problem)
-    if args.torque is not None:
+    if hold:  # static fixation: no target to check
+        pass
+    elif args.torque is not None:
         with naming("--torque", args.torque):
             parse_torque(args.torque)
     else:
@@ -98,7 +103,13 @@ def run(args) -> int:
     check_positive_int(args.max_muscles, "--max-muscles", maximum=6)
     weights = parse_vector6(args.weights, "--weights")
     null_vector = parse_vector6(args.null_vector, "--null-vector")
-    check_case_arguments(args)
+    if args.load == "hold":
+        if args.motion is not None or args.torque is not None or args.magnitude is not None:
+            raise InputError("--load hold is static fixation at --orientation: give no --motion, --torque or "
+                             "--magnitude")
+        check_case_arguments(args, hold=True)
+    else:
+        check_case_arguments(args)
 
     import pandas as pd
 
@@ -116,6 +127,7 @@ def run(args) -> int:
             orientation=args.orientation, muscles=args.muscles, hill=args.hill,
             formulations=formulations, solver=args.solver,
             weights=weights, rho=args.rho, max_muscles=args.max_muscles, null_vector=null_vector,
+            load=args.load,
         )
     frame = SOLVE.validate(pd.DataFrame(solutions))
     print_forces_table(frame, sys.stdout)

@@ -364,6 +364,9 @@ class SolveTask(Task):
         row = payload["schema"].blank()
         row.update({k: v for k, v in sol.row().items() if k in row})
         row.update({k: v for k, v in extras.items() if k in row})
+        from eomopt.analysis.cases import load_row  # the load and activation columns (issue 16)
+
+        row.update({k: v for k, v in load_row(fp, sol).items() if k in row})
         row.update(source_row(payload, it.case.problem))  # the sample column says if it was perturbed
         row.update(it.keys)
         row["message"] = clean(row["message"], payload)
