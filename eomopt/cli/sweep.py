@@ -36,12 +36,43 @@ def add_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
+#: The bundled study that is not a TOML spec: fixation tensions under the hold load (eomopt.analysis.physiology).
+FIXATION_TENSION = "fixation-tension"
+
+
+def _fixation_tension(args) -> int:
+    """``eomopt sweep fixation-tension``: the horizontal meridian of the physiological model(s), one solve row
+    per (problem, gaze, formulation); runs in one process in seconds (no checkpoints, engines or workers)."""
+    import time
+
+    from eomopt.errors import InputError
+
+    if args.resume or args.engine != "local" or args.scheduler is not None or args.workers is not None:
+        raise InputError("fixation-tension runs in one process in seconds: it takes no --resume, --engine, "
+                         "--scheduler or --workers")
+    check_outputs(args.output)
+    import pandas as pd
+
+    from eomopt.analysis.physiology import fixation_tension
+    from eomopt.files import write_csv
+    from eomopt.tables import SOLVE
+
+    start = time.perf_counter()
+    frame = SOLVE.validate(pd.DataFrame(fixation_tension()))
+    write_csv(frame, args.output)
+    counts = ", ".join(f"{k} {v}" for k, v in frame["status"].value_counts().items())
+    print(f"{FIXATION_TENSION}: {len(frame)} rows ({counts}) -> {args.output} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def run(args) -> int:
     from pathlib import Path
 
     from eomopt.analysis.sweep.checkpoints import checkpoint_dir, lock_path, timing_path
     from eomopt.errors import InputError
 
+    if args.spec == FIXATION_TENSION:
+        return _fixation_tension(args)
     check_positive_int(args.workers, "--workers")
     if args.scheduler is not None and args.engine != "dask":
         raise InputError("--scheduler needs --engine dask")

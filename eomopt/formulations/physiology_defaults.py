@@ -11,4 +11,4 @@ checks this value.
 #: that a parabola through Collins, O'Meara & Scott 1975's minimum and maximum gives at 0°.
 TONIC_TARGET_N = 12.0 * 9.80665e-3
 #: The fitted tonic activation a_0 (dimensionless).
-TONIC_ACTIVATION = 0.08
+TONIC_ACTIVATION = 0.07827

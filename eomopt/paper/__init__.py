@@ -2,4 +2,4 @@
 
 #: The steps of ``eomopt reproduce`` (:func:`eomopt.paper.reproduce.reproduce`), in order; here so
 #: that the command line can list them without importing the analyses.
-REPRODUCE_STEPS = ("paper", "simulations", "opensim", "studies")
+REPRODUCE_STEPS = ("paper", "simulations", "opensim", "physiology", "studies")

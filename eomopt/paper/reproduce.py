@@ -382,6 +382,14 @@ def reproduce(output_dir: str | os.PathLike = "reports", *, full: bool = False,
             summary, written = write_opensim_agreement(out, live=False)
         steps.append(Step("opensim", "Agreement with OpenSim", time.perf_counter() - start,
                           tuple(written), summary))
+    if "physiology" not in skip:  # issue 16: tensions against measured human eyes (reports/physiology.md)
+        from eomopt.report.physiology import write_physiology_report
+
+        say("physiological forces")
+        start = time.perf_counter()
+        summary, written, findings = write_physiology_report(out)
+        steps.append(Step("physiology", "Physiological forces", time.perf_counter() - start, tuple(written),
+                          summary, findings))
     if "studies" not in skip:
         for study in studies:
             say(study.title)
