@@ -87,8 +87,9 @@ def test_zero_torque_solve_command_writes_a_row_per_formulation(tmp_path):
 
 def test_every_formulation_answers_a_zero_torque(tmp_path):
     """Zero torque through the command for every formulation (pinv-augmented with a set): exact zeros."""
-    rows = solve_cases(torque=[0.0, 0.0, 0.0], muscles="MR,SR,IR", formulations=formulation_names())
-    assert len(rows) == len(formulation_names())
+    names = [f for f in formulation_names() if f != "physiological-tonic"]  # the tonic level co-contracts at T = 0
+    rows = solve_cases(torque=[0.0, 0.0, 0.0], muscles="MR,SR,IR", formulations=names)
+    assert len(rows) == len(names)
     for r in rows:
         assert r["status"] == "optimal" and r["residual_rel"] == 0.0 and r["support"] == "", r
 

@@ -176,7 +176,7 @@ def test_tiny_torque_gives_tiny_l2_forces(kim):
 
 
 @pytest.mark.parametrize("muscles", [None, "MR,SR,IR", "SO"])
-@pytest.mark.parametrize("formulation", ALL)
+@pytest.mark.parametrize("formulation", [f for f in ALL if f != "physiological-tonic"])  # tonic: co-contracts at T = 0
 def test_zero_torque_gives_zero_forces_for_every_formulation(kim, formulation, muscles):
     """T = 0 without passive forces: F = 0 exactly, empty support, residual_rel 0, certified."""
     form = get_formulation(formulation)

@@ -222,9 +222,9 @@ def test_unknown_formulation_lists_the_known_ones():
 
 
 def test_registry_has_every_formulation_of_the_design():
-    """All nine formulations are registered."""
+    """All eleven formulations are registered."""
     assert set(formulation_names()) == {"pinv", "pinv-augmented", "l2", "activation", "l1", "elastic", "nnls",
-                                        "cardinality", "fewest-muscles"}
+                                        "cardinality", "fewest-muscles", "physiological", "physiological-tonic"}
 
 
 @pytest.mark.parametrize("bad", [dict(), dict(motion="elevation", torque=[1, 0, 0])])

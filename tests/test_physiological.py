@@ -34,11 +34,14 @@ def thelen(model, orientation):
     return np.array(p), np.array(c)
 
 
-def test_needs_hill_bounds(upat):
-    """Without the force-length curves (no Hill bounds) the formulation refuses, saying why."""
-    fp = force_problem(upat, load="hold", orientation=(10, 0, 0))
-    with pytest.raises(FormulationError, match="hill"):
-        ForceSolver("physiological", "clarabel").solve(fp)
+def test_without_hill_bounds_it_is_activation_below_f0(kim):
+    """Without Hill bounds each muscle is at optimal length: min Σ a² is the activation formulation (F <= F0)."""
+    fp = force_problem(kim, motion="depression", orientation=(10, -5, 0))
+    phys = ForceSolver("physiological", "exact").solve(fp)
+    act = ForceSolver("activation", "clarabel").solve(fp)
+    assert phys.status == "optimal" and phys.certified
+    assert np.allclose(phys.forces, act.forces, rtol=1e-6, atol=1e-12)
+    assert phys.objective == pytest.approx(act.objective, rel=1e-6)
 
 
 @pytest.mark.parametrize("solver", ["exact", "clarabel"])
@@ -177,3 +180,21 @@ def test_calibrated_tonic_level_reproduces_its_target():
     fp = force_problem(load_problem("upat-physiological"), load="hold", hill=True)
     lr = ForceSolver("physiological-tonic", "clarabel").solve(fp).forces[0]
     assert lr == pytest.approx(TONIC_TARGET_N, rel=1e-3)
+
+
+def test_tonic_co_contracts_at_zero_torque(kim):
+    """At T = 0 the tonic level keeps every muscle pulling (a = a_0 − the projection), with zero net torque."""
+    fp = force_problem(kim, torque=[0.0, 0.0, 0.0])
+    sol = ForceSolver("physiological-tonic", "clarabel").solve(fp)
+    assert sol.status == "optimal" and sol.certified and (sol.forces > 0).all()
+    M = fp.G * fp.f0
+    a = TONIC_ACTIVATION * (1 - M.T @ np.linalg.solve(M @ M.T, M @ np.ones(6)))
+    assert np.allclose(sol.forces, fp.f0 * a, rtol=1e-6)
+
+
+@pytest.mark.parametrize("muscles", ["SO", "MR,SR,IR"])
+def test_tonic_without_a_balancing_co_contraction_gives_zero(kim, muscles):
+    """When no positive activation of the set has zero net torque, T = 0 gives exact zeros (not round-off)."""
+    sol = ForceSolver("physiological-tonic", "clarabel").solve(force_problem(kim, torque=[0.0, 0.0, 0.0],
+                                                                             muscles=muscles))
+    assert sol.status == "optimal" and np.array_equal(sol.forces, np.zeros(6))

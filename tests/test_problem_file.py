@@ -145,7 +145,7 @@ def test_resolve_missing_file_lists_bundled(tmp_path):
     with pytest.raises(ProblemError) as info:
         resolve_problem(spec)
     assert info.value.file == spec
-    assert "file not found; bundled problems: kim2020, seekid, volkmann" in str(info.value)
+    assert "file not found; bundled problems: kim2020, seekid, upat-physiological, volkmann" in str(info.value)
 
 
 def test_problem_hash():

@@ -8,7 +8,9 @@ With a rigid tendon each muscle's tension at its current length l is (Thelen 200
 
 with p_i = F0_i f_PE (the passive force) and c_i = F0_i f_L (the active capacity), both in
 units of F. These are the Hill bounds of the force problem: p = ``lower`` and
-p + c = ``upper`` (build the problem with ``hill=True``). At fixed geometry the tension is
+p + c = ``upper`` (build the problem with ``hill=True``); without Hill bounds each muscle is
+taken at optimal length (f_L = 1, f_PE = 0: p = 0, c = F0, so ``physiological`` is
+``activation`` with F <= F0). At fixed geometry the tension is
 affine in the activation a, so G t = T becomes
 
 .. math::  (G \operatorname{diag}(c))\, a = T - G p ,
@@ -45,22 +47,24 @@ from eomopt.formulations.program import Program
 from eomopt.model.muscles import MUSCLES, N_MUSCLES
 
 _SQRT2 = math.sqrt(2.0)
+#: Activations this close to a bound are put on it (dimensionless; far below any physiological meaning).
+SNAP = 1e-12
 #: Variable labels of the activations.
 ACTIVATION_LABELS = tuple(f"a_{m}" for m in MUSCLES)
 
 
 def muscle_curves(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(p, c, free) of a problem with Hill bounds: passive force p (units of F), active capacity c
-    (units of F) and the muscles whose activation is free (active and c > 0).
+    """(p, c, free): passive force p (units of F), active capacity c (units of F) and the muscles whose
+    activation is free (active and c > 0).
 
-    Raises:
-        FormulationError: an active muscle without a finite upper bound (no Hill curves).
+    With Hill bounds, p = lower and c = upper − lower (the curves at the current length). A muscle
+    without a finite upper bound (no Hill bounds) is taken at optimal length: f_L = 1, f_PE = 0, so
+    p = lower (0) and c = F0 (the problem's ``f0``).
     """
-    if not np.isfinite(problem.upper[problem.active]).all():
-        raise FormulationError("the physiological formulations need the muscles' force-length curves: build the "
-                               "problem with Hill bounds (hill=True, --hill)")
     passive = problem.effective_lower
-    capacity = problem.effective_upper - passive
+    upper = problem.effective_upper
+    capacity = np.where(np.isfinite(upper), upper - passive, problem.f0)
+    capacity = np.where(problem.active, capacity, 0.0)
     return passive, capacity, problem.active & (capacity > 0)
 
 
@@ -79,9 +83,6 @@ class Physiological(Formulation):
     def _a0(self) -> float:
         return self.tonic
 
-    def check(self, problem) -> None:
-        muscle_curves(problem)
-
     def program(self, problem):
         passive, capacity, free = muscle_curves(problem)
         A = problem.G * capacity[None, :]
@@ -93,9 +94,17 @@ class Physiological(Formulation):
                        r=r, kind="qp", labels=ACTIVATION_LABELS)
 
     def forces(self, problem, x) -> np.ndarray:
-        """Tensions t = p + c a (units of F) of the free muscles, 0 for the others."""
+        """Tensions t = p + c a (units of F) of the free muscles, 0 for the others.
+
+        Activations within :data:`SNAP` of a bound are put on it: a solver's round-off there
+        (1e-17 where a = 0 is the only answer) would otherwise count against the torque
+        residual of a zero torque, which is relative to the forces themselves.
+        """
         passive, capacity, free = muscle_curves(problem)
-        a = np.clip(np.asarray(x[:N_MUSCLES], dtype=float), 0.0, 1.0)
+        a = np.asarray(x[:N_MUSCLES], dtype=float)
+        lo = np.where(free, self.a_min, 0.0)
+        a = np.where(np.abs(a - lo) <= SNAP, lo, np.where(np.abs(a - 1.0) <= SNAP, 1.0, a))
+        a = np.clip(a, lo, 1.0)
         return np.where(free, passive + capacity * a, 0.0)
 
     def force_boxes(self, problem):
