@@ -281,7 +281,7 @@ SOLVE_COLUMNS = SOLVE.names
 SEARCH = Table(
     "search",
     (
-        PROBLEM, MOTION, *ORIENTATION, HILL, *TARGET,
+        PROBLEM, MOTION, *ORIENTATION, HILL, *TARGET, *LOAD,
         Column("muscles", "str", "", "the muscle set tested (e.g. MR+SR+IR)"),
         Column("size", "int", "", "number of muscles in the set"),
         Column("status", "str", "", "ok (settled), unproven (certificate failed its check) or error"),
@@ -306,7 +306,7 @@ SEARCH = Table(
         *SOURCE,
         MESSAGE,
     ),
-    keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"),
+    keys=("problem", "motion", "load", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"),
     doc="one row per (problem, motion, orientation, subset) (eomopt search --output)",
 )
 
@@ -349,9 +349,9 @@ _FORM_SOLVER = (SOLVE.column("formulation"), SOLVE.column("solver"))
 #: Key columns of a sweep case, in sort order, per task. Search rows add the subset
 #: (``muscles``) after these; solve and simulate cases carry it as an axis.
 SWEEP_KEYS: dict[str, tuple[Column, ...]] = {
-    "solve": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
-    "simulate": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
-    "search": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL),
+    "solve": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
+    "simulate": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
+    "search": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL),
 }
 CASE_KEYS = {task: [c.name for c in cols] for task, cols in SWEEP_KEYS.items()}
 

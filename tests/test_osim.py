@@ -137,6 +137,13 @@ def test_orbital_gains_from_springs_and_expressions():
     assert (v4.orbital_stiffness, v4.orbital_damping) == (0.002225, 0.002)
 
 
+def test_cubic_orbital_term_is_read_from_the_expression():
+    """v4's −34.5297e-4 q³ gives k_c = 3.45297e-3 N·m/rad³ (the hold load uses it); v1's linear spring gives 0."""
+    v1, v4 = load_problem("upat-v1"), load_problem("upat-v4")
+    assert v4.orbital_cubic_stiffness == pytest.approx(34.5297e-4, rel=1e-12)
+    assert v1.orbital_cubic_stiffness == 0.0
+
+
 def test_both_format_generations_give_the_same_geometry():
     """v1 (3.x) and v4 (4.x) describe the same muscle paths."""
     a, b = batch_geometry(load_problem("upat-v1"), GRID), batch_geometry(load_problem("upat-v4"), GRID)
@@ -150,7 +157,7 @@ def test_ignored_elements_are_logged_one_line_each(caplog):
         imp = read_osim(V4)
     lines = [r.getMessage() for r in caplog.records if r.name == "eomopt.model.osim"]
     for needle in ("FixationController 'fixation_controller'", "CoordinateCouplerConstraint 'l_eye_add_abd_con'",
-                   "Marker 'r_eye_marker'", "Mesh 'ground_skull.vtp'", "Body 'l_eye'", "q^3"):
+                   "Marker 'r_eye_marker'", "Mesh 'ground_skull.vtp'", "Body 'l_eye'"):
         assert sum(needle in line for line in lines) >= 1, needle
     assert len(imp.ignored) == sum("ignored" in line for line in lines)
 

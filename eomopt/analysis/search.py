@@ -156,6 +156,7 @@ from eomopt.errors import InputError
 from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
+from eomopt.mechanics.orbit import parse_load
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import N_MUSCLES, subset_label
 from eomopt.model.source import ProblemSource, problem_source
@@ -209,9 +210,11 @@ class SubsetSearcher:
         self.qp_solver = self._lp_path.qp_solver
 
     def search(self, model: EyeModel, *, motion=None, torque=None, orientation=None, hill=False,
-               max_size=N_MUSCLES, rtol=DEFAULT_RTOL, subsets=None, magnitude=None) -> SearchResult:
+               max_size=N_MUSCLES, rtol=DEFAULT_RTOL, subsets=None, magnitude=None,
+               load: str = "inertial") -> SearchResult:
         """See :func:`search_subsets`."""
         rtol = check_rtol(rtol)
+        load = parse_load(load)
         check_max_size(max_size)
         if torque is not None and motion is None:
             t = np.asarray(torque, dtype=float)
@@ -221,8 +224,14 @@ class SubsetSearcher:
                 raise InputError("torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
         if motion is not None and not isinstance(motion, str):
             raise InputError(f"motion must be a name, one of {', '.join(MOTIONS)}, got {motion!r}")
-        base = force_problem(model, motion=motion, torque=torque, magnitude=magnitude,
-                             orientation=orientation, hill=hill)
+        if load == "hold":
+            if motion is not None or torque is not None or magnitude is not None:
+                raise InputError("the hold load is static fixation at the orientation: give no motion, torque or "
+                                 "magnitude")
+            base = replace(force_problem(model, orientation=orientation, hill=hill, load="hold"), motion="hold")
+        else:
+            base = force_problem(model, motion=motion, torque=torque, magnitude=magnitude,
+                                 orientation=orientation, hill=hill, load=load)
         if motion is not None:
             base = replace(base, motion=str(motion).strip().lower())
         return self.search_problem(base, hill=hill, inertia=model.inertia, max_size=max_size, rtol=rtol,
@@ -288,7 +297,8 @@ def default_searcher(engine: str = DEFAULT_ENGINE) -> SubsetSearcher:
 def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, orientation=None,
                    hill: bool = False, max_size: int = N_MUSCLES, rtol: float = DEFAULT_RTOL,
                    subsets=None, magnitude: float | None = None,
-                   searcher: SubsetSearcher | None = None, engine: str | None = None) -> SearchResult:
+                   searcher: SubsetSearcher | None = None, engine: str | None = None,
+                   load: str = "inertial") -> SearchResult:
     """Test every muscle subset (up to ``max_size`` muscles) against one torque target.
 
     Args:
@@ -304,6 +314,9 @@ def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, o
         magnitude: torque magnitude (N·m).
         searcher: a SubsetSearcher (other solvers); default this thread's shared one.
         engine: ``exact`` (default) or ``lp``; with ``searcher``, it must be the searcher's.
+        load: ``inertial`` (default, the paper's), ``orbital`` (the motion plus the orbit's elastic torque
+            at the orientation) or ``hold`` (the orbit's elastic torque alone: static fixation; no motion or
+            torque), :mod:`eomopt.mechanics.orbit`. Rows record it (``load``, ``load_{x,y,z}_Nm``).
 
     Returns:
         A SearchResult; failed subsets appear as rows with status ``error``.
@@ -318,7 +331,7 @@ def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, o
         raise InputError(f"engine {engine!r} given with a searcher of engine {searcher.engine!r}")
     return searcher.search(
         model, motion=motion, torque=torque, orientation=orientation, hill=hill, max_size=max_size, rtol=rtol,
-        subsets=subsets, magnitude=magnitude,
+        subsets=subsets, magnitude=magnitude, load=load,
     )
 
 

@@ -43,10 +43,12 @@ from eomopt.analysis.search_results import (
     BASE_COLUMNS,
     DEFAULT_RTOL,
     EXACT_SOLVER,
+    LOAD_BASE,
     ROW_STATUSES,
     SEARCH_COLUMNS,
     SubsetResult,
     candidates,
+    load_values,
     check_rtol,
     proper_subsets,
     safe_norm,
@@ -330,7 +332,7 @@ def _check_base(base) -> None:
     if not isinstance(base, dict):
         raise InputError(f"base must be a dict of the case's columns ({', '.join(BASE_COLUMNS)}), got {base!r}")
     missing = [k for k in BASE_COLUMNS if k not in base]
-    extra = [k for k in base if k not in BASE_COLUMNS]
+    extra = [k for k in base if k not in BASE_COLUMNS and k not in LOAD_BASE]
     if missing or extra:
         raise InputError("base must give exactly the case's columns "
                          + (f"(missing: {', '.join(missing)})" if missing else "")
@@ -362,7 +364,7 @@ def batch_rows(batch: SearchBatch, i: int, *, base: dict, max_size: int = 6, sub
                          f"{'with' if batch.bounded else 'without'} force bounds")
     idx = [INDEX[c] for c in candidates(subsets, max_size)]
     head = (base["problem"], base["motion"], base["yaw_deg"], base["pitch_deg"], base["roll_deg"], base["hill"],
-            base["target_x_Nm"], base["target_y_Nm"], base["target_z_Nm"])
+            base["target_x_Nm"], base["target_y_Nm"], base["target_z_Nm"], *load_values(base))
     tail = (base["problem_path"], base["problem_sha256"])
     status = [ROW_STATUSES[k] for k in batch.status_code[i].tolist()]
     bal, mini = batch.balanced[i].tolist(), batch.minimal[i].tolist()

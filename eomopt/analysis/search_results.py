@@ -45,6 +45,13 @@ CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
 SEARCH_COLUMNS = SEARCH.names
 #: The columns a row takes from its case (the rest come from the subset's verdict).
 BASE_COLUMNS = ("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", *TARGET_COLUMNS, *SOURCE_COLUMNS)
+#: The load columns of a case (``load``, ``load_{x,y,z}_Nm``); a base without them is an ``inertial`` case.
+LOAD_BASE = {"load": "inertial", "load_x_Nm": 0.0, "load_y_Nm": 0.0, "load_z_Nm": 0.0}
+
+
+def load_values(base: dict) -> tuple:
+    """(load, load_x_Nm, load_y_Nm, load_z_Nm) of a case's base columns (default: the inertial load)."""
+    return tuple(base.get(k, v) for k, v in LOAD_BASE.items())
 
 #: Row statuses: the subset was settled; unbalanced but the certificate failed its
 #: check; a solver failed (the row says which). An ``error`` row is never balanced.
@@ -234,6 +241,8 @@ class SearchResult:
             "yaw_deg": float(yaw), "pitch_deg": float(pitch), "roll_deg": float(roll), "hill": bool(self.hill),
             "target_x_Nm": float(self.torque[0]), "target_y_Nm": float(self.torque[1]),
             "target_z_Nm": float(self.torque[2]), **self.source.row(),
+            "load": self.problem_data.load, **{f"load_{a}_Nm": float(v) for a, v in zip("xyz",
+                                                                                    self.problem_data.load_torque)},
         }
 
     def rows(self) -> list[dict]:
@@ -262,7 +271,7 @@ def search_row(base: dict, label, size, status, balanced, minimal, cost_l2, cost
     """
     values = (
         base["problem"], base["motion"], base["yaw_deg"], base["pitch_deg"], base["roll_deg"], base["hill"],
-        base["target_x_Nm"], base["target_y_Nm"], base["target_z_Nm"],
+        base["target_x_Nm"], base["target_y_Nm"], base["target_z_Nm"], *load_values(base),
         label, size, status, bool(balanced), bool(minimal), float(cost_l2), float(cost_l1), float(margin),
         float(margin_arms), float(distance), _hypot3(residual), *residual, _hypot3(offaxis), *offaxis,
         *forces, *forces_l1, *certificate, float(gap), bool(certificate_ok), lp_solver, qp_solver,

@@ -31,6 +31,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--engine", choices=("exact", "lp"), default="exact",
                    help="exact: the exact batched engine, every answer checked, a target it cannot settle "
                         "searched again by the LP path (default); lp: a HiGHS balance LP and QP solvers per subset")
+    p.add_argument("--load", choices=("inertial", "orbital", "hold"), default="inertial",
+                   help="what the torque answers: inertial (the motion alone, default), orbital (the motion plus the "
+                        "orbit's elastic torque at --orientation) or hold (static fixation at --orientation, no --motion)")
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per subset")
     return p
 
@@ -41,7 +44,14 @@ def run(args) -> int:
     check_outputs(args.output)
     check_positive_int(args.max_size, "--max-size", maximum=6)
     check_number(args.rtol, "--rtol", positive=True)
-    model = check_case_arguments(args, muscles=False)
+    load = getattr(args, "load", "inertial")
+    if load == "hold":
+        if args.motion is not None or args.torque is not None or args.magnitude is not None:
+            raise InputError("--load hold is static fixation at --orientation: give no --motion, --torque or "
+                             "--magnitude")
+        model = check_case_arguments(args, muscles=False, hold=True)
+    else:
+        model = check_case_arguments(args, muscles=False)
 
     import numpy as np
 
@@ -55,7 +65,9 @@ def run(args) -> int:
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     path = resolve_problem(args.problem or DEFAULT_PROBLEM)
     orientation = parse_orientation(args.orientation)
-    if args.torque is not None:
+    if load == "hold":
+        targets = [dict()]
+    elif args.torque is not None:
         vec = parse_torque(args.torque)
         if not np.any(vec != 0):
             raise InputError("--torque is zero: every muscle set balances it with F = 0; give a non-zero torque")
@@ -66,12 +78,12 @@ def run(args) -> int:
     yaw, pitch, roll = orientation.fick()
     print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
           f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
-          f"{'on' if args.hill else 'off'}, rtol {rtol:g}, engine {args.engine}", file=out)
+          f"{'on' if args.hill else 'off'}, load {load}, rtol {rtol:g}, engine {args.engine}", file=out)
     rows = []
     start = time.perf_counter()
     for target in targets:
         result = search_subsets(model, orientation=orientation, hill=args.hill, max_size=args.max_size,
-                                rtol=rtol, magnitude=args.magnitude, engine=args.engine, **target)
+                                rtol=rtol, magnitude=args.magnitude, engine=args.engine, load=load, **target)
         rows.extend(result.rows())
         _print_result(result, out)
     elapsed = time.perf_counter() - start

@@ -17,7 +17,10 @@ paths, ``PhysicalOffsetFrame`` s). What is read:
 * the eye's mass and inertia (isotropic, centre of mass at the joint centre), and the
   passive orbital tissue: a ``SpringGeneralizedForce`` per eye coordinate (stiffness,
   viscosity) or an ``ExpressionBasedCoordinateForce`` whose expression is a polynomial
-  in q and qdot (its linear terms; higher terms are ignored with a logged line).
+  in q and qdot (its linear terms k_p, k_v and its cubic term k_c, the ``orbital`` and
+  ``hold`` loads' −k_c |θ|² θ, :mod:`eomopt.mechanics.orbit`; other terms are ignored
+  with a logged line). Per coordinate OpenSim's cubic term is −k_c q³; eomopt's isotropic
+  −k_c |θ|² θ equals it for a rotation about one coordinate axis.
 
 Frame and units. OpenSim models are in metres, newtons and kilograms, with the ground
 frame x anterior, y superior, z to the subject's right. eomopt's frame (right eye) is x
@@ -355,7 +358,7 @@ def read_osim(path: str | os.PathLike, *, eye: str | None = None, name: str | No
     _check_anatomy(ctx, eom_muscles, chosen, eye_side)
     radius = _globe_radius([m.wrap_radius for m in eom_muscles])
     mass, inertia = _mass_and_inertia(ctx, bodies[eye_body], version, eye_body)
-    stiffness, damping = _orbital_gains(ctx, springs, [c for c, _ in coords], ignore)
+    stiffness, damping, cubic = _orbital_gains(ctx, springs, [c for c, _ in coords], ignore)
     _ignore_the_rest(model_el, joint, eye_body, bodies, chosen, ignore)
 
     digest = hashlib.sha256(data).hexdigest()[:12]
@@ -380,7 +383,7 @@ def read_osim(path: str | os.PathLike, *, eye: str | None = None, name: str | No
     model = EyeModel(
         name=name, mass=mass, radius=radius, muscles=tuple(eom_muscles), wrap_mode="sphere",
         strength_mode="capacity", moment_of_inertia=inertia, orbital_stiffness=stiffness, orbital_damping=damping,
-        mirrored=eye_side == "left", source=file, provenance=provenance,
+        orbital_cubic_stiffness=cubic, mirrored=eye_side == "left", source=file, provenance=provenance,
     )
     if eye_side == "left":
         logger.info("%s: a left eye, mirrored into eomopt's right-eye frame (x -> -x)", path.name)
@@ -819,8 +822,9 @@ def _polynomial(expr: str) -> dict[str, float] | None:
     return out
 
 
-def _orbital_gains(ctx: _Ctx, springs: list, coords: list[str], ignore) -> tuple[float | None, float | None]:
-    """(k_p, k_v) from one spring per eye coordinate, equal on the three; (None, None) without springs."""
+def _orbital_gains(ctx: _Ctx, springs: list, coords: list[str], ignore) -> tuple[float | None, float | None, float | None]:
+    """(k_p, k_v, k_c) from one spring per eye coordinate, equal on the three; (None, None, None) without
+    springs. k_c (N·m/rad³) is None for a spring without a cubic term (a SpringGeneralizedForce: 0)."""
     per: dict[str, tuple[float, float, ET.Element]] = {}
     for el in springs:
         label = el.get("name") or el.tag
@@ -841,37 +845,39 @@ def _orbital_gains(ctx: _Ctx, springs: list, coords: list[str], ignore) -> tuple
             if rest != 0.0:
                 raise ctx.error(f"expected the spring at rest at primary position (rest_length 0), got {rest:g}",
                                 f"{where}/rest_length")
+            cubic = 0.0
         else:
             expr = _text(el.find("expression")) or ""
             poly = _polynomial(expr)
             if poly is None or any(key not in ("q", "qdot", "q^2", "q^3", "q^5") for key in poly):
                 ignore(el.tag, label, f"expression {expr!r} is not a polynomial in q and qdot eomopt can read")
                 continue
-            k, c = -poly.get("q", 0.0), -poly.get("qdot", 0.0)
-            higher = {key: v for key, v in poly.items() if key not in ("q", "qdot")}
+            k, c, cubic = -poly.get("q", 0.0), -poly.get("qdot", 0.0), -poly.get("q^3", 0.0)
+            higher = {key: v for key, v in poly.items() if key not in ("q", "qdot", "q^3")}
             if higher:
-                ignore(f"{el.tag} term", label, "higher-order terms " + ", ".join(
-                    f"{v:g}·{key}" for key, v in higher.items()) + " (eomopt's orbital load is linear, "
-                    "T = −k_p θ − k_v ω)")
+                ignore(f"{el.tag} term", label, "terms " + ", ".join(
+                    f"{v:g}·{key}" for key, v in higher.items()) + " (eomopt's orbital load is "
+                    "T = −k_p θ − k_c |θ|² θ − k_v ω)")
         if coord in per:
             raise ctx.error(f"two orbital forces on coordinate {coord!r}; expected one", where)
-        per[coord] = (k, c, el)
+        per[coord] = (k, c, cubic, el)
     if not per:
-        return None, None
+        return None, None, None
     if set(per) != set(coords):
         missing = ", ".join(c for c in coords if c not in per)
         raise ctx.error(f"orbital springs on some eye coordinates only (none on {missing}); expected one per "
                         "coordinate, as eomopt's orbital load is isotropic", "ForceSet")
     ks = {round(v[0], 15) for v in per.values()}
     cs = {round(v[1], 15) for v in per.values()}
-    if len(ks) > 1 or len(cs) > 1:
+    kc = {round(v[2], 15) for v in per.values()}
+    if len(ks) > 1 or len(cs) > 1 or len(kc) > 1:
         raise ctx.error("orbital springs differ between the eye coordinates; expected equal stiffness and viscosity "
                         "(eomopt's orbital load is isotropic)", "ForceSet")
-    k, c = next(iter(per.values()))[:2]
-    if k < 0 or c < 0:
-        raise ctx.error(f"expected a restoring orbital load (stiffness, viscosity >= 0), got {k:g}, {c:g}",
-                        "ForceSet")
-    return k, c
+    k, c, cubic = next(iter(per.values()))[:3]
+    if k < 0 or c < 0 or cubic < 0:
+        raise ctx.error(f"expected a restoring orbital load (stiffness, viscosity, cubic stiffness >= 0), got "
+                        f"{k:g}, {c:g}, {cubic:g}", "ForceSet")
+    return k, c, cubic
 
 
 def _ignore_the_rest(model_el, joint: dict, eye_body: str, bodies: dict, chosen: dict, ignore):

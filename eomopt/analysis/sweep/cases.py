@@ -22,6 +22,7 @@ class Case(NamedTuple):
     sample: int
     target: int
     magnitude: int
+    load: int
     orientation: int
     hill: int
     muscles: int
@@ -36,6 +37,7 @@ def expand(spec) -> list[Case]:
         spec.samples,
         range(len(spec.target_labels())),
         range(len(spec.magnitudes_Nm)),
+        range(len(spec.loads)),
         range(len(spec.orientation.angles())),
         range(len(spec.hill)),
         range(len(spec.muscles)) if solving else (0,),
@@ -64,6 +66,7 @@ def case_keys(spec, case: Case, *, magnitude_Nm: float) -> dict:
         "sample": int(case.sample),
         "motion": spec.target_labels()[case.target],
         "magnitude_Nm": float(magnitude_Nm),
+        "load": spec.loads[case.load],
         "yaw_deg": float(yaw),
         "pitch_deg": float(pitch),
         "roll_deg": float(roll),

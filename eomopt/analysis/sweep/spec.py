@@ -17,6 +17,9 @@ solver that is not installed, ...). Schema (``problems/sweeps/example.toml``)::
     # torques = [[0.0, 0.0, 1.5e-5]] # ... or a list of torque vectors (N·m), not both
     magnitudes_Nm = [1.5e-5]         # optional torque magnitudes (N·m); default I·α (10° in 0.1 s)
     hill = [false, true]             # optional, default [false]
+    loads = ["inertial", "orbital"]  # optional, default ["inertial"]: the motion alone (the paper's)
+                                     # or against the orbit's elastic torque at the orientation
+                                     # (eomopt.mechanics.orbit; simulate: also k_v ω)
     formulations = ["l2", "l1"]      # solve / simulate: names or "all" (default ["l2"])
     solvers = "default"              # solve / simulate: "default" (the exact engine where the
                                      # formulation allows: l2, activation, elastic, l1, nnls; else
@@ -55,7 +58,7 @@ solver that is not installed, ...). Schema (``problems/sweeps/example.toml``)::
     [run]
     chunk_size = 50                  # cases per checkpointed chunk
 
-Cases are crossed in the order problems → samples → motions / torques → magnitudes →
+Cases are crossed in the order problems → samples → motions / torques → magnitudes → loads →
 orientations (yaw outer, pitch, roll inner) → hill → muscles → (formulation, solver), each
 axis in the order its values are written (ranges ascending).
 """
@@ -98,7 +101,9 @@ _TOP = {"sweep": True, "axes": True, "perturbation": False, "solve": False, "sea
         "run": False}
 _SWEEP = {"name": True, "task": True, "description": False}
 _AXES = {"problems": True, "motions": False, "torques": False, "magnitudes_Nm": False, "orientation": False,
-         "hill": False, "formulations": False, "solvers": False, "muscles": False}
+         "hill": False, "formulations": False, "solvers": False, "muscles": False, "loads": False}
+#: Loads a sweep axis accepts (static fixation, ``hold``, has no motion: the ``fixation-tension`` study).
+SWEEP_LOADS = ("inertial", "orbital")
 _ORIENTATION = {"mode": True, "yaw_deg": False, "pitch_deg": False, "roll_deg": False}
 _RANGE = {"start": True, "stop": True, "step": True}
 _PERTURBATION = {"samples": True, "sigma_mm": True, "points": False, "muscles": False, "seed": False,
@@ -401,6 +406,7 @@ class SweepSpec:
     magnitudes_Nm: tuple[float | None, ...] = (None,)
     orientation: OrientationAxis = field(default_factory=OrientationAxis)
     hill: tuple[bool, ...] = (False,)
+    loads: tuple[str, ...] = ("inertial",)
     pairs: tuple[tuple[str, str], ...] = (("l2", "clarabel"),)
     muscles: tuple[str, ...] = ("all",)
     perturbation: Perturbation | None = None
@@ -445,6 +451,14 @@ class SweepSpec:
         for h in self.hill:
             _boolean(h, f, "axes.hill")
         _unique(self.hill, f, "axes.hill")
+        if not self.loads:
+            _fail("empty axis: give at least one load", f, "axes.loads")
+        for load in self.loads:
+            if load == "hold":
+                _fail("'hold' (static fixation) has no motion; the bundled study 'eomopt sweep fixation-tension' "
+                      "holds gaze. Expected one of inertial, orbital", f, "axes.loads")
+            _choice(load, SWEEP_LOADS, f, "axes.loads")
+        _unique(self.loads, f, "axes.loads")
         if self.task in ("solve", "simulate"):
             if not self.pairs:
                 _fail("no (formulation, solver) pair left: every listed solver is unable to solve "
@@ -477,7 +491,7 @@ class SweepSpec:
         n_samples = 1 if self.perturbation is None else len(range(*self._sample_range()))
         n_targets = len(self.motions) if self.motions is not None else len(self.torques)
         n = (len(self.problems) * n_samples * n_targets * len(self.magnitudes_Nm)
-             * self.orientation.count() * len(self.hill))
+             * self.orientation.count() * len(self.hill) * len(self.loads))
         if self.task in ("solve", "simulate"):
             n *= len(self.muscles) * len(self.pairs)
         return n
@@ -488,6 +502,8 @@ class SweepSpec:
         d["problems"] = [str(p) for p in self.problems]
         d.pop("file", None)
         d["orientation"].pop("file", None)
+        if tuple(d["loads"]) == ("inertial",):  # the default: fingerprints of specs without the axis unchanged
+            d.pop("loads")
         if d["perturbation"] is not None:
             d["perturbation"].pop("file", None)
         return d
@@ -726,6 +742,7 @@ def spec_from_dict(data: dict, *, file=None, base=None) -> SweepSpec:
         orientation = OrientationAxis(mode=mode, file=file, **kw)
 
     hill = tuple(_list(axes.get("hill", [False]), file, "axes.hill"))
+    loads = tuple(_list(axes.get("loads", ["inertial"]), file, "axes.loads"))
     pairs, muscles = (), ("all",)
     if task in ("solve", "simulate"):
         pairs = _pairs(axes, task, file)
@@ -751,10 +768,15 @@ def spec_from_dict(data: dict, *, file=None, base=None) -> SweepSpec:
         perturbation = Perturbation(samples=p["samples"], sigma_mm=p["sigma_mm"], file=file, **kw)
 
     options = _task_options(task, data, file)
+    if task == "simulate" and options.get("orbital_load"):  # the older switch: the orbital load on every case
+        if "loads" in axes and loads != ("orbital",):
+            _fail("simulate.orbital_load = true contradicts axes.loads; give axes.loads = [\"orbital\"] alone",
+                  file, "simulate.orbital_load")
+        loads = ("orbital",)
     run = _table(data.get("run", {}), _RUN, "[run]", file, "run.")
     return SweepSpec(
         name=name, task=task, problems=problems, problem_names=tuple(names), motions=motions, torques=torques,
-        magnitudes_Nm=magnitudes, orientation=orientation, hill=hill, pairs=pairs, muscles=muscles,
+        magnitudes_Nm=magnitudes, orientation=orientation, hill=hill, loads=loads, pairs=pairs, muscles=muscles,
         perturbation=perturbation, options=options, chunk_size=run.get("chunk_size", 50), file=file,
         description=description,
     )

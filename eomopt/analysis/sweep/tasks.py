@@ -134,6 +134,14 @@ def target_of(spec, case, model) -> tuple[dict, float]:
     return {"torque": vec, "magnitude": magnitude}, float(used)
 
 
+def load_torque_of(model, load: str, orientation) -> np.ndarray:
+    """The orbit's part of a case's target torque (N·m): its elastic torque at the orientation for the
+    ``orbital`` load (the eye at rest), 0 for ``inertial`` (:mod:`eomopt.mechanics.orbit`)."""
+    from eomopt.mechanics.orbit import OrbitalTissue, load_torque
+
+    return load_torque(load, OrbitalTissue.of(model), orientation.rotvec)
+
+
 def _target_torque(model, target: dict) -> np.ndarray:
     """The torque (N·m) force_problem builds from these target arguments."""
     from eomopt.formulations.problem import target_torque
@@ -295,7 +303,7 @@ class SolveTask(Task):
         subset = spec.muscles[case.muscles]
         fp = force_problem(model, orientation=spec.orientation.orientation(
             keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
-            hill=keys["hill"], muscles=None if subset == "all" else subset, **target)
+            hill=keys["hill"], muscles=None if subset == "all" else subset, load=keys["load"], **target)
         sol = self._solve_one(spec, formulation, solver, fp)
         return [self._row(payload, it, fp, sol, solution_extras(model, fp, sol, warn=False))], _times(sol)
 
@@ -323,11 +331,13 @@ class SolveTask(Task):
                 active = np.ones(N_MUSCLES, dtype=bool) if subset == "all" else subset_mask(parse_muscles(subset))
                 hill = it.keys["hill"]
                 try:
+                    lt = load_torque_of(model, it.keys["load"], orientations[j])
                     problems[case.index] = (ForceProblem(
-                        G=geo.G[j], torque=_target_torque(model, target),
+                        G=geo.G[j], torque=_target_torque(model, target) + lt,
                         lower=geo.hill_lower[j] if hill else np.zeros(N_MUSCLES),
                         upper=geo.hill_upper[j] if hill else np.full(N_MUSCLES, np.inf),
-                        active=active, f0=f0, motion=target.get("motion"), orientation=orientations[j]), j)
+                        active=active, f0=f0, motion=target.get("motion"), orientation=orientations[j],
+                        load=it.keys["load"], load_torque=lt), j)
                 except EomoptError:
                     out[case.index] = self.run_safely(payload, it)
                     continue
@@ -455,7 +465,8 @@ class SearchTask(Task):
         target, _ = target_of(spec, case, payload["models"][case.problem])
         orientation = spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"])
         result = search.search_subsets(it.model, orientation=orientation, hill=keys["hill"],
-                                       max_size=spec.options["max_size"], rtol=spec.options["rtol"], **target)
+                                       max_size=spec.options["max_size"], rtol=spec.options["rtol"],
+                                       load=keys["load"], **target)
         if spec.options["rows"] == "summary":
             row = schema.blank()
             row.update(search_summary(result.rows()))
@@ -484,8 +495,10 @@ class SearchTask(Task):
                 if not members:
                     continue
                 js = [geo.index[it.case.orientation] for it in members]
+                loads = np.stack([load_torque_of(model, it.keys["load"], geo.orientation(j))
+                                  for it, j in zip(members, js)])
                 T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
-                              for it in members])
+                              for it in members]) + loads
                 start = time.perf_counter()
                 # Checked arrays; a target the engine cannot settle was searched again by the LP path.
                 batch = search_many(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
@@ -503,7 +516,8 @@ class SearchTask(Task):
                     keys = it.keys
                     base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
                             "pitch_deg": keys["pitch_deg"], "roll_deg": keys["roll_deg"], "hill": keys["hill"],
-                            **{f"target_{a}_Nm": float(v) for a, v in zip("xyz", T[k])}, **source}
+                            **{f"target_{a}_Nm": float(v) for a, v in zip("xyz", T[k])}, **source,
+                            "load": keys["load"], **{f"load_{a}_Nm": float(v) for a, v in zip("xyz", loads[k])}}
                     rows = []
                     for r in batch_rows(batch, k, base=base, max_size=max_size):
                         row = schema.blank()
@@ -537,7 +551,7 @@ class SimulateTask(Task):
         result = simulate(it.model, duration_s=opts["duration_s"],
                           force_solver=force_solver(formulation, solver, DEFAULT_RTOL),
                           muscles=None if subset == "all" else subset, hill=keys["hill"],
-                          orbital_load=opts["orbital_load"],
+                          load=keys["load"],
                           start=spec.orientation.orientation(keys["yaw_deg"], keys["pitch_deg"], keys["roll_deg"]),
                           **kwargs)
         s = result.summary
