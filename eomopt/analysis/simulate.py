@@ -3,18 +3,25 @@
 The globe is a uniform solid sphere (docs/conventions.md §5), so with the angular velocity
 ω (rad/s) in the orbit frame and no gyroscopic term
 
-    I dω/dt = G(q) F(t) − T_load,            T_load = k_p θ + k_v ω   (orbital load, optional)
+    I dω/dt = G(q) F(t) − T_load,     T_load = k_p θ + k_c |θ|² θ + k_v ω   (orbital load, optional)
     dq/dt   = ½ (ω, 0) ⊗ q                    (unit quaternion q, scipy order x, y, z, w)
 
 with I = (2/5) M R² (kg·m²), θ the rotation vector of q relative to primary position (rad;
 the orbital load pulls towards primary position whatever the start) and G(q) (N·m per unit F)
-the moment matrix at the current orientation. The target is the paper's trajectory
-(section IV): a constant angular acceleration α (rad/s²) about a fixed unit axis a,
+the moment matrix at the current orientation. The target follows a motion profile
+(:mod:`eomopt.mechanics.saccade`) about a fixed unit axis a. By default (``profile=
+"constant"``) it is the paper's trajectory (section IV): a constant angular acceleration α
+(rad/s²),
 
-    T_target(t) = I α a  [+ k_p θ + k_v ω with the orbital load]      (N·m),
+    T_target(t) = I α a  [+ T_load with the orbital load]      (N·m),
 
 either given as ``accel`` or as the angle φ reached from rest in the duration t_f:
-α = 2 φ / t_f² (10° in 0.1 s by default, α ≈ 34.9 rad/s²).
+α = 2 φ / t_f² (10° in 0.1 s by default, α ≈ 34.9 rad/s²). With ``profile="saccade"``
+α becomes φ''(t) of a main-sequence saccade of amplitude ``angle_deg`` (its peak velocity
+from the measured main sequence, its duration D from the profile's shape); the simulated
+time defaults to D. The load (``load="orbital"``, or ``orbital_load=True``) is the
+orbit's of :mod:`eomopt.mechanics.orbit`, with k_p, k_c, k_v from the model (a problem
+file's ``[orbit]`` or an OpenSim model's orbital force) or UPAT's defaults.
 
 At every evaluation of the right-hand side the forces F come from one
 :class:`~eomopt.solvers.engine.ForceSolver`, built once per simulation and re-solved with
@@ -71,8 +78,10 @@ from eomopt.formulations.problem import ForceProblem
 from eomopt.mechanics.hill import ForceBounds, hill_bounds, optimal_lengths
 from eomopt.mechanics.loading import InternalLoading, pull_directions, tensions, warn_if_exceeds_f0
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, motion_axis
+from eomopt.mechanics.orbit import OrbitalTissue, parse_load
 from eomopt.mechanics.orientation import Orientation, as_orientation
 from eomopt.mechanics.paths import muscle_geometry
+from eomopt.mechanics.saccade import PROFILES, MotionProfile, constant_profile, saccade_profile
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.model.source import problem_source
@@ -194,17 +203,18 @@ class _Step:
 class _Dynamics:
     """The right-hand side of the simulation and its bookkeeping."""
 
-    def __init__(self, model, *, axis, accel, active, motion, formulation, solver, hill, load_gains,
-                 start, freeze_geometry, fallback, force_solver=None):
+    def __init__(self, model, *, axis, profile: MotionProfile, active, motion, formulation, solver, hill,
+                 tissue: OrbitalTissue | None, start, freeze_geometry, fallback, force_solver=None):
         self.model = model
         self.axis = axis
-        self.accel = accel
+        self.profile = profile
+        self.accel = profile.accel
         self.active = active
         self.motion = motion
         self.inertia = model.inertia
         self.hill = hill
-        self.k_p, self.k_v = load_gains
-        self.orbital = self.k_p > 0 or self.k_v > 0
+        self.tissue = tissue
+        self.orbital = tissue is not None
         # built once, solved at every step (or handed in, to be re-used across simulations)
         # the exact engine by default where it takes the formulation (the same forces as Clarabel's to its
         # accuracy, certified, in microseconds); any solver when one is named
@@ -229,10 +239,14 @@ class _Dynamics:
             return ForceBounds.unbounded()
         return hill_bounds(self.model, lengths=lengths, l_opt=self.l_opt)
 
-    def target(self, rotvec, omega) -> tuple[np.ndarray, np.ndarray]:
-        """(T_target, T_load) in N·m: I α a + T_load with T_load = k_p θ + k_v ω."""
-        load = self.k_p * rotvec + self.k_v * omega if self.orbital else np.zeros(3)
-        return self.inertia * self.accel * self.axis + load, load
+    def target(self, t, rotvec, omega) -> tuple[np.ndarray, np.ndarray]:
+        """(T_target, T_load) in N·m: I φ''(t) a + T_load with T_load = k_p θ + k_c |θ|² θ + k_v ω."""
+        if self.orbital:
+            load = self.tissue.elastic(rotvec) + self.tissue.viscosity * np.asarray(omega, dtype=float)
+        else:
+            load = np.zeros(3)
+        accel = self.accel if self.profile.kind == "constant" else float(self.profile.acceleration(t))
+        return self.inertia * accel * self.axis + load, load
 
     def evaluate(self, t: float, y: np.ndarray, *, record: bool = False) -> _Step:
         """Forces and torques at state y = (q, ω)."""
@@ -244,10 +258,11 @@ class _Dynamics:
             G, bounds = self.frozen
         else:
             G, bounds = geom.G, self._bounds(geom.lengths)
-        target, load = self.target(rot.as_rotvec(), omega)
+        target, load = self.target(t, rot.as_rotvec(), omega)
         problem = ForceProblem(
             G=G, torque=target, lower=bounds.lower, upper=bounds.upper, active=self.active,
             f0=self.f0, motion=self.motion, orientation=Orientation(rot),
+            load="orbital" if self.orbital else "inertial", load_torque=load,
         )
         sol = self.solver.solve(problem)
         self.n_solves += 1
@@ -334,7 +349,7 @@ def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, out
 # --------------------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------------------
-def _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s):
+def _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s, profile="constant"):
     if motion is not None and torque_axis is not None:
         raise InputError("give a motion or a torque axis, not both")
     if motion is None and torque_axis is None:
@@ -351,21 +366,32 @@ def _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s):
         if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0:
             raise InputError(f"torque axis must be 3 finite numbers, not all zero, got {torque_axis!r}")
         axis = axis / np.linalg.norm(axis)
-    duration = _positive_number(duration_s, "duration", "seconds")
     if angle_deg is not None and accel is not None:
         raise InputError("give either a final angle or an angular acceleration, not both")
+    kind = str(profile).strip().lower()
+    if kind not in PROFILES:
+        raise InputError(f"motion profile: expected one of {', '.join(PROFILES)}, got {profile!r}")
+    if kind == "saccade":
+        if accel is not None:
+            raise InputError("a saccade's acceleration follows from its amplitude: give an angle, not an acceleration")
+        prof = saccade_profile(_positive_number(DEFAULT_ANGLE_DEG if angle_deg is None else angle_deg, "angle",
+                                                "degrees"))
+        duration = prof.duration if duration_s is None else _positive_number(duration_s, "duration", "seconds")
+        return motion, axis, prof, duration
+    duration = _positive_number(DEFAULT_DURATION_S if duration_s is None else duration_s, "duration", "seconds")
     if accel is not None:
         alpha = _positive_number(accel, "angular acceleration", "rad/s²")
     else:
         angle = _positive_number(DEFAULT_ANGLE_DEG if angle_deg is None else angle_deg, "angle", "degrees")
         alpha = 2.0 * math.radians(angle) / duration**2
-    return motion, axis, alpha, duration
+    return motion, axis, constant_profile(alpha, duration), duration
 
 
 def _check_can_move(model, dyn: _Dynamics, start: Orientation, motion_label: str):
     """InputError when no muscle of the set has a moment along the start target torque."""
     G = dyn.frozen[0] if dyn.freeze else muscle_geometry(model, start).G
-    target, _ = dyn.target(start.rotvec, np.zeros(3))
+    # the largest acceleration of the profile (a saccade starts with none)
+    target = dyn.inertia * dyn.accel * dyn.axis + (dyn.tissue.elastic(start.rotvec) if dyn.orbital else 0.0)
     along = G.T @ target  # N·m · N·m per unit F
     scale = np.max(np.abs(G)) * np.linalg.norm(target)
     if np.all(along[dyn.active] <= 1e-9 * scale):
@@ -385,7 +411,7 @@ def simulate(
     torque_axis=None,
     angle_deg: float | None = None,
     accel: float | None = None,
-    duration_s: float = DEFAULT_DURATION_S,
+    duration_s: float | None = None,
     formulation="l2",
     solver: str | None = None,
     muscles=None,
@@ -394,6 +420,9 @@ def simulate(
     stiffness: float | None = None,
     viscosity: float | None = None,
     start=None,
+    load: str | None = None,
+    cubic: float | None = None,
+    profile: str = "constant",
     max_step: float | None = None,
     n_steps: int | None = None,
     freeze_geometry: bool = False,
@@ -405,7 +434,7 @@ def simulate(
     force_solver: ForceSolver | None = None,
     progress: bool | None = False,
 ) -> SimulationResult:
-    """Simulate a constant-acceleration eye motion from rest (see the module docstring).
+    """Simulate an eye motion from rest: constant acceleration or a saccade (see the module docstring).
 
     Args:
         model: an EyeModel, or a bundled problem name / problem file path.
@@ -414,19 +443,26 @@ def simulate(
         angle_deg: angle φ (deg) reached about the axis from rest in ``duration_s``; α = 2φ/t_f².
             Default 10° when ``accel`` is not given.
         accel: angular acceleration α (rad/s²), exclusive with ``angle_deg``.
-        duration_s: simulated time t_f (s), default 0.1 s.
+        duration_s: simulated time t_f (s), default 0.1 s (``saccade``: its duration D).
         formulation: any core formulation name (default ``l2``).
         solver: solver name; default ``exact`` where the exact engine takes the formulation
             (:func:`eomopt.solvers.registry.engine_default`), else the formulation's default.
         muscles: muscle set allowed to pull (``"SO,IR"``, names or indices), default all six.
         hill: Hill force bounds at every step (from the current path lengths).
-        orbital_load: the muscles must also overcome T_load = k_p θ + k_v ω.
+        orbital_load: the muscles must also overcome T_load = k_p θ + k_c |θ|² θ + k_v ω (the same as
+            ``load="orbital"``).
         stiffness: k_p (N·m/rad), used with ``orbital_load``; default the model's
             ``orbital_stiffness`` (e.g. read from an OpenSim model), else
             :data:`ORBITAL_STIFFNESS_NM_PER_RAD`.
         viscosity: k_v (N·m·s/rad), used with ``orbital_load``; default the model's
             ``orbital_damping``, else :data:`ORBITAL_VISCOSITY_NMS_PER_RAD`.
         start: start orientation (Orientation, Rotation or Fick angles in deg), default primary.
+        load: ``inertial`` (default: the motion alone) or ``orbital`` (the motion against the orbit's
+            tissues, :mod:`eomopt.mechanics.orbit`); ``hold`` (static fixation) is not a motion and is refused.
+        cubic: k_c (N·m/rad³) of the orbital load; default the model's ``orbital_cubic_stiffness``, else
+            UPAT's (:data:`eomopt.mechanics.orbit.DEFAULT_CUBIC_NM_PER_RAD3`).
+        profile: ``constant`` (default, the paper's) or ``saccade`` (a main-sequence saccade of amplitude
+            ``angle_deg``, :mod:`eomopt.mechanics.saccade`).
         max_step: largest step of the adaptive integrator (s).
         n_steps: use fixed-step RK4 with this many steps instead of solve_ivp.
         freeze_geometry: keep G and the Hill bounds of the start orientation.
@@ -460,7 +496,9 @@ def simulate(
         model = load_problem(model)
     if not isinstance(model, EyeModel):
         raise InputError(f"model must be an EyeModel or a problem name, got {type(model).__name__}")
-    motion, axis, alpha, duration = _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s)
+    motion, axis, prof, duration = _resolve_target(model, motion, torque_axis, angle_deg, accel, duration_s,
+                                                   profile)
+    alpha = prof.accel
     if n_steps is not None:
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
             raise InputError(f"number of steps must be a positive integer, got {n_steps!r}")
@@ -484,22 +522,31 @@ def simulate(
     subset = parse_muscles(muscles) if muscles is None or isinstance(muscles, str) or \
         all(isinstance(m, str) for m in muscles) else tuple(sorted(int(i) for i in muscles))
     active = subset_mask(subset)
-    gains = (0.0, 0.0)
-    if orbital_load:
-        if stiffness is None:
-            stiffness = ORBITAL_STIFFNESS_NM_PER_RAD if model.orbital_stiffness is None else model.orbital_stiffness
-        if viscosity is None:
-            viscosity = ORBITAL_VISCOSITY_NMS_PER_RAD if model.orbital_damping is None else model.orbital_damping
-        gains = (float(stiffness), float(viscosity))
-        if not all(math.isfinite(g) and g >= 0 for g in gains):
-            raise InputError(f"orbital stiffness and viscosity must be non-negative, got {gains}")
+    load = "orbital" if orbital_load and load is None else parse_load("inertial" if load is None else load)
+    if orbital_load and load != "orbital":
+        raise InputError(f"orbital_load=True contradicts load={load!r}")
+    if load == "hold":
+        raise InputError("load 'hold' is static fixation, not a motion: simulate 'inertial' or 'orbital' "
+                         "(eomopt solve --load hold gives the fixation forces)")
+    tissue = None
+    gains = (0.0, 0.0, 0.0)
+    if load == "orbital":
+        base = OrbitalTissue.of(model)
+        for name, value in (("stiffness", stiffness), ("viscosity", viscosity), ("cubic stiffness", cubic)):
+            if value is not None and not (isinstance(value, (int, float, np.floating)) and math.isfinite(value)
+                                          and value >= 0):
+                raise InputError(f"orbital {name} must be a finite number >= 0, got {value!r}")
+        tissue = OrbitalTissue(base.stiffness if stiffness is None else stiffness,
+                               base.cubic if cubic is None else cubic,
+                               base.viscosity if viscosity is None else viscosity)
+        gains = (tissue.stiffness, tissue.viscosity, tissue.cubic)
     start_o = as_orientation(start)
     get_formulation(formulation)  # unknown names fail here, before any work
     if fallback is not None:
         get_formulation(fallback)
     dyn = _Dynamics(
-        model, axis=axis, accel=alpha, active=active, motion=motion, formulation=formulation, solver=solver,
-        hill=hill, load_gains=gains, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
+        model, axis=axis, profile=prof, active=active, motion=motion, formulation=formulation, solver=solver,
+        hill=hill, tissue=tissue, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
         force_solver=force_solver,
     )
     motion_label = motion or f"torque axis ({axis[0]:.3g}, {axis[1]:.3g}, {axis[2]:.3g})"
@@ -541,17 +588,22 @@ def simulate(
         "formulation": dyn.formulation.name,
         "solver": dyn.solver.solver_name,
         "hill": bool(hill),
-        "orbital_load": bool(orbital_load),
+        "orbital_load": load == "orbital",
+        "load": load,
         "stiffness_Nm_per_rad": gains[0],
         "viscosity_Nms_per_rad": gains[1],
+        "cubic_Nm_per_rad3": gains[2],
+        "profile": prof.kind,
+        "peak_velocity_deg_s": math.degrees(prof.peak_velocity),
+        "motion_duration_s": prof.duration,
         "freeze_geometry": bool(freeze_geometry),
         "start_fick_deg": [float(a) for a in start_o.fick()],
         "duration_s": duration,
         "accel_rad_s2": alpha,
         "target_torque_Nm": model.inertia * alpha,
-        "target_angle_deg": math.degrees(0.5 * alpha * duration**2),
+        "target_angle_deg": math.degrees(float(prof.angle(duration))),
         "final_angle_deg": math.degrees(along),
-        "angle_error_deg": math.degrees(along - 0.5 * alpha * duration**2),
+        "angle_error_deg": math.degrees(along - float(prof.angle(duration))),
         "off_axis_deg": float(np.linalg.norm(off_deg)),
         "off_axis_x_deg": float(off_deg[0]),
         "off_axis_y_deg": float(off_deg[1]),

@@ -1,8 +1,8 @@
-"""``eomopt simulate``: a constant-acceleration eye motion with geometry that follows the eye.
+"""``eomopt simulate``: an eye motion (constant acceleration or a saccade) with geometry that follows the eye.
 
     eomopt simulate [--problem P] --motion M [--muscles ...] [--formulation F] [--solver S]
-                    [--angle DEG | --accel RAD_S2] [--duration S] [--orbital-load] [--hill]
-                    [--output DIR]
+                    [--angle DEG | --accel RAD_S2] [--duration S] [--profile constant|saccade]
+                    [--load inertial|orbital] [--orbital-load] [--hill] [--output DIR]
 
 Prints the summary; with ``--output DIR`` also writes ``DIR/<label>.csv`` (the history),
 ``DIR/<label>.png`` (the figure) and ``DIR/<label>-summary.json``.
@@ -43,11 +43,18 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="angle reached from rest at the end (deg, default 10)")
     p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",
                    help="angular acceleration instead of --angle (rad/s²)")
-    p.add_argument("--duration", type=float, default=0.1, metavar="S", help="simulated time (s, default 0.1)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated time (s, default 0.1; with --profile saccade the saccade's duration)")
+    p.add_argument("--profile", choices=("constant", "saccade"), default="constant",
+                   help="constant: the paper's constant acceleration (default); saccade: a human saccade of "
+                        "amplitude --angle from the main sequence (peak velocity 213, 352, 455 °/s at 5°, 15°, 30°)")
+    p.add_argument("--load", choices=("inertial", "orbital"), default=None,
+                   help="inertial: the motion alone (default); orbital: the motion against the orbit's tissues, "
+                        "k_p θ + k_c |θ|² θ + k_v ω with the problem's [orbit] (or the OpenSim model's) gains")
     p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help=f"start orientation, Fick angles (deg); {FICK_RULE}")
     p.add_argument("--orbital-load", action="store_true",
-                   help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5; a model read from "
-                        "OpenSim brings its own k_p, k_v)")
+                   help="the same as --load orbital: muscles also overcome the orbital load k_p θ + k_c |θ|² θ + k_v ω "
+                        "(docs/conventions.md §5; a model read from OpenSim brings its own gains)")
     p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
     p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
     p.add_argument("--steps", type=int, default=None, metavar="N",
@@ -95,8 +102,10 @@ def format_summary(summary: dict) -> str:
     s = summary
     top = max(abs(f) for f in s["final_forces_N"].values())
     forces = ", ".join(f"{m} {f * 1e3:.4f}" for m, f in s["final_forces_N"].items() if abs(f) > 1e-6 * top)
+    profile = (f"saccade (peak {s['peak_velocity_deg_s']:.0f} °/s, {s['motion_duration_s'] * 1e3:.1f} ms), "
+               if s.get("profile") == "saccade" else "")
     lines = [
-        f"problem {s['problem']}, {s['motion']} by {s['muscles']}, formulation {s['formulation']} "
+        f"problem {s['problem']}, {s['motion']} by {s['muscles']}, {profile}formulation {s['formulation']} "
         f"({s['solver']}), hill {'on' if s['hill'] else 'off'}, orbital load {'on' if s['orbital_load'] else 'off'}"
         + (", geometry frozen" if s["freeze_geometry"] else ""),
         f"target          {s['target_angle_deg']:.6g} deg in {s['duration_s']:.6g} s "
@@ -129,9 +138,15 @@ def run(args) -> int:
     check_positive_int(args.steps, "--steps", maximum=MAX_STEPS)
     check_number(args.duration, "--duration", unit="(s)", positive=True)
     check_number(args.max_step, "--max-step", unit="(s)", positive=True)
-    if args.max_step is not None and args.duration / args.max_step > MAX_STEPS:
-        raise InputError(f"--max-step {args.max_step:g}: {args.duration / args.max_step:.3g} steps over "
-                         f"{args.duration:g} s, more than {MAX_STEPS:,}; give a larger step")
+    duration = 0.1 if args.duration is None else args.duration
+    if args.max_step is not None and duration / args.max_step > MAX_STEPS:
+        raise InputError(f"--max-step {args.max_step:g}: {duration / args.max_step:.3g} steps over "
+                         f"{duration:g} s, more than {MAX_STEPS:,}; give a larger step")
+    if args.orbital_load and args.load == "inertial":
+        raise InputError("--orbital-load contradicts --load inertial; give one of them")
+    if args.profile == "saccade" and args.accel is not None:
+        raise InputError("--profile saccade: a saccade's acceleration follows from its amplitude; give --angle, "
+                         "not --accel")
     check_number(args.angle, "--angle", unit="(deg)", positive=True)
     check_number(args.accel, "--accel", unit="(rad/s²)", positive=True)
     if not args.formulation.strip():
@@ -171,6 +186,7 @@ def run(args) -> int:
             model, motion=args.motion, torque_axis=args.torque_axis,
             angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
             solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
+            load=args.load, profile=args.profile,
             start=start, max_step=args.max_step, n_steps=args.steps, freeze_geometry=args.freeze_geometry,
             method=args.method, progress=False if args.no_progress else None, **kwargs,
         )
