@@ -6,6 +6,8 @@ import pytest
 
 from eomopt.analysis import physiology as ph
 from eomopt.cli.main import main
+from eomopt.mechanics.orientation import Orientation
+from eomopt.model.problem_file import load_problem
 from eomopt.tables import SOLVE
 
 
@@ -85,6 +87,70 @@ def test_physiology_report(tmp_path):
                 & (frame["yaw_deg"] == -30)]
     lr30 = float(row["tension_LR_N"].iloc[0]) / ph.GRAM_N
     assert f"| upat-physiological | physiological-tonic | LR | tension at u = +30° | {lr30:.1f} g |" in text
-    for name in ("physiology-horizontal.png", "physiology-others.png", "physiology-field.png"):
+    for name in ("physiology-horizontal.png", "physiology-others.png", "physiology-field.png",
+                 "physiology-saccades.png"):
         assert (tmp_path / name).stat().st_size > 10_000 and f"]({name})" in text
     assert "fitted" in text and "physiology.md" in summary and findings
+    assert "## Saccades" in text and "## The paper's questions under the physiological load" in text
+
+
+# --- saccades and the paper's questions under the physiological load -----------------------------
+def test_saccade_ends_are_fixations():
+    """At onset and at the end of a saccade the eye is at rest: its tensions equal those holding the same gaze."""
+    tr = ph.saccade_trace(10.0, points=3)
+    assert tr.certified and set(tr.statuses) == {"optimal"}
+    for k in (0, -1):
+        np.testing.assert_allclose(tr.tension_N[k], tr.hold_N[k], rtol=1e-5, atol=1e-7)
+    assert tr.angle_deg[-1] == pytest.approx(10.0) and tr.increment_g(tr.agonist)[1] > 0
+
+
+def test_orbit_stiffness_is_the_hessian_of_its_energy():
+    """k_p I + k_c (|θ|² I + 2 θ θᵀ) equals central differences of the gradient of E(θ) = ½ k_p |θ|² + ¼ k_c |θ|⁴."""
+    from eomopt.mechanics.orbit import OrbitalTissue
+
+    model = load_problem("upat-physiological")
+    o = Orientation.listing(-20, 15)
+    tissue, th, h = OrbitalTissue.of(model), o.rotvec, 1e-6
+    H = np.column_stack([(tissue.elastic(th + h * e) - tissue.elastic(th - h * e)) / (2 * h) for e in np.eye(3)])
+    np.testing.assert_allclose(ph.orbit_stiffness_matrix(model, o), H, rtol=1e-7)
+
+
+def test_muscles_own_stiffness_from_length_derivatives():
+    """The muscles' own stiffness equals −sym(G diag(∂t/∂l) ∂l/∂δ), both derivatives taken separately."""
+    from scipy.spatial.transform import Rotation
+
+    from eomopt.formulations import get_formulation
+    from eomopt.formulations.problem import force_problem
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import muscle_geometry
+    from eomopt.solvers.engine import ForceSolver
+
+    model = load_problem("upat-physiological")
+    o = Orientation.listing(-20, 0)
+    fp = force_problem(model, load="hold", orientation=o, hill=True)
+    form = get_formulation("physiological-tonic")
+    sol = ForceSolver(form, "clarabel").solve(fp)
+    a = form.activations(fp, sol.forces)
+    geom = muscle_geometry(model, o)
+    h = 1e-7
+    t = lambda L: (lambda b: b.lower + a * (b.upper - b.lower))(hill_bounds(model, lengths=L))  # noqa: E731
+    dt_dl = np.array([(t(geom.lengths + h * e) - t(geom.lengths - h * e))[i] / (2 * h)
+                      for i, e in enumerate(np.eye(6))])
+    dl = np.column_stack([(muscle_geometry(model, Orientation(Rotation.from_rotvec(1e-5 * e) * o.rotation)).lengths
+                           - muscle_geometry(model, Orientation(Rotation.from_rotvec(-1e-5 * e) * o.rotation)).lengths)
+                          / 2e-5 for e in np.eye(3)])
+    J = -(geom.G * dt_dl[None, :]) @ dl
+    expected = np.linalg.eigvalsh(0.5 * (J + J.T))[[0, -1]]
+    own = ph.rotational_stiffness(model, o, sol.forces, a)["own"]
+    np.testing.assert_allclose(own, expected, rtol=2e-3, atol=1e-7)
+    assert own[0] > 0
+
+
+def test_table4_at_primary_is_the_same_under_both_loads():
+    """At primary gaze the orbit adds no torque: Table 4's sets and the fewest muscles agree under both loads."""
+    out = ph.table4_under_loads("upat-physiological", gazes=[(0.0, 0.0), (-20.0, 0.0)])
+    for motion, loads in out.items():
+        if motion == "gazes":
+            continue
+        assert loads["inertial"]["table4_balanced"][0] == loads["orbital"]["table4_balanced"][0]
+        assert loads["inertial"]["fewest"][0] == loads["orbital"]["fewest"][0] == 3

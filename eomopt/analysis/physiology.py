@@ -32,6 +32,7 @@ import numpy as np
 
 from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import force_problem
+from eomopt.mechanics.loading import tensions
 from eomopt.mechanics.orientation import Orientation
 from eomopt.model.muscles import MUSCLES
 from eomopt.solvers.engine import ForceSolver
@@ -203,3 +204,282 @@ def verdicts(rows) -> list[Verdict]:
                                "all", "inside" if inside == len(t) else "outside",
                                "" if inside == len(t) else f"{len(t) - inside} outside"))
     return out
+
+
+# --- saccades --------------------------------------------------------------------------
+#: The saccades of the study: horizontal, from primary, amplitude (deg).
+SACCADE_AMPLITUDES_DEG = (5.0, 10.0, 20.0)
+#: Time points per saccade (ends included).
+SACCADE_POINTS = 21
+#: Collins, O'Meara & Scott 1975: the agonist runs 15–25 g above its fixation level while the eye moves.
+COLLINS_SACCADE_INCREMENT_G = (15.0, 25.0)
+
+
+@dataclass(frozen=True)
+class SaccadeTrace:
+    """Tensions along a horizontal saccade under the orbital load, and at fixation of the same gazes.
+
+    Attributes:
+        amplitude_deg, direction: the saccade (``abduction``: LR is the agonist, MR the antagonist).
+        t_s, angle_deg, velocity_deg_s: the profile (:mod:`eomopt.mechanics.saccade`) at each point.
+        tension_N: (n, 6) tensions during the saccade (load ``orbital``).
+        hold_N: (n, 6) tensions holding each gaze (load ``hold``): the fixation level.
+        statuses: the solves' statuses; certified: all certified.
+    """
+
+    amplitude_deg: float
+    direction: str
+    t_s: np.ndarray
+    angle_deg: np.ndarray
+    velocity_deg_s: np.ndarray
+    tension_N: np.ndarray
+    hold_N: np.ndarray
+    statuses: tuple[str, ...]
+    certified: bool
+
+    @property
+    def agonist(self) -> int:
+        return MUSCLES.index("LR" if self.direction == "abduction" else "MR")
+
+    @property
+    def antagonist(self) -> int:
+        return MUSCLES.index("MR" if self.direction == "abduction" else "LR")
+
+    def increment_g(self, muscle: int) -> np.ndarray:
+        """Tension over its fixation level at the same gaze (g), per point."""
+        return (self.tension_N[:, muscle] - self.hold_N[:, muscle]) / GRAM_N
+
+    def at_peak_velocity(self) -> int:
+        return int(np.argmax(self.velocity_deg_s))
+
+
+def _saccade_problems(model, tissue, prof, t, sign, hill=True):
+    angle = float(prof.angle(t))
+    vel = float(prof.velocity(t))
+    acc = float(prof.acceleration(t))
+    yaw = np.degrees(sign * angle)
+    orient = Orientation.listing(yaw, 0.0)
+    axis = np.array([0.0, 0.0, sign])
+    moving = force_problem(model, torque=model.inertia * acc * axis, load="orbital", orientation=orient,
+                           angular_velocity=vel * axis, hill=hill, tissue=tissue)
+    hold = force_problem(model, load="hold", orientation=orient, hill=hill, tissue=tissue)
+    return moving, hold
+
+
+def saccade_trace(amplitude_deg, *, problem="upat-physiological", direction="abduction", points=SACCADE_POINTS,
+                  formulation=("physiological-tonic", "clarabel"), tissue=None, solver=None) -> SaccadeTrace:
+    """A main-sequence saccade of ``amplitude_deg`` from primary, solved at ``points`` instants (inverse
+    dynamics: with all six muscles the set balances every target, so the simulated eye follows the
+    profile exactly, :func:`eomopt.analysis.simulate.simulate` with ``profile="saccade"``)."""
+    from eomopt.mechanics.orbit import OrbitalTissue
+    from eomopt.mechanics.saccade import saccade_profile
+    from eomopt.model.problem_file import load_problem
+
+    if direction not in ("abduction", "adduction"):
+        raise ValueError(f"direction must be abduction or adduction, got {direction!r}")
+    model = load_problem(problem) if isinstance(problem, str) else problem
+    tissue = OrbitalTissue.of(model) if tissue is None else tissue
+    fs = solver or ForceSolver(get_formulation(formulation[0]), formulation[1])
+    prof = saccade_profile(amplitude_deg)
+    ts = np.linspace(0.0, prof.duration, int(points))
+    sign = -1.0 if direction == "abduction" else 1.0  # +yaw = adduction of a right eye
+    moving, holding, statuses, certified = [], [], [], True
+    for t in ts:
+        mp, hp = _saccade_problems(model, tissue, prof, t, sign)
+        sm, sh = fs.solve(mp), fs.solve(hp)
+        moving.append(tensions(model, sm.forces))
+        holding.append(tensions(model, sh.forces))
+        statuses += [sm.status, sh.status]
+        certified = certified and bool(sm.certified) and bool(sh.certified)
+    return SaccadeTrace(float(amplitude_deg), direction, ts, np.degrees(prof.angle(ts)), np.degrees(prof.velocity(ts)),
+                        np.array(moving), np.array(holding), tuple(statuses), certified)
+
+
+def viscosity_for_increment(amplitude_deg, target_g=20.0, *, problem="upat-physiological",
+                            formulation=("physiological-tonic", "clarabel"), hi=None) -> float:
+    """The orbital viscosity k_v (N·m·s/rad) at which the agonist's tension at the saccade's peak velocity is
+    ``target_g`` above its fixation level (Brent's method on k_v in [0, hi], default hi = the model's k_v); NaN
+    if no k_v in the range does."""
+    from scipy.optimize import brentq
+
+    from eomopt.mechanics.orbit import OrbitalTissue
+    from eomopt.mechanics.saccade import saccade_profile
+    from eomopt.model.problem_file import load_problem
+
+    model = load_problem(problem) if isinstance(problem, str) else problem
+    base = OrbitalTissue.of(model)
+    hi = base.viscosity if hi is None else hi
+    fs = ForceSolver(get_formulation(formulation[0]), formulation[1], rtol=1e-9)
+    prof = saccade_profile(amplitude_deg)
+    t_peak = 0.5 * prof.duration
+    hold = tensions(model, fs.solve(_saccade_problems(model, base, prof, t_peak, -1.0)[1]).forces)[0]
+
+    def miss(kv):
+        tissue = OrbitalTissue(base.stiffness, base.cubic, kv)
+        lr = tensions(model, fs.solve(_saccade_problems(model, tissue, prof, t_peak, -1.0)[0]).forces)[0]
+        return (lr - hold) / GRAM_N - target_g
+
+    lo_val, hi_val = miss(0.0), miss(hi)
+    if not (np.isfinite(lo_val) and np.isfinite(hi_val)) or lo_val > 0 or hi_val < 0:
+        return float("nan")
+    return float(brentq(miss, 0.0, hi, xtol=1e-8))
+
+
+# --- the paper's questions under the physiological load (issue 16, item 6) ---------------------
+#: Start gazes (yaw, pitch, deg; Listing) of the motions and holds compared.
+PAPER_GAZES = ((0.0, 0.0), (-20.0, 0.0), (20.0, 0.0), (0.0, 20.0), (0.0, -20.0))
+
+
+def _listing_rotations(gazes):
+    return [Orientation.listing(y, p) for y, p in gazes]
+
+
+def table4_under_loads(problem="upat-physiological", gazes=FIELD_DEG) -> dict:
+    """Where Table 4's set of each primitive motion balances its target (F >= 0, no Hill bounds, the paper's
+    setting) on the 2-D gaze field, under the inertial and the orbital load (the eye at rest at the gaze:
+    T = I α a + k_p θ + k_c |θ|² θ); also the fewest muscles that balance the target, per load. One batched
+    exact-engine search per (motion, load) over all the field's gazes.
+
+    Returns {motion: {load: {"table4_balanced": (n,) bool, "fewest": (n,) int (0: none)}}, "gazes": [(yaw, pitch)]}.
+    """
+    from eomopt.analysis.search_exact import INDEX, SIZES, search_many
+    from eomopt.formulations.closed_form import table4_active
+    from eomopt.mechanics.motions import MOTIONS, motion_torque
+    from eomopt.mechanics.orbit import OrbitalTissue
+    from eomopt.mechanics.paths import batch_geometry
+    from eomopt.model.problem_file import load_problem
+
+    model = load_problem(problem) if isinstance(problem, str) else problem
+    tissue = OrbitalTissue.of(model)
+    pairs = [(float(y), float(p)) for p in gazes for y in gazes] if np.ndim(gazes[0]) == 0 else list(gazes)
+    orients = _listing_rotations(pairs)
+    geo = batch_geometry(model, orients)
+    elastic = np.stack([tissue.elastic(o.rotvec) for o in orients])
+    sizes = np.asarray(SIZES)
+    out: dict = {"gazes": pairs}
+    for motion in MOTIONS:
+        inertial = np.broadcast_to(motion_torque(model, motion), elastic.shape)
+        col = INDEX[tuple(table4_active(motion))]
+        out[motion] = {}
+        for load, T in (("inertial", inertial), ("orbital", inertial + elastic)):
+            batch = search_many(geo.G, np.ascontiguousarray(T), inertia=model.inertia)
+            bal = np.asarray(batch.balanced, dtype=bool)
+            fewest = np.where(bal.any(axis=1), np.where(bal, sizes[None, :], 99).min(axis=1), 0)
+            out[motion][load] = {"table4_balanced": bal[:, col].copy(), "fewest": fewest}
+    return out
+
+
+def hold_sets(problem="upat-physiological", gazes=PAPER_GAZES[1:]) -> list[dict]:
+    """Holding each eccentric gaze (the hold load, F >= 0): the fewest muscles, the minimal sets (cheapest first)
+    and whether Table 4's set of the motion towards that gaze balances it."""
+    from eomopt.analysis.search import search_subsets
+    from eomopt.formulations.closed_form import table4_active
+    from eomopt.model.muscles import subset_label
+    from eomopt.model.problem_file import load_problem
+
+    model = load_problem(problem) if isinstance(problem, str) else problem
+    towards = {(-1, 0): "abduction", (1, 0): "adduction", (0, 1): "elevation", (0, -1): "depression"}
+    rows = []
+    for yaw, pitch in gazes:
+        result = search_subsets(model, orientation=Orientation.listing(yaw, pitch), load="hold")
+        motion = towards[(int(np.sign(yaw)), int(np.sign(pitch)))]
+        t4 = subset_label(table4_active(motion))
+        by_label = {s.label: s for s in result.subsets}
+        rows.append({"yaw_deg": yaw, "pitch_deg": pitch, "towards": motion, "fewest": result.min_size() or 0,
+                     "minimal_sets": [s.label for s in result.minimal_sets()], "table4_set": t4,
+                     "table4_balances": bool(by_label[t4].balanced),
+                     "torque_Nm": float(np.hypot.reduce(result.torque))})
+    return rows
+
+
+def fixed_activation_torque(model, orientation, activations) -> np.ndarray:
+    """τ = G t (N·m) with each muscle's tension t = F0 (a f_L(l) + f_PE(l)) from the curves at that orientation's
+    lengths, the activations a held fixed (the Hill bounds: t = lower + a (upper − lower))."""
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import muscle_geometry
+
+    geom = muscle_geometry(model, orientation)
+    b = hill_bounds(model, lengths=geom.lengths)
+    return geom.G @ (b.lower + np.asarray(activations, dtype=float) * (b.upper - b.lower))
+
+
+def rotational_stiffness(model, orientation, forces, activations, *, step=1e-4) -> dict:
+    """Eigenvalue ranges (N·m/rad) of the rotational stiffness holding ``forces`` at ``orientation``:
+
+    * ``tension``: K_t = −sym ∂τ/∂δ at fixed tensions (the moment arms turning; the paper's kind);
+    * ``muscles``: at fixed activations, the tensions following the force–length curves: K_t plus
+      the muscles' own stiffness ∂tension/∂length (central differences of :func:`fixed_activation_torque`);
+    * ``own``: the muscles' own part, ``muscles`` − K_t;
+    * ``orbit``: the orbit's k_p I + k_c (|θ|² I + 2 θ θᵀ) at the gaze (:mod:`eomopt.mechanics.orbit`).
+    """
+    from scipy.spatial.transform import Rotation
+
+    from eomopt.mechanics.loading import tension_stiffness
+
+    rot = orientation.rotation
+    J = np.empty((3, 3))
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = step
+        plus = fixed_activation_torque(model, Orientation(Rotation.from_rotvec(e) * rot), activations)
+        minus = fixed_activation_torque(model, Orientation(Rotation.from_rotvec(-e) * rot), activations)
+        J[:, k] = -(plus - minus) / (2 * step)
+    K_all = 0.5 * (J + J.T)
+    K_t = tension_stiffness(model, forces, orientation)
+    ev = lambda K: tuple(float(v) for v in np.linalg.eigvalsh(K)[[0, -1]])  # noqa: E731
+    return {"tension": ev(K_t), "muscles": ev(K_all), "own": ev(K_all - K_t),
+            "orbit": rotational_stiffness_orbit(model, orientation)}
+
+
+def orbit_stiffness_matrix(model, orientation) -> np.ndarray:
+    """∂²E/∂θ² = k_p I + k_c (|θ|² I + 2 θ θᵀ) (N·m/rad) of the orbit at the gaze (:mod:`eomopt.mechanics.orbit`)."""
+    from eomopt.mechanics.orbit import OrbitalTissue
+
+    tissue = OrbitalTissue.of(model)
+    th = orientation.rotvec
+    return tissue.stiffness * np.eye(3) + tissue.cubic * (float(th @ th) * np.eye(3) + 2 * np.outer(th, th))
+
+
+def rotational_stiffness_orbit(model, orientation) -> tuple[float, float]:
+    """(smallest, largest) eigenvalue (N·m/rad) of :func:`orbit_stiffness_matrix`."""
+    ev = np.linalg.eigvalsh(orbit_stiffness_matrix(model, orientation))
+    return float(ev[0]), float(ev[-1])
+
+
+def paper_questions(problem="upat-physiological") -> dict:
+    """Everything the report's 'paper's questions' section shows (see its functions)."""
+    from eomopt.formulations.closed_form import table4_active
+    from eomopt.mechanics.loading import internal_loading, tension_stiffness
+    from eomopt.mechanics.motions import MOTIONS
+    from eomopt.model.problem_file import load_problem
+
+    model = load_problem(problem)
+    field = table4_under_loads(model)
+    holds = hold_sets(model)
+    tonic = ForceSolver(get_formulation("physiological-tonic"), "clarabel")
+    plain = ForceSolver(get_formulation("l2"), "exact")
+    loading, stiffness = [], []
+    for yaw, pitch in PAPER_GAZES:
+        o = Orientation.listing(yaw, pitch)
+        fp = force_problem(model, load="hold", orientation=o, hill=True)
+        sol = tonic.solve(fp)
+        a = get_formulation("physiological-tonic").activations(fp, sol.forces)
+        il = internal_loading(model, sol.forces, orientation=o)
+        loading.append({"case": f"hold {yaw:+.0f}°, {pitch:+.0f}° (physiological-tonic)", **il.row()})
+        stiffness.append({"case": f"hold {yaw:+.0f}°, {pitch:+.0f}°", **rotational_stiffness(model, o, sol.forces, a)})
+    for motion in MOTIONS:  # the paper's: Table 4's set, l2 forces, inertial load at primary
+        fp = force_problem(model, motion=motion, muscles=table4_active(motion))
+        sol = plain.solve(fp)
+        if not np.all(np.isfinite(sol.forces)):
+            loading.append({"case": f"{motion}, Table 4's set, inertial (l2): {sol.status}"})
+            continue
+        il = internal_loading(model, sol.forces)
+        loading.append({"case": f"{motion}, Table 4's set, inertial (l2)", **il.row()})
+        ev = np.linalg.eigvalsh(tension_stiffness(model, sol.forces))
+        stiffness.append({"case": f"{motion}, Table 4's set, inertial (l2)", "tension": (float(ev[0]), float(ev[-1])),
+                          "muscles": (np.nan, np.nan), "own": (np.nan, np.nan),
+                          "orbit": rotational_stiffness_orbit(model, Orientation.primary())})
+    from eomopt.mechanics.motions import default_magnitude
+
+    return {"field": field, "holds": holds, "loading": loading, "stiffness": stiffness,
+            "inertial_torque_Nm": float(default_magnitude(model))}

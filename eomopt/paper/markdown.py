@@ -432,6 +432,10 @@ def _notes() -> list[str]:
             "- Fig. 9(b)'s caption says top view, the text side view.",
             "- With the orbit's passive stiffness (docs/conventions.md §5) a 10° rotation needs k_p θ ≈ 3.9e-4 N·m, "
             "about 26 times the inertial torque I α the paper uses; `eomopt simulate --orbital-load` includes it.",
+            "- The paper's questions under that load (Table 4's sets over the gaze field and for holding, minimal "
+            "sets, internal loading, rotational stiffness with the muscles' own), side by side with the inertial "
+            "results: [physiology.md](physiology.md), section \"The paper's questions under the physiological "
+            "load\".",
             ""]
 
 

@@ -4,7 +4,10 @@ Written by :func:`write_physiology_report` (a step of ``eomopt reproduce``): the
 fixation-tension study along the horizontal meridian (:mod:`eomopt.analysis.physiology`),
 with LR and MR drawn over Collins' measured band and a verdict table of his anchor points;
 the vertical recti and obliques as predictions; the vertical meridian; a 2-D field of total
-tension and net force on the globe (N). matplotlib is used without pyplot.
+tension and net force on the globe (N); main-sequence saccades under the orbital load against
+Collins' saccadic tension increments; the paper's questions (Table 4's sets, minimal sets,
+internal loading, rotational stiffness) under the physiological load beside the inertial one.
+matplotlib is used without pyplot.
 """
 
 from __future__ import annotations
@@ -102,12 +105,181 @@ def field_figure(field: pd.DataFrame, path: Path) -> Path:
     return save_figure(fig, path, dpi=110)
 
 
+def saccade_figure(traces, path: Path) -> Path:
+    """Agonist (LR) and antagonist (MR) tension (g) during each saccade, with their fixation level and Collins'
+    saccadic band (fixation + 15–25 g) for the agonist."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.0 * len(traces), 4.4), layout="constrained")
+    axes = fig.subplots(1, len(traces), squeeze=False)[0]
+    lo, hi = ph.COLLINS_SACCADE_INCREMENT_G
+    for ax, tr in zip(axes, traces):
+        t = tr.t_s * 1e3
+        ag, an = tr.agonist, tr.antagonist
+        ax.fill_between(t, tr.hold_N[:, ag] / G + lo, tr.hold_N[:, ag] / G + hi, color=MUSCLE_COLORS[MUSCLES[ag]],
+                        alpha=0.18, lw=0, label=f"{MUSCLES[ag]} fixation + 15–25 g (Collins et al. 1975)")
+        for i in (ag, an):
+            m = MUSCLES[i]
+            ax.plot(t, tr.tension_N[:, i] / G, "-", color=MUSCLE_COLORS[m], lw=1.8, marker="o", ms=2.5,
+                    label=f"{m} during the saccade")
+            ax.plot(t, tr.hold_N[:, i] / G, "--", color=MUSCLE_COLORS[m], lw=1.2, label=f"{m} holding the same gaze")
+        ax2 = ax.twinx()
+        ax2.plot(t, tr.velocity_deg_s, ":", color="0.4", lw=1.2)
+        ax2.set_ylabel("eye velocity (°/s, dotted)")
+        ax.set_title(f"{tr.amplitude_deg:.0f}° {tr.direction} saccade ({t[-1]:.0f} ms)")
+        ax.set_xlabel("time (ms)")
+        ax.set_ylabel("tension (g)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="upper left")
+    return save_figure(fig, path, dpi=110)
+
+
+def _saccade_section(traces, kv_needed, tissue, files) -> tuple[list[str], str]:
+    lo, hi = ph.COLLINS_SACCADE_INCREMENT_G
+    rows = []
+    for tr, kv in zip(traces, kv_needed):
+        inc = tr.increment_g(tr.agonist)
+        moving = tr.velocity_deg_s >= 0.5 * tr.velocity_deg_s.max()
+        anta = tr.increment_g(tr.antagonist)
+        k = tr.at_peak_velocity()
+        verdict = "inside" if lo <= inc[k] <= hi else ("above" if inc[k] > hi else "below")
+        rows.append([f"{tr.amplitude_deg:.0f}°", f"{tr.velocity_deg_s.max():.0f} °/s, {tr.t_s[-1] * 1e3:.1f} ms",
+                     f"{inc[k]:.1f} g", f"{inc[moving].mean():.1f} g", f"{lo:.0f}–{hi:.0f} g",
+                     f"{verdict}" + ("" if verdict == "inside" else f" ({inc[k] / (0.5 * (lo + hi)):.1f}× the middle)"),
+                     f"{anta.min():+.1f} g (at {tr.t_s[int(np.argmin(anta))] * 1e3:.0f} ms), max {anta.max():+.1f} g",
+                     "none" if not np.isfinite(kv) else f"{kv:.3g} N·m·s/rad ({kv / tissue.viscosity:.2f} × k_v)"])
+    ok = [np.isfinite(k) for k in kv_needed]
+    kv_text = ", ".join(f"{k:.2g}" for k in kv_needed)
+    lines = [
+        "## Saccades: the agonist's tension against Collins' increments", "",
+        f"![tensions during saccades]({files['saccades'].name})", "",
+        "*Horizontal saccades from primary gaze into abduction (LR agonist, MR antagonist) under the orbital load "
+        "(T = I φ'' + k_p θ + k_c |θ|² θ + k_v ω), physiological-tonic, Hill curves on; solid: during the saccade, "
+        "dashed: holding the same gaze; band: the agonist's fixation level + 15–25 g (Collins, O'Meara & Scott "
+        "1975); dotted: eye velocity.*", "",
+        "Profile (eomopt.mechanics.saccade): peak velocity from the main sequence of horizontal saccades (213, 352 and "
+        "455 °/s at 5°, 15° and 30°, Hopf et al. 2018; 502 °/s saturation from 40°, Collewijn et al. 1988), "
+        "interpolated linearly; velocity shape (4 s (1 − s))^1.25 (peak/mean 1.60), so that a 10° saccade lasts "
+        f"{traces[1].t_s[-1] * 1e3:.0f} ms (45–60 ms measured). With all six muscles the set balances every "
+        "target, so the simulated eye follows the profile exactly (`eomopt simulate --profile saccade --load "
+        "orbital`); the tensions here are solved along the profile at "
+        f"{len(traces[0].t_s)} instants per saccade. The orbit's viscosity is UPAT's k_v = "
+        f"{tissue.viscosity:.3g} N·m·s/rad.", "",
+        *_table(["amplitude", "peak velocity, duration", "agonist increment at peak velocity",
+                 "mean increment (velocity > half its peak)", "measured (Collins)", "verdict",
+                 "antagonist's course (vs its fixation level)", "k_v giving 20 g at peak velocity"], rows), "",
+        "What this says:", "",
+        "- With the published k_v the model's agonist runs well above Collins' 15–25 g: the orbit's viscous torque "
+        "k_v ω at 200–400 °/s is several times the elastic one, and the agonist carries almost all of it. "
+        f"The k_v that would give 20 g at peak velocity is {kv_text} N·m·s/rad for the 5°, 10° and 20° "
+        f"saccades ({', '.join(f'{k / tissue.viscosity:.2f}' for k in kv_needed)} × UPAT's), so no single "
+        "k_v matches all three: the measured increment hardly depends on amplitude, while the model's "
+        "grows with peak velocity." if all(ok) else
+        "- With the published k_v the model's agonist runs outside Collins' 15–25 g; no k_v in [0, UPAT's] "
+        "gives 20 g at peak velocity for every amplitude.",
+        "- The model's increment follows the velocity's bell, where the measured one rises about isometrically "
+        "and stays up while the eye moves (the pulse of innervation); a static, rigid-tendon muscle with no "
+        "force–velocity relation and no activation dynamics (UPAT's 5 ms time constants are not used here) "
+        "cannot show that shape. The parameter that matters is the orbit's viscosity (and the muscles' own "
+        "viscosity, absent here); neither is fitted.",
+        "- The antagonist relaxes below its fixation level while the eye moves and recovers at the end; the brief "
+        "antagonist peak at onset that Collins recorded does not appear (the profile starts with zero "
+        "acceleration and the model has no activation dynamics).", "",
+    ]
+    k10 = traces[1].increment_g(traces[1].agonist)[traces[1].at_peak_velocity()]
+    finding = (f"Saccades (main sequence, orbital load): the agonist runs {k10:.0f} g above its fixation level at the "
+               f"10° saccade's peak velocity, against Collins' 15–25 g; the orbit's k_v would have to be "
+               f"{min(kv_needed) / tissue.viscosity:.2f}–{max(kv_needed) / tissue.viscosity:.2f} × UPAT's to give "
+               "20 g." if all(ok) else "")
+    return lines, finding
+
+
+def _fmt_range(pair, scale=1e3) -> str:
+    lo, hi = pair
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return "—"
+    return f"{lo * scale:+.3g} … {hi * scale:+.3g}"
+
+
+def _paper_section(q) -> list[str]:
+    from eomopt.mechanics.motions import MOTIONS
+
+    field = q["field"]
+    n = len(field["gazes"])
+    def fewest(m, load):
+        f = field[m][load]["fewest"]
+        if not (f > 0).any():
+            return "none balances"
+        lo, hi = int(f[f > 0].min()), int(f[f > 0].max())
+        return (f"{lo}" if lo == hi else f"{lo}–{hi}") + ("" if (f > 0).all() else f" ({int((f == 0).sum())} gazes: none)")
+
+    frows = [[m, f"{int(field[m]['inertial']['table4_balanced'].sum())} of {n}",
+              f"{int(field[m]['orbital']['table4_balanced'].sum())} of {n}", fewest(m, "inertial"),
+              fewest(m, "orbital")] for m in MOTIONS]
+    n_in = sum(int(field[m]["inertial"]["table4_balanced"].sum()) for m in MOTIONS)
+    n_orb = sum(int(field[m]["orbital"]["table4_balanced"].sum()) for m in MOTIONS)
+    sizes = {int(v) for m in MOTIONS for load in ("inertial", "orbital") for v in field[m][load]["fewest"]}
+    n_hold = sum(r["table4_balances"] for r in q["holds"])
+    inertial_T = q.get("inertial_torque_Nm", float("nan"))
+    hold_T = max(r["torque_Nm"] for r in q["holds"])
+    stable = [r for r in q["stiffness"] if np.isfinite(r["muscles"][0])]
+    indefinite = all(r["tension"][0] < 0 < r["tension"][1] for r in q["stiffness"])
+    own_max = max(r["own"][1] for r in stable)
+    orbit_min = min(r["orbit"][0] for r in stable)
+    hrows = [[f"{r['yaw_deg']:+.0f}°, {r['pitch_deg']:+.0f}°", f"{r['torque_Nm']:.3g} N·m", str(r["fewest"]),
+              ", ".join(r["minimal_sets"]) or "none", f"{r['table4_set']} ({r['towards']})",
+              "yes" if r["table4_balances"] else "no"] for r in q["holds"]]
+    lrows = [[r["case"], f"{r['tension_total_N']:.4g}" if "tension_total_N" in r else "—",
+              f"{r['net_force_N']:.4g}" if "net_force_N" in r else "—",
+              f"{r['cocontraction_torque']:.3f}" if "cocontraction_torque" in r else "—"] for r in q["loading"]]
+    srows = [[r["case"], _fmt_range(r["tension"]), _fmt_range(r["own"]), _fmt_range(r["muscles"]),
+              _fmt_range(r["orbit"]),
+              "yes" if np.isfinite(r["muscles"][0]) and r["muscles"][0] + r["orbit"][0] > 0 else
+              ("—" if not np.isfinite(r["muscles"][0]) else "no")] for r in q["stiffness"]]
+    return [
+        "## The paper's questions under the physiological load", "",
+        "The same model (upat-physiological), the paper's questions asked again with the orbit's load beside the "
+        "inertial one. Sets and fields: forces F ≥ 0 without Hill bounds (the paper's setting), exact engine, every "
+        "answer checked; the orbital load adds the orbit's elastic torque at the gaze (the eye at rest there) to the "
+        "motion's I α.", "",
+        "**Table 4's sets over the gaze field** (±40°, 10° steps, Listing): at how many gazes each motion's Table 4 "
+        "set balances the motion's target, and the fewest muscles that balance it.", "",
+        *_table(["motion", "Table 4's set balances: inertial", "orbital", "fewest muscles: inertial", "orbital"],
+                frows), "",
+        "**Holding an eccentric gaze** (the hold load, T = k_p θ + k_c |θ|² θ): the minimal sets (cheapest l2 cost "
+        "first) and whether Table 4's set of the motion towards that gaze holds it.", "",
+        *_table(["gaze (yaw, pitch)", "|T|", "fewest", "minimal sets", "Table 4's set", "balances"], hrows), "",
+        "**Internal loading**: total tension, net force on the globe (N) and the share of the muscle moments that "
+        "cancel (co-contraction), holding gaze with the tonic model against the paper's inertial case (Table 4's "
+        "set, l2 forces, primary gaze; '—' where that set cannot make the torque on this model).", "",
+        *_table(["case", "Σ t (N)", "|net force| (N)", "co-contraction (torque)"], lrows), "",
+        "**Rotational stiffness** (eigenvalue range, mN·m/rad): the tensions' geometric stiffness at fixed tension "
+        "(the paper's kind), the muscles' own stiffness (∂tension/∂length along the force–length curves at fixed "
+        "activation), their sum, and the orbit's ∂²E/∂θ². 'stable' = the smallest eigenvalue of muscles + orbit "
+        "is positive (a lower bound: the sum of the smallest eigenvalues).", "",
+        *_table(["case", "tension (fixed t)", "muscles' own", "muscles (fixed a)", "orbit", "stable"], srows), "",
+        f"What changes and what survives: holding 20° needs |T| = {hold_T:.3g} N·m, {hold_T / inertial_T:.0f} times "
+        f"the paper's inertial torque ({inertial_T:.3g} N·m), along the gaze's eccentricity, so away from primary "
+        "the orbital target is mostly the holding torque, not the motion's. Summed over the six motions, Table 4's "
+        f"sets balance their target at {n_in} field gazes under the inertial load and at {n_orb} under the orbital "
+        f"one; {n_hold} of {len(q['holds'])} holds are balanced by Table 4's set of the motion towards that gaze. "
+        "The fewest muscles that balance a target are "
+        + (f"{sizes.pop()} at every gaze under both loads (this survives)" if len(sizes) == 1 else
+           f"{', '.join(map(str, sorted(sizes)))} across the field") + ". "
+        + ("The tensions' geometric stiffness is indefinite in every case; " if indefinite else
+           "The tensions' geometric stiffness is not always indefinite; ")
+        + f"the muscles' own stiffness is positive but at most {own_max * 1e3:.2g} mN·m/rad, while the orbit's is "
+        f"at least {orbit_min * 1e3:.3g} mN·m/rad: the held eye is stable because of the orbit, not because of "
+        "the internal loading.", "",
+    ]
+
+
 def _table(header, rows) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
            ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
 
 
-def _text(horizontal, vertical, field, verdicts, fitted_a0, files) -> tuple[str, tuple[str, ...]]:
+def _text(horizontal, vertical, field, verdicts, fitted_a0, files, extra=()) -> tuple[str, tuple[str, ...]]:
     from eomopt.model.problem_file import load_problem
 
     model = load_problem("upat-physiological")
@@ -205,6 +377,7 @@ def _text(horizontal, vertical, field, verdicts, fitted_a0, files) -> tuple[str,
         f"(at primary: {float(primary[primary['formulation'] == 'physiological-tonic']['tension_total_N'].iloc[0]):.3f} "
         "N total). Table 4's sets under the inertial load pull about 1 mN: the fixation tensions are two to three "
         "orders of magnitude larger.", "",
+        *extra,
         "## Files", "",
         *[f"- [{p.name}]({p.name})" for p in files.values()], "",
     ]
@@ -238,7 +411,27 @@ def write_physiology_report(out) -> tuple[str, list[Path], tuple[str, ...]]:
                                 out / "physiology-others.png"),
         "field": field_figure(field, out / "physiology-field.png"),
     }
-    text, findings = _text(horizontal, vertical, field, verdicts, fitted, files)
+    traces = [ph.saccade_trace(a) for a in ph.SACCADE_AMPLITUDES_DEG]
+    kv_needed = [ph.viscosity_for_increment(a) for a in ph.SACCADE_AMPLITUDES_DEG]
+    files["saccades"] = saccade_figure(traces, out / "physiology-saccades.png")
+    from eomopt.model.problem_file import load_problem
+
+    tissue = OrbitalTissue.of(load_problem("upat-physiological"))
+    saccade_lines, saccade_finding = _saccade_section(traces, kv_needed, tissue, files)
+    questions = ph.paper_questions()
+    paper_lines = _paper_section(questions)
+    text, findings = _text(horizontal, vertical, field, verdicts, fitted, files, extra=(*saccade_lines, *paper_lines))
+    if saccade_finding:
+        findings = (*findings, saccade_finding)
+    field = questions["field"]
+    n_in = sum(int(v["inertial"]["table4_balanced"].sum()) for k, v in field.items() if k != "gazes")
+    n_orb = sum(int(v["orbital"]["table4_balanced"].sum()) for k, v in field.items() if k != "gazes")
+    findings = (*findings, f"The paper's questions under the orbit's load ([physiology.md](physiology.md)): Table "
+                f"4's sets balance their motion at {n_orb} of {6 * len(field['gazes'])} (motion, gaze) cases of the "
+                f"±40° field against {n_in} under the inertial load, and hold "
+                f"{sum(r['table4_balances'] for r in questions['holds'])} of the {len(questions['holds'])} 20° gazes "
+                "(the set of the motion towards the gaze); the held eye's stability comes from the orbit's "
+                "stiffness, not from the tensions' (indefinite) stiffness.")
     report = write_text_atomic(out / "physiology.md", text)
     log.info("physiology report in %.1f s", time.perf_counter() - start)
     summary = ("Fixation tensions of the physiological model (hold load, muscle force–length curves, activations "
