@@ -154,3 +154,31 @@ def test_table4_at_primary_is_the_same_under_both_loads():
             continue
         assert loads["inertial"]["table4_balanced"][0] == loads["orbital"]["table4_balanced"][0]
         assert loads["inertial"]["fewest"][0] == loads["orbital"]["fewest"][0] == 3
+
+
+# --- against OpenSim's StaticOptimization (stored reference; live where OpenSim is installed) -------------
+def test_physiological_agrees_with_opensim_static_optimization():
+    """min Σ a² on upat-v4 holding gaze against OpenSim's stored StaticOptimization: the agonist of an eccentric gaze
+    within 7 % and every tension within 12 mN up to 20° (the muscle curves differ: Thelen here, Millard there)."""
+    from eomopt.analysis.physiology_opensim import agreement, read_reference
+
+    ref, provenance = read_reference()
+    assert provenance.startswith("OpenSim 4.") and "StaticOptimization" in provenance
+    a = agreement(ref)
+    assert a["certified"].all() and set(a["status"]) == {"optimal"}
+    near = a[(a["yaw_deg"].abs() <= 20) & (a["pitch_deg"].abs() <= 20)]
+    eccentric = near[(near["yaw_deg"] != 0) | (near["pitch_deg"] != 0)]  # at primary no muscle is an agonist
+    agonists = eccentric.loc[eccentric.groupby(["yaw_deg", "pitch_deg"])["tension_N_opensim"].idxmax()]
+    assert (agonists["tension_rel_diff"].abs() <= 0.07).all()
+    assert (near["tension_diff_N"].abs() <= 0.012).all()
+
+
+def test_opensim_static_optimization_reproduces_the_stored_reference():
+    """Where OpenSim is installed, its StaticOptimization run now gives the stored numbers."""
+    pytest.importorskip("opensim")
+    from eomopt.analysis.physiology_opensim import opensim_static_optimization, read_reference
+
+    live = pd.DataFrame(opensim_static_optimization(gazes=[(-20.0, 0.0)]))
+    ref = read_reference()[0]
+    ref = ref[(ref["yaw_deg"] == -20) & (ref["pitch_deg"] == 0)]
+    np.testing.assert_allclose(live["tension_N"].to_numpy(), ref["tension_N"].to_numpy(), rtol=1e-6, atol=1e-9)

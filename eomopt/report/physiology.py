@@ -194,6 +194,51 @@ def _saccade_section(traces, kv_needed, tissue, files) -> tuple[list[str], str]:
     return lines, finding
 
 
+def _opensim_section() -> tuple[list[str], str]:
+    """eomopt's ``physiological`` against OpenSim's StaticOptimization (stored reference) on upat-v4."""
+    from eomopt.analysis import physiology_opensim as po
+
+    ref, provenance = po.read_reference()
+    a = po.agreement(ref)
+    rows = []
+    for (yaw, pitch), grp in a.groupby(["yaw_deg", "pitch_deg"], sort=True):
+        k = grp["tension_N_opensim"].idxmax()
+        ag = grp.loc[k]
+        others = grp.drop(index=k)
+        j = others["tension_diff_N"].abs().idxmax()
+        rows.append([f"{yaw:+.0f}°, {pitch:+.0f}°", ag["muscle"], f"{ag['tension_N_eomopt'] / G:.2f} g",
+                     f"{ag['tension_N_opensim'] / G:.2f} g", f"{100 * ag['tension_rel_diff']:+.1f} %",
+                     f"{ag['activation_eomopt']:.3f} / {ag['activation_opensim']:.3f}",
+                     f"{others.loc[j, 'muscle']} {others.loc[j, 'tension_diff_N'] / G:+.2f} g"])
+    ecc = a[(a["yaw_deg"] != 0) | (a["pitch_deg"] != 0)]
+    ag = ecc.loc[ecc.groupby(["yaw_deg", "pitch_deg"])["tension_N_opensim"].idxmax()]
+    near = ag[(ag["yaw_deg"].abs() <= 20) & (ag["pitch_deg"].abs() <= 20)]
+    worst_near = float(near["tension_rel_diff"].abs().max())
+    worst = float(ag["tension_rel_diff"].abs().max())
+    lines = [
+        "## Against OpenSim's static optimisation", "",
+        "The `physiological` formulation (min Σ a², exact engine) against OpenSim's `StaticOptimization` with "
+        "`use_muscle_physiology` and activation exponent 2 on UPAT v4 (upat-v4: its own orbital force, "
+        "k_p = 2.225e-3 N·m/rad, so these tensions are lower than the physiological model's), holding each gaze. "
+        "The same problem but for the muscles: OpenSim uses the file's Millard 2012 curves (rigid tendon) and keeps "
+        f"every activation at or above {po.A_MIN}, eomopt the Thelen 2003 curves with a_min = {po.A_MIN}. "
+        f"OpenSim's numbers are the stored reference (`problems/opensim/reference/upat-static-optimization.csv`: "
+        f"{provenance.split(':')[0]}; `tools/opensim_static_optimization.py` rewrites it, and a test re-runs "
+        "OpenSim where it is installed).", "",
+        *_table(["gaze (yaw, pitch)", "agonist", "eomopt", "OpenSim", "difference", "activation eomopt / OpenSim",
+                 "largest other difference"], rows), "",
+        f"Agreement: the agonist's tension within {100 * worst_near:.1f} % up to 20° from primary "
+        f"({100 * worst:.0f} % at 30°); the small antagonist and vertical tensions differ by up to "
+        f"{a['tension_diff_N'].abs().max() / G:.1f} g. The activations differ more than the tensions (OpenSim's "
+        "Millard active force–length curve is lower at these lengths, so it needs more activation for the same "
+        "tension): the difference is the muscle curves, not the optimisation.", "",
+    ]
+    finding = (f"Against OpenSim's StaticOptimization (use_muscle_physiology, UPAT v4, holding gaze): eomopt's "
+               f"`physiological` agrees on the agonist's tension within {100 * worst_near:.1f} % up to 20° "
+               f"({100 * worst:.0f} % at 30°); the rest is the difference between the Thelen and Millard curves.")
+    return lines, finding
+
+
 def _fmt_range(pair, scale=1e3) -> str:
     lo, hi = pair
     if not (np.isfinite(lo) and np.isfinite(hi)):
@@ -420,7 +465,10 @@ def write_physiology_report(out) -> tuple[str, list[Path], tuple[str, ...]]:
     saccade_lines, saccade_finding = _saccade_section(traces, kv_needed, tissue, files)
     questions = ph.paper_questions()
     paper_lines = _paper_section(questions)
-    text, findings = _text(horizontal, vertical, field, verdicts, fitted, files, extra=(*saccade_lines, *paper_lines))
+    opensim_lines, opensim_finding = _opensim_section()
+    text, findings = _text(horizontal, vertical, field, verdicts, fitted, files,
+                           extra=(*opensim_lines, *saccade_lines, *paper_lines))
+    findings = (*findings, opensim_finding)
     if saccade_finding:
         findings = (*findings, saccade_finding)
     field = questions["field"]
