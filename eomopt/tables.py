@@ -330,7 +330,7 @@ HISTORY = Table(
         *TARGET,
         *per_axis("delivered_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *per_axis("residual_{a}_Nm", "float", "N·m", "G F − T, {a} component"),
-        *per_axis("load_{a}_Nm", "float", "N·m", "orbital load torque, {a} component"),
+        *LOAD,
         *LOADING,
         Column("status", "str", "", "status of the step's force solve"),
         Column("forces_from", "str", "", "formulation whose forces moved the eye at this step"),

@@ -570,7 +570,7 @@ def simulate(
         integrator = f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}" + (
             f", max_step={max_step:g} s" if max_step is not None else "")
 
-    history = _history(ts, ys, records, axis, start_o, model)
+    history = _history(ts, ys, records, axis, start_o, model, load)
     if history["exceeds_f0"].any():
         first = int(np.argmax(history["exceeds_f0"].to_numpy()))
         warn_if_exceeds_f0(_loading(model, records[first]), f"{model.name} simulation at t = {ts[first]:.4g} s")
@@ -635,7 +635,7 @@ def _loading(model, record: _Step) -> InternalLoading:
     return InternalLoading(tensions(model, forces), directions, record.G * forces[None, :], model.f0)
 
 
-def _history(ts, ys, records, axis, start: Orientation, model) -> pd.DataFrame:
+def _history(ts, ys, records, axis, start: Orientation, model, load_name: str = "inertial") -> pd.DataFrame:
     """The history table (columns :data:`HISTORY_COLUMNS`)."""
     rots = Rotation.from_quat(ys[:, :4])
     fick = np.degrees(rots.as_euler("ZXY")) + 0.0
@@ -677,6 +677,7 @@ def _history(ts, ys, records, axis, start: Orientation, model) -> pd.DataFrame:
     load = np.stack([r.load for r in records])
     for k, a in enumerate(_AXES):
         cols[f"residual_{a}_Nm"] = res[:, k]
+    cols["load"] = load_name
     for k, a in enumerate(_AXES):
         cols[f"load_{a}_Nm"] = load[:, k]
     for c in LOADING_COLUMNS:
