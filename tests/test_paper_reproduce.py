@@ -98,7 +98,8 @@ def run(tmp_path_factory):
 def test_returns_what_it_ran(run):
     """The result names the steps run, the report written and the paper's three simulated cases."""
     result, _ = run
-    assert [s.name for s in result.steps] == ["paper", "simulations", "opensim", "gaze", "robustness", "formulations"]
+    assert [s.name for s in result.steps] == ["paper", "simulations", "opensim", "physiology", "gaze", "robustness",
+                                             "formulations"]
     assert result.report.exists() and result.paper is not None
     assert set(result.simulations) == {c.key for c in PAPER_CASES}
 
