@@ -124,14 +124,13 @@ def test_entry_points_fall_back_to_in_process_compilation(setup):
     assert r.stdout.split() == ["NullCache", "NullCache"]
 
 
-def test_cache_stamp_covers_every_source_file():
-    """The entry points' cache stamp is a digest of every eomopt.exact source (a changed kernel recompiles)."""
+def test_cache_stamp_is_the_digest_of_the_reached_kernels():
+    """The batch driver's cache file is the verified one, stamped with its kernels' digest (tests/test_exact_jit.py)."""
     from eomopt.exact import jit
-
-    digest = jit._package_digest()
-    assert isinstance(digest, bytes) and len(digest) == 32
     from eomopt.exact.drivers import solve_cases
 
     cache = getattr(solve_cases, "_cache", None)
-    if jit.caching_enabled() and hasattr(cache, "_cache_file"):
-        assert cache._cache_file._source_stamp[1] == digest
+    if not (jit.caching_enabled() and hasattr(cache, "_cache_file")):
+        pytest.skip("on-disk cache disabled in this environment")
+    assert isinstance(cache._cache_file, jit.VerifiedCacheFile)
+    assert cache._cache_file._source_stamp == jit.kernel_digest(solve_cases.py_func)

@@ -9,43 +9,126 @@ Every kernel is ``numba.njit(nogil=True, error_model="numpy")``:
 * ``error_model="numpy"``: a division by zero gives inf/NaN instead of raising, so the
   kernels need no exception paths; every result is checked anyway.
 
-Compiling the engine takes tens of seconds (numba's type inference of ~2,000 lines), far
-too long for each CLI invocation, so the two *entry points* (the batch driver and the
-search driver, decorated with :data:`entry`) are cached on disk. numba's cache alone is
-not safe here: its index is stamped with the source file of the cached function only, so
-a change in a kernel in another module would silently reuse stale machine code. The
-stamp of each entry point is therefore replaced by a digest of every source file of
-:mod:`eomopt.exact` (plus the eomopt and numba versions): any change recompiles.
+Compiling an entry point takes tens of seconds (numba's type inference and LLVM's
+optimisation of the kernels it reaches), far too long for each CLI invocation, so the
+*entry points* (decorated with :func:`entry`) are cached on disk, and whatever compiles
+says so first: one line on the ``eomopt.progress`` logger (shown by the command line by
+default) naming the entry point and its expected compile time.
+
+The cache stamp. numba's own stamp is the modification time of the entry point's source
+file only, so a change in a kernel in another module would silently reuse stale machine
+code, while any edit of that file (a wrapper's docstring) recompiles. The stamp of each
+entry point is therefore replaced by :func:`kernel_digest`: a sha256 over the syntax
+tree (docstrings and comments dropped) of every kernel the entry point reaches through
+its globals, the values of the module constants they read (these are frozen into the
+machine code), and the numba version. A changed kernel recompiles; an edited wrapper,
+docstring or comment does not.
+
+Every cache file read back is verified before use (:class:`VerifiedCacheFile`): index
+and data files carry a sha256 of their payload, and anything that does not verify or
+load (truncated, damaged, written by another version) is logged as a warning, compiled
+afresh and written again, never used.
+
 Where the cache lives is numba's choice: next to the sources when they are writable,
-else the user-wide cache directory (``~/.cache/numba``), so a read-only install works;
-when no directory is writable, or numba's cache internals are not the expected ones, or
-``EOMOPT_NUMBA_CACHE=0`` is set, the entry points are compiled in each process instead.
-Internal kernels are never cached themselves (their code is linked into the entry points).
+else ``NUMBA_CACHE_DIR`` or the user-wide cache directory (``~/.cache/numba``), so a
+read-only install works; when no directory is writable, or numba's cache internals are
+not the expected ones, or ``EOMOPT_NUMBA_CACHE=0`` is set, the entry points are compiled
+in each process instead. Internal kernels are never cached themselves (their code is
+linked into the entry points).
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import inspect
 import logging
 import os
-from pathlib import Path
+import pickle
+import re
+import textwrap
+import threading
 
 import numba
+import numpy as np
 
 log = logging.getLogger(__name__)
+#: The command line shows this logger's INFO lines by default (eomopt.cli.main).
+notice = logging.getLogger("eomopt.progress")
 
-#: The decorator of every internal kernel.
-jit = numba.njit(cache=False, nogil=True, error_model="numpy")
+_OPTIONS = dict(nogil=True, error_model="numpy")
+
+#: Every kernel and entry point, by its Python function (the stamp walks these).
+_KERNELS: dict[object, object] = {}
 
 
-def _package_digest() -> bytes:
-    """sha256 of every source file of eomopt.exact, the eomopt version and the numba version."""
-    from eomopt import __version__
+def jit(func):
+    """Decorate an internal kernel (compiled on first use, never cached by itself)."""
+    disp = numba.njit(cache=False, **_OPTIONS)(func)
+    _KERNELS[func] = disp
+    return disp
 
-    h = hashlib.sha256(f"eomopt {__version__} numba {numba.__version__}".encode())
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
+
+def _normalised_source(func) -> str:
+    """The syntax tree of ``func`` without docstrings (comments never reach the tree)."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(func)))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Module)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+def _names(code) -> set[str]:
+    """Global names a code object (and the code objects nested in it) may read."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if hasattr(const, "co_names"):
+            names |= _names(const)
+    return names
+
+
+def _constant(value) -> str | None:
+    """A stable text of a module constant the kernels may read, None for anything else."""
+    if isinstance(value, (bool, int, float, complex, str, bytes, np.number)):
+        return repr(value)
+    if isinstance(value, np.ndarray):
+        return f"ndarray {value.dtype} {value.shape} {hashlib.sha256(np.ascontiguousarray(value).tobytes()).hexdigest()}"
+    if isinstance(value, tuple):
+        parts = [_constant(v) for v in value]
+        return None if any(p is None for p in parts) else "(" + ",".join(parts) + ")"
+    return None
+
+
+def reached_kernels(func) -> list[str]:
+    """Qualified names of ``func`` and every kernel it reaches through its globals, sorted."""
+    return sorted(f"{f.__module__}.{f.__qualname__}" for f in _closure(func))
+
+
+def _closure(func) -> list:
+    seen, todo = {func: None}, [func]
+    while todo:
+        f = todo.pop()
+        for name in _names(f.__code__):
+            target = getattr(f.__globals__.get(name), "py_func", None)
+            if target in _KERNELS and target not in seen:
+                seen[target] = None
+                todo.append(target)
+    return list(seen)
+
+
+def kernel_digest(func) -> bytes:
+    """sha256 of the kernels ``func`` reaches, the constants they read and the numba version."""
+    h = hashlib.sha256(f"numba {numba.__version__}".encode())
+    for f in sorted(_closure(func), key=lambda f: (f.__module__, f.__qualname__)):
+        h.update(f"\0{f.__module__}.{f.__qualname__}\0".encode())
+        h.update(_normalised_source(f).encode())
+        for name in sorted(_names(f.__code__)):
+            text = _constant(f.__globals__.get(name)) if name in f.__globals__ else None
+            if text is not None:
+                h.update(f"\0{name}={text}".encode())
     return h.digest()
 
 
@@ -54,14 +137,168 @@ def caching_enabled() -> bool:
     return os.environ.get("EOMOPT_NUMBA_CACHE", "1").strip().lower() not in ("0", "false", "no", "off")
 
 
-def entry(func):
-    """Decorate an entry point: cached on disk with a package-wide stamp (module docstring)."""
-    if caching_enabled():
+class DamagedCache(Exception):
+    """A cache file that does not verify (its digest, its format or its unpickling)."""
+
+
+_MAGIC = b"eomopt-numba-cache 1\n"
+
+
+def _seal(payload: bytes) -> bytes:
+    return _MAGIC + hashlib.sha256(payload).digest() + payload
+
+
+def _unseal(raw: bytes, path: str) -> bytes:
+    head = len(_MAGIC) + 32
+    if not raw.startswith(_MAGIC) or len(raw) < head:
+        raise DamagedCache(f"{path}: not an eomopt cache file")
+    payload = raw[head:]
+    if hashlib.sha256(payload).digest() != raw[len(_MAGIC):head]:
+        raise DamagedCache(f"{path}: digest mismatch ({len(raw)} bytes, truncated or damaged)")
+    return payload
+
+
+def _load_verified(payload: bytes, path: str):
+    try:
+        return pickle.loads(payload)
+    except Exception as exc:  # a verified payload that still does not load: another numba
+        raise DamagedCache(f"{path}: {type(exc).__name__}: {exc}") from None
+
+
+try:
+    from numba.core.caching import IndexDataCacheFile as _Base
+except ImportError:  # numba moved its cache internals: entry points compile in process
+    _Base = None
+
+if _Base is not None:
+    class VerifiedCacheFile(_Base):
+        """numba's index + data cache files, sealed with a sha256 and verified on every read.
+
+        The stamp (:func:`kernel_digest`) is computed at the first read or write, when every
+        kernel module has been imported.
+        """
+
+        def __init__(self, base, func):
+            self.__dict__.update({k: v for k, v in base.__dict__.items() if k != "_source_stamp"})
+            self._func = func
+            self._stamp = None
+            # numba names the files after the entry's line number: an edit above it would
+            # orphan the cache, so the name is the module and function only
+            m = re.fullmatch(r"(.*)-\d+(\.py\d+.*)\.nbi", self._index_name)
+            if m:
+                stem = f"{m[1]}-eomopt{m[2]}"
+                self._index_name = stem + ".nbi"
+                self._index_path = os.path.join(self._cache_path, self._index_name)
+                self._data_name_pattern = stem + ".{number:d}.nbc"
+
+        @property
+        def _source_stamp(self):
+            if self._stamp is None:
+                self._stamp = kernel_digest(self._func)
+            return self._stamp
+
+        def _damaged(self, exc) -> None:
+            log.warning("numba cache of %s does not verify (%s): compiling it afresh", self._func.__name__, exc)
+            notice.warning("the exact engine's cache was damaged and is being rebuilt")
+
+        def load(self, key):
+            try:
+                return super().load(key)
+            except DamagedCache as exc:
+                self._damaged(exc)
+                return None
+
+        def save(self, key, data):
+            try:
+                overloads = self._load_index()
+            except DamagedCache:
+                overloads = {}
+            name = overloads.get(key) or self._data_name(1 + len(set(overloads.values())))
+            self._save_data(name, data)  # data first: an index never points to a missing file
+            overloads[key] = name
+            self._save_index(overloads)
+
+        def _load_index(self):
+            try:
+                with open(self._index_path, "rb") as f:
+                    raw = f.read()
+            except FileNotFoundError:
+                return {}
+            version = _load_verified(_unseal(raw, self._index_path), self._index_path)
+            if not (isinstance(version, tuple) and len(version) == 3 and version[0] == self._version):
+                return {}  # another numba's (or an old unsealed) index: stale, rewritten on save
+            _, stamp, overloads = version
+            return overloads if stamp == self._source_stamp and isinstance(overloads, dict) else {}
+
+        def _save_index(self, overloads):
+            with self._open_for_write(self._index_path) as f:
+                f.write(_seal(self._dump((self._version, self._source_stamp, overloads))))
+
+        def _load_data(self, name):
+            path = self._data_path(name)
+            with open(path, "rb") as f:
+                raw = f.read()
+            return _load_verified(_unseal(raw, path), path)
+
+        def _save_data(self, name, data):
+            with self._open_for_write(self._data_path(name)) as f:
+                f.write(_seal(self._dump(data)))
+else:
+    VerifiedCacheFile = None
+
+
+_DEPTH = threading.local()
+
+
+def _announce(disp, func, about: str, cached: bool) -> None:
+    """Wrap the dispatcher's compile and cache look-up: the outermost miss says that a compile starts.
+
+    An entry point compiled inside another's compile (solve_one_packed calls solve_cases) is
+    part of the announced compile and says nothing more.
+    """
+    cache, load, compile_ = disp._cache, disp._cache.load_overload, disp.compile
+
+    def compile(sig):
+        _DEPTH.n = getattr(_DEPTH, "n", 0) + 1
         try:
-            disp = numba.njit(cache=True, nogil=True, error_model="numpy")(func)
-            cache_file = disp._cache._cache_file
-            cache_file._source_stamp = (cache_file._source_stamp, _package_digest())
-            return disp
+            return compile_(sig)
+        finally:
+            _DEPTH.n -= 1
+
+    def load_overload(sig, target_context):
+        try:
+            data = load(sig, target_context)
+        except Exception as exc:  # verified files that numba still cannot rebuild
+            log.warning("numba cache of %s could not be rebuilt (%s): compiling it afresh", func.__name__, exc)
+            data = None
+        if data is None and getattr(_DEPTH, "n", 0) <= 1:
+            where = "then cached on disk" if cached else "not cached: no writable cache directory"
+            notice.info("compiling the exact engine's %s (once, about %s on 2 cores; %s)", func.__name__, about, where)
+        return data
+
+    disp.compile = compile
+    cache.load_overload = load_overload
+
+
+def entry(func=None, *, about: str = "a minute"):
+    """Decorate an entry point: cached on disk, stamped and verified (module docstring).
+
+    Args:
+        about: the expected compile time, for the line that announces a compile.
+    """
+    if func is None:
+        return lambda f: entry(f, about=about)
+    disp, cached = None, False
+    if caching_enabled() and VerifiedCacheFile is not None:
+        try:
+            disp = numba.njit(cache=True, **_OPTIONS)(func)
+            disp._cache._cache_file = VerifiedCacheFile(disp._cache._cache_file, func)
+            cached = True
         except Exception as exc:  # no writable cache directory, or other numba internals
             log.info("numba cache unavailable for %s (%s); compiling in process", func.__name__, exc)
-    return numba.njit(cache=False, nogil=True, error_model="numpy")(func)
+            disp = None
+    if disp is None:
+        disp = numba.njit(cache=False, **_OPTIONS)(func)
+    _KERNELS[func] = disp
+    _announce(disp, func, about, cached)
+    return disp
