@@ -145,3 +145,132 @@ def test_engine_entry_points_are_stamped_by_their_kernels():
     assert "eomopt.exact.batch.solve_batch" not in reached
     assert "eomopt.exact.search._margin" in jit.reached_kernels(search_cases.py_func)
     assert jit.kernel_digest(solve_cases.py_func) != jit.kernel_digest(search_cases.py_func)
+
+
+TWIN_ENTRY = '''
+from eomopt.exact.jit import entry, runner
+from toy_kernel import twice
+
+
+@entry(about="1 s", interpret=2)
+def run(x):
+    return twice(x) + 1.0
+
+
+def call(x, n):
+    """n cases' worth of work through the runner (the toy's one answer either way)."""
+    return runner(run, n, (x,))(x)
+'''
+
+RUN_TWIN = textwrap.dedent('''
+    import logging, sys
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
+    import toy_twin
+    first = [toy_twin.call(3.0, 1) for _ in range(2)]
+    print("compiled after the budget's cases:", len(toy_twin.run.overloads), flush=True)
+    print(first, toy_twin.call(3.0, 1), len(toy_twin.run.overloads))
+''')
+
+
+def _run_twin(tmp_path):
+    (tmp_path / "toy_kernel.py").write_text(KERNEL)
+    (tmp_path / "toy_twin.py").write_text(TWIN_ENTRY)
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin",
+           "EOMOPT_NUMBA_CACHE": "1", "HOME": str(tmp_path)}
+    r = subprocess.run([sys.executable, "-c", RUN_TWIN], capture_output=True, text=True, env=env,
+                       cwd=str(Path(__file__).resolve().parents[1]), timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r.stdout.splitlines(), r.stderr
+
+
+def test_small_work_before_the_compile_is_interpreted_then_the_budget_compiles(tmp_path):
+    """Cold: the first cases (within the budget) are answered without compiling; the next compiles, announced."""
+    out, err = _run_twin(tmp_path)
+    assert out[0].endswith(": 0")  # two interpreted calls compiled nothing
+    assert out[1] == "[7.0, 7.0] 7.0 1"
+    assert _compiles(err) == 1
+
+
+def test_cached_entry_point_is_used_even_for_small_work(tmp_path):
+    """Warm: the runner loads the cached machine code instead of interpreting, and nothing compiles."""
+    _run_twin(tmp_path)
+    out, err = _run_twin(tmp_path)
+    assert out[0].endswith(": 1") and _compiles(err) == 0 and "WARNING" not in err
+
+
+def _fuzz_cases(n, seed=18):
+    """n problems on kim2020 geometry: random orientations, column scalings, torques, Hill bounds, masks."""
+    import numpy as np
+
+    import eomopt
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import muscle_geometry
+
+    rng = np.random.default_rng(seed)
+    model = eomopt.load_problem("kim2020")
+    G, T = np.empty((n, 3, 6)), np.empty((n, 3))
+    lower, upper = np.zeros((n, 6)), np.full((n, 6), np.inf)
+    active = np.ones((n, 6), dtype=bool)
+    for c in range(n):
+        geom = muscle_geometry(model, tuple(rng.uniform(-25, 25, 3) * (1, 1, 0.2)))
+        G[c] = geom.G * rng.uniform(0.6, 1.6, 6)
+        d = rng.normal(size=3)
+        T[c] = d / np.linalg.norm(d) * 1.5e-5 * 10.0 ** rng.uniform(-1, 1)
+        if c % 3 == 1:
+            hb = hill_bounds(model, lengths=geom.lengths)
+            lower[c], upper[c] = hb.lower, hb.upper
+        if c % 5 == 2:
+            active[c, rng.integers(6)] = False
+    return G, T, lower, upper, active
+
+
+@pytest.mark.parametrize("formulation", ["l2", "activation", "elastic", "l1", "nnls"])
+def test_interpreted_drivers_give_the_compiled_bytes(formulation):
+    """The interpreted twin of solve_cases writes exactly the compiled engine's outputs (same float operations)."""
+    import numpy as np
+
+    from eomopt.exact import batch, jit
+    from eomopt.exact.drivers import solve_cases
+    from eomopt.exact.validate import validated
+
+    G, T, lower, upper, active = _fuzz_cases(40)
+    code = batch._code(formulation)
+    arrays = validated(G, T, lower, upper, active, None, None, None)
+    compiled, twin = batch._outputs(40), batch._outputs(40)
+    for out, kernel in ((compiled, solve_cases), (twin, jit.interpreted(solve_cases))):
+        args = (code, 1e-9, *arrays, out["forces"], out["objective"], out["multipliers"], out["status"],
+                out["certified"], out["figures"], out["farkas"], out["farkas_gap"], out["residual"], out["steps"],
+                out["method"])
+        with np.errstate(all="ignore"):
+            kernel(0, 40, *args)
+    for name in compiled:
+        assert compiled[name].tobytes() == twin[name].tobytes(), name
+    assert (compiled["status"] == 0).sum() >= 20
+
+
+@pytest.mark.parametrize("hill", [False, True])
+def test_interpreted_search_gives_the_compiled_bytes(hill):
+    """The interpreted twin of the 63-subset search writes exactly the compiled search's outputs."""
+    import numpy as np
+
+    from eomopt.exact import jit, search
+
+    G, T, lower, upper, _ = _fuzz_cases(4, seed=5)
+    bounds = dict(lower=lower, upper=upper) if hill else {}
+    results = []
+    real = search.run_chunks
+    for kernel in (search.search_cases, jit.interpreted(search.search_cases)):
+        def chunks(_, n, args, threads=None, min_parallel=0, kernel=kernel):
+            with np.errstate(all="ignore"):
+                kernel(0, n, *args)
+
+        search.run_chunks = chunks
+        try:
+            results.append(search.search_batch(G, T, threads=1, **bounds))
+        finally:
+            search.run_chunks = real
+    compiled, twin = results
+    assert compiled.balanced.any()
+    for name in ("balanced", "minimal", "status_code", "distance", "forces", "forces_l1", "cost_l2", "cost_l1",
+                 "margin", "margin_arms", "residual", "certificate", "certificate_gap", "certificate_ok"):
+        assert getattr(compiled, name).tobytes() == getattr(twin, name).tobytes(), name

@@ -17,10 +17,12 @@ to the general path. Modules, bottom up:
 * :mod:`~eomopt.exact.batch` — :func:`solve_batch`, :func:`solve_one`, :class:`BatchResult`;
 * :mod:`~eomopt.exact.search` — the 63-subset balance search for many targets at once.
 
-Importing this package imports numba (about 0.2 s) but compiles nothing. The two entry
-points (the batch driver and the search) compile at their first call, about 25 s and 11 s,
-and are then cached on disk (:mod:`~eomopt.exact.jit`): later processes load them in
-about 0.2 s.
+Importing this package imports numba (about 0.2 s) but compiles nothing. The entry points
+(the batch drivers and the search) are cached on disk (:mod:`~eomopt.exact.jit`): later
+processes load them in about 0.2 s. Before they are compiled, small work (the first few
+hundred cases, the first few search targets of a process) is answered by the same kernels
+interpreted; beyond that they compile, once, announced on the terminal (the measured times
+are in ``reports/benchmarks-exact.md``).
 """
 
 from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, CaseResult, solve_batch, solve_one

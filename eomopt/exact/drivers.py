@@ -43,6 +43,9 @@ from eomopt.exact.scaling import (
 #: Status codes written by the drivers, in code order (eomopt's status vocabulary).
 STATUS_NAMES = ("optimal", "infeasible", "not_converged", "error")
 OPTIMAL, INFEASIBLE, NOT_CONVERGED, ERROR = 0, 1, 2, 3
+#: Cases per process answered by the interpreted kernels before the drivers compile
+#: (:func:`eomopt.exact.jit.runner`): about a millisecond each, against a minute of compile.
+INTERPRET_CASES = 400
 
 
 @jit
@@ -70,7 +73,7 @@ def _error_case(c, forces, objective, multipliers, status, certified, figures, f
     certified[c] = False
 
 
-@entry(about="1 minute")
+@entry(about="1 minute", interpret=INTERPRET_CASES)
 def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights, rho, forces, objective,
                 multipliers, status, certified, figures, farkas, farkas_gap, residual, steps, method):
     """Cases start..stop of one formulation (module docstring): QP for L2 / ACTIVATION /
@@ -187,7 +190,7 @@ ONE_ERRORS = ("", "G must be finite", "torque must be finite", "lower bounds mus
               "rho must be a non-negative number of N")
 
 
-@entry(about="1 minute")
+@entry(about="1 minute", interpret=INTERPRET_CASES)
 def solve_one_packed(inp, out):
     """One case from a packed (ONE_IN,) input into a packed (ONE_OUT,) output (for solve_one).
 

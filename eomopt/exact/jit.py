@@ -18,16 +18,26 @@ default) naming the entry point and its expected compile time.
 The cache stamp. numba's own stamp is the modification time of the entry point's source
 file only, so a change in a kernel in another module would silently reuse stale machine
 code, while any edit of that file (a wrapper's docstring) recompiles. The stamp of each
-entry point is therefore replaced by :func:`kernel_digest`: a sha256 over the syntax
-tree (docstrings and comments dropped) of every kernel the entry point reaches through
-its globals, the values of the module constants they read (these are frozen into the
-machine code), and the numba version. A changed kernel recompiles; an edited wrapper,
+entry point is therefore replaced by :func:`kernel_digest`: a sha256 over the bytecode,
+names and constants (docstrings, comments and line numbers dropped) of every kernel the
+entry point reaches through its globals, the values of the module constants they read
+(these are frozen into the machine code), and the numba version. A changed kernel recompiles; an edited wrapper,
 docstring or comment does not.
 
 Every cache file read back is verified before use (:class:`VerifiedCacheFile`): index
 and data files carry a sha256 of their payload, and anything that does not verify or
 load (truncated, damaged, written by another version) is logged as a warning, compiled
 afresh and written again, never used.
+
+Answers before the compile (:func:`runner`). When an entry point is neither compiled in
+this process nor in the disk cache, a small piece of work (at most the entry point's
+``interpret`` budget of cases per process, e.g. the one problem of a first ``eomopt
+solve``) is answered by its *interpreted twin* instead: the same kernels' Python
+functions run by the interpreter (:func:`interpreted`), i.e. the same algorithm and the
+same float operations, milliseconds per case instead of a minute of compile. Work beyond
+the budget compiles (announced as above) and is cached for later processes. A twin
+that raises (Python floats raise on a division by zero where the compiled code gives
+inf) hands its work to the compiled code.
 
 Where the cache lives is numba's choice: next to the sources when they are writable,
 else ``NUMBA_CACHE_DIR`` or the user-wide cache directory (``~/.cache/numba``), so a
@@ -39,18 +49,18 @@ linked into the entry points).
 
 from __future__ import annotations
 
-import ast
 import hashlib
-import inspect
 import logging
 import os
 import pickle
 import re
-import textwrap
 import threading
+import types as pytypes
+import warnings
 
 import numba
 import numpy as np
+from numba.core import types
 
 log = logging.getLogger(__name__)
 #: The command line shows this logger's INFO lines by default (eomopt.cli.main).
@@ -62,23 +72,49 @@ _OPTIONS = dict(nogil=True, error_model="numpy")
 _KERNELS: dict[object, object] = {}
 
 
-def jit(func):
-    """Decorate an internal kernel (compiled on first use, never cached by itself)."""
-    disp = numba.njit(cache=False, **_OPTIONS)(func)
+def _register(func, disp):
     _KERNELS[func] = disp
+
+
+def _one_signature(disp):
+    """Type calls from other kernels without literal values: one compiled version per kernel.
+
+    numba compiles a kernel called from compiled code once per combination of *literal*
+    arguments (row offsets such as ``W_X``, flags such as ``True``), and every kernel it
+    calls again: that multiplied the engine's compile time (lstsq_small was compiled four
+    times, solve_cases twice, once more for solve_one_packed's ``(0, 1)``). The offsets
+    are plain integers to the code, so typing them as int64 changes no result.
+    """
+    template = disp.get_call_template
+
+    def get_call_template(args, kws):
+        return template(tuple(types.unliteral(a) for a in args), {k: types.unliteral(v) for k, v in kws.items()})
+
+    disp.get_call_template = get_call_template
     return disp
 
 
-def _normalised_source(func) -> str:
-    """The syntax tree of ``func`` without docstrings (comments never reach the tree)."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(func)))
-    for node in ast.walk(tree):
-        body = getattr(node, "body", None)
-        if (isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Module)) and body
-                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
-                and isinstance(body[0].value.value, str)):
-            node.body = body[1:] or [ast.Pass()]
-    return ast.dump(tree)
+def jit(func):
+    """Decorate an internal kernel (compiled on first use, never cached by itself)."""
+    disp = _one_signature(numba.njit(cache=False, **_OPTIONS)(func))
+    _register(func, disp)
+    return disp
+
+
+def _code_text(code, doc=None) -> str:
+    """What a code object computes: its bytecode, names and constants (docstring and line numbers left out).
+
+    Comments never reach the bytecode; line numbers live in a separate table; the
+    docstring is the first constant, dropped here. Nested code objects are recursed.
+    """
+    consts = list(code.co_consts)
+    if doc is not None and consts and consts[0] == doc:
+        consts = consts[1:]
+    parts = [code.co_code.hex(), repr(code.co_names), repr(code.co_varnames), repr(code.co_freevars),
+             str(code.co_argcount), str(code.co_kwonlyargcount), str(code.co_flags)]
+    for c in consts:
+        parts.append(_code_text(c) if hasattr(c, "co_code") else repr(c))
+    return "\n".join(parts)
 
 
 def _names(code) -> set[str]:
@@ -124,7 +160,8 @@ def kernel_digest(func) -> bytes:
     h = hashlib.sha256(f"numba {numba.__version__}".encode())
     for f in sorted(_closure(func), key=lambda f: (f.__module__, f.__qualname__)):
         h.update(f"\0{f.__module__}.{f.__qualname__}\0".encode())
-        h.update(_normalised_source(f).encode())
+        h.update(_code_text(f.__code__, f.__doc__).encode())
+        h.update(repr(f.__defaults__).encode())
         for name in sorted(_names(f.__code__)):
             text = _constant(f.__globals__.get(name)) if name in f.__globals__ else None
             if text is not None:
@@ -248,6 +285,110 @@ else:
 
 
 _DEPTH = threading.local()
+_TWINS: dict[object, object] = {}
+_TWIN_LOCK = threading.Lock()
+
+
+def interpreted(disp):
+    """The interpreted twin of a kernel or entry point: its Python function, with every kernel
+    it calls replaced by that kernel's twin (recursively), so nothing is compiled."""
+    func = getattr(disp, "py_func", disp)
+    with _TWIN_LOCK:
+        return _twin(func)
+
+
+def _twin(func):
+    if func in _TWINS:
+        return _TWINS[func]
+    env = dict(func.__globals__)
+    twin = pytypes.FunctionType(func.__code__, env, func.__name__, func.__defaults__, func.__closure__)
+    twin.__doc__, twin.__qualname__ = func.__doc__, func.__qualname__
+    _TWINS[func] = twin
+    for name in _names(func.__code__):
+        target = getattr(env.get(name), "py_func", None)
+        if target in _KERNELS:
+            env[name] = _twin(target)
+    return twin
+
+
+def _ready(disp, args) -> bool:
+    """Whether ``disp(*args)`` runs without compiling: compiled in this process, or loaded now from
+    the disk cache (without the compile notice)."""
+    try:
+        sig = tuple(disp.typeof_pyval(a) for a in args)
+    except Exception:  # an argument numba cannot type: let the call itself say so
+        return True
+    if sig in disp.overloads:
+        return True
+    load = getattr(disp, "_eomopt_load", None)
+    if load is None:
+        return False
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        if sig in disp.overloads:
+            return True
+        try:
+            # the index first: loading initialises numba's target context (seconds), wasted
+            # when nothing is cached
+            if not disp._cache._cache_file._load_index():
+                return False
+            cres = load(sig, disp.targetctx)
+        except Exception:  # the compile path reports a damaged cache
+            return False
+        if cres is None:
+            return False
+        disp._cache_hits[sig] += 1
+        if not cres.objectmode:
+            disp.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        disp.add_overload(cres)
+    return True
+
+
+#: Cases each entry point has answered interpreted in this process ({Python function: count}).
+_INTERPRETED: dict[object, int] = {}
+
+
+def compiled_only(*disps) -> None:
+    """From now on in this process, run these entry points compiled, never interpreted (for
+    benchmarks, which time the machine code): their interpret budgets count as spent."""
+    for disp in disps:
+        _INTERPRETED[disp.py_func] = getattr(disp, "_eomopt_interpret", 0)
+
+
+def runner(disp, n: int, args: tuple):
+    """What should run ``n`` cases of entry point ``disp`` called with ``args`` now.
+
+    The dispatcher itself when its machine code is in memory or in the disk cache, or when
+    the work is beyond what the entry point's ``interpret`` budget still allows in this
+    process (then it compiles, announced); otherwise a function running the interpreted
+    twin (module docstring), which hands the work to the dispatcher if the twin raises.
+    """
+    func = getattr(disp, "py_func", None)
+    if func is None or getattr(disp, "_eomopt_ready", False):
+        return disp
+    budget = getattr(disp, "_eomopt_interpret", 0)
+    used = _INTERPRETED.get(func, 0)
+    if n > budget - used:
+        return disp
+    if _ready(disp, args):
+        disp._eomopt_ready = True  # machine code in memory from now on: no more look-ups
+        return disp
+    _INTERPRETED[func] = used + n
+    twin = interpreted(disp)
+
+    def run(*call_args):
+        try:
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return twin(*call_args)
+        except Exception as exc:  # Python float semantics (ZeroDivisionError, math domain): compile
+            log.info("interpreted %s raised %s: %s; running it compiled", func.__name__, type(exc).__name__, exc)
+            return disp(*call_args)
+
+    log.debug("%s: %d case(s) answered by the interpreted kernels (nothing compiled)", func.__name__, n)
+    return run
+
 
 
 def _announce(disp, func, about: str, cached: bool) -> None:
@@ -280,14 +421,16 @@ def _announce(disp, func, about: str, cached: bool) -> None:
     cache.load_overload = load_overload
 
 
-def entry(func=None, *, about: str = "a minute"):
+def entry(func=None, *, about: str = "a minute", interpret: int = 0):
     """Decorate an entry point: cached on disk, stamped and verified (module docstring).
 
     Args:
         about: the expected compile time, for the line that announces a compile.
+        interpret: cases per process that :func:`runner` answers by the interpreted twin
+            while the entry point is not compiled (0: always compile).
     """
     if func is None:
-        return lambda f: entry(f, about=about)
+        return lambda f: entry(f, about=about, interpret=interpret)
     disp, cached = None, False
     if caching_enabled() and VerifiedCacheFile is not None:
         try:
@@ -299,6 +442,8 @@ def entry(func=None, *, about: str = "a minute"):
             disp = None
     if disp is None:
         disp = numba.njit(cache=False, **_OPTIONS)(func)
-    _KERNELS[func] = disp
+    _register(func, _one_signature(disp))
+    disp._eomopt_interpret = int(interpret)
+    disp._eomopt_load = disp._cache.load_overload if cached else None
     _announce(disp, func, about, cached)
     return disp

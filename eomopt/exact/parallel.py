@@ -3,7 +3,8 @@
 The kernels of :mod:`eomopt.exact.drivers` and :mod:`eomopt.exact.search` take
 ``(start, stop, *arrays)`` and write disjoint slices of their outputs, so chunks can run
 concurrently on Python threads (numba ``nogil``). Small batches run inline: a thread
-hand-off costs tens of microseconds, more than thousands of cases.
+hand-off costs tens of microseconds, more than thousands of cases. A small batch of an
+entry point that is not compiled yet runs interpreted (:func:`eomopt.exact.jit.runner`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+
+from eomopt.exact.jit import runner
 
 #: Batches smaller than this run on the calling thread.
 MIN_PARALLEL = 2048
@@ -46,6 +49,10 @@ def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_para
         min_parallel: batches below this size run inline.
     """
     nthreads = available_threads() if threads is None else max(1, int(threads))
+    run = runner(kernel, n, (0, n, *args))
+    if run is not kernel:  # not compiled yet, and little work: the interpreted kernels, inline
+        run(0, n, *args)
+        return
     if nthreads == 1 or n < min_parallel:
         kernel(0, n, *args)
         return

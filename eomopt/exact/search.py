@@ -360,7 +360,12 @@ def _margin_arms(s, S, Marm, pen, U, D, nrm_T):
 
 
 # --- the search ------------------------------------------------------------------------------
-@entry(about="1-2 minutes")
+#: Targets per process searched by the interpreted kernels before the search compiles
+#: (:func:`eomopt.exact.jit.runner`): a fraction of a second each, against a minute of compile.
+INTERPRET_TARGETS = 12
+
+
+@entry(about="1-2 minutes", interpret=INTERPRET_TARGETS)
 def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol, balanced, minimal, status,
                  distance, forces, forces_l1, cost_l2, cost_l1, margin, margin_arms, residual, certificate,
                  certificate_gap, certificate_ok):
@@ -483,7 +488,7 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                         if (am >> m) & 1 and (D[D_A, m] * y0 + D[D_A + 1, m] * y1 + D[D_A + 2, m] * y2
                                               <= TILT_ZERO * yn * D[D_NRM, m]):
                             amneg |= 1 << m
-                    tilted, t0, t1, t2 = tilt(D, amneg, W, IW, y0, y1, y2)
+                    tilted, t0, t1, t2 = tilt(D, amneg, W, IW, y0, y1, y2, False)
                     cert[f, 0], cert[f, 1], cert[f, 2], cert[f, 3] = t0, t1, t2, 1.0
                     # the columns on which the check passes; on S it passes iff S ⊆ that mask
                     proven, gap_ok, g = cone_proof_mask(D, am, t0, t1, t2)
