@@ -1,4 +1,4 @@
-"""µs per problem of the exact engine against the other solvers, in one run (issue 9).
+"""µs per problem of the exact engine against the other solvers, in one run (issues 9 and 18).
 
 Usage::
 
@@ -34,9 +34,13 @@ at the same N. "max rel diff" is the largest |F − F_exact| / max |F_exact| ove
 both solved (the objective for l1, whose forces need not be unique; the residual torque
 ‖ΔG F‖ / ‖T‖ for nnls, whose tie-broken minimiser is ill-conditioned). Peak memory is the
 tracemalloc peak of the call (numpy allocations; numba's own work arrays are a few kB).
-The compile time of the engine is measured in fresh subprocesses, with the on-disk cache
-disabled (cold) and warm. The report opens with the verdict on each target of issue 9 and
-records the load average, since the machine may be shared. ``--quick`` (a check that the
+The cold start is measured in fresh subprocesses against an empty ``NUMBA_CACHE_DIR`` (what
+a fresh install sees): the first case and the first target (answered by the interpreted
+kernels, issue 18), then a batch beyond the interpreted budget (the entry points' compile);
+and the same warm. The report opens with the verdict on each target of issues 9 and 18 and
+records the load average before and after; targets are judged only when it stayed at most
+1.5 (:mod:`machine`), since the machine may be shared. The engine is timed compiled
+(:func:`eomopt.exact.jit.compiled_only`). ``--quick`` (a check that the
 script works) caps per-case contenders at 200 cases and 1 s and skips the cold compile
 (minutes). Timings are reported, never asserted.
 """
@@ -48,6 +52,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 import warnings
@@ -58,6 +63,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import eomopt  # noqa: E402
 from eomopt.exact import solve_batch, solve_one  # noqa: E402
@@ -65,10 +71,13 @@ from eomopt.exact.search import SUBSETS, search_batch  # noqa: E402
 from eomopt.formulations.problem import ForceProblem, force_problem  # noqa: E402
 from eomopt.mechanics.hill import hill_bounds  # noqa: E402
 from eomopt.mechanics.paths import muscle_geometry  # noqa: E402
+from machine import LOAD_LIMIT, LoadRecord  # noqa: E402
 
 WORKLOADS = ("l2", "l2-hill", "l1", "nnls", "search")
 #: Targets of issue 9 on 2 cores (µs per problem at N = 1e5).
 TARGETS = {"l2": 0.3, "l2-hill": 2.0, "search": 5.0}
+#: Issue 18: the first solve and the first search of a fresh install, in s each.
+COLD_TARGET = 10.0
 
 
 # --- cases ------------------------------------------------------------------------------------
@@ -385,35 +394,48 @@ import time, numpy as np
 t0 = time.perf_counter()
 import eomopt
 from eomopt.exact import solve_batch
-from eomopt.exact.search import search_batch
+from eomopt.exact.drivers import INTERPRET_CASES
+from eomopt.exact.search import INTERPRET_TARGETS, search_batch
 t1 = time.perf_counter()
 m = eomopt.load_problem("kim2020")
 G = eomopt.moment_matrix(m)[None]; T = eomopt.motion_torque(m, "adduction")[None]
 t = time.perf_counter(); solve_batch(G, T, fallback=None); t2 = time.perf_counter() - t
 t = time.perf_counter(); search_batch(G, T); t3 = time.perf_counter() - t
-print(f"{t1 - t0:.3f} {t2:.3f} {t3:.3f}")
+# batches beyond what is answered interpreted: these compile (or load) the entry points
+n, k = INTERPRET_CASES + 1, INTERPRET_TARGETS + 1
+t = time.perf_counter(); solve_batch(np.repeat(G, n, 0), np.repeat(T, n, 0), fallback=None, threads=1)
+t4 = time.perf_counter() - t
+t = time.perf_counter(); search_batch(np.repeat(G, k, 0), np.repeat(T, k, 0), threads=1); t5 = time.perf_counter() - t
+print(f"{t1 - t0:.3f} {t2:.3f} {t3:.3f} {t4:.3f} {t5:.3f}")
 """
+#: Columns of the compile-time table (the figures the snippet prints, in order).
+COMPILE_COLUMNS = ("import (s)", "first solve_batch, 1 case (s)", "first search_batch, 1 target (s)",
+                   "solve_batch beyond the interpreted budget: compile (s)",
+                   "search_batch beyond the interpreted budget: compile (s)")
 
 
 def compile_times(cold=True):
-    """{label: (import, first solve, first search)} in s, each in a fresh process.
+    """{label: (import, first solve, first search, solve compile, search compile)} in s, each in a fresh process.
 
-    Cold: the on-disk cache disabled (EOMOPT_NUMBA_CACHE=0), so both entry points compile.
-    Warm: the cache written by this process's own first calls (main() makes them), loaded.
-    A failed run is a row of NaN with its error, not a crash.
+    Cold: an empty NUMBA_CACHE_DIR (as after a fresh install): the first single case and the
+    first single target are answered by the interpreted kernels (eomopt.exact.jit.runner), the
+    batches after them compile the two entry points. Warm: the cache written by this process's
+    own first calls (main() makes them), loaded. A failed run is a row of NaN with its error.
     """
-    runs = ([("cold (EOMOPT_NUMBA_CACHE=0)", {"EOMOPT_NUMBA_CACHE": "0"})] if cold else []) + \
+    fresh = tempfile.mkdtemp(prefix="eomopt-numba-")  # an empty cache directory: what a fresh install sees
+    runs = ([("cold (empty NUMBA_CACHE_DIR)", {"NUMBA_CACHE_DIR": fresh})] if cold else []) + \
         [("warm (cached)", {"EOMOPT_NUMBA_CACHE": "1"})]
     out = {}
+    k = len(COMPILE_COLUMNS)
     for label, env in runs:
         r = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], capture_output=True, text=True,
                            env={**os.environ, **env}, cwd=str(ROOT), timeout=1800)
         try:
-            out[label] = tuple(float(v) for v in r.stdout.split()[-3:]) if r.returncode == 0 else None
+            out[label] = tuple(float(v) for v in r.stdout.split()[-k:]) if r.returncode == 0 else None
         except ValueError:
             out[label] = None
-        if out[label] is None or len(out[label]) != 3:
-            out[label] = (float("nan"),) * 3
+        if out[label] is None or len(out[label]) != k:
+            out[label] = (float("nan"),) * k
             print(f"compile-time run {label} failed: {r.stderr.strip()[-300:]}", file=sys.stderr)
     return out
 
@@ -440,14 +462,18 @@ def _exact_row(rows, n):
     return next((r for r in rows if r["contender"] == "exact" and r["n"] == n), None)
 
 
-def target_lines(results, n_target=100_000):
-    """The verdict on each target of issue 9, with the measured figure (Markdown lines)."""
-    def verdict(ok):
-        return "**met**" if ok else "**not met**"
+def target_lines(results, load, compile_t=None, n_target=100_000):
+    """The verdict on each target of issues 9 and 18, with the measured figure (Markdown lines).
 
-    lines = ["## Targets of issue 9", "",
+    A target is judged only at N = n_target and when the machine was quiet (machine.LoadRecord).
+    """
+    def verdict(ok, judged=True):
+        return load.verdict(ok) if judged else f"not judged (N < {n_target})"
+
+    lines = ["## Targets", "",
              f"Measured in this run, at N = {n_target} where it was run (else the largest N, and the target is "
-             "not judged). Ratios are against peers in the same run.", "",
+             f"not judged), and judged only when the 1-minute load stayed <= {LOAD_LIMIT:g} (else 'not judged'). "
+             "Ratios are against peers in the same run.", "",
              "| target | figure | verdict |", "|---|---|---|"]
     for workload, what in (("l2", "l2 (F ≥ 0)"), ("l2-hill", "l2 with Hill bounds"), ("search", "63-subset search")):
         rows = results.get(workload)
@@ -460,7 +486,7 @@ def target_lines(results, n_target=100_000):
         ex = _exact_row(rows, big)
         judged = big == n_target
         lines.append(f"| {what} ≤ {limit} {unit} at N = 1e5 | {ex['us']:.3g} {unit} at N = {big} "
-                     f"({ex['us'] / limit:.3g}× the target) | {verdict(ex['us'] <= limit) if judged else 'not judged'} |")
+                     f"({ex['us'] / limit:.3g}× the target) | {verdict(ex['us'] <= limit, judged)} |")
         if workload == "l2":
             for name, k in (("proxsuite-batch", 100), ("daqp-api", 20)):
                 other = next((r for r in rows if r["contender"] == name and r["n"] == big), None)
@@ -470,7 +496,7 @@ def target_lines(results, n_target=100_000):
                 ratio = other["us"] / ex["us"]
                 lines.append(f"| exact ≥ {k}× faster than {name} (l2, same run) | {ratio:.3g}× "
                              f"({other['us']:.3g} µs vs {ex['us']:.3g} µs at N = {big}, {other['cap']} cases timed) | "
-                             f"{verdict(ratio >= k) if judged else 'not judged'} |")
+                             f"{verdict(ratio >= k, judged)} |")
     mem = []
     for workload, rows in results.items():
         big = max(r["n"] for r in rows)
@@ -479,6 +505,13 @@ def target_lines(results, n_target=100_000):
             mem.append(f"{workload} {ex['peak'] / 1e6:.3g} MB ({ex['peak'] / big:.0f} B/problem)")
     lines.append(f"| peak memory (no number in issue 9; tracemalloc peak of one exact call at the largest N) | "
                  f"{'; '.join(mem) or '–'} | reported |")
+    cold = next((v for k, v in (compile_t or {}).items() if k.startswith("cold")), None)
+    for j, what in ((1, "first solve_batch"), (2, "first search_batch")):
+        if cold is None:
+            lines.append(f"| {what} after install (cold) ≤ {COLD_TARGET:g} s | not measured (--quick) | – |")
+        else:
+            lines.append(f"| {what} after install (cold) ≤ {COLD_TARGET:g} s | {fmt(cold[j], '.1f')} s, import "
+                         f"{fmt(cold[0], '.1f')} s | {verdict(cold[j] <= COLD_TARGET)} |")
     return lines + [""]
 
 
@@ -491,13 +524,8 @@ def report(path, results, compile_t, one_us, args, load=None):
         except md.PackageNotFoundError:
             return "?"
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=str(ROOT))
-    load_txt = ""
-    if load:
-        load_txt = (" Load average (1, 5, 15 min) at the start " + ", ".join(f"{v:.2f}" for v in load[0]) +
-                    ", at the end " + ", ".join(f"{v:.2f}" for v in load[1]) +
-                    f" on {os.cpu_count()} CPUs shared with other work: absolute times are noisy; compare "
-                    "ratios within this run.")
-    lines = ["# Exact engine benchmark (issue 9)", "",
+    load_txt = " " + " ".join(load.lines())
+    lines = ["# Exact engine benchmark (issues 9 and 18)", "",
              f"Generated {datetime.now(timezone.utc).isoformat(timespec='seconds')} by `benchmarks/bench_exact.py`"
              f" at commit {commit.stdout.strip() or '?'} on {platform.platform()}, {platform.processor() or '?'}, "
              f"{os.cpu_count()} CPUs, Python {platform.python_version()}; numpy {ver('numpy')}, numba {ver('numba')}, "
@@ -510,13 +538,15 @@ def report(path, results, compile_t, one_us, args, load=None):
              "(the 'cases timed' and 'best of' columns say what was run); their inputs (scaling, P, q, stacked "
              "bounds) are built before the clock starts, so their time is the solver call alone. "
              "µs = wall time per problem; ratio = µs / exact's µs at the same N.", ""]
-    lines += target_lines(results)
-    lines += ["## Compile time of the engine (fresh processes)", "", "| run | import (s) | first solve_batch (s) | "
-              "first search_batch (s) |", "|---|---|---|---|"]
-    for label, (a, b, c) in compile_t.items():
-        lines.append(f"| {label} | {fmt(a, '.2f')} | {fmt(b, '.2f')} | {fmt(c, '.2f')} |")
+    lines += target_lines(results, load, compile_t)
+    lines += ["## Compile time of the engine (fresh processes)", "",
+              "Cold, the first case and the first target are answered by the engine's interpreted kernels "
+              "(nothing compiled yet); the batches after them compile the entry points (announced on the terminal).",
+              "", "| run | " + " | ".join(COMPILE_COLUMNS) + " |", "|---" * (len(COMPILE_COLUMNS) + 1) + "|"]
+    for label, figures in compile_t.items():
+        lines.append(f"| {label} | " + " | ".join(fmt(v, '.2f') for v in figures) + " |")
     if not any(k.startswith("cold") for k in compile_t):
-        lines.append("| cold | not measured (--quick) | | |")
+        lines.append("| cold | not measured (--quick) |" + " |" * (len(COMPILE_COLUMNS) - 1))
     lines += ["", f"`solve_one` (N = 1, fallback off): {one_us:.1f} µs per call.", ""]
     for workload, rows in results.items():
         lines += [f"## {workload}", "", "| contender | N | cases timed | best of | µs / problem | ratio | max rel diff | "
@@ -556,7 +586,7 @@ def main(argv=None) -> int:
     if args.quick:
         args.budget = min(args.budget, 1.0)
     args.cap = cap
-    load0 = os.getloadavg()
+    load = LoadRecord()
     t_start = time.perf_counter()
 
     def progress(msg):
@@ -564,6 +594,9 @@ def main(argv=None) -> int:
 
     cases = make_cases(max(sizes))
     progress("compiling / loading the kernels")
+    from eomopt.exact import drivers, jit, search
+
+    jit.compiled_only(drivers.solve_cases, drivers.solve_one_packed, search.search_cases)  # time machine code
     solve_batch(cases[0][:2], cases[1][:2], fallback=None)  # compile / load the kernels before timing
     search_batch(cases[0][:2], cases[1][:2])
     results = {}
@@ -574,7 +607,7 @@ def main(argv=None) -> int:
     progress("compile times …")
     compile_t = compile_times(cold=not args.quick)
     one_us = solve_one_overhead(cases, args.repeats)
-    report(args.output, results, compile_t, one_us, args, load=(load0, os.getloadavg()))
+    report(args.output, results, compile_t, one_us, args, load=load.finish())
     progress(f"wrote {args.output}")
     return 0
 

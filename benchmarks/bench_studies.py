@@ -1,8 +1,8 @@
-"""Wall time of eomopt's studies end to end, exact engine against the per-case path, in one run (issue 9).
+"""Wall time of eomopt's studies end to end, exact engine against the per-case path, in one run (issues 9, 18).
 
 Usage::
 
-    python benchmarks/bench_studies.py OUTPUT.md [--quick] [--workers 2]
+    python benchmarks/bench_studies.py OUTPUT.md [--quick] [--workers 2] [--cold] [--population]
 
 Workloads (each a sweep of ``problems/sweeps/`` or one derived from it, run by
 :func:`eomopt.analysis.sweep.run_sweep` in a fresh output folder, so geometry, solves,
@@ -15,16 +15,24 @@ checkpoints and the CSV are all included):
 * ``formulation-comparison-quick``: every formulation × every installed solver (the
   general solvers dominate it; the exact engine is one of its solvers);
 * ``reproduce``: ``eomopt reproduce`` as a whole process (``--skip`` nothing), into a
-  temporary folder.
+  temporary folder;
+* ``population`` (``--population``): the bundled 10⁵-anatomy sweep as a whole process, with
+  its peak memory (the children's maximum resident set size).
+
+``--cold`` adds the cold start of a fresh install: ``eomopt solve --motion adduction
+--solver exact``, ``eomopt search --motion adduction`` and ``eomopt reproduce``, each a
+whole process against an empty ``NUMBA_CACHE_DIR`` (so the engine compiles, as on the
+first run after install), then the same commands again (warm).
 
 The peer of each search workload is eomopt's per-case path, ``search_subsets(...,
 engine="lp")`` (a HiGHS balance LP and DAQP/Clarabel solves per subset), timed on
 ``--peer-cases`` cases of the workload and scaled to its size (the table says so). Each
 sweep is run twice: the first run of a process includes loading the engine from numba's
 on-disk cache; ``--cold`` also runs one workload with the cache disabled
-(``EOMOPT_NUMBA_CACHE=0``), i.e. with the engine's compile time. Timings are reported,
-never asserted; the machine's load average is recorded, and figures are only comparable
-within one run.
+(an empty ``NUMBA_CACHE_DIR``), i.e. with the engine's compile time. Timings are reported,
+never asserted; the machine's load average is recorded before and after, and the targets
+are judged only when it stayed at most 1.5 (:mod:`machine`); ratios within one run stay
+the headline.
 """
 
 from __future__ import annotations
@@ -41,6 +49,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from machine import LOAD_LIMIT, LoadRecord  # noqa: E402
 
 WORKLOADS = ("gaze-field", "gaze-field-61", "robustness-quick", "robustness", "formulation-comparison-quick",
              "reproduce")
@@ -104,22 +115,82 @@ def _process(argv: list[str], env=None) -> float:
     return time.perf_counter() - start
 
 
-#: Issue 9's end-to-end targets on 2 cores: workload → seconds.
-TARGETS = {"robustness": 3.0, "gaze-field-61": 3.0, "reproduce": 30.0}
+def _tree_rss_mb(root: int) -> float:
+    """Resident memory of a process and all its descendants now, in MB (Linux /proc; NaN elsewhere)."""
+    try:
+        parents = {}
+        for d in os.listdir("/proc"):
+            if d.isdigit():
+                try:
+                    with open(f"/proc/{d}/stat") as f:
+                        parents[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
+                except (OSError, IndexError, ValueError):
+                    pass
+    except OSError:
+        return float("nan")
+    tree, todo = {root}, [root]
+    while todo:
+        p = todo.pop()
+        for child, parent in parents.items():
+            if parent == p and child not in tree:
+                tree.add(child)
+                todo.append(child)
+    total = 0
+    for pid in tree:
+        try:
+            with open(f"/proc/{pid}/status") as f:
+                total += next((int(line.split()[1]) for line in f if line.startswith("VmRSS:")), 0)
+        except OSError:
+            pass
+    return total / 1024.0
 
 
-def targets(rows) -> list[str]:
+def _process_peak(argv: list[str], env=None) -> tuple[float, float]:
+    """(wall time s, peak resident memory MB of the process tree, sampled every 0.2 s) of a whole command."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    peak = 0.0
+    while proc.poll() is None:
+        peak = max(peak, _tree_rss_mb(proc.pid))
+        time.sleep(0.2)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, argv)
+    return time.perf_counter() - start, peak
+
+
+def _load1() -> str:
+    return f"load {os.getloadavg()[0]:.2f}" if hasattr(os, "getloadavg") else "load ?"
+
+
+#: Issue 18's end-to-end targets on 2 cores: workload → seconds (issue 9's were the same or looser).
+TARGETS = {"robustness": 3.0, "gaze-field-61": 3.0, "reproduce": 30.0, "reproduce, cold start": 60.0,
+           "solve --solver exact, cold start": 10.0, "search, cold start": 10.0, "population": 60.0}
+#: Issue 18: the population sweep's memory, MB.
+POPULATION_MB = 2048.0
+
+CLI = [sys.executable, "-m", "eomopt.cli.main"]
+COLD = {"solve --solver exact": ["solve", "--motion", "adduction", "--solver", "exact"],
+        "search": ["search", "--motion", "adduction"]}
+
+
+def targets(rows, load: LoadRecord, peak_mb: float | None) -> list[str]:
     """The targets table: each target against the workload's best measured wall time."""
-    out = ["", "## Targets of issue 9", "", "| target | measured (s) | verdict |", "|---|---|---|"]
+    out = ["", "## Targets of issue 18", "",
+           f"Judged only when the 1-minute load stayed <= {LOAD_LIMIT:g} before and after the run.", "",
+           "| target | measured (s) | verdict |", "|---|---|---|"]
     for name, limit in TARGETS.items():
-        times = [float(t) for r in rows if r[0] == name for t in (r[2], r[3]) if t]
+        # a cold start is its first run only (the second column is then the same command warm)
+        times = [float(t) for r in rows if r[0] == name for t in ((r[2],) if "cold" in name else (r[2], r[3])) if t]
         if not times:
+            out.append(f"| {name} ≤ {limit:g} s | not run | – |")
             continue
         best = min(times)
-        out.append(f"| {name} < {limit:g} s | {best:.1f} ({best / limit:.1f}× the target) | "
-                   f"{'met' if best < limit else '**not met**'} |")
-    out.append("| reproduce --full < 120 s | not run: its formulation comparison alone is ~108,000 cases by every "
-               "general solver, about 25 min on 2 cores | **not met** |")
+        out.append(f"| {name} ≤ {limit:g} s | {best:.1f} ({best / limit:.2f}× the target) | "
+                   f"{load.verdict(best <= limit)} |")
+    if peak_mb is not None:
+        # memory does not depend on the load: judged either way
+        out.append(f"| population ≤ {POPULATION_MB:g} MB | {peak_mb:.0f} MB peak resident (process tree) | "
+                   f"{'met' if peak_mb <= POPULATION_MB else '**not met**'} |")
     return out
 
 
@@ -129,19 +200,43 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="only " + ", ".join(QUICK))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--peer-cases", type=int, default=20)
-    parser.add_argument("--cold", action="store_true", help="also time a cold start (numba cache disabled)")
+    parser.add_argument("--cold", action="store_true",
+                        help="also time the cold start of a fresh install (empty numba cache directory)")
+    parser.add_argument("--population", action="store_true", help="also run the bundled 10^5-anatomy sweep")
     args = parser.parse_args(argv)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    load = LoadRecord()
     rows = []
+    peak_mb = None
     names = QUICK if args.quick else WORKLOADS
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        if args.cold:  # first, so that nothing in this process has touched the fresh cache directory
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "fresh-numba-cache"))
+        else:
+            env = None
+            for name, argv_ in COLD.items():
+                print(f"{datetime.now():%H:%M:%S} {name}, cold", file=sys.stderr, flush=True)
+                fresh = dict(env, NUMBA_CACHE_DIR=str(tmp / f"fresh-{name.split()[0]}"))
+                before = _load1()
+                cold = _process(CLI + argv_, fresh)
+                warm = _process(CLI + argv_, fresh)
+                rows.append((f"{name}, cold start", "1", f"{cold:.1f}", f"{warm:.1f}", "", "",
+                             f"whole process on an empty numba cache, then again ({before} → {_load1()})"))
+            print(f"{datetime.now():%H:%M:%S} reproduce, cold", file=sys.stderr, flush=True)
+            before = _load1()
+            seconds = _process(CLI + ["reproduce", "--output-dir", str(tmp / "cold-reports"), "--workers",
+                                      str(args.workers)], env)
+            rows.append(("reproduce, cold start", "", f"{seconds:.1f}", "", "", "",
+                         f"whole process, every step, compile included ({before} → {_load1()})"))
         for name in names:
             print(f"{datetime.now():%H:%M:%S} {name}", file=sys.stderr, flush=True)
             if name == "reproduce":
-                seconds = _process([sys.executable, "-m", "eomopt.cli.main", "reproduce", "--output-dir",
-                                    str(tmp / "reports"), "--workers", str(args.workers)])
-                rows.append((name, "", f"{seconds:.1f}", "", "", "", "whole process, every step"))
+                before = _load1()
+                # warm: after --cold, on the cache the cold run wrote (else on the installed cache)
+                seconds = _process(CLI + ["reproduce", "--output-dir", str(tmp / "reports"), "--workers",
+                                          str(args.workers)], env if args.cold else None)
+                rows.append((name, "", f"{seconds:.1f}", "", "", "",
+                             f"whole process, every step, warm cache ({before} → {_load1()})"))
                 continue
             spec = _spec(name)
             first, n = _sweep(spec, tmp / "a", args.workers)
@@ -154,22 +249,24 @@ def main(argv=None) -> int:
             else:
                 rows.append((name, f"{n:,}", f"{first:.1f}", f"{second:.1f}", "", "",
                              f"{1e6 * second / n:.0f} µs/case"))
-        if args.cold:
-            env = dict(os.environ, EOMOPT_NUMBA_CACHE="0")
-            seconds = _process([sys.executable, "-m", "eomopt.cli.main", "sweep", "gaze-field", "--output",
-                                str(tmp / "cold" / "gaze.csv"), "--workers", "1", "--no-progress"], env)
-            warm = _process([sys.executable, "-m", "eomopt.cli.main", "sweep", "gaze-field", "--output",
-                             str(tmp / "warm" / "gaze.csv"), "--workers", "1", "--no-progress"])
-            rows.append(("gaze-field, cold start (no numba cache), 1 worker", "1,014", f"{seconds:.1f}", "", "", "",
-                         "whole process, compile included"))
-            rows.append(("gaze-field, warm start, 1 worker", "1,014", f"{warm:.1f}", "", "", "", "whole process"))
+        if args.population:
+            print(f"{datetime.now():%H:%M:%S} population", file=sys.stderr, flush=True)
+            before = _load1()
+            seconds, peak_mb = _process_peak(CLI + ["sweep", "population", "--output",
+                                                    str(tmp / "population" / "population.csv"),
+                                                    "--workers", str(args.workers), "--no-progress"],
+                                             env if args.cold else None)
+            rows.append(("population", "600,006", f"{seconds:.1f}", "", "", "",
+                         f"whole process; peak resident memory of its process tree {peak_mb:.0f} MB "
+                         f"({before} → {_load1()})"))
+    load.finish()
     from eomopt import __version__
 
     head = [
         "# Studies end to end: exact engine against the per-case path", "",
         f"Generated by `python benchmarks/bench_studies.py {' '.join(argv or sys.argv[1:])}` on "
         f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC: eomopt {__version__}, Python {platform.python_version()}, "
-        f"{os.cpu_count()} CPUs, {args.workers} sweep workers, load average {load:.1f} at the start. Wall times in s "
+        f"{os.cpu_count()} CPUs, {args.workers} sweep workers. " + " ".join(load.lines()) + " Wall times in s "
         "of `run_sweep` (geometry, solves, checkpoints, CSV); first = the first run in this process (it loads the "
         "engine from numba's disk cache), second = the same spec again. The per-case peer is "
         "`search_subsets(..., engine=\"lp\")` timed on a sample of the workload's cases and scaled to its size. "
@@ -177,7 +274,7 @@ def main(argv=None) -> int:
         "| workload | cases | first (s) | second (s) | per-case LP search (s, projected) | speed-up | per case |",
         "|---|---|---|---|---|---|---|",
     ]
-    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows)
+    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows, load, peak_mb)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text("\n".join(head + body) + "\n")
     print(args.output)

@@ -53,7 +53,7 @@ def quick_report(tmp_path_factory):
 
 def test_quick_report_has_its_provenance(quick_report):
     """The report names the script, the commit, the command and the machine's load."""
-    assert quick_report.startswith("# Exact engine benchmark (issue 9)")
+    assert quick_report.startswith("# Exact engine benchmark (issues 9 and 18)")
     assert "by `benchmarks/bench_exact.py` at commit" in quick_report
     assert "--quick" in quick_report and "Load average" in quick_report
 
@@ -76,14 +76,15 @@ def test_quick_report_exact_rows_are_measured(quick_report, workload):
 
 
 def test_quick_report_judges_each_target(quick_report):
-    """The targets table has a row for each target of issue 9; at tiny N none is judged."""
-    rows = _section(quick_report, "Targets of issue 9")
+    """The targets table has a row for each target of issues 9 and 18; at tiny N none is judged."""
+    rows = _section(quick_report, "Targets")
     assert rows[0] == ["target", "figure", "verdict"]
     targets = [r[0] for r in rows[1:]]
     for pattern in (r"^l2 \(F ≥ 0\) ≤ 0\.3 ", r"^l2 with Hill bounds ≤ 2\.0 ", r"^63-subset search ≤ 5\.0 ",
-                    r"proxsuite-batch", r"daqp-api", r"^peak memory"):
+                    r"proxsuite-batch", r"daqp-api", r"^peak memory", r"^first solve_batch after install \(cold\) ≤ 10 s",
+                    r"^first search_batch after install \(cold\) ≤ 10 s"):
         assert any(re.search(pattern, t) for t in targets), pattern
-    assert all(r[2] in ("not judged", "reported") for r in rows[1:])
+    assert all(r[2].startswith("not judged") or r[2] in ("reported", "–") for r in rows[1:])
 
 
 def test_quick_report_has_the_warm_compile_time(quick_report):
@@ -100,3 +101,23 @@ def test_unknown_workload_is_refused(tmp_path):
                        timeout=120)
     assert r.returncode == 2 and "l3" in r.stderr
     assert not (tmp_path / "x.md").exists()
+
+
+@pytest.mark.parametrize("before, after, judged", [
+    ((0.4, 0.5, 0.6), (1.5, 1.0, 0.7), True),     # both ends at or below the limit
+    ((1.6, 0.5, 0.5), (0.2, 0.2, 0.2), False),    # loaded at the start
+    ((0.2, 0.2, 0.2), (1.51, 0.2, 0.2), False),   # loaded at the end
+    ((0.2, 0.2, 0.2), None, False),               # the run's end was never recorded
+    ((float("nan"),) * 3, (0.1, 0.1, 0.1), False),  # no load average on this platform
+])
+def test_load_record_refuses_to_judge_on_a_loaded_machine(before, after, judged):
+    """Targets are judged only when the 1-minute load was <= 1.5 before and after the run."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from machine import LOAD_LIMIT, LoadRecord
+
+    rec = LoadRecord(before=before, after=after)
+    assert LOAD_LIMIT == 1.5 and rec.judgeable is judged
+    assert rec.verdict(True) == ("met" if judged else rec.verdict(False))
+    assert rec.verdict(False) == ("**not met**" if judged else rec.verdict(True))
+    assert judged or rec.verdict(True).startswith("not judged (load")
+    assert "Load average" in rec.lines()[0] and ("targets judged" in rec.lines()[0]) is judged
