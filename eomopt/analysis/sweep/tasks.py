@@ -475,6 +475,9 @@ class SearchTask(Task):
         tested = _SIZES <= max_size
         summary = spec.options["rows"] == "summary"
         out: dict[int, Outcome] = {}
+        # the targets of every anatomy of the batch, then one checked search per bound kind over all
+        # of them (a search call per perturbed anatomy cost more than its six targets' search)
+        parts = {False: [], True: []}
         for group, model, geo in self.geometries(payload, items, out):
             for hill in (False, True):
                 members = [it for it in group if bool(it.keys["hill"]) is hill]
@@ -483,19 +486,31 @@ class SearchTask(Task):
                 js = [geo.index[it.case.orientation] for it in members]
                 T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
                               for it in members])
-                start = time.perf_counter()
-                # Checked arrays; a target the engine cannot settle was searched again by the LP path.
-                batch = search_many(geo.G[js], T, lower=geo.hill_lower[js] if hill else None,
-                                    upper=geo.hill_upper[js] if hill else None, rtol=spec.options["rtol"],
-                                    inertia=model.inertia, max_size=max_size)
-                timing = {"solve_time_s": (time.perf_counter() - start) / len(members)}
-                source = source_row(payload, group[0].case.problem)
-                for k, it in enumerate(members):
+                parts[hill].append((group, model, geo, members, js, T))
+        for hill, todo in parts.items():
+            if not todo:
+                continue
+            G = np.concatenate([geo.G[js] for _, _, geo, _, js, _ in todo])
+            T = np.concatenate([t for *_, t in todo])
+            lower = np.concatenate([geo.hill_lower[js] for _, _, geo, _, js, _ in todo]) if hill else None
+            upper = np.concatenate([geo.hill_upper[js] for _, _, geo, _, js, _ in todo]) if hill else None
+            inertia = np.concatenate([np.full(len(members), float(model.inertia))
+                                      for _, model, _, members, _, _ in todo])
+            start = time.perf_counter()
+            # Checked arrays; a target the engine cannot settle was searched again by the LP path.
+            batch = search_many(G, T, lower=lower, upper=upper, rtol=spec.options["rtol"], inertia=inertia,
+                                max_size=max_size)
+            timing = {"solve_time_s": (time.perf_counter() - start) / len(T)}
+            k = 0
+            for group, model, geo, members, js, Tg in todo:
+                source = None if summary else source_row(payload, group[0].case.problem)
+                for it in members:
                     if summary:
                         row = schema.blank()
                         row.update(batch_summary(batch, k, tested))
                         row.update(it.keys)
                         out[it.case.index] = [row], timing
+                        k += 1
                         continue
                     keys = it.keys
                     base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
@@ -508,6 +523,7 @@ class SearchTask(Task):
                         row.update(keys, muscles=r["muscles"])
                         rows.append(row)
                     out[it.case.index] = rows, timing
+                    k += 1
         return out
 
 

@@ -1,0 +1,77 @@
+"""The bundled ``population`` sweep (issue 18.4): its spec, and the same bytes on every engine at a tiny size.
+
+The full sweep (10^5 anatomies) is a benchmark (benchmarks/bench_studies.py --population);
+here a copy with 3 perturbed samples runs on one and two local workers and on a dask
+LocalCluster, and the robustness table (P(set balances) with Wilson intervals) reads it.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from eomopt.analysis.sweep import load_spec, run_sweep
+from eomopt.analysis.sweep.spec import spec_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "problems" / "sweeps" / "population.toml"
+
+
+def test_population_spec_is_the_issue_s_study():
+    """10^5 perturbed kim2020 anatomies (+ the nominal), σ = 0.5 mm, six motions, the 63-subset search, summary rows."""
+    data = tomllib.loads(SPEC.read_text())
+    assert data["axes"]["problems"] == ["kim2020"] and data["axes"]["motions"] == "all"
+    assert data["perturbation"]["samples"] == 100_000 and data["perturbation"]["sigma_mm"] == 0.5
+    assert data["search"]["max_size"] == 6 and data["search"]["rows"] == "summary"
+    spec = load_spec("population")
+    assert spec.task == "search" and spec.n_cases == (100_000 + 1) * 6
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A 3-sample copy of the population spec, run on one local worker: (spec, CSV bytes)."""
+    data = tomllib.loads(SPEC.read_text())
+    data["perturbation"]["samples"] = 3
+    data["run"]["chunk_size"] = 12
+    spec = spec_from_dict(data, file=str(SPEC), base=SPEC.parent)
+    out = tmp_path_factory.mktemp("population") / "one.csv"
+    run_sweep(spec, out, engine="local", workers=1, progress=False)
+    return spec, out.read_bytes()
+
+
+def test_two_workers_give_the_same_bytes(tiny, tmp_path):
+    """Two worker processes write the one-worker CSV byte for byte."""
+    spec, data = tiny
+    out = tmp_path / "two.csv"
+    run_sweep(spec, out, engine="local", workers=2, progress=False)
+    assert out.read_bytes() == data
+
+
+def test_dask_scheduler_gives_the_same_bytes(tiny, tmp_path):
+    """The sweep on a dask cluster reached through --scheduler's address writes the local CSV byte for byte."""
+    import distributed
+
+    spec, data = tiny
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "dask.csv"
+        run_sweep(spec, out, engine="dask", scheduler=cluster.scheduler_address, progress=False)
+    assert out.read_bytes() == data
+
+
+def test_population_rows_feed_the_robustness_table(tiny, tmp_path):
+    """One summary row per (sample, motion); the robustness table's P and Wilson bounds follow from its counts."""
+    from eomopt.report.studies import read_sweep, robustness_table, wilson_interval
+
+    _, data = tiny
+    path = tmp_path / "p.csv"
+    path.write_bytes(data)
+    frame = read_sweep(path)
+    assert len(frame) == 4 * 6 and sorted(set(frame["sample"])) == [0, 1, 2, 3]
+    table = robustness_table(frame)
+    assert len(table) and set(table["motion"]) <= set(frame["motion"])
+    row = table.iloc[0]
+    assert row["p_balanced"] == row["balanced"] / row["n"]
+    assert (row["ci_low"], row["ci_high"]) == wilson_interval(row["balanced"], row["n"])
