@@ -1,8 +1,9 @@
 """The bundled ``population`` sweep (issue 18.4): its spec, and the same bytes on every engine at a tiny size.
 
 The full sweep (10^5 anatomies) is a benchmark (benchmarks/bench_studies.py --population);
-here a copy with 3 perturbed samples runs on one and two local workers and on a dask
-LocalCluster, and the robustness table (P(set balances) with Wilson intervals) reads it.
+here a copy with 3 perturbed samples runs on one local worker and on a dask cluster (the
+same bytes for any worker count is tests/test_sweep_runner.py's), and the robustness table
+(P(set balances) with Wilson intervals) reads it.
 """
 
 from __future__ import annotations
@@ -39,14 +40,6 @@ def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("population") / "one.csv"
     run_sweep(spec, out, engine="local", workers=1, progress=False)
     return spec, out.read_bytes()
-
-
-def test_two_workers_give_the_same_bytes(tiny, tmp_path):
-    """Two worker processes write the one-worker CSV byte for byte."""
-    spec, data = tiny
-    out = tmp_path / "two.csv"
-    run_sweep(spec, out, engine="local", workers=2, progress=False)
-    assert out.read_bytes() == data
 
 
 def test_dask_scheduler_gives_the_same_bytes(tiny, tmp_path):
