@@ -21,8 +21,9 @@ checkpoints and the CSV are all included):
 
 ``--cold`` adds the cold start of a fresh install: ``eomopt solve --motion adduction
 --solver exact``, ``eomopt search --motion adduction`` and ``eomopt reproduce``, each a
-whole process against an empty ``NUMBA_CACHE_DIR`` (so the engine compiles, as on the
-first run after install), then the same commands again (warm).
+whole process against an empty ``NUMBA_CACHE_DIR`` (what a fresh install sees: the first
+solve and search are answered by the engine's interpreted kernels, reproduce compiles it),
+then the solve and the search again, and reproduce again on the cache the cold run wrote.
 
 The peer of each search workload is eomopt's per-case path, ``search_subsets(...,
 engine="lp")`` (a HiGHS balance LP and DAQP/Clarabel solves per subset), timed on
@@ -210,10 +211,9 @@ def main(argv=None) -> int:
     names = QUICK if args.quick else WORKLOADS
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        env = None
         if args.cold:  # first, so that nothing in this process has touched the fresh cache directory
             env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "fresh-numba-cache"))
-        else:
-            env = None
             for name, argv_ in COLD.items():
                 print(f"{datetime.now():%H:%M:%S} {name}, cold", file=sys.stderr, flush=True)
                 fresh = dict(env, NUMBA_CACHE_DIR=str(tmp / f"fresh-{name.split()[0]}"))
