@@ -48,7 +48,7 @@ def test_dask_scheduler_gives_the_same_bytes(tiny, tmp_path):
 
     spec, data = tiny
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         out = tmp_path / "dask.csv"
         run_sweep(spec, out, engine="dask", scheduler=cluster.scheduler_address, progress=False)
     assert out.read_bytes() == data

@@ -435,3 +435,14 @@ def _model_of(spec):
     from eomopt.model.problem_file import load_problem
 
     return load_problem(spec.problems[0])
+
+
+def test_default_workers_start_processes_only_where_the_search_pays(monkeypatch):
+    """Without --workers a search sweep gets one process per 5000 cases (at least one, at most the CPUs)."""
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(runner_mod.os, "cpu_count", lambda: 4)
+    per = runner_mod.SEARCH_CASES_PER_PROCESS
+    search, solve = SimpleNamespace(task="search"), SimpleNamespace(task="solve")
+    assert [runner_mod.workers_for(search, n) for n in (1, per - 1, 2 * per, 100 * per)] == [1, 1, 2, 4]
+    assert runner_mod.workers_for(solve, 1) == 4

@@ -261,6 +261,21 @@ class SweepRun:
     engine: str
 
 
+#: Cases of the search task per worker process below which another process does not pay:
+#: the checked search costs about a millisecond per case, a spawned worker seconds to start
+#: (interpreter, numpy, scipy, numba and the engine's cache) on 2 cores.
+SEARCH_CASES_PER_PROCESS = 5000
+
+
+def workers_for(spec, n_cases: int) -> int:
+    """Worker processes when none is asked for: every CPU, except for a search sweep too small to
+    pay for their start-up (one per :data:`SEARCH_CASES_PER_PROCESS` cases, at least one)."""
+    cpus = os.cpu_count() or 1
+    if spec.task == "search":
+        return max(1, min(cpus, n_cases // SEARCH_CASES_PER_PROCESS))
+    return cpus
+
+
 def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", workers: int | None = None,
               scheduler: str | None = None, progress: bool | None = None,
               precision: int | None = None) -> SweepRun:
@@ -271,7 +286,8 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
         output: the CSV file to write.
         resume: re-use the checkpoints of an interrupted run of the same spec.
         engine: ``local`` or ``dask``.
-        workers: worker processes (default: number of CPUs, at most one per chunk).
+        workers: worker processes (default: number of CPUs, at most one per chunk; for a search
+            sweep at most one per SEARCH_CASES_PER_PROCESS cases, see :func:`workers_for`).
         scheduler: address of an existing dask scheduler (``dask`` engine).
         progress: ``False``: none; ``None`` or ``True``: a bar on a terminal or in a
             notebook, log lines on the ``eomopt.progress`` logger otherwise
@@ -313,7 +329,7 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
         log.info("sweep %s: %d cases in %d chunks, %d already done", spec.name, len(cases), len(chunk_list),
                  len(done))
         if todo:
-            n_workers = min(workers or os.cpu_count() or 1, len(todo))
+            n_workers = min(workers or workers_for(spec, sum(len(chunk_list[i]) for i in todo)), len(todo))
             eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
             description = eng.describe()
             try:
