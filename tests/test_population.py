@@ -68,3 +68,16 @@ def test_population_rows_feed_the_robustness_table(tiny, tmp_path):
     row = table.iloc[0]
     assert row["p_balanced"] == row["balanced"] / row["n"]
     assert (row["ci_low"], row["ci_high"]) == wilson_interval(row["balanced"], row["n"])
+
+
+def test_population_report_has_the_table_4_probabilities_and_figure(tiny, tmp_path):
+    """The robustness report generator turns the population CSV into P(Table 4's set balances) [95 % CI] and a figure."""
+    from eomopt.report.studies import robustness_report
+
+    _, data = tiny
+    path = tmp_path / "population.csv"
+    path.write_bytes(data)
+    body, files = robustness_report(path, tmp_path / "figures", stem="population")
+    assert "P(Table 4 set balances) [95% CI]" in body and "3 perturbed anatomies" in body
+    assert {f.name for f in files} == {"population-probabilities.csv", "population.png"}
+    assert all(f.stat().st_size > 0 for f in files)
