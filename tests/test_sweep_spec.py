@@ -10,9 +10,10 @@ import pytest
 from eomopt.analysis.sweep import expand, load_spec
 from eomopt.analysis.sweep.cases import case_keys
 from eomopt.analysis.sweep.spec import Perturbation
-from eomopt.errors import SweepSpecError
+from eomopt.errors import ProblemError, SweepSpecError
 from eomopt.mechanics.orientation import listing_roll
 from eomopt.model import PROBLEMS_DIR, load_problem
+from eomopt.model.muscles import MUSCLES
 
 SWEEPS = sorted((PROBLEMS_DIR / "sweeps").glob("*.toml"))
 
@@ -193,6 +194,45 @@ def test_perturbation_is_seeded_per_sample():
     np.testing.assert_array_equal(only.points("pulley"), a.points("pulley"))
     np.testing.assert_array_equal(only.points("origin"), model.points("origin"))
     assert Perturbation(samples=5, sigma_mm=0.5, seed=2).apply(model, 3) != a
+
+
+@pytest.mark.parametrize("points, muscles", [(("origin", "pulley", "insertion"), tuple(MUSCLES)),
+                                             (("pulley",), ("MR", "SO"))])
+def test_apply_many_equals_apply(points, muscles):
+    """apply_many's models (array-checked) equal apply's bit for bit, and invalid samples raise the same error."""
+    from eomopt.mechanics.paths import batch_geometry
+
+    model = load_problem("kim2020")
+    p = Perturbation(samples=80, sigma_mm=2.0, seed=3, points=points, muscles=muscles)
+    samples = list(range(0, 81))
+    many = p.apply_many(model, samples)
+    invalid = 0
+    for s, got in zip(samples, many):
+        try:
+            want = p.apply(model, s)
+        except ProblemError as exc:
+            invalid += 1
+            assert isinstance(got, ProblemError) and str(got) == str(exc)
+            continue
+        assert got == want
+        for attr in ("wrap_radii", "wrap_insertions", "fixed_lengths", "f0", "column_scale"):
+            np.testing.assert_array_equal(getattr(got, attr), getattr(want, attr))
+        assert batch_geometry(got, np.zeros((1, 3))).G.tobytes() == batch_geometry(want, np.zeros((1, 3))).G.tobytes()
+    if points == ("origin", "pulley", "insertion"):
+        assert 0 < invalid < len(samples)  # both paths exercised
+
+
+def test_moved_models_leaves_borderline_copies_to_the_dataclasses():
+    """A copy failing or near a check (here a pulley on its wrap sphere) is left to the validated path (None)."""
+    from eomopt.model.eye import moved_models
+
+    model = load_problem("kim2020")
+    pts = np.stack([model.points(k) for k in ("origin", "pulley", "insertion")], axis=1)[None].repeat(3, axis=0)
+    ins = pts[1, 0, 2]
+    pts[1, 0, 1] = ins * (1.0 + 1e-9)  # LR pulley just outside the sphere of radius |insertion|
+    pts[2, 0, 1] = np.nan
+    out = moved_models(model, pts)
+    assert out[0] == model and out[1] is None and out[2] is None
 
 
 # --- sizes counted before anything is expanded ------------------------------------------------

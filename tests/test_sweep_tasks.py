@@ -161,3 +161,45 @@ def test_search_subset_rows_batch_equal_case_rows():
         assert len(rows) == len(alone) == 41
         for a, b in zip(rows, alone):
             _same(a, b, 1e-9)
+
+
+def test_batched_geometry_equals_per_anatomy_geometry():
+    """The one-call geometry of many perturbed anatomies equals each anatomy's own, bit for bit."""
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary"},
+                           "axes": {"problems": ["kim2020"], "motions": ["adduction", "depression"], "hill": [False],
+                                    "orientation": {"mode": "listing", "yaw_deg": [-20, 0, 25],
+                                                    "pitch_deg": [-10, 15]}},
+                           "perturbation": {"samples": 6, "sigma_mm": 0.5, "seed": 4}})
+    payload = _payload(spec)
+    groups = list(tasks._groups([it for it in _items(payload) if it.valid]).values())
+    batched = tasks._batched_geometry(spec, groups)
+    assert len(groups) > 2 and all(g is not None for g in batched)
+    for group, geo in zip(groups, batched):
+        own = tasks._geometry(spec, group[0].model, group)
+        assert geo.index == own.index
+        for attr in ("angles", "G", "lengths", "tangent_points"):
+            assert getattr(geo, attr).tobytes() == getattr(own, attr).tobytes(), attr
+
+
+@pytest.mark.parametrize("max_size", [6, 4])
+def test_batch_summaries_equal_batch_summary(max_size):
+    """The columnar summaries equal batch_summary case by case (sets, order, status, best set, forces)."""
+    from eomopt.analysis.search import search_many
+    from eomopt.mechanics.motions import MOTIONS
+    from eomopt.mechanics.paths import batch_geometry
+
+    model = load_problem("kim2020")
+    rng = np.random.default_rng(7)
+    angles = np.column_stack([rng.uniform(-30, 30, 40), rng.uniform(-25, 25, 40), np.zeros(40)])
+    G = batch_geometry(model, angles).G
+    T = rng.normal(size=(40, 3)) * 1e-4
+    T[:len(MOTIONS)] = [np.eye(3)[i % 3] * (1e-4 if i < 3 else -1e-4) for i in range(len(MOTIONS))]
+    batch = search_many(G, T, max_size=6)
+    tested = tasks._SIZES <= max_size
+    many = tasks.batch_summaries(batch, tested)
+    assert len({r["balanced_sets"] for r in many}) > 1
+    for i, got in enumerate(many):
+        want = tasks.batch_summary(batch, i, tested)
+        assert got.keys() == want.keys()
+        for k, v in want.items():
+            assert got[k] == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got[k])), k

@@ -423,3 +423,69 @@ def _segment_distance(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     denom = ab @ ab
     t = 0.0 if denom == 0 else float(np.clip((point - a) @ ab / denom, 0.0, 1.0))
     return float(np.linalg.norm(a + t * ab - point))
+
+
+#: Relative margin by which an array check of :func:`moved_models` must pass to be trusted;
+#: a model closer than this to a threshold is built (and validated) by the dataclasses.
+_CLEAR_MARGIN = 1e-6
+
+
+def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("origin", "pulley", "insertion")):
+    """Copies of ``model`` with moved muscle points, validated in array form (population sweeps).
+
+    ``points[s, i, j]`` is point ``keys[j]`` of muscle i (LR..IO) of copy s (m), shape
+    (S, 6, len(keys), 3). A copy equals ``model.replace(muscles=tuple(m.moved(**...)))``
+    field by field, but the checks those dataclasses make on moved points (finite
+    coordinates within ±POSITION_LIMIT_M, insertion off the pulley and off the centre,
+    pulley outside its wrap sphere, insertion, pulley and centre not in a line) run once
+    over all copies. Checks are trusted only when they pass by a relative margin of
+    ``_CLEAR_MARGIN``: a copy near any threshold, or failing one, is ``None``, and the
+    caller builds it with the dataclasses (which raise the ProblemError that names the
+    field). Models in ``sphere`` wrap mode or with wrap centres are never built here.
+
+    Returns:
+        list of S models or ``None``.
+    """
+    pts = np.asarray(points, dtype=float)
+    n = pts.shape[0]
+    if model.wrap_mode == "sphere" or any(m.wrap_centre is not None for m in model.muscles):
+        return [None] * n
+    full = np.broadcast_to(np.stack([model.points(k) for k in ("origin", "pulley", "insertion")], axis=1),
+                           (n, len(MUSCLES), 3, 3)).copy()
+    for j, k in enumerate(keys):
+        full[:, :, ("origin", "pulley", "insertion").index(k)] = pts[:, :, j]
+    pulley, ins = full[:, :, 1], full[:, :, 2]
+    lo, hi = 1.0 - _CLEAR_MARGIN, 1.0 + _CLEAR_MARGIN
+    ok = np.all(np.isfinite(full), axis=(1, 2, 3)) & np.all(np.abs(full) < POSITION_LIMIT_M * lo, axis=(1, 2, 3))
+    d_ins = np.sqrt(np.sum(ins * ins, axis=-1))
+    ok &= np.all(np.sqrt(np.sum((ins - pulley) ** 2, axis=-1)) > 1e-9 * hi, axis=1) & np.all(d_ins > 1e-9 * hi, axis=1)
+    fixed_r = np.array([np.nan if m.wrap_radius is None else m.wrap_radius for m in model.muscles])
+    r = np.full_like(d_ins, model.radius) if model.wrap_mode == "eyeball" else \
+        np.where(np.isnan(fixed_r), d_ins, fixed_r)
+    d_pulley = np.sqrt(np.sum(pulley * pulley, axis=-1))
+    ok &= np.all(d_pulley > r * hi, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        b = ins * (r / d_ins)[..., None]
+        cr = np.cross(pulley, b)
+        sine = np.sqrt(np.sum(cr * cr, axis=-1)) / (d_pulley * np.sqrt(np.sum(b * b, axis=-1)))
+        dot = np.sum(pulley * b, axis=-1)
+    ok &= np.all((sine > COLLINEAR_SINE * hi) | (dot > _CLEAR_MARGIN * d_pulley * r), axis=1)
+    base = [{k: v for k, v in m.__dict__.items() if not k.startswith("_cached_")} for m in model.muscles]
+    state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
+    out = []
+    for s in range(n):
+        if not ok[s]:
+            out.append(None)
+            continue
+        muscles = []
+        for i, m in enumerate(base):
+            new = object.__new__(Muscle)
+            new.__dict__.update(m)
+            for j, k in enumerate(keys):
+                new.__dict__[k] = pts[s, i, j]
+            muscles.append(new)
+        copy = object.__new__(EyeModel)
+        copy.__dict__.update(state)
+        copy.__dict__["muscles"] = tuple(muscles)
+        out.append(copy)
+    return out

@@ -80,7 +80,7 @@ from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
     INVALID_MODEL,
     TASKS,
     Resolved,
-    model_of,
+    models_of,
     search_summary,
     simulate_magnitude,
     target_of,
@@ -210,6 +210,7 @@ def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
     spec, schema = payload["spec"], payload["schema"]
     start = time.perf_counter()
     items = []
+    models = models_of(payload, cases)
     for case in cases:
         base = payload["models"][case.problem]
         try:
@@ -217,7 +218,7 @@ def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
         except EomoptError:
             magnitude = math.nan
         items.append(Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
-                              model_of(payload, case.problem, case.sample)))
+                              models[case.problem, case.sample]))
     outcomes = TASKS[spec.task].run(payload, items)
     # A batch's wall time, shared by its cases (the sidecar's case_time_s).
     per_case = (time.perf_counter() - start) / len(cases)

@@ -77,7 +77,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eomopt import __version__
-from eomopt.errors import EomoptError, SweepSpecError
+from eomopt.errors import EomoptError, ProblemError, SweepSpecError
 from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
@@ -357,8 +357,7 @@ class Perturbation:
         """
         if sample == 0:
             return model
-        rng = np.random.default_rng([self.seed, zlib.crc32(model.name.encode("utf-8")), sample])
-        noise = rng.normal(0.0, self.sigma_mm * 1e-3, size=(len(MUSCLES), len(POINTS), 3))
+        noise = self._noise(model, sample)
         moved = []
         for i, m in enumerate(model.muscles):
             if m.name not in self.muscles:
@@ -367,6 +366,39 @@ class Perturbation:
             points = {p: getattr(m, p) + noise[i, j] for j, p in enumerate(POINTS) if p in self.points}
             moved.append(m.moved(**points))
         return model.replace(muscles=tuple(moved))
+
+    def _noise(self, model, sample: int) -> np.ndarray:
+        """The (6 muscles × 3 points × 3 coordinates) draw of a sample (m)."""
+        rng = np.random.default_rng([self.seed, zlib.crc32(model.name.encode("utf-8")), sample])
+        return rng.normal(0.0, self.sigma_mm * 1e-3, size=(len(MUSCLES), len(POINTS), 3))
+
+    def apply_many(self, model, samples) -> list:
+        """:meth:`apply` of several samples: the same models (field by field, bit for bit), or the
+        ProblemError of an invalid one, with the moved points checked in one array pass
+        (:func:`eomopt.model.eye.moved_models`); a sample that pass cannot clear is built by
+        :meth:`apply`."""
+        from eomopt.model.eye import moved_models
+
+        samples = list(samples)
+        moving = [s for s in samples if s != 0]
+        keys = tuple(p for p in POINTS if p in self.points)
+        fast = {}
+        if moving:
+            base = np.stack([model.points(p) for p in keys], axis=1)  # (6, k, 3)
+            noise = np.stack([self._noise(model, s) for s in moving])[:, :, [POINTS.index(p) for p in keys]]
+            mask = np.array([m.name in self.muscles for m in model.muscles])
+            pts = np.where(mask[None, :, None, None], base[None] + noise, base[None])
+            fast = dict(zip(moving, moved_models(model, pts, keys)))
+        out = []
+        for s in samples:
+            m = fast.get(s)
+            if m is None:
+                try:
+                    m = self.apply(model, s)
+                except ProblemError as exc:
+                    m = exc
+            out.append(m)
+        return out
 
 
 @dataclass(frozen=True)

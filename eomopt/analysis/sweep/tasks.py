@@ -105,6 +105,24 @@ def model_of(payload, problem: int, sample: int):
     return model
 
 
+def models_of(payload, cases) -> dict:
+    """The (perturbed) model of every anatomy of a chunk, by (problem, sample): :func:`model_of`'s
+    models, with a problem's perturbed samples built and checked in one array pass
+    (:meth:`eomopt.analysis.sweep.spec.Perturbation.apply_many`)."""
+    spec = payload["spec"]
+    wanted: dict = {}
+    for case in cases:
+        wanted.setdefault(case.problem, {})[case.sample] = None
+    out = {}
+    for problem, samples in wanted.items():
+        if spec.perturbation is None or len(samples) < 2:
+            out.update({(problem, s): model_of(payload, problem, s) for s in samples})
+            continue
+        models = spec.perturbation.apply_many(payload["models"][problem], list(samples))
+        out.update({(problem, s): m for s, m in zip(samples, models)})
+    return out
+
+
 def source_row(payload, problem: int) -> dict:
     """``problem_path`` and ``problem_sha256`` of a problem file (hashed once per thread)."""
     cache = _state()["sources"]
@@ -211,13 +229,16 @@ class Task:
     def geometries(self, payload, items: list[Resolved], out: dict):
         """(group, model, geometry) per anatomy of the batch; a group whose batched geometry fails
         (a degenerate path somewhere) is run case by case into ``out`` instead."""
-        for group in _groups(items).values():
+        groups = list(_groups(items).values())
+        batched = _batched_geometry(payload["spec"], groups) if len(groups) > 1 else [None] * len(groups)
+        for group, geo in zip(groups, batched):
             model = group[0].model
-            try:
-                geo = _geometry(payload["spec"], model, group)
-            except EomoptError:
-                out.update({it.case.index: self.run_safely(payload, it) for it in group})
-                continue
+            if geo is None:
+                try:
+                    geo = _geometry(payload["spec"], model, group)
+                except EomoptError:
+                    out.update({it.case.index: self.run_safely(payload, it) for it in group})
+                    continue
             yield group, model, geo
 
 
@@ -278,6 +299,56 @@ def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
     else:  # the Hill curves need the optimal lengths, i.e. the geometry at primary position: skip them
         lower = upper = None
     return _Geometry(index, rotations, angles, geo.G, geo.lengths, geo.tangent_points, lower, upper)
+
+
+def _orientations(group: list[Resolved]) -> tuple[dict, np.ndarray]:
+    """Index of each distinct orientation of a group (in order of first use) and their Fick angles."""
+    index: dict = {}
+    angles = []
+    for it in group:
+        o = it.case.orientation
+        if o not in index:
+            index[o] = len(angles)
+            angles.append((it.keys["yaw_deg"], it.keys["pitch_deg"], it.keys["roll_deg"]))
+    return index, np.array(angles)
+
+
+def _batched_geometry(spec, groups: list[list[Resolved]]) -> list:
+    """:func:`_geometry` of every group in one vectorised call (anatomies × orientations × muscles).
+
+    Applies when no case needs Hill bounds and every group visits the same orientations (a
+    population of anatomies); the arrays are those :func:`_geometry` computes, bit for bit
+    (the same element-wise kernel). A group it does not settle (other orientations, a
+    degenerate path somewhere) is ``None``: the caller computes it alone, as before.
+    """
+    from eomopt.mechanics.orientation import fick_rotations, listing_rotations
+    from eomopt.mechanics.paths import wrap_paths
+
+    out = [None] * len(groups)
+    if any(it.keys["hill"] for g in groups for it in g):
+        return out
+    index, angles = _orientations(groups[0])
+    same = [k for k, g in enumerate(groups) if _orientations(g)[0] == index]
+    if len(same) < 2:
+        return out
+    rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+        else fick_rotations(angles)
+    models = [groups[k][0].model for k in same]
+    rot = rotations.as_matrix()  # (N, 3, 3)
+    # per anatomy exactly the arrays of eomopt.mechanics.paths._geometry_arrays
+    insertions = np.stack([np.einsum("nij,mj->nmi", rot, m.wrap_insertions) for m in models])
+    centres = np.stack([np.einsum("nij,mj->nmi", rot, m.wrap_centres) for m in models])
+    paths = wrap_paths(np.stack([m.points("pulley") for m in models])[:, None], insertions,
+                       np.stack([m.wrap_radii for m in models])[:, None], centres,
+                       np.stack([m.fixed_lengths for m in models])[:, None])
+    arms = np.swapaxes(paths.arms, 2, 3)  # (A, N, 3, 6)
+    bad = paths.degenerate.any(axis=(1, 2))
+    for a, k in enumerate(same):
+        if bad[a]:
+            continue
+        out[k] = _Geometry(index, rotations, angles, arms[a] * models[a].column_scale, paths.lengths[a],
+                           paths.tangent_points[a], None, None)
+    return out
 
 
 # --- solve ------------------------------------------------------------------------------------
@@ -441,6 +512,58 @@ def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
     return out
 
 
+def batch_summaries(batch, tested: np.ndarray) -> list[dict]:
+    """:func:`batch_summary` of every case of a SearchBatch (the same dicts), columnar.
+
+    Counts, the best set and its numbers come from whole-array operations; the ``;``-joined
+    set lists and the status message are built once per distinct pattern of balanced sets
+    (a population repeats few of them) and looked up for every case.
+    """
+    from eomopt.exact.search import ROW_STATUSES
+
+    n = batch.balanced.shape[0]
+    bal = batch.balanced[:n] & tested
+    mini = batch.minimal[:n] & tested
+    codes = np.where(tested, batch.status_code[:n], 0)
+    counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
+    n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
+    sets_of, msg_of = {}, {}
+    order = np.argsort(np.array(_LABELS))  # label order for the cost ties
+    rank = np.empty(len(_LABELS), dtype=int)
+    rank[order] = np.arange(len(_LABELS))
+    out = []
+    for i in range(n):
+        key = bal[i].tobytes()
+        sets = sets_of.get(key)
+        if sets is None:
+            sets = sets_of[key] = ";".join(_LABELS[s] for s in np.flatnonzero(bal[i]))
+        ckey = counts[i].tobytes()
+        status_msg = msg_of.get(ckey)
+        if status_msg is None:
+            bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(counts[i]) if c != 0 and k))
+            status_msg = msg_of[ckey] = ("error" if "error" in bad else ("unproven" if bad else "ok"),
+                                         ", ".join(f"{v} subsets {k}" for k, v in bad.items()))
+        row = {"n_balanced": int(n_bal[i]), "n_minimal": int(n_min[i])}
+        if n_min[i]:
+            cost = batch.cost_l2[i]
+            subs = np.flatnonzero(mini[i])
+            if len(subs) > 1:
+                subs = sorted(subs.tolist(), key=lambda t: (cost[t], rank[t]))
+            row["minimal_sets"] = ";".join(_LABELS[t] for t in subs)
+            best = int(subs[0])
+        else:
+            row["minimal_sets"] = ""
+            best = None
+        row["balanced_sets"] = sets
+        row["status"], row["message"] = status_msg
+        if best is not None:
+            row.update(best_set=_LABELS[best], best_size=int(_SIZES[best]), best_cost_l2=float(batch.cost_l2[i, best]),
+                       best_cost_l1=float(batch.cost_l1[i, best]), best_margin=float(batch.margin[i, best]))
+            row.update(zip(FORCE_COLUMNS, batch.forces[i, best].tolist()))
+        out.append(row)
+    return out
+
+
 class SearchTask(Task):
     """The ``search`` task (module docstring)."""
 
@@ -502,12 +625,13 @@ class SearchTask(Task):
                                 max_size=max_size)
             timing = {"solve_time_s": (time.perf_counter() - start) / len(T)}
             k = 0
+            summaries = batch_summaries(batch, tested) if summary else None
             for group, model, geo, members, js, Tg in todo:
                 source = None if summary else source_row(payload, group[0].case.problem)
                 for it in members:
                     if summary:
                         row = schema.blank()
-                        row.update(batch_summary(batch, k, tested))
+                        row.update(summaries[k])
                         row.update(it.keys)
                         out[it.case.index] = [row], timing
                         k += 1
@@ -577,4 +701,4 @@ def simulate_magnitude(spec, model) -> float:
 
 
 __all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
-           "batch_solver", "batch_summary", "force_solver", "search_summary"]
+           "batch_solver", "batch_summaries", "batch_summary", "force_solver", "models_of", "search_summary"]
