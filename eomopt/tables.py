@@ -157,9 +157,13 @@ class Table:
         """DataFrame of rows (checked with :meth:`check_row`) with the declared dtypes; keys unique."""
         import pandas as pd
 
-        rows = [self.check_row(r) for r in rows]
         pd_types = {"str": object, "float": "float64", "int": "int64", "bool": "bool"}
-        data = {c.name: pd.Series([r[c.name] for r in rows], dtype=pd_types[c.dtype]) for c in self.columns}
+        rows = list(rows)
+        values = self._columns_checked(rows)
+        if values is None:  # some value needs coercion or is wrong: row by row (check_row names it)
+            rows = [self.check_row(r) for r in rows]
+            values = {c.name: [r[c.name] for r in rows] for c in self.columns}
+        data = {c.name: pd.Series(values[c.name], dtype=pd_types[c.dtype]) for c in self.columns}
         frame = pd.DataFrame(data, columns=self.names)
         if check_keys and self.keys and len(frame):
             dup = frame.duplicated(subset=list(self.keys), keep=False)
@@ -167,6 +171,22 @@ class Table:
                 raise EomoptError(f"{self.name} table: duplicate key rows, e.g. "
                                   f"{frame[dup].iloc[0][list(self.keys)].to_dict()}")
         return frame
+
+    #: Types a column accepts as they are (check_row would leave them unchanged, up to int -> float).
+    _EXACT_TYPES = {"str": {str}, "bool": {bool}, "int": {int}, "float": {float, int}}
+
+    def _columns_checked(self, rows) -> dict | None:
+        """The columns of ``rows`` when every value already has its column's type (what check_row
+        would accept without coercion), checked column by column; None when some row needs
+        check_row (a missing column, a numpy scalar, a wrong type)."""
+        try:
+            values = {c.name: [r[c.name] for r in rows] for c in self.columns}
+        except (KeyError, TypeError):
+            return None
+        for c in self.columns:
+            if not set(map(type, values[c.name])) <= self._EXACT_TYPES[c.dtype]:
+                return None
+        return values
 
     def validate(self, frame, *, what: str | None = None):
         """Raise unless ``frame`` has exactly these columns; return it with the columns in order."""

@@ -82,6 +82,22 @@ def test_frame_refuses_duplicate_keys():
         t.frame([{"k": "a", "v": 1.0}, {"k": "a", "v": 2.0}])
 
 
+def test_frame_checks_columns_as_check_row_does():
+    """frame() gives check_row's frame whether or not a value needs coercion, and refuses what check_row refuses."""
+    import numpy as np
+
+    t = Table("t", (Column("a", "str"), Column("b", "float"), Column("c", "int"), Column("d", "bool")))
+    plain = [{"a": "x", "b": 1, "c": 2, "d": True, "extra": 0}, {"a": "y", "b": 2.5, "c": 3, "d": False}]
+    numpy = [dict(plain[0], b=np.float64(1.0), c=np.int64(2)), plain[1]]
+    want = pd.DataFrame({"a": pd.Series(["x", "y"], dtype=object), "b": [1.0, 2.5], "c": [2, 3], "d": [True, False]})
+    pd.testing.assert_frame_equal(t.frame(plain), want)
+    pd.testing.assert_frame_equal(t.frame(numpy), want)
+    with pytest.raises(EomoptError, match="c expects int"):
+        t.frame([dict(plain[0], c=2.0)])
+    with pytest.raises(EomoptError, match="misses columns \\['d'\\]"):
+        t.frame([{"a": "x", "b": 1.0, "c": 2}])
+
+
 def test_validate_reorders_and_refuses_extra_columns():
     """validate() puts the columns in declared order and names what is missing or extra."""
     frame = pd.DataFrame({c: [] for c in reversed(SOLVE.names)})
