@@ -17,7 +17,7 @@ from eomopt.solvers.backends.exact_ import ExactBackend, Refused, map_program
 from eomopt.solvers.certificates import dual_bound
 from eomopt.solvers.engine import ForceSolver
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
-from eomopt.solvers.registry import DEFAULT_SOLVER, engine_default, resolve_solver
+from eomopt.solvers.registry import DEFAULT_SOLVER, default_solver, resolve_solver
 from eomopt.solvers.settings import Settings
 
 CONVEX = ("l2", "activation", "elastic", "l1", "nnls")
@@ -123,9 +123,9 @@ def test_programs_outside_the_engine_are_refused_with_the_reason(program, messag
         map_program(program)
 
 
-@pytest.mark.parametrize("formulation", ["cardinality", "fewest-muscles", "pinv", "pinv-augmented"])
+@pytest.mark.parametrize("formulation", ["pinv", "pinv-augmented"])
 def test_formulations_the_engine_cannot_take_name_the_usable_solvers(formulation):
-    """ForceSolver(f, 'exact') for a mixed-integer or closed-form f raises FormulationError naming usable ones."""
+    """ForceSolver(f, 'exact') for a closed-form f raises FormulationError naming usable ones."""
     with pytest.raises(FormulationError, match="use one of") as info:
         ForceSolver(formulation, "exact")
     assert "exact" not in str(info.value).split("use one of")[1].split(", ")
@@ -148,11 +148,13 @@ def test_exact_is_registered_with_its_capabilities():
 
 @pytest.mark.parametrize("formulation", ["l2", "activation", "elastic", "l1", "nnls", "cardinality",
                                          "fewest-muscles", "pinv", "pinv-augmented"])
-def test_engine_default_is_exact_where_the_engine_applies(formulation):
-    """engine_default gives 'exact' for the convex formulations, the kind's default for the others."""
+def test_default_solver_is_exact_where_the_engine_applies(formulation):
+    """default_solver gives 'exact' for the convex and the enumerated formulations, the kind's default else."""
     form = get_formulation(formulation)
-    expected = "exact" if formulation in CONVEX else DEFAULT_SOLVER[form.kind]
-    assert engine_default(formulation) == expected and engine_default(form) == expected
+    exact = formulation in CONVEX or formulation in ("cardinality", "fewest-muscles")
+    expected = "exact" if exact else DEFAULT_SOLVER[form.kind]
+    assert default_solver(formulation) == expected and default_solver(form) == expected
+    assert eomopt.ForceSolver(formulation).solver_name == expected
 
 
 def test_solve_batch_is_a_top_level_name():

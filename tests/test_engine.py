@@ -16,7 +16,7 @@ from eomopt.mechanics.orientation import Orientation
 from eomopt.solvers.backends.base import Backend, ProgramClass
 from eomopt.solvers.engine import ForceSolver, solve
 from eomopt.solvers.raw import RawResult
-from eomopt.solvers.registry import resolve_solver
+from eomopt.solvers.registry import DEFAULT_SOLVER, resolve_solver
 
 ALL = formulation_names()
 
@@ -36,7 +36,9 @@ class FakeBackend(Backend):
 
 
 def _faked(formulation, answer, solver=None):
-    fs = ForceSolver(formulation, solver)
+    """A ForceSolver of the kind's general solver (no fallback) whose backend answers ``answer``."""
+    form = get_formulation(formulation)
+    fs = ForceSolver(form, solver or DEFAULT_SOLVER[form.kind], fallback=None)
     fs.backend = FakeBackend(answer)
     return fs
 
@@ -128,17 +130,17 @@ def test_lp_is_refused_by_a_qp_only_solver():
         ForceSolver("l1", "qpsolvers:quadprog")
 
 
-@pytest.mark.parametrize("formulation", ["cardinality", "fewest-muscles"])
-def test_mixed_integer_optimality_is_the_solvers_word_and_says_so(kim, formulation):
-    """Mixed-integer answers are checked for feasibility and integrality, and flagged not certified."""
-    sol = ForceSolver(formulation).solve(force_problem(kim, motion="abduction"))
+@pytest.mark.parametrize("formulation,solver", [("cardinality", "scip"), ("fewest-muscles", "highs")])
+def test_mixed_integer_optimality_is_the_solvers_word_and_says_so(kim, formulation, solver):
+    """Mixed-integer answers of a MIP solver are checked for feasibility and integrality, and flagged not certified."""
+    sol = ForceSolver(formulation, solver).solve(force_problem(kim, motion="abduction"))
     assert sol.status == "optimal" and not sol.certified and "word" in sol.message
 
 
 def test_non_integral_mixed_integer_answer_is_inaccurate(kim):
     """A binary returned at 0.5 fails the integrality check."""
     prob = force_problem(kim, motion="abduction")
-    real = ForceSolver("cardinality")
+    real = ForceSolver("cardinality", "scip")
 
     def half(program):
         raw = real.backend.solve(program, real.settings)
@@ -228,15 +230,15 @@ def test_formulation_that_cannot_apply_raises(kim):
 
 def test_build_time_is_reported_once(kim):
     """The first solve reports the build time, later ones zero."""
-    solver = ForceSolver("l1")
+    solver = ForceSolver("l1", "clarabel")
     first = solver.solve(force_problem(kim, motion="elevation"))
     second = solver.solve(force_problem(kim, motion="depression"))
     assert first.build_time_s > 0 and second.build_time_s == 0
 
 
 def test_fewest_muscles_polishes_with_l2_and_says_whose_word(kim):
-    """fewest-muscles: the support is the MILP's word, the forces the certified l2 forces on it."""
-    sol = solve(kim, motion="depression", formulation="fewest-muscles")
+    """fewest-muscles by HiGHS: the support is the MILP's word, the forces the certified l2 forces on it."""
+    sol = solve(kim, motion="depression", formulation="fewest-muscles", solver="highs")
     on = solve(kim, motion="depression", formulation="l2", muscles=[["LR", "MR", "SR", "IR", "SO", "IO"][i]
                                                                       for i in sol.support])
     assert np.allclose(sol.forces, on.forces, rtol=1e-6, atol=1e-12) and not sol.certified
@@ -275,3 +277,15 @@ def test_status_is_invariant_to_the_torque_magnitude(kim, direction, exp, yaw, p
     if a.ok:
         assert a.support == b.support
         assert np.allclose(b.forces, a.forces * 10.0**exp, rtol=1e-8, atol=1e-12 * a.forces.max() * 10.0**exp)
+
+
+def test_default_falls_back_to_the_kinds_solver_and_says_so(kim):
+    """A program the default exact engine refuses is solved by the kind's solver (Clarabel), which is named."""
+    fs = ForceSolver("l2")
+    fs.backend = FakeBackend(lambda p: RawResult(None, "error", "refused", message="cannot take it"))
+    sol = fs.solve(force_problem(kim, motion="adduction"))
+    assert sol.ok and sol.certified and sol.solver == "clarabel"
+    assert sol.solver_status.startswith("fallback:clarabel:") and "cannot take it" in sol.message
+    named = ForceSolver("l2", "exact")
+    named.backend = fs.backend
+    assert named.solve(force_problem(kim, motion="adduction")).status == "error"

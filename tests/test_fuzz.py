@@ -45,8 +45,8 @@ FORMULATIONS = {
     "l1": ("clarabel", "exact", "highs", "qpsolvers:highs"),
     "elastic": ("clarabel", "exact", "qpsolvers:daqp"),
     "nnls": ("clarabel", "exact", "qpsolvers:daqp"),
-    "cardinality": ("scip",),
-    "fewest-muscles": ("highs",),
+    "cardinality": ("scip", "exact"),
+    "fewest-muscles": ("highs", "exact"),
 }
 
 PROFILE = settings(derandomize=True, database=None, deadline=None, print_blob=True,

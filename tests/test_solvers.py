@@ -32,10 +32,12 @@ def test_solver_names_are_case_insensitive():
 
 
 def test_default_solvers_per_kind():
-    """Clarabel for QPs (not cvxpy's OSQP), SCIP for the MIQP, HiGHS for the MILP, numpy for closed forms."""
-    assert ForceSolver("l2").solver_name == "clarabel"
-    assert ForceSolver("cardinality").solver_name == "scip"
-    assert ForceSolver("fewest-muscles").solver_name == "highs"
+    """The exact engine wherever it applies (mixed-integer by enumeration), numpy for closed forms; the kinds'
+    solvers (Clarabel for QPs, not cvxpy's OSQP) are the fallbacks."""
+    for name in ("l2", "nnls", "l1", "cardinality", "fewest-muscles"):
+        assert ForceSolver(name).solver_name == "exact"
+    assert ForceSolver("l2").fallback == "clarabel" and ForceSolver("cardinality").fallback == "scip"
+    assert ForceSolver("l2", "exact").fallback is None and ForceSolver("l2", "clarabel").fallback is None
     assert ForceSolver("pinv").solver_name == "numpy"
     assert DEFAULT_SOLVER == {"closed-form": "numpy", "qp": "clarabel", "lp": "clarabel", "miqp": "scip",
                               "milp": "highs"}
@@ -61,7 +63,7 @@ def test_supports_answers_per_kind(kind, solver, ok):
 
 def test_versions_are_reported(kim):
     """Every Solution names its solver and version; solver_versions covers cvxpy and qpsolvers."""
-    sol = ForceSolver("l2").solve(force_problem(kim, motion="elevation"))
+    sol = ForceSolver("l2", "clarabel").solve(force_problem(kim, motion="elevation"))
     assert sol.solver == "clarabel" and sol.solver_version not in ("", "unknown")
     assert {"cvxpy", "qpsolvers", "clarabel"} <= set(solver_versions())
 

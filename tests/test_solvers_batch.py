@@ -133,3 +133,14 @@ def test_fallback_disabled_leaves_not_converged(kim, monkeypatch):
     _uncertified(monkeypatch)
     sol = BatchSolver("l2", fallback=None).solve([force_problem(kim, motion="adduction")])[0]
     assert sol.status == "not_converged" and np.isnan(sol.forces).all()
+
+
+def test_batch_solver_enumerates_cardinality_and_fewest_muscles(kim):
+    """BatchSolver('cardinality') gives the ForceSolver's certified enumeration answers, case by case."""
+
+    probs = [force_problem(kim, motion=m) for m in ("adduction", "elevation")]
+    for name in ("cardinality", "fewest-muscles"):
+        sols = BatchSolver(name).solve(probs)
+        refs = [ForceSolver(name).solve(p) for p in probs]
+        assert all(s.certified and s.solver == "exact" for s in sols)
+        assert [s.objective for s in sols] == [r.objective for r in refs]

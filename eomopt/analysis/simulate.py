@@ -77,7 +77,7 @@ from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.model.source import problem_source
 from eomopt.solvers.engine import ForceSolver
-from eomopt.solvers.registry import engine_default
+from eomopt.solvers.registry import default_solver
 from eomopt.tables import HISTORY, LOADING_COLUMNS, TENSION_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -209,7 +209,7 @@ class _Dynamics:
         # the exact engine by default where it takes the formulation (the same forces as Clarabel's to its
         # accuracy, certified, in microseconds); any solver when one is named
         self.solver = force_solver if force_solver is not None else \
-            ForceSolver(formulation, solver or engine_default(formulation))
+            ForceSolver(formulation, solver or default_solver(formulation))
         self.formulation = self.solver.formulation
         self.fallback_name = fallback
         self._fallback = None
@@ -265,7 +265,7 @@ class _Dynamics:
                 log.warning("%s is %s for muscle set %s at t = %.4g s: using %s forces (least-squares "
                             "delivered torque) wherever it finds none", self.formulation.name, sol.status,
                             subset_label(np.flatnonzero(self.active)), t, self.fallback_name)
-                self._fallback = ForceSolver(self.fallback_name, engine_default(self.fallback_name))
+                self._fallback = ForceSolver(self.fallback_name, default_solver(self.fallback_name))
             fb = self._fallback.solve(problem)
             self.n_fallback += 1
             if not np.all(np.isfinite(fb.forces)):
@@ -417,7 +417,7 @@ def simulate(
         duration_s: simulated time t_f (s), default 0.1 s.
         formulation: any core formulation name (default ``l2``).
         solver: solver name; default ``exact`` where the exact engine takes the formulation
-            (:func:`eomopt.solvers.registry.engine_default`), else the formulation's default.
+            (:func:`eomopt.solvers.registry.default_solver`), else the formulation's default.
         muscles: muscle set allowed to pull (``"SO,IR"``, names or indices), default all six.
         hill: Hill force bounds at every step (from the current path lengths).
         orbital_load: the muscles must also overcome T_load = k_p θ + k_v ω.

@@ -36,6 +36,7 @@ import numpy as np
 from eomopt.errors import FormulationError
 from eomopt.formulations import get_formulation
 from eomopt.solvers.certificates import FarkasCertificate
+from eomopt.solvers.enumeration import ENUMERATED
 from eomopt.solvers.result import DEFAULT_RTOL, Solution, failed_solution, feasibility, support_of
 
 log = logging.getLogger(__name__)
@@ -69,13 +70,14 @@ class BatchSolver:
     def __init__(self, formulation="l2", *, rtol: float = DEFAULT_RTOL, fallback: str | None = "clarabel",
                  **params):
         self.formulation = get_formulation(formulation, **params)
-        if self.formulation.name not in EXACT_FORMULATIONS:
-            raise FormulationError(f"the exact engine solves {', '.join(EXACT_FORMULATIONS)}; "
+        if self.formulation.name not in EXACT_FORMULATIONS + ENUMERATED:
+            raise FormulationError(f"the exact engine solves {', '.join(EXACT_FORMULATIONS + ENUMERATED)}; "
                                    f"not {self.formulation.name!r}")
         self.rtol = float(rtol)
         self.fallback = fallback
         self.version = _version()
         self._fallback_solver = None
+        self._enumerating = None
 
     def __repr__(self) -> str:
         return f"BatchSolver({self.formulation!r})"
@@ -92,6 +94,13 @@ class BatchSolver:
         if not problems:
             return []
         form = self.formulation
+        if form.name in ENUMERATED:  # the subsets enumerated case by case (eomopt.solvers.enumeration)
+            if self._enumerating is None:
+                from eomopt.solvers.engine import ForceSolver
+
+                # its boxes fall back as a default l2 ForceSolver does; the MIP solvers are not needed
+                self._enumerating = ForceSolver(form, "exact", rtol=self.rtol, fallback=None)
+            return [self._enumerating.solve(p) for p in problems]
         for p in problems:
             form.check(p)
         G = np.stack([p.G for p in problems])

@@ -30,9 +30,10 @@ import numpy as np
 from eomopt.errors import EomoptError, InputError
 from eomopt.formulations import get_formulation
 from eomopt.solvers.certificates import dual_bound, farkas_certificate
+from eomopt.solvers.enumeration import ENUMERATED, solve_by_enumeration
 from eomopt.solvers.raw import RawResult
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
-from eomopt.solvers.registry import solver_for
+from eomopt.solvers.registry import DEFAULT_SOLVER, solver_for
 from eomopt.solvers.result import DEFAULT_RTOL, Solution, failed_solution, feasibility, support_of
 from eomopt.solvers.settings import Settings
 
@@ -40,8 +41,8 @@ log = logging.getLogger(__name__)
 
 #: Largest |z − round(z)| accepted for an integer variable.
 INTEGRALITY_TOL = 1e-6
-#: Polishing solver of the formulations that polish (``fewest-muscles``).
-POLISH_SOLVER = "clarabel"
+#: Polishing solver of the formulations that polish (``fewest-muscles``): None, the default (the exact engine).
+POLISH_SOLVER = None
 
 
 class ForceSolver:
@@ -49,8 +50,15 @@ class ForceSolver:
 
     Args:
         formulation: formulation name or object (see ``eomopt.formulation_names()``).
-        solver: solver name (see ``eomopt.available_solvers()``); default per kind:
-            numpy for closed forms, clarabel for QP/LP, scip for MIQP, highs for MILP.
+        solver: solver name (see ``eomopt.available_solvers()``); default
+            :func:`~eomopt.solvers.registry.default_solver`: ``exact`` wherever the exact engine takes
+            the formulation (``cardinality`` and ``fewest-muscles`` by enumerating the subsets), else
+            numpy for closed forms, clarabel for QP/LP.
+        fallback: solver of the programs the first one refuses or leaves unsettled (``error``,
+            ``not_converged``, ``inaccurate``); default: the kind's solver
+            (:data:`~eomopt.solvers.registry.DEFAULT_SOLVER`) when ``solver`` is not given and the
+            default is ``exact``, else none. Its Solution is returned with ``solver_status``
+            ``fallback:<solver>:…``.
         rtol: relative tolerance of the recomputed torque residual, bound and
             duality-gap checks (0 < rtol < 1).
         options: native solver options, on top of the settings table
@@ -59,9 +67,12 @@ class ForceSolver:
     """
 
     def __init__(self, formulation="l2", solver: str | None = None, *, rtol: float = DEFAULT_RTOL,
-                 options: dict | None = None, **params):
+                 options: dict | None = None, fallback: str | None = "default", **params):
         self.formulation = get_formulation(formulation, **params)
         self.spec = solver_for(self.formulation, solver)
+        if fallback == "default":
+            fallback = DEFAULT_SOLVER[self.formulation.kind] if solver is None and self.spec.name == "exact" else None
+        self.fallback = fallback
         try:
             self.rtol = float(rtol)
         except (TypeError, ValueError):
@@ -72,6 +83,10 @@ class ForceSolver:
         self.settings = Settings.for_solver(self.spec.native, options)
         self.reductions = Chain([DropFixed(), Scale()])
         self._polisher = None
+        self._fallback_solver = None
+        self._boxes = None  # the l2 ForceSolver of the subset enumeration
+        if self.spec.name == "exact" and self.formulation.name in ENUMERATED:
+            self._boxes = ForceSolver("l2", rtol=self.rtol)
 
     @property
     def solver_name(self) -> str:
@@ -89,8 +104,23 @@ class ForceSolver:
             FormulationError: the formulation cannot apply to this problem.
             InputError: magnitudes that double precision cannot hold, even scaled.
         """
+        sol = self._solve(problem)
+        if self.fallback is not None and sol.status in ("error", "not_converged", "inaccurate"):
+            if self._fallback_solver is None:
+                self._fallback_solver = ForceSolver(self.formulation, self.fallback, rtol=self.rtol, fallback=None)
+            fb = self._fallback_solver.solve(problem)
+            sol = replace(fb, solver_status=f"fallback:{fb.solver}:{fb.solver_status}", message=(
+                f"{self.spec.name}: {sol.status} ({sol.message[:120]}); {fb.solver}: {fb.message}")[:300])
+        return sol
+
+    def _solve(self, problem) -> Solution:
         form = self.formulation
         form.check(problem)
+        if self._boxes is not None:
+            sol = solve_by_enumeration(form, problem, self._boxes, self.rtol, self._common())
+            if form.polish is not None and sol.ok:
+                sol = self._polished(problem, sol)
+            return sol
         program = form.program(problem)
         reduced, inverse = self.reductions.apply(program)
         raw, shortcut = self._homogeneous(reduced), True
@@ -132,8 +162,7 @@ class ForceSolver:
     def _assess(self, problem, program, reduced, inverse, raw, shortcut) -> Solution:
         """Settle the status from the forces (see :data:`eomopt.solvers.result.STATUSES`)."""
         form, rtol = self.formulation, self.rtol
-        common = dict(formulation=form.name, solver=self.spec.name, solver_version=self.spec.version,
-                      build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
+        common = self._common(build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
         if raw.x is None:
             cert = self._infeasibility_proof(problem)
             if cert is not None:
@@ -192,6 +221,11 @@ class ForceSolver:
             message=why, **common,
         )
 
+    def _common(self, **fields) -> dict:
+        """The Solution fields naming the formulation and the solver."""
+        return dict(formulation=self.formulation.name, solver=self.spec.name, solver_version=self.spec.version,
+                    **fields)
+
     def _infeasibility_proof(self, problem):
         """A Farkas certificate covering every admissible force box, or None (see :meth:`Formulation.force_boxes`)."""
         boxes = self.formulation.force_boxes(problem)
@@ -217,6 +251,7 @@ class ForceSolver:
             return sol
         if self._polisher is None:
             self._polisher = ForceSolver(self.formulation.polish, POLISH_SOLVER, rtol=self.rtol)
+        by = "by enumeration" if sol.certified else f"by {sol.solver}'s word (mixed-integer)"
         active = np.zeros(6, dtype=bool)
         active[list(support)] = True
         polished = self._polisher.solve(replace(problem, active=active & problem.active))
@@ -226,11 +261,12 @@ class ForceSolver:
                                    f"{polished.status} {polished.message}")
         return replace(
             polished, formulation=self.formulation.name, solver=sol.solver, solver_version=sol.solver_version,
-            objective=self.formulation.objective(problem, polished.forces), certified=False,
+            objective=self.formulation.objective(problem, polished.forces),
+            certified=bool(sol.certified and polished.certified),
             build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s + polished.solve_time_s,
             solver_status=sol.solver_status,
-            message=(f"support {sol.support_label or 'none'} by {sol.solver}'s word (mixed-integer); forces: "
-                     f"{self.formulation.polish} on it by {POLISH_SOLVER}, gap {polished.optimality_gap:.1e}"),
+            message=(f"support {sol.support_label or 'none'} {by}; forces: "
+                     f"{self.formulation.polish} on it by {polished.solver}, gap {polished.optimality_gap:.1e}"),
         )
 
 

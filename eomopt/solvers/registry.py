@@ -19,11 +19,13 @@ from eomopt.solvers.backends.cvxpy_ import CvxpyBackend
 from eomopt.solvers.backends.exact_ import ExactBackend
 from eomopt.solvers.backends.numpy_ import NumpyBackend
 from eomopt.solvers.backends.qpsolvers_ import QpsolversBackend
+from eomopt.solvers.enumeration import ENUMERATED
 
 #: Backend families, in the order names are looked up (see :mod:`eomopt.solvers.backends`).
 BACKENDS = {"numpy": NumpyBackend, "cvxpy": CvxpyBackend, "exact": ExactBackend, "qpsolvers": QpsolversBackend}
 
-#: Default solver of each formulation kind. cvxpy's own default for QPs is OSQP; ours is Clarabel.
+#: Solver of each formulation kind where the exact engine does not apply (:func:`default_solver`), and the
+#: fallback of the programs it refuses. cvxpy's own default for QPs is OSQP; ours is Clarabel.
 DEFAULT_SOLVER = {"closed-form": "numpy", "qp": "clarabel", "lp": "clarabel", "miqp": "scip", "milp": "highs"}
 
 #: A representative program of each kind (six forces, three torque rows) for :meth:`SolverSpec.supports`.
@@ -66,6 +68,8 @@ class SolverSpec:
 
     def refuses(self, formulation_or_shape) -> str | None:
         """Why this solver cannot solve a formulation (or a program shape), or None when it can."""
+        if self.backend == "exact" and getattr(formulation_or_shape, "name", None) in ENUMERATED:
+            return None  # solved by enumerating the subsets (eomopt.solvers.enumeration)
         shape = formulation_or_shape if isinstance(formulation_or_shape, ProgramShape) \
             else formulation_or_shape.shape()
         return _probe(self).refuses(shape)
@@ -104,13 +108,13 @@ def _probe_version(family: str, name: str) -> str:
 
 
 def solver_for(formulation, solver: str | None) -> SolverSpec:
-    """The solver to use for a formulation: the given one (checked) or the default of its kind.
+    """The solver to use for a formulation: the given one (checked) or :func:`default_solver`.
 
     Raises:
         SolverNotFoundError: an unknown or uninstalled solver.
         FormulationError: a solver that cannot solve the formulation; names the usable ones.
     """
-    spec = resolve_solver(solver or DEFAULT_SOLVER[formulation.kind])
+    spec = resolve_solver(solver or default_solver(formulation))
     why = spec.refuses(formulation)
     if why is not None:
         usable = [s for s in available_solvers() if resolve_solver(s).refuses(formulation) is None]
@@ -121,12 +125,13 @@ def solver_for(formulation, solver: str | None) -> SolverSpec:
     return spec
 
 
-def engine_default(formulation) -> str:
-    """The solver eomopt prefers for a formulation (name or object) in batch work: ``exact`` when the exact
-    engine's adapter accepts the formulation's shape, else the default of its kind (:data:`DEFAULT_SOLVER`).
+def default_solver(formulation) -> str:
+    """The one default solver of a formulation (name or object): ``exact`` when the exact engine takes the
+    formulation (its adapter accepts the shape, or it enumerates the subsets: ``cardinality``,
+    ``fewest-muscles``), else the solver of its kind (:data:`DEFAULT_SOLVER`).
 
     The shape is checked, not each program: a program the engine then cannot take (a negative lower
-    bound, a non-uniform elastic weight) is refused per solve with a message.
+    bound, a non-uniform elastic weight) goes to the kind's solver (the ForceSolver's fallback).
     """
     from eomopt.formulations import get_formulation
 

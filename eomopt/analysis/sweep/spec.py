@@ -528,7 +528,7 @@ def _resolve_problem(value, spec_dir: Path, file, key):
 
 def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
     from eomopt.formulations import formulation_names, get_formulation
-    from eomopt.solvers.registry import available_solvers, engine_default, resolve_solver
+    from eomopt.solvers.registry import available_solvers, default_solver, resolve_solver
 
     known = formulation_names()
     forms = axes.get("formulations", ["l2"])
@@ -545,7 +545,7 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
         for name in forms:
             kind = get_formulation(name).kind
             if solvers == "default":
-                pairs.append((name, engine_default(get_formulation(name))))
+                pairs.append((name, default_solver(get_formulation(name))))
             else:
                 pairs += [(name, s) for s in installed if resolve_solver(s).supports(kind)]
         return tuple(pairs)
