@@ -38,20 +38,22 @@ def test_list_shows_formulations_and_solvers(capsys):
 
 
 def test_solve_with_the_exact_engine(tmp_path):
-    """--solver exact solves every convex formulation, certified, and the default stays Clarabel."""
+    """--solver exact solves every convex formulation, certified, and is the default (nnls included)."""
     out = tmp_path / "exact.csv"
     assert main(["solve", "--motion", "depression", "--orientation", "10,5,0", "--hill", "--solver", "exact",
                  "--formulation", "l2,activation,elastic,l1,nnls", "--output", str(out)]) == 0
     frame = pd.read_csv(out)
     assert (frame["solver"] == "exact").all() and (frame["status"] == "optimal").all() and frame["certified"].all()
     default = tmp_path / "default.csv"
-    assert main(["solve", "--motion", "depression", "--output", str(default)]) == 0
-    assert (pd.read_csv(default)["solver"] == "clarabel").all()
+    assert main(["solve", "--motion", "depression", "--formulation", "l2,nnls,cardinality,fewest-muscles",
+                 "--output", str(default)]) == 0
+    frame = pd.read_csv(default)
+    assert (frame["solver"] == "exact").all() and frame["certified"].all()
 
 
-def test_exact_engine_refuses_mixed_integer_formulations_by_name(capsys):
-    """--solver exact with cardinality is a one-line error naming the usable solvers (exit 2)."""
-    assert main(["solve", "--motion", "depression", "--solver", "exact", "--formulation", "cardinality"]) == 2
+def test_exact_engine_refuses_closed_forms_by_name(capsys):
+    """--solver exact with pinv is a one-line error naming the usable solvers (exit 2)."""
+    assert main(["solve", "--motion", "depression", "--solver", "exact", "--formulation", "pinv"]) == 2
     err = capsys.readouterr().err
     assert "exact" in err and "use one of" in err
 

@@ -23,7 +23,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_case_arguments(p)
     p.add_argument("--formulation", default="l2",
                    help="formulation, or several separated by commas (default l2; see 'eomopt solve --list')")
-    p.add_argument("--solver", default=None, help="solver name (default per formulation: numpy, clarabel, scip, highs)")
+    p.add_argument("--solver", default=None, help="solver name (default: exact wherever the exact engine takes the formulation, else numpy "
+                   "for the closed forms)")
     p.add_argument("--weights", default=None, metavar="W1,...,W6", help="l1 weights (LR, MR, SR, IR, SO, IO)")
     p.add_argument("--rho", type=float, default=None, metavar="N", help="elastic-net weight ρ (N), default 1e-3")
     p.add_argument("--max-muscles", type=int, default=3, metavar="K", help="k of the cardinality MIQP (default 3)")
