@@ -5,7 +5,7 @@ The layers, bottom up: ``model`` (eye anatomy from problem files, SI units) →
 ``formulations`` (what is optimised) → ``solvers`` (cvxpy, qpsolvers, closed forms; one
 checked Solution record) → ``analysis`` (muscle-set search, simulation, sweeps) →
 ``report`` (console tables, figures, study reports) → ``paper`` (the paper's claims checked,
-``reproduce``) → ``cli``.
+``reproduce``) → ``api`` (the commands as Python calls) → ``cli``.
 
 The public names below are imported on first use (PEP 562): ``import eomopt`` itself
 loads no solver, scipy, pandas or matplotlib, so the command line starts at once.
@@ -33,6 +33,7 @@ _EXPORTS = {
     "available_solvers": "eomopt.solvers.registry",
     "solve_batch": "eomopt.exact",
     "Solution": "eomopt.solvers.result",
+    "sweep": "eomopt.api", "search": "eomopt.api", "simulate": "eomopt.api",
 }
 
 __all__ = sorted(_EXPORTS)

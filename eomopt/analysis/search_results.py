@@ -236,6 +236,10 @@ class SearchResult:
             "target_z_Nm": float(self.torque[2]), **self.source.row(),
         }
 
+    def to_frame(self):
+        """One row per subset: the table ``eomopt search --output`` writes (:data:`eomopt.tables.SEARCH`)."""
+        return SEARCH.frame(self.rows())
+
     def rows(self) -> list[dict]:
         """One dict per subset, keys exactly :data:`SEARCH_COLUMNS`."""
         base = self.base_row()

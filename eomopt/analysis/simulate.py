@@ -129,6 +129,10 @@ class SimulationResult:
         text = f"{s['problem']}-{s['motion']}-{s['muscles']}-{s['formulation']}"
         return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
 
+    def to_frame(self) -> pd.DataFrame:
+        """The history (a copy): the CSV ``eomopt simulate --output`` writes, columns :data:`HISTORY_COLUMNS`."""
+        return self.history[HISTORY_COLUMNS].copy()
+
     def write_csv(self, path, *, precision: int | None = None) -> Path:
         """Write the history to ``path`` (atomic; floats with ``precision`` significant digits, default 17)."""
         from eomopt.files import write_csv
