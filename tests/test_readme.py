@@ -64,7 +64,7 @@ NOT_RUN = [
                                             "hour on two cores"),
     (r"eomopt reproduce\s*$", "slow", "the main job, 2-4 minutes on two cores"),
     (r"eomopt sweep gaze-field\b", "slow", "the full gaze field (13 x 13 gazes, 6 motions, 63 subsets): ~2 minutes"),
-    (r"--engine dask", "slow", "starts a dask LocalCluster (~30 s)"),
+    (r"--executor dask", "slow", "starts a dask LocalCluster (~30 s)"),
 ]
 
 

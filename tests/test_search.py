@@ -336,7 +336,7 @@ def test_unknown_engine_is_refused():
     ["search", "--orientation", "nan,0,0"],
     ["search", "--max-size", "7"],
     ["search", "--problem", "no-such-anatomy"],
-    ["search", "--torque", "0,0,0", "--engine", "lp"],
+    ["search", "--torque", "0,0,0", "--method", "lp"],
 ])
 def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
     """Bad input to 'eomopt search' exits with code 2 and a one-line message, no traceback."""
@@ -346,18 +346,19 @@ def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
 
 
 def test_cli_unknown_engine_exits_2(capsys):
-    """'eomopt search --engine simplex' exits 2 naming the choices (argparse, as every --engine option)."""
-    with pytest.raises(SystemExit) as exc:
-        main(["search", "--engine", "simplex"])
-    assert exc.value.code == 2
-    assert "invalid choice: 'simplex'" in capsys.readouterr().err
+    """'eomopt search --method simplex' exits 2 naming the choices (argparse, and so does the former name --engine)."""
+    for option in ("--method", "--engine"):
+        with pytest.raises(SystemExit) as exc:
+            main(["search", option, "simplex"])
+        assert exc.value.code == 2
+        assert "invalid choice: 'simplex'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_cli_writes_csv_and_prints_ranked_sets(tmp_path, capsys, engine):
     """'eomopt search --motion depression --output F' prints the minimal sets and writes 63 schema rows."""
     out = tmp_path / "s.csv"
-    assert main(["search", "--motion", "depression", "--engine", engine, "--output", str(out)]) == 0
+    assert main(["search", "--motion", "depression", "--method", engine, "--output", str(out)]) == 0
     text = capsys.readouterr().out
     assert "depression:" in text and "MR+IR+SO" in text
     frame = pd.read_csv(out)

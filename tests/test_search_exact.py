@@ -256,7 +256,7 @@ def test_cli_huge_and_tiny_torques_give_the_same_sets(engine, size, tmp_path, ca
     frames = []
     for torque in (f"{TORQUE[0]:g},0,0", f"{size},0,0"):
         out = tmp_path / f"{torque}.csv"
-        assert main(["search", "--torque", torque, "--engine", engine, "--output", str(out)]) == 0
+        assert main(["search", "--torque", torque, "--method", engine, "--output", str(out)]) == 0
         frames.append(pd.read_csv(out))
     capsys.readouterr()
     ref, got = frames
@@ -272,7 +272,7 @@ def test_zero_torque_is_refused_clearly(engine, capsys):
         search_subsets(_model("kim2020"), torque=(0.0, 0.0, 0.0), engine=engine)
     with pytest.raises(InputError, match="torque is zero in case 1"):
         search_many(np.zeros((2, 3, 6)) + 1e-3, np.array([TORQUE, (0.0, 0.0, 0.0)]))
-    assert main(["search", "--torque", "0,0,0", "--engine", engine]) == 2
+    assert main(["search", "--torque", "0,0,0", "--method", engine]) == 2
     assert "--torque is zero" in capsys.readouterr().err
 
 

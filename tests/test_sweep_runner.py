@@ -300,7 +300,7 @@ def test_cli_sweep_and_its_errors(tmp_path, capsys):
     assert "key 'run.speed'" in err and "allowed keys: chunk_size" in err
     assert not (tmp_path / "d.csv").exists() and not (tmp_path / "d.csv.ckpt").exists()
     assert main(["sweep", str(spec), "--output", str(tmp_path / "e.csv"), "--scheduler", "tcp://x:1"]) == 2
-    assert "--scheduler needs --engine dask" in capsys.readouterr().err
+    assert "--scheduler needs --executor dask" in capsys.readouterr().err
 
 
 # --- kill and resume -------------------------------------------------------------------------

@@ -22,8 +22,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="run the studies at full size (1000 anatomies per problem, 5° field for every solver)")
     p.add_argument("--output-dir", default="reports", metavar="DIR", help="where to write (default reports/)")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes for the studies")
-    p.add_argument("--engine", choices=ENGINES, default="local", help="sweep engine for the studies")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask scheduler address (--engine dask)")
+    p.add_argument("--executor", choices=ENGINES, default="local", help="where the studies' sweeps run")
+    p.add_argument("--engine", dest="executor", choices=ENGINES, help=argparse.SUPPRESS)  # its former name
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask scheduler address (--executor dask)")
     p.add_argument("--resume", action="store_true", help="resume interrupted study sweeps from their checkpoints")
     p.add_argument("--skip", default="", metavar="STEPS",
                    help="comma list of steps to skip: " + ", ".join(STEPS))
@@ -44,7 +45,7 @@ def run(args) -> int:
     from eomopt.report.headline import headline
 
     result = reproduce(
-        args.output_dir, full=args.full, skip=skip, engine=args.engine,
+        args.output_dir, full=args.full, skip=skip, engine=args.executor,
         workers=args.workers, scheduler=args.scheduler, resume=args.resume,
         progress=lambda title: print(f"reproduce: {title} ...", file=sys.stderr, flush=True),
     )

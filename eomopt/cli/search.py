@@ -28,9 +28,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--max-size", type=int, default=6, metavar="K", help="largest subset size tested (1-6, default 6)")
     p.add_argument("--rtol", type=float, default=None,
                    help=f"relative tolerance of the balance test (default {DEFAULT_RTOL_TEXT})")
-    p.add_argument("--engine", choices=("exact", "lp"), default="exact",
-                   help="exact: the exact batched engine, every answer checked, a target it cannot settle "
+    p.add_argument("--method", choices=("exact", "lp"), default="exact",
+                   help="exact: the exact engine, batched, every answer checked, a target it cannot settle "
                         "searched again by the LP path (default); lp: a HiGHS balance LP and QP solvers per subset")
+    p.add_argument("--engine", dest="method", choices=("exact", "lp"), help=argparse.SUPPRESS)  # its former name
     p.add_argument("--output", metavar="FILE.csv", help="write one CSV row per subset")
     return p
 
@@ -66,12 +67,12 @@ def run(args) -> int:
     yaw, pitch, roll = orientation.fick()
     print(f"problem {model.name} ({path.name}, sha256 {problem_hash(path, short=True)}), orientation "
           f"(yaw, pitch, roll) = ({yaw:.2f}, {pitch:.2f}, {roll:.2f}) deg, Hill bounds "
-          f"{'on' if args.hill else 'off'}, rtol {rtol:g}, engine {args.engine}", file=out)
+          f"{'on' if args.hill else 'off'}, rtol {rtol:g}, method {args.method}", file=out)
     rows = []
     start = time.perf_counter()
     for target in targets:
         result = search_subsets(model, orientation=orientation, hill=args.hill, max_size=args.max_size,
-                                rtol=rtol, magnitude=args.magnitude, engine=args.engine, **target)
+                                rtol=rtol, magnitude=args.magnitude, engine=args.method, **target)
         rows.extend(result.rows())
         _print_result(result, out)
     elapsed = time.perf_counter() - start

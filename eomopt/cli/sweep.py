@@ -6,7 +6,7 @@ import argparse
 
 from eomopt.cli.common import check_outputs, check_positive_int
 
-#: The sweep engines (equal to :data:`eomopt.analysis.sweep.engines.ENGINES`, tested; not imported here).
+#: The sweep executors (equal to :data:`eomopt.analysis.sweep.engines.ENGINES`, tested; not imported here).
 ENGINES = ("local", "dask")
 
 
@@ -20,14 +20,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     "on the same --output is refused while the first runs (lock FILE.csv.lock). "
                     "Progress: a bar on a terminal, a log line every 10 s otherwise. On a real cluster: start "
                     "'dask scheduler' on one machine and 'dask worker tcp://HOST:8786 --nthreads 1' on the "
-                    "others (same eomopt installed), then pass --engine dask --scheduler tcp://HOST:8786.",
+                    "others (same eomopt installed), then pass --executor dask --scheduler tcp://HOST:8786.",
     )
     p.add_argument("spec", metavar="SPEC.toml", help="sweep specification (a file, or a bundled spec's name "
                                                      "such as gaze-field)")
     p.add_argument("--output", required=True, metavar="FILE.csv", help="CSV file to write")
     p.add_argument("--resume", action="store_true", help="re-use the checkpoints of an interrupted run")
-    p.add_argument("--engine", choices=ENGINES, default="local",
+    p.add_argument("--executor", choices=ENGINES, default="local",
                    help="local processes (default) or a dask.distributed cluster")
+    p.add_argument("--engine", dest="executor", choices=ENGINES, help=argparse.SUPPRESS)  # its former name
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="dask scheduler address (tcp://host:8786); default: start a LocalCluster")
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -43,8 +44,8 @@ def run(args) -> int:
     from eomopt.errors import InputError
 
     check_positive_int(args.workers, "--workers")
-    if args.scheduler is not None and args.engine != "dask":
-        raise InputError("--scheduler needs --engine dask")
+    if args.scheduler is not None and args.executor != "dask":
+        raise InputError("--scheduler needs --executor dask")
     check_outputs(args.output)
     output = Path(args.output)
     check_outputs(output, timing_path(output), lock_path(output))
@@ -56,7 +57,7 @@ def run(args) -> int:
 
     from eomopt.analysis.sweep.runner import run_sweep
 
-    result = run_sweep(spec, args.output, resume=args.resume, engine=args.engine, workers=args.workers,
+    result = run_sweep(spec, args.output, resume=args.resume, engine=args.executor, workers=args.workers,
                        scheduler=args.scheduler, progress=False if args.no_progress else None)
     counts = ", ".join(f"{k} {v}" for k, v in result.statuses.items())
     print(f"{spec.name}: {result.n_cases} cases, {result.n_rows} rows ({counts}) -> {result.output} "

@@ -13,7 +13,7 @@ order, so the engine never changes the output.
   that existing cluster. To use a real cluster: start ``dask scheduler`` on one machine and
   ``dask worker tcp://host:8786 --nthreads 1`` on each of the others, with the same
   eomopt version installed everywhere (``pip install eomopt``, or this checkout), then
-  run ``eomopt sweep SPEC.toml --output out.csv --engine dask --scheduler tcp://host:8786``.
+  run ``eomopt sweep SPEC.toml --output out.csv --executor dask --scheduler tcp://host:8786``.
   Problem files are read by the client and shipped to the workers inside the task, so the
   workers need no copy of them. Byte-identical results across machines assume the same
   numpy / solver builds on every worker.
@@ -248,6 +248,6 @@ def make_engine(name: str = "local", *, workers: int | None = None, scheduler: s
         raise InputError(f"--workers must be a positive integer, got {workers!r}")
     if name == "local":
         if scheduler:
-            raise InputError("--scheduler needs --engine dask")
+            raise InputError("--scheduler needs --executor dask")
         return LocalEngine(workers or default_workers())
     return DaskEngine(workers, scheduler)
