@@ -104,3 +104,25 @@ def test_support_value_and_verify_farkas_agree_with_the_formula():
     assert support_value(G, y, lo, np.array([np.inf, 3.0])) == np.inf
     assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), y, lo, hi) == pytest.approx(4.0)
     assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), np.zeros(3), lo, hi) == -np.inf
+
+
+def test_verify_farkas_rejects_directions_that_do_not_separate(kim):
+    """A T inside the box's image: every y (random, ±T, ±a column) gets y·T − h(y) <= 0, h from the 64 corners."""
+    prob = force_problem(kim, motion="elevation", hill=True)
+    G, lower, upper = prob.G, prob.lower, prob.upper
+    assert np.all(np.isfinite(upper))
+    T = G @ (lower + 0.3 * (upper - lower))  # reached inside the box: no y separates it
+    corners = np.array([[upper[i] if (c >> i) & 1 else lower[i] for i in range(6)] for c in range(64)])
+    rng = np.random.default_rng(5)
+    directions = [*rng.standard_normal((20, 3)), T, -T, G[:, 0], -G[:, 2]]
+    for y in directions:
+        h = float(np.max(corners @ (G.T @ y)))  # support function of G·B at y, by enumeration
+        expected = (y @ T - h) / np.linalg.norm(y)
+        got = verify_farkas(G, T, y, lower, upper)
+        assert expected < 0 and got < 0
+        assert got == pytest.approx(expected, rel=1e-9, abs=1e-12 * abs(h))
+    far = G @ upper + G[:, 0]  # and a separating y is accepted by its gap
+    y = far - G @ np.clip(np.linalg.lstsq(G, far, rcond=None)[0], lower, upper)
+    h = float(np.max(corners @ (G.T @ y)))
+    if y @ far > h:
+        assert verify_farkas(G, far, y, lower, upper) == pytest.approx((y @ far - h) / np.linalg.norm(y), rel=1e-9)

@@ -116,3 +116,20 @@ def test_tolerances_are_stated():
     """The certificate's tolerances are module constants at or below 1e-10."""
     assert max(certify.PRIMAL_RTOL, certify.BOUND_RTOL, certify.DUAL_RTOL, certify.COMPL_RTOL,
                certify.GAP_RTOL) <= 1e-10
+
+
+def test_each_figure_alone_withdraws_the_certificate():
+    """within_tolerances: all five figures at half their tolerance pass; any one alone at ten times fails."""
+    tols = [certify.PRIMAL_RTOL, certify.BOUND_RTOL, certify.DUAL_RTOL, certify.COMPL_RTOL, certify.GAP_RTOL]
+    W = np.zeros((2, 8))
+    W[0, :5] = 0.5 * np.array(tols)
+    assert certify.within_tolerances(W, 0)
+    for k, name in enumerate(certify.FIGURES):
+        W[1, :5] = 0.5 * np.array(tols)
+        W[1, k] = 10 * tols[k]
+        assert not certify.within_tolerances(W, 1), name
+        W[1, k] = np.nan
+        assert not certify.within_tolerances(W, 1), f"{name} NaN"
+    W[1, :5] = 0.5 * np.array(tols)
+    W[1, 4] = -10 * certify.GAP_RTOL  # a negative gap as large is as wrong
+    assert not certify.within_tolerances(W, 1)

@@ -10,7 +10,7 @@ import pytest
 from exact_cases import ANATOMIES, TORQUE_NM, farkas_holds, geometry, model
 
 import eomopt
-from eomopt.analysis.search import search_subsets
+from eomopt.analysis.search import search_many, search_subsets
 from eomopt.errors import InputError
 from eomopt.exact import solve_batch
 from eomopt.exact.search import SUBSETS, search_batch
@@ -197,3 +197,45 @@ def test_fuzz_every_row_is_settled(hill):
             active = np.zeros(6, bool)
             active[list(SUBSETS[s])] = True
             assert farkas_holds(G[c], T[c], res.certificate[c, s], lower, upper, active), (c, SUBSETS[s])
+
+
+def _within(factor, rtol):
+    """(G, T): T = g_LR + δ n with n ⊥ g_LR, so that LR alone leaves |δ| = factor × rtol |T| (nnls residual)."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    n = np.cross(G[:, 0], G[:, 2])
+    n /= np.linalg.norm(n)
+    T = G[:, 0] * 1e-2
+    return G, T + factor * rtol * np.linalg.norm(T) * n
+
+
+@pytest.mark.parametrize("factor,balanced", [(0.3, True), (3.0, False)])
+def test_engine_balance_threshold_is_rtol(factor, balanced):
+    """The kernel calls LR balanced at 0.3 rtol and not at 3 rtol (rtol = 1e-6): the threshold is rtol, no multiple."""
+    rtol = 1e-6
+    G, T = _within(factor, rtol)
+    raw = search_batch(G[None], T[None], rtol=rtol)
+    lr = SUBSETS.index((0,))
+    assert raw.distance[0, lr] == pytest.approx(factor * rtol, rel=0.2)
+    assert bool(raw.balanced[0, lr]) is balanced and raw.status[0, lr] == "ok"
+
+
+def test_a_set_three_rtol_away_is_unbalanced_on_every_path():
+    """LR 3 × rtol from T is not balanced by search_batch, search_many, or the search by either method."""
+    rtol = 1e-6
+    G, T = _within(3.0, rtol)
+    lr = SUBSETS.index((0,))
+    assert not search_batch(G[None], T[None], rtol=rtol).balanced[0, lr]
+    assert not search_many(G[None], T[None], rtol=rtol).balanced[0, lr]
+    for engine in ("exact", "lp"):
+        result = search_subsets(model("kim2020"), torque=T, rtol=rtol, max_size=1, engine=engine)
+        assert not result.get("LR").balanced and result.get("LR").status == "ok", engine
+
+
+@pytest.mark.xfail(strict=True, reason="known: a set balanced within rtol but not exactly (residual 0.3 rtol) is "
+                                       "re-checked as an l2 equality and left 'error' by search_many and the LP path")
+def test_a_set_within_rtol_is_balanced_by_search_many():
+    """LR 0.3 × rtol from T is balanced by search_many (as by the kernel)."""
+    rtol = 1e-6
+    G, T = _within(0.3, rtol)
+    many = search_many(G[None], T[None], rtol=rtol)
+    assert bool(many.balanced[0, SUBSETS.index((0,))])

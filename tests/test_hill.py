@@ -93,3 +93,18 @@ def test_a_path_shorter_than_its_tendon_carries_no_force(kim):
     muscles = tuple(dataclasses.replace(m, tendon_slack_length=0.2) for m in kim.muscles)
     bounds = hill_bounds(kim.replace(muscles=muscles), lengths=[0.05] * 6, l_opt=[0.04] * 6)
     assert (bounds.lower == 0).all() and (bounds.upper == 0).all()
+
+
+def test_passive_curve_has_thelens_published_shape():
+    """f_PE = (exp(k_PE (l~ − 1)/ε0) − 1)/(exp(k_PE) − 1), Thelen 2003 Eq. 3 with k_PE = 5, ε0 = 0.6, at five stretches."""
+    k_pe, e0 = 5.0, 0.6  # Thelen (2003), J Biomech Eng 125:70, Table 1 (young adults)
+    stretch = np.array([1.05, 1.2, 1.3, 1.45, 1.8])
+    expected = (np.exp(k_pe * (stretch - 1) / e0) - 1) / (np.exp(k_pe) - 1)
+    np.testing.assert_allclose(passive_force_length(stretch), expected, rtol=1e-14)
+    assert passive_force_length(1.3) == pytest.approx(0.0758582, rel=1e-6)  # (e^2.5 − 1)/(e^5 − 1)
+
+
+def test_active_curve_has_thelens_published_shape():
+    """f_L = exp(−(l~ − 1)²/γ), γ = 0.45 (Thelen 2003 Eq. 2), at five lengths."""
+    lengths = np.array([0.5, 0.8, 1.1, 1.3, 1.6])
+    np.testing.assert_allclose(active_force_length(lengths), np.exp(-(lengths - 1) ** 2 / 0.45), rtol=1e-14)
