@@ -12,9 +12,22 @@ from hypothesis import strategies as st
 from scipy.optimize import lsq_linear
 
 from eomopt.exact import solve_batch
-from eomopt.exact.lsq import LSQ_OK, bvls_numpy
+from eomopt.exact.layout import D_A, D_B, D_EPS, D_L, D_U, new_work
+from eomopt.exact.lsq import LSQ_OK, bvls
 from eomopt.formulations.problem import ForceProblem
 from eomopt.solvers.engine import ForceSolver
+
+
+def bvls_numpy(A, b, lower=None, upper=None, eps=None):
+    """The engine's BVLS kernel on one (3, 6) problem, from Python: returns (x, code)."""
+    D, W, IW = new_work()
+    D[D_A:D_A + 3] = np.asarray(A, dtype=float)
+    D[D_B, :3] = b
+    D[D_L] = 0.0 if lower is None else lower
+    D[D_U] = np.inf if upper is None else upper
+    D[D_EPS] = 0.0 if eps is None else eps
+    code, _ = bvls(D, W, IW, 0b111111, D_EPS, 0)
+    return W[0, :6].copy(), int(code)
 
 
 @pytest.fixture(autouse=True)

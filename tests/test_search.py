@@ -17,7 +17,6 @@ from eomopt.analysis import search as search_mod
 from eomopt.analysis.search import (
     SEARCH_COLUMNS,
     SubsetSearcher,
-    cross_check,
     offaxis_rotation,
     search_subsets,
     verify_certificate,
@@ -62,13 +61,20 @@ def _farkas_ok(G, T, y, subset) -> bool:
 # --- enumeration against the mixed-integer formulations ---------------------------------
 @pytest.mark.parametrize("problem,motion", CASES)
 def test_enumeration_miqp_milp_agree(problem, motion):
-    """The MIQP and MILP find a set of the enumeration's minimal size, and one of its minimal sets."""
+    """SCIP's cardinality MIQP (k = 1, 2, ...) is first feasible at the enumeration's minimal size, with one of
+    its minimal sets and the cheapest l2 cost among them; HiGHS's fewest-muscles MILP picks a minimal set."""
+    from eomopt.formulations import get_formulation
+    from eomopt.solvers.engine import ForceSolver
+
     res = _result(problem, motion)
-    check = cross_check(res)
-    assert check.agree, check.message
-    minimal = {s.subset for s in res.minimal_sets()}
-    assert check.miqp_k == res.min_size()
-    assert check.milp_support in minimal and check.miqp_support in minimal
+    base, minimal = res.problem_data, {s.subset for s in res.minimal_sets()}
+    k, sol = next((k, sol) for k in range(1, 7)
+                  if (sol := ForceSolver(get_formulation("cardinality", k=k), "scip").solve(base)).ok)
+    assert k == res.min_size() and tuple(sol.support) in minimal
+    cheapest = min(s.cost_l2 for s in res.subsets if s.balanced and s.size <= k)
+    assert sol.objective == pytest.approx(cheapest, rel=1e-6)
+    milp = ForceSolver("fewest-muscles", "highs").solve(base)
+    assert milp.ok and tuple(milp.support) in minimal
 
 
 def test_every_motion_needs_three_muscles_everywhere():

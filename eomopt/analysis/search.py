@@ -113,7 +113,7 @@ import logging
 import threading
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -132,16 +132,12 @@ from eomopt.analysis.balance import (  # noqa: F401 - part of this module's publ
 )
 from eomopt.analysis.search_lp import LPSearch
 from eomopt.analysis.search_results import (  # noqa: F401 - part of this module's public API
-    CERTIFICATE_COLUMNS,
     DEFAULT_ENGINE,
     DEFAULT_QP_SOLVER,
     DEFAULT_QP_SOLVERS,
     DEFAULT_RTOL,
     ENGINES,
     EXACT_SOLVER,
-    L1_FORCE_COLUMNS,
-    OFFAXIS_COLUMNS,
-    RESIDUAL_COLUMNS,
     ROW_STATUSES,
     SEARCH_COLUMNS,
     SearchResult,
@@ -153,13 +149,11 @@ from eomopt.analysis.search_results import (  # noqa: F401 - part of this module
     safe_norm,
 )
 from eomopt.errors import InputError
-from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.eye import EyeModel
-from eomopt.model.muscles import N_MUSCLES, subset_label
+from eomopt.model.muscles import N_MUSCLES
 from eomopt.model.source import ProblemSource, problem_source
-from eomopt.solvers.engine import ForceSolver
 
 logger = logging.getLogger(__name__)
 
@@ -320,79 +314,3 @@ def search_subsets(model: EyeModel, *, motion: str | None = None, torque=None, o
         model, motion=motion, torque=torque, orientation=orientation, hill=hill, max_size=max_size, rtol=rtol,
         subsets=subsets, magnitude=magnitude,
     )
-
-
-# --- mixed-integer cross-check ------------------------------------------------------
-def _cached_solver(formulation, solver: str | None) -> ForceSolver:
-    """This thread's ForceSolver for (formulation name or object, solver), built once."""
-    cache = getattr(_LOCAL, "mip", None)
-    if cache is None:
-        cache = _LOCAL.mip = {}
-    key = (formulation, solver)
-    if key not in cache:
-        cache[key] = ForceSolver(formulation, solver)
-    return cache[key]
-
-
-@dataclass(frozen=True)
-class CrossCheck:
-    """Enumeration against the ``cardinality`` MIQP and the ``fewest-muscles`` MILP.
-
-    Attributes:
-        min_size: fewest muscles by enumeration (None when nothing balances).
-        miqp_support, milp_support: the sets the solvers chose (empty when infeasible).
-        miqp_k: the smallest k for which the MIQP (Σ z <= k) was feasible, or None.
-        miqp_cost_N2: the MIQP's ‖F‖² (N²); enum_cost_N2: the cheapest l2 cost among
-            balanced sets of at most miqp_k muscles, by enumeration.
-        agree: sizes agree and both chosen sets are minimal sets of the enumeration.
-        message: what disagrees, if anything.
-    """
-
-    min_size: int | None
-    miqp_support: tuple[int, ...]
-    miqp_k: int | None
-    miqp_cost_N2: float
-    enum_cost_N2: float
-    milp_support: tuple[int, ...]
-    agree: bool
-    message: str = ""
-
-
-def cross_check(result: SearchResult, *, miqp_solver: str | None = None, milp_solver: str | None = None,
-                tol: float = 1e-6) -> CrossCheck:
-    """Check a full enumeration against the MIQP (SCIP) and MILP (HiGHS) formulations.
-
-    The MIQP is solved with k = 1, 2, ... until it is feasible: that k must be the
-    enumeration's minimal size, its set a minimal set of that size, and its cost the
-    cheapest l2 cost of those sets (to ``tol`` relative). The MILP's set must be a
-    minimal set of the minimal size.
-    """
-    base = result.problem_data
-    minimal = {s.subset for s in result.minimal_sets()}
-    min_size = result.min_size()
-    msgs = []
-    miqp_support, miqp_k, miqp_cost = (), None, float("nan")
-    for k in range(1, N_MUSCLES + 1):
-        sol = _cached_solver(get_formulation("cardinality", k=k), miqp_solver).solve(base)
-        if sol.ok:
-            miqp_support, miqp_k, miqp_cost = tuple(sol.support), k, float(sol.objective)
-            break
-    milp = _cached_solver("fewest-muscles", milp_solver).solve(base)
-    milp_support = tuple(milp.support) if milp.ok else ()
-    enum_cost = float("nan")
-    if miqp_k is not None:
-        costs = [s.cost_l2 for s in result.subsets if s.balanced and s.size <= miqp_k]
-        enum_cost = min(costs) if costs else float("nan")
-    if miqp_k != min_size:
-        msgs.append(f"MIQP first feasible at k={miqp_k}, enumeration min size {min_size}")
-    if min_size is not None:
-        if len(miqp_support) != min_size or miqp_support not in minimal:
-            msgs.append(f"MIQP set {subset_label(miqp_support)} is not a minimal set of size {min_size}")
-        if len(milp_support) != min_size or milp_support not in minimal:
-            msgs.append(f"MILP set {subset_label(milp_support)} is not a minimal set of size {min_size}")
-        if not (abs(miqp_cost - enum_cost) <= tol * max(abs(enum_cost), 1e-300)):
-            msgs.append(f"MIQP cost {miqp_cost:.6e} N² != enumeration {enum_cost:.6e} N²")
-    elif miqp_support or milp_support:
-        msgs.append("mixed-integer solvers found a set but enumeration found none")
-    return CrossCheck(min_size, miqp_support, miqp_k, miqp_cost, enum_cost, milp_support, not msgs,
-                      "; ".join(msgs))

@@ -36,10 +36,6 @@ DEFAULT_ENGINE = "exact"
 #: Solver name the exact engine's rows and Solutions carry.
 EXACT_SOLVER = "exact"
 
-L1_FORCE_COLUMNS = [f"force_l1_{m}_N" for m in MUSCLES]
-RESIDUAL_COLUMNS = [f"residual_{a}_Nm" for a in "xyz"]
-OFFAXIS_COLUMNS = [f"offaxis_{a}_deg" for a in "xyz"]
-CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
 
 #: One row per (problem, motion, orientation, subset), declared in :data:`eomopt.tables.SEARCH`.
 SEARCH_COLUMNS = SEARCH.names

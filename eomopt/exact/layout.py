@@ -55,13 +55,3 @@ IW_ROWS = 6
 def new_work():
     """(D, W, IW) for one thread."""
     return np.zeros((D_ROWS, 6)), np.zeros((W_ROWS, 12)), np.zeros((IW_ROWS, 12), dtype=np.int64)
-
-
-@jit
-def mask_of(active):
-    """Bit mask of a boolean (6,) array."""
-    am = 0
-    for i in range(active.shape[0]):
-        if active[i]:
-            am |= 1 << i
-    return am

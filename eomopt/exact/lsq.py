@@ -221,20 +221,3 @@ def exact_residual(D, W, IW, am, xrow):
             tot += abs(xi) * D[D_NRM, i]
     bn = math.sqrt(D[D_B, 0] ** 2 + D[D_B, 1] ** 2 + D[D_B, 2] ** 2)
     return math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), max(bn, tot), r0, r1, r2
-
-
-def bvls_numpy(A, b, lower=None, upper=None, eps=None, active=None):
-    """One bounded least squares from Python (tests): returns (x, code)."""
-    from eomopt.exact.layout import D_EPS, D_U, new_work
-
-    D, W, IW = new_work()
-    A = np.asarray(A, dtype=float)
-    D[D_A:D_A + 3] = A
-    D[D_B, :3] = b
-    D[D_L] = 0.0 if lower is None else lower
-    D[D_U] = np.inf if upper is None else upper
-    D[D_EPS] = 0.0 if eps is None else eps
-    active = np.ones(6, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    am = int(sum(1 << i for i in range(6) if active[i]))
-    code, _ = bvls(D, W, IW, am, D_EPS, 0)
-    return W[0, :6].copy(), int(code)

@@ -233,19 +233,6 @@ def _solve_state(D, W, am, r, free, upm, robust, xrow):
 
 
 @jit
-def _phi(D, W, am, l0, l1, l2):
-    """The dual function φ(λ̃) (module docstring)."""
-    n = D.shape[1]
-    phi = W[W_BT, 0] * l0 + W[W_BT, 1] * l1 + W[W_BT, 2] * l2
-    for i in range(n):
-        if (am >> i) & 1:
-            d = D[D_Q, i] - (W[W_AT, i] * l0 + W[W_AT + 1, i] * l1 + W[W_AT + 2, i] * l2)
-            s = min(max(-d / D[D_P, i], D[D_L, i]), D[D_U, i])
-            phi += 0.5 * D[D_P, i] * s * s + d * s
-    return phi
-
-
-@jit
 def _grad(D, W, am, r, l0, l1, l2):
     """∇φ(λ̃) = b − A x(λ̃), zero beyond row r."""
     n = D.shape[1]

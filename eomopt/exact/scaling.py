@@ -237,19 +237,3 @@ def objective_coefficients(code, D, IW, am, rho, tie, gs):
             if not (abs(D[D_Q, i]) < np.inf and D[D_EPS, i] < np.inf):
                 return SCALE_UNREPRESENTABLE, E
     return SCALE_OK, E
-
-
-def scale_numpy(G, T, lower=None, upper=None, active=None):
-    """Normalise one case from Python (tests, docs): returns (A, b, l, u, e, k, e_tau, am)."""
-    from eomopt.exact.layout import new_work
-
-    G = np.ascontiguousarray(G, dtype=float)[None]
-    T = np.ascontiguousarray(T, dtype=float)[None]
-    lower = np.zeros((1, 6)) if lower is None else np.ascontiguousarray(lower, dtype=float).reshape(1, 6)
-    upper = np.full((1, 6), np.inf) if upper is None else np.ascontiguousarray(upper, dtype=float).reshape(1, 6)
-    active = np.ones((1, 6), dtype=bool) if active is None else np.ascontiguousarray(active, dtype=bool).reshape(1, 6)
-    D, _, IW = new_work()
-    am = load_case(0, G, T, lower, upper, active, np.ones((1, 6)), np.ones((1, 6)), D)
-    etau, _ = scale_case(D, IW, am)
-    return (D[D_A:D_A + 3].copy(), D[D_B, :3].copy(), D[D_L].copy(), D[D_U].copy(), IW[IW_E, :6].copy(),
-            IW[IW_K, :6].copy(), int(etau), int(am))

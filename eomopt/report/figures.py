@@ -30,7 +30,7 @@ from eomopt.report.globe import MUSCLE_COLORS
 
 log = logging.getLogger(__name__)
 
-__all__ = ["MUSCLE_COLORS", "simulation_figure", "simulation_figures", "simulation_title"]
+__all__ = ["MUSCLE_COLORS", "simulation_figure", "simulation_title"]
 
 _AXIS_COLORS = {"x": "tab:blue", "y": "tab:green", "z": "tab:red"}
 
@@ -149,9 +149,3 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
     save_figure(fig, path, dpi=100)
     log.info("wrote %s", path)
     return path
-
-
-def simulation_figures(results, folder) -> list[Path]:
-    """One PNG per result in ``folder``, named after each result's label."""
-    folder = Path(folder)
-    return [simulation_figure(r, folder / f"{r.label}.png") for r in results]

@@ -39,10 +39,6 @@ from eomopt.mechanics.paths import batch_geometry
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES
 
-#: The quantity columns of every .sto eomopt writes, after ``time``.
-STO_COLUMNS = ([f"force_{m}_N" for m in MUSCLES] + [f"activation_{m}" for m in MUSCLES]
-               + [f"length_{m}_m" for m in MUSCLES] + ["yaw_deg", "pitch_deg", "roll_deg"])
-
 
 def _clean(value) -> str:
     """A header value on one line, without '=' (OpenSim splits key=value at the first '=')."""

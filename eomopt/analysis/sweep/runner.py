@@ -107,7 +107,6 @@ TIMING_COLUMNS = tuple(c.name for c in TIMING)
 
 #: Columns of the solve task after the case keys (SOLVE's, timings removed).
 SOLVE_RESULT = SOLVE.derive("sweep-solve", drop=[*CASE_KEYS["solve"], *TIMING_COLUMNS], keys=(), prefix=(SIGMA,))
-SOLVE_RESULT_COLUMNS = SOLVE_RESULT.names
 SEARCH_SUMMARY_COLUMNS = SEARCH_SUMMARY.names
 SIMULATE_COLUMNS = SIMULATE_SUMMARY.names
 
