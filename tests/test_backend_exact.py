@@ -157,11 +157,17 @@ def test_default_solver_is_exact_where_the_engine_applies(formulation):
     assert eomopt.ForceSolver(formulation).solver_name == expected
 
 
-def test_solve_batch_is_a_top_level_name():
-    """eomopt.solve_batch is the exact engine's solve_batch."""
-    from eomopt.exact import solve_batch
-
-    assert eomopt.solve_batch is solve_batch and "solve_batch" in dir(eomopt)
+def test_top_level_solve_batch_agrees_with_clarabel(kim):
+    """eomopt.solve_batch (l2, three gazes, Hill bounds) gives Clarabel's certified forces, each certified."""
+    problems = [force_problem(kim, motion="depression", orientation=(yaw, 5, 0), hill=True) for yaw in (-15, 0, 15)]
+    batch = eomopt.solve_batch(np.stack([p.G for p in problems]), np.stack([p.torque for p in problems]),
+                               lower=np.stack([p.lower for p in problems]), upper=np.stack([p.upper for p in problems]),
+                               formulation="l2", fallback=None)
+    assert batch.certified.all() and "solve_batch" in dir(eomopt)
+    for p, forces in zip(problems, batch.forces):
+        ref = ForceSolver("l2", "clarabel").solve(p)
+        assert ref.certified
+        np.testing.assert_allclose(forces, ref.forces, rtol=1e-6, atol=1e-9 * ref.forces.max())
 
 
 # --- agreement --------------------------------------------------------------------------

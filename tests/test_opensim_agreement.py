@@ -47,10 +47,25 @@ def test_report_says_which_opensim_it_compared_with(tmp_path):
     assert "| upat-v1 | sphere | max abs Δ length (m) |" in text
 
 
-def test_projection_change_matches_the_off_sphere_insertions():
-    """The old projection differs most for the muscles whose insertions are furthest off the sphere (MR, IR, SR)."""
-    change = projection_change()
-    worst = change.sort_values("max_moment_arm_diff_m", ascending=False)["muscle"].tolist()[:3]
-    assert set(worst) == {"MR", "IR", "SR"}
-    assert change.loc[change["muscle"] == "MR", "max_length_diff_m"].item() == pytest.approx(2.7e-4, rel=0.05)
-    assert np.all(change["max_length_diff_m"] > 0)
+def test_projection_change_is_measured_against_opensims_numbers():
+    """The old radial projection misses OpenSim's stored WrapSphere lengths by projection_change's figures
+    (to 1e-9 m), most for the off-sphere insertions (MR, IR, SR), by over 0.1 mm for MR."""
+    from eomopt.mechanics.paths import batch_geometry
+    from eomopt.model.osim import read_osim
+    from eomopt.model.problem_file import resolve_problem
+
+    ref, _ = read_reference()
+    sphere = ref[(ref["model"] == "upat-v1") & (ref["wrap"] == "sphere")]
+    angles = sphere[["yaw_deg", "pitch_deg", "roll_deg"]].drop_duplicates().to_numpy(dtype=float)
+    m = read_osim(resolve_problem("upat-v1")).model
+    old = m.replace(wrap_mode="insertion", muscles=tuple(mu.moved(wrap_centre=None) for mu in m.muscles))
+    lengths = batch_geometry(old, angles).lengths  # (N, 6) m, the old projection
+    change = projection_change().set_index("muscle")
+    miss = {}
+    for i, muscle in enumerate(["LR", "MR", "SR", "IR", "SO", "IO"]):
+        opensim = sphere[sphere["muscle"] == muscle].set_index(["yaw_deg", "pitch_deg", "roll_deg"])["length_m"]
+        got = opensim.loc[[tuple(a) for a in angles]].to_numpy()
+        miss[muscle] = float(np.abs(lengths[:, i] - got).max())
+        assert miss[muscle] == pytest.approx(change.loc[muscle, "max_length_diff_m"], abs=1e-9)  # same grid
+    assert set(sorted(miss, key=miss.get)[-3:]) == {"MR", "IR", "SR"}
+    assert miss["MR"] > 1e-4

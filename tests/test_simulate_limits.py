@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from eomopt.analysis.simulate import MAX_STEPS, simulate
@@ -11,11 +9,15 @@ from eomopt.cli.main import build_parser, main
 from eomopt.errors import InputError
 
 
-def test_steps_beyond_the_cap_are_refused_at_once(capsys):
-    """`simulate --steps 10000000` exits 2 within a second, naming --steps and the cap."""
-    start = time.perf_counter()
+def test_steps_beyond_the_cap_are_refused_at_once(capsys, monkeypatch):
+    """`simulate --steps 10000000` exits 2 before any simulation starts, naming --steps and the cap."""
+    import eomopt.analysis.simulate
+
+    def never(*args, **kwargs):
+        raise AssertionError("the simulation started: 4e7 solves would take hours")
+
+    monkeypatch.setattr(eomopt.analysis.simulate, "simulate", never)
     assert main(["simulate", "--motion", "adduction", "--steps", "10000000"]) == 2
-    assert time.perf_counter() - start < 5  # refused, not run: 4e7 solves would take hours
     err = capsys.readouterr().err
     assert f"--steps expects an integer from 1 to {MAX_STEPS}, got 10000000" in err
 
