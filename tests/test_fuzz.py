@@ -14,8 +14,9 @@ Invariants, each checked with numbers this module computes itself from the publi
   y·T > max over the bounds of y·G F by more than round-off;
 * zero torque without Hill bounds ⇒ an ``optimal`` answer is F = 0.
 
-The profile is fixed for CI (derandomised, no example database, a tuned number of
-examples; the module runs in well under a minute). The realistic campaign (torques of
+The profile is fixed for CI (derandomised, no example database): 300 realistic and 150
+extreme examples, enough to reach every formulation, solver and status; the campaign's full
+sizes (1500 and 400) run with ``EOMOPT_FUZZ_FULL=1`` (``benchmarks/fuzz_full.sh``). The realistic campaign (torques of
 1e-9 to 1e-3 N·m) and the extreme one (tiny, huge and zero torques, down to 1e-300 and
 up to 1e200 N·m: the checks here are scale-free, norms taken with math.hypot) both hold.
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 
 import numpy as np
 import pytest
@@ -48,6 +50,9 @@ FORMULATIONS = {
     "cardinality": ("scip", "exact"),
     "fewest-muscles": ("highs", "exact"),
 }
+
+#: The campaign's sizes: (realistic, extreme) examples, full with EOMOPT_FUZZ_FULL=1.
+REALISTIC, EXTREME_EXAMPLES = (1500, 400) if os.environ.get("EOMOPT_FUZZ_FULL") == "1" else (300, 150)
 
 PROFILE = settings(derandomize=True, database=None, deadline=None, print_blob=True,
                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
@@ -281,7 +286,7 @@ def check_case(case):
         assert failure is None, f"infeasible without a certificate: {failure}"
 
 
-@settings(PROFILE, max_examples=1500)
+@settings(PROFILE, max_examples=REALISTIC)
 @given(cases(st.floats(1e-9, 1e-3).map(float)))
 def test_fuzz_realistic_cases_keep_their_invariants(case):
     """Random anatomies, orientations, torques (1e-9 to 1e-3 N·m), bounds, sets and solvers keep the invariants."""
@@ -292,7 +297,7 @@ EXTREME = st.one_of(st.just(0.0), st.sampled_from([1e-300, 1e-200, 1e-30, 1e3, 1
                     st.floats(1e-200, 1e-12), st.floats(1e2, 1e200))
 
 
-@settings(PROFILE, max_examples=400)
+@settings(PROFILE, max_examples=EXTREME_EXAMPLES)
 @given(cases(EXTREME))
 def test_fuzz_extreme_torques_keep_their_invariants(case):
     """Tiny, huge and zero torques keep the invariants (scale-invariant checks, zero force for zero torque)."""
