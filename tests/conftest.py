@@ -1,4 +1,7 @@
-"""Shared fixtures: the bundled anatomies and the installed QP solvers."""
+"""Shared fixtures: the bundled anatomies, the installed QP solvers and sweep-spec files."""
+
+import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -23,3 +26,11 @@ def kim():
 def anatomy(request):
     """Each bundled anatomy in turn."""
     return load_problem(request.param)
+
+
+def write_spec(folder, text: str, name: str = "spec.toml") -> Path:
+    """Write a sweep spec's TOML ``text`` (dedented) to ``folder / name``; return the path."""
+    path = Path(folder) / name
+    path.write_text(textwrap.dedent(text), encoding="utf-8")
+    return path
+

@@ -17,10 +17,10 @@ import stat
 import subprocess
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import write_spec
 
 from eomopt.cli.main import main
 
@@ -82,8 +82,7 @@ def test_unwritable_output_is_refused_before_any_work(command, target, tmp_path,
     """--output onto a device, onto a folder (file commands) or onto a file (folder commands): exit 2, one line, no work."""
     if target.startswith("/dev/") and not os.path.exists(target):
         pytest.skip(f"{target} does not exist here")
-    spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC, encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "spec.toml")
     if target.startswith("a directory"):
         if command in FILE_COMMANDS:
             target = str(tmp_path)
@@ -103,8 +102,7 @@ def test_unwritable_output_is_refused_before_any_work(command, target, tmp_path,
 
 def test_sweep_refuses_a_checkpoint_path_that_is_a_file(tmp_path, capsys):
     """A file where the sweep's checkpoint folder goes is refused (exit 2) before any work."""
-    spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC, encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "spec.toml")
     (tmp_path / "o.csv.ckpt").write_text("not a folder")
     assert main(["sweep", str(spec), "--output", str(tmp_path / "o.csv")]) == 2
     assert "o.csv.ckpt" in capsys.readouterr().err and not (tmp_path / "o.csv").exists()
@@ -129,8 +127,7 @@ def test_read_only_mount_is_refused_before_any_work(command, tmp_path):
     """On a real read-only file system (a tmpfs mounted ro, also for root) the command exits 2 with EROFS named."""
     ro = tmp_path / "ro"
     ro.mkdir()
-    spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC, encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "spec.toml")
     target = str(ro / ("out" if command == "simulate" else "out.csv"))
     inner = " ".join([f"exec {sys.executable} -m eomopt.cli.main",
                       *(f"'{a}'" for a in _argv(command, target, spec))])
@@ -176,8 +173,10 @@ def test_file_size_limit_gives_one_line_and_keeps_the_old_file(tmp_path):
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048))
 
+    # Clarabel: the exact engine (the default) would compile its kernels here when their disk cache is stale,
+    # and under the limit it cannot write them back (tests/test_exact_batch.py: it then runs from memory)
     proc = _run([sys.executable, "-m", "eomopt.cli.main", "solve", "--motion", "all", "--formulation", "l2,l1",
-                 "--output", str(out)], preexec_fn=limit, cwd=tmp_path)
+                 "--solver", "clarabel", "--output", str(out)], preexec_fn=limit, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "File too large" in proc.stderr and "file-size limit" in proc.stderr and str(out) in proc.stderr
@@ -189,8 +188,7 @@ def test_output_errors_in_a_library_call_name_the_file(tmp_path):
     from eomopt.analysis.sweep import load_spec, run_sweep
     from eomopt.errors import OutputError
 
-    spec = tmp_path / "spec.toml"
-    spec.write_text(textwrap.dedent(SPEC), encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "spec.toml")
     fifo = tmp_path / "o.csv"
     os.mkfifo(fifo)
     with pytest.raises(OutputError, match="FIFO"):

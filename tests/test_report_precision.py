@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import pandas as pd
+from conftest import write_spec
 
 from eomopt.files import REPORT_PRECISION, float_precision, write_csv
 
@@ -40,8 +41,7 @@ def test_reproduce_writes_report_csvs_with_ten_digits(tmp_path):
     from eomopt.analysis.sweep import load_spec, run_sweep
     from eomopt.paper.reproduce import Study, reproduce
 
-    spec = tmp_path / "tiny.toml"
-    spec.write_text(SPEC, encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "tiny.toml")
     result = reproduce(tmp_path / "reports", skip=["paper", "simulations"],
                        studies=[Study("Tiny", spec, spec, "robustness")])
     csvs = [p for p in result.files if p.suffix == ".csv" and ".timing" not in p.name]

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import write_spec
 
 from eomopt.analysis.sweep import load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
@@ -44,8 +45,7 @@ chunk_size = 4
 def reference(tmp_path_factory):
     """The spec and the bytes of its uninterrupted run."""
     folder = tmp_path_factory.mktemp("ckpt")
-    path = folder / "spec.toml"
-    path.write_text(SPEC, encoding="utf-8")
+    path = write_spec(folder, SPEC, "spec.toml")
     spec = load_spec(path)
     out = folder / "reference.csv"
     run_sweep(spec, out, workers=1, progress=False)
@@ -168,8 +168,7 @@ def _payload(spec):
 # --- locks ---------------------------------------------------------------------------------------
 def test_second_sweep_on_the_same_output_is_refused(tmp_path, capsys):
     """While a sweep holds the output's lock, a second one exits 2 with a clear message and creates nothing."""
-    spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC, encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC, "spec.toml")
     out = tmp_path / "o.csv"
     with OutputLock(out):
         assert main(["sweep", str(spec), "--output", str(out), "--workers", "1"]) == 2
@@ -182,8 +181,7 @@ def test_second_sweep_on_the_same_output_is_refused(tmp_path, capsys):
 
 def test_lock_of_a_killed_sweep_is_not_stale(tmp_path):
     """A sweep SIGKILLed while it holds the lock does not block the next run (the kernel releases flock)."""
-    spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.replace("chunk_size = 4", "chunk_size = 1"), encoding="utf-8")
+    spec = write_spec(tmp_path, SPEC.replace("chunk_size = 4", "chunk_size = 1"), "spec.toml")
     out = tmp_path / "o.csv"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.Popen([sys.executable, "-m", "eomopt.cli.main", "sweep", str(spec), "--output", str(out),

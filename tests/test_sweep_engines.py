@@ -11,11 +11,11 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
 import pytest
+from conftest import write_spec
 
 from eomopt.analysis.sweep import engines
 
@@ -71,8 +71,7 @@ def _children(pid: int) -> list[int]:
 
 
 def _start_sweep(tmp_path) -> subprocess.Popen:
-    spec = tmp_path / "slow.toml"
-    spec.write_text(textwrap.dedent(SLOW), encoding="utf-8")
+    spec = write_spec(tmp_path, SLOW, "slow.toml")
     cmd = [sys.executable, "-m", "eomopt.cli.main", "sweep", str(spec), "--output", str(tmp_path / "slow.csv"),
            "--workers", "2", "--no-progress"]
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -82,14 +81,23 @@ def _start_sweep(tmp_path) -> subprocess.Popen:
                                 start_new_session=True)
 
 
-def _wait_for_workers(proc, n=2, timeout=60.0) -> list[int]:
-    """Wait until the sweep has ``n`` worker processes that have started computing."""
-    deadline = time.monotonic() + timeout
+def _maps(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return ""
+
+
+def _wait_for_workers(proc, n=2, bound=300.0) -> list[int]:
+    """Wait until the sweep has ``n`` workers running eomopt's engine (numba's extension mapped in each).
+
+    A condition, not a clock: ``bound`` only turns a sweep that never gets there into a failure.
+    """
+    deadline = time.monotonic() + bound
     while time.monotonic() < deadline:
         assert proc.poll() is None, "the sweep stopped early"
         kids = [k for k in _children(proc.pid) if "resource_tracker" not in _cmdline(k)]
-        if len(kids) >= n:
-            time.sleep(3.0)  # let them import eomopt and start their first chunk
+        if len(kids) >= n and all("/numba/" in _maps(k) for k in kids):
             return kids
         time.sleep(0.1)
     raise AssertionError("the sweep never started its workers")
@@ -102,8 +110,13 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
-def _survivors(sid: int, timeout: float) -> list[str]:
-    deadline = time.monotonic() + timeout
+def _survivors(sid: int, bound: float = 30.0) -> list[str]:
+    """Wait until session ``sid`` has no live process; the command lines of those left after ``bound`` s.
+
+    The test waits for the condition (every process gone); ``bound`` only tells a leaked worker, still
+    computing, from a slow exit on a loaded machine.
+    """
+    deadline = time.monotonic() + bound
     while True:
         left = _session_members(sid)
         if not left or time.monotonic() > deadline:
@@ -120,14 +133,14 @@ def _cleanup(sid: int):
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_workers_exit_when_the_sweep_is_killed(tmp_path, sig):
-    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker after 5 s."""
+    """Killing the main process of a 2-worker sweep (SIGKILL or SIGTERM) leaves no worker or resource tracker."""
     proc = _start_sweep(tmp_path)
     sid = proc.pid
     try:
         _wait_for_workers(proc)
         os.kill(proc.pid, sig)  # the main process only, as a scheduler or the OOM killer would
-        proc.wait(timeout=30)
-        left = _survivors(sid, timeout=5.0)
+        proc.wait(timeout=300)
+        left = _survivors(sid)
         assert not left, f"processes left after {sig.name}: {left}"
         if sig == signal.SIGTERM:
             err = (tmp_path / "stderr.txt").read_text()

@@ -12,12 +12,12 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import write_spec
 
 from eomopt.analysis.sweep import SweepSchema, load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
@@ -76,17 +76,11 @@ chunk_size = 6
 """
 
 
-def _write(tmp_path, text, name="spec.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text), encoding="utf-8")
-    return path
-
-
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """The tiny spec and the bytes of its uninterrupted in-process run."""
     folder = tmp_path_factory.mktemp("tiny")
-    spec = load_spec(_write(folder, TINY))
+    spec = load_spec(write_spec(folder, TINY))
     out = folder / "reference.csv"
     run = run_sweep(spec, out, workers=1, progress=False)
     assert run.n_cases == run.n_rows == 36 and run.chunks_run == 8
@@ -116,7 +110,7 @@ def test_table_follows_schema_sorted_and_keys_unique(tiny, tmp_path):
 
 
 def test_timings_go_to_the_sidecar(tmp_path):
-    spec = load_spec(_write(tmp_path, TINY))
+    spec = load_spec(write_spec(tmp_path, TINY))
     run = run_sweep(spec, tmp_path / "t.csv", workers=1, progress=False)
     assert run.timing == tmp_path / "t.timing.csv"
     timing = pd.read_csv(run.timing)
@@ -183,7 +177,7 @@ def test_resume_refuses_checkpoints_of_another_spec(tmp_path):
     ckpt.mkdir()
     (ckpt / "manifest.json").write_text(json.dumps({"fingerprint": "0" * 64, "n_chunks": 1, "chunk_size": 5,
                                                     "format": 1}))
-    spec = load_spec(_write(tmp_path, TINY))
+    spec = load_spec(write_spec(tmp_path, TINY))
     with pytest.raises(SweepSpecError, match="another spec"):
         run_sweep(spec, out, resume=True, workers=1, progress=False)
     run = run_sweep(spec, out, resume=False, workers=1, progress=False)  # starts over
@@ -192,7 +186,7 @@ def test_resume_refuses_checkpoints_of_another_spec(tmp_path):
 
 def test_solver_that_raises_gives_failed_rows_and_a_complete_sweep(tmp_path, monkeypatch):
     """A general solver that raises on some cases gives those cases error rows; the others are solved."""
-    spec = load_spec(_write(tmp_path, TINY.replace('formulations = ["l2", "l1"]',
+    spec = load_spec(write_spec(tmp_path, TINY.replace('formulations = ["l2", "l1"]',
                                                    'formulations = ["l2", "l1"]\nsolvers = ["clarabel"]')))
     real = CvxpyBackend.solve
 
@@ -235,7 +229,7 @@ def test_task_that_raises_gives_error_row(tiny, tmp_path, monkeypatch):
 
 
 def test_invalid_perturbed_anatomy_is_a_row(tmp_path):
-    spec = load_spec(_write(tmp_path, TINY.replace("sigma_mm = 0.5", "sigma_mm = 8.0")))
+    spec = load_spec(write_spec(tmp_path, TINY.replace("sigma_mm = 0.5", "sigma_mm = 8.0")))
     out = tmp_path / "wild.csv"
     run = run_sweep(spec, out, workers=1, progress=False)
     frame = pd.read_csv(out, keep_default_na=False, na_values=[""])
@@ -257,10 +251,10 @@ def test_search_and_simulate_tasks(tmp_path):
         max_size = 3
         rows = "{rows}"
     """
-    rows = run_sweep(load_spec(_write(tmp_path, search.format(rows="subsets"), "a.toml")), tmp_path / "a.csv",
+    rows = run_sweep(load_spec(write_spec(tmp_path, search.format(rows="subsets"), "a.toml")), tmp_path / "a.csv",
                      workers=1, progress=False)
     assert rows.n_cases == 2 and rows.n_rows == 2 * 41
-    summary = run_sweep(load_spec(_write(tmp_path, search.format(rows="summary"), "b.toml")),
+    summary = run_sweep(load_spec(write_spec(tmp_path, search.format(rows="summary"), "b.toml")),
                         tmp_path / "b.csv", workers=1, progress=False)
     a = pd.read_csv(tmp_path / "a.csv", keep_default_na=False, na_values=[""])
     b = pd.read_csv(tmp_path / "b.csv", keep_default_na=False, na_values=[""])
@@ -283,7 +277,7 @@ def test_search_and_simulate_tasks(tmp_path):
         duration_s = 0.1
         dt_s = 0.01
     """
-    run = run_sweep(load_spec(_write(tmp_path, sim, "m.toml")), tmp_path / "m.csv", workers=1, progress=False)
+    run = run_sweep(load_spec(write_spec(tmp_path, sim, "m.toml")), tmp_path / "m.csv", workers=1, progress=False)
     m = pd.read_csv(tmp_path / "m.csv", keep_default_na=False, na_values=[""])
     assert run.n_rows == 1 and m.loc[0, "status"] == "ok"
     assert m.loc[0, "final_angle_deg"] == pytest.approx(10.0, abs=0.05)
@@ -291,10 +285,10 @@ def test_search_and_simulate_tasks(tmp_path):
 
 
 def test_cli_sweep_and_its_errors(tmp_path, capsys):
-    spec = _write(tmp_path, TINY)
+    spec = write_spec(tmp_path, TINY)
     assert main(["sweep", str(spec), "--output", str(tmp_path / "c.csv"), "--workers", "1"]) == 0
     assert "36 cases, 36 rows" in capsys.readouterr().out
-    bad = _write(tmp_path, TINY.replace("[run]", "[run]\nspeed = 3"), "bad.toml")
+    bad = write_spec(tmp_path, TINY.replace("[run]", "[run]\nspeed = 3"), "bad.toml")
     assert main(["sweep", str(bad), "--output", str(tmp_path / "d.csv")]) == 2
     err = capsys.readouterr().err
     assert "key 'run.speed'" in err and "allowed keys: chunk_size" in err
@@ -331,7 +325,7 @@ def _kill_when(proc: subprocess.Popen, ckpt: Path, n_chunks: int, timeout: float
 
 
 def test_sigkill_and_resume_is_byte_identical(tmp_path):
-    spec_path = _write(tmp_path, KILLABLE)
+    spec_path = write_spec(tmp_path, KILLABLE)
     spec = load_spec(spec_path)
     reference = tmp_path / "reference.csv"
     run_sweep(spec, reference, workers=1, progress=False)
@@ -389,7 +383,7 @@ def test_study_reports_from_tiny_sweeps(tmp_path):
         max_size = 3
         rows = "summary"
     """
-    run = run_sweep(load_spec(_write(tmp_path, search, "g.toml")), tmp_path / "g.csv", workers=1, progress=False)
+    run = run_sweep(load_spec(write_spec(tmp_path, search, "g.toml")), tmp_path / "g.csv", workers=1, progress=False)
     frame = studies.read_sweep(run.output)
     md, figures = studies.gaze_field_report(run.output, tmp_path / "fig")
     assert "| kim2020 | adduction |" in md and all(p.exists() and p.suffix in (".png", ".csv") for p in figures)
@@ -401,7 +395,7 @@ def test_study_reports_from_tiny_sweeps(tmp_path):
     md, files = studies.robustness_report(run.output, tmp_path / "fig")
     assert "Wilson" in md and all(p.exists() for p in files)
 
-    spec = load_spec(_write(tmp_path, TINY.replace('formulations = ["l2", "l1"]',
+    spec = load_spec(write_spec(tmp_path, TINY.replace('formulations = ["l2", "l1"]',
                                                    'formulations = ["l2", "l1"]\nsolvers = ["clarabel", "qpsolvers:daqp"]'),
                             "f.toml"))
     run = run_sweep(spec, tmp_path / "f.csv", workers=1, progress=False)

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import textwrap
-
 import numpy as np
 import pytest
+from conftest import write_spec
 
 from eomopt.analysis.sweep import expand, load_spec
 from eomopt.analysis.sweep.cases import case_keys
@@ -34,9 +33,7 @@ pitch_deg = [0, 5]
 
 
 def _spec(tmp_path, text, name="s.toml"):
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text), encoding="utf-8")
-    return path
+    return write_spec(tmp_path, text, name)
 
 
 def _error(tmp_path, text) -> SweepSpecError:
