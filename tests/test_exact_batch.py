@@ -222,3 +222,21 @@ def test_fuzz_every_case_is_certified_optimal_or_proven_infeasible(formulation):
         scale = np.maximum(np.abs(T[opt]).max(axis=1), np.einsum("nk,nk->n", np.linalg.norm(G[opt], axis=1), np.abs(F)))
         resid = np.abs(np.einsum("nij,nj->ni", G[opt], F) - T[opt]).max(axis=1)
         assert np.all(resid <= 1e-12 * scale)
+
+
+def test_a_cache_that_cannot_be_written_still_solves():
+    """parallel.call: a kernel whose first call raises OSError (numba's cache save, after the compile) is called again."""
+    from eomopt.exact.parallel import call, run_chunks
+
+    calls = []
+
+    def kernel(*args):
+        calls.append(args)
+        if len(calls) == 1:
+            raise OSError(27, "File too large")
+        return "ran"
+
+    assert call(kernel, 1, 2) == "ran" and calls == [(1, 2), (1, 2)]
+    calls.clear()
+    run_chunks(kernel, 3, ("x",), threads=1)
+    assert calls == [(0, 3, "x"), (0, 3, "x")]

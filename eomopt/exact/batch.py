@@ -56,7 +56,7 @@ from eomopt.exact.drivers import (
     solve_cases,
     solve_one_packed,
 )
-from eomopt.exact.parallel import run_chunks
+from eomopt.exact.parallel import call, run_chunks
 from eomopt.exact.scaling import FORMULATION_CODES, NNLS_TIE_BREAK
 from eomopt.exact.validate import DEFAULT_RHO_N, validated
 
@@ -341,7 +341,7 @@ def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=Non
     inp[52] = code
     inp[53] = tie_break
     out = np.empty(ONE_OUT)
-    err = solve_one_packed(inp, out)
+    err = call(solve_one_packed, inp, out)
     if err:
         raise InputError(ONE_ERRORS[err])
     status = STATUS_NAMES[int(out[22])]

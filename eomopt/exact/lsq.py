@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from eomopt.exact.jit import jit
 from eomopt.exact.layout import (
     D_A,

@@ -8,9 +8,12 @@ hand-off costs tens of microseconds, more than thousands of cases.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+
+log = logging.getLogger(__name__)
 
 #: Batches smaller than this run on the calling thread.
 MIN_PARALLEL = 2048
@@ -35,6 +38,20 @@ def _pool() -> ThreadPoolExecutor:
         return _POOL
 
 
+def call(kernel, *args):
+    """``kernel(*args)``, compiled in memory even when its on-disk cache cannot be written.
+
+    numba adds a compiled kernel to its dispatcher before it saves it to the cache; a save that
+    fails (a read-only install, a full disk, ``ulimit -f``) raises OSError after that, so the
+    call is made again, with the kernel now in memory (and compiled again in the next process).
+    """
+    try:
+        return kernel(*args)
+    except OSError as exc:
+        log.info("the exact engine's compiled code could not be cached on disk (%s); using it from memory", exc)
+        return kernel(*args)
+
+
 def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_parallel: int = MIN_PARALLEL) -> None:
     """Call ``kernel(start, stop, *args)`` over [0, n) in contiguous chunks.
 
@@ -47,14 +64,14 @@ def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_para
     """
     nthreads = available_threads() if threads is None else max(1, int(threads))
     if nthreads == 1 or n < min_parallel:
-        kernel(0, n, *args)
+        call(kernel, 0, n, *args)
         return
     nchunks = min(n, 4 * nthreads)  # a few chunks per thread evens out slow cases
     bounds = [(n * j) // nchunks for j in range(nchunks + 1)]
 
     def worker(first: int) -> None:
         for j in range(first, nchunks, nthreads):
-            kernel(bounds[j], bounds[j + 1], *args)
+            call(kernel, bounds[j], bounds[j + 1], *args)
 
     futures = [_pool().submit(worker, t) for t in range(min(nthreads, nchunks))]
     for f in futures:
