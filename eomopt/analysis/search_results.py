@@ -36,10 +36,6 @@ DEFAULT_ENGINE = "exact"
 #: Solver name the exact engine's rows and Solutions carry.
 EXACT_SOLVER = "exact"
 
-L1_FORCE_COLUMNS = [f"force_l1_{m}_N" for m in MUSCLES]
-RESIDUAL_COLUMNS = [f"residual_{a}_Nm" for a in "xyz"]
-OFFAXIS_COLUMNS = [f"offaxis_{a}_deg" for a in "xyz"]
-CERTIFICATE_COLUMNS = [f"certificate_{a}" for a in "xyz"]
 
 #: One row per (problem, motion, orientation, subset), declared in :data:`eomopt.tables.SEARCH`.
 SEARCH_COLUMNS = SEARCH.names
@@ -244,6 +240,10 @@ class SearchResult:
             "load": self.problem_data.load, **{f"load_{a}_Nm": float(v) for a, v in zip("xyz",
                                                                                     self.problem_data.load_torque)},
         }
+
+    def to_frame(self):
+        """One row per subset: the table ``eomopt search --output`` writes (:data:`eomopt.tables.SEARCH`)."""
+        return SEARCH.frame(self.rows())
 
     def rows(self) -> list[dict]:
         """One dict per subset, keys exactly :data:`SEARCH_COLUMNS`."""

@@ -86,7 +86,7 @@ from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.model.source import problem_source
 from eomopt.solvers.engine import ForceSolver
-from eomopt.solvers.registry import engine_default
+from eomopt.solvers.registry import default_solver
 from eomopt.tables import HISTORY, LOADING_COLUMNS, TENSION_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -173,6 +173,10 @@ class SimulationResult:
         s = self.summary
         return case_label(s["problem"], s["motion"], s["muscles"], s["formulation"])
 
+    def to_frame(self) -> pd.DataFrame:
+        """The history (a copy): the CSV ``eomopt simulate --output`` writes, columns :data:`HISTORY_COLUMNS`."""
+        return self.history[HISTORY_COLUMNS].copy()
+
     def write_csv(self, path, *, precision: int | None = None) -> Path:
         """Write the history to ``path`` (atomic; floats with ``precision`` significant digits, default 17)."""
         from eomopt.files import write_csv
@@ -254,7 +258,7 @@ class _Dynamics:
         # the exact engine by default where it takes the formulation (the same forces as Clarabel's to its
         # accuracy, certified, in microseconds); any solver when one is named
         self.solver = force_solver if force_solver is not None else \
-            ForceSolver(formulation, solver or engine_default(formulation))
+            ForceSolver(formulation, solver or default_solver(formulation))
         self.formulation = self.solver.formulation
         self.fallback_name = fallback
         self._fallback = None
@@ -315,7 +319,7 @@ class _Dynamics:
                 log.warning("%s is %s for muscle set %s at t = %.4g s: using %s forces (least-squares "
                             "delivered torque) wherever it finds none", self.formulation.name, sol.status,
                             subset_label(np.flatnonzero(self.active)), t, self.fallback_name)
-                self._fallback = ForceSolver(self.fallback_name, engine_default(self.fallback_name))
+                self._fallback = ForceSolver(self.fallback_name, default_solver(self.fallback_name))
             fb = self._fallback.solve(problem)
             self.n_fallback += 1
             if not np.all(np.isfinite(fb.forces)):
@@ -518,7 +522,7 @@ def simulate(
         duration_s: simulated time t_f (s), default 0.1 s (``saccade``: its duration D).
         formulation: any core formulation name (default ``l2``).
         solver: solver name; default ``exact`` where the exact engine takes the formulation
-            (:func:`eomopt.solvers.registry.engine_default`), else the formulation's default.
+            (:func:`eomopt.solvers.registry.default_solver`), else the formulation's default.
         muscles: muscle set allowed to pull (``"SO,IR"``, names or indices), default all six.
         hill: Hill force bounds at every step (from the current path lengths).
         orbital_load: the muscles must also overcome T_load = k_p θ + k_c |θ|² θ + k_v ω (the same as
