@@ -19,7 +19,8 @@ it, at module level and inside functions alike, and no import cycle exists anywh
 7. ``analysis``: muscle-set search, simulation, sweeps;
 8. ``report``: console tables, figures, study reports;
 9. ``paper``: the paper's claims checked;
-10. ``tools``: orchestrators that run the layers below end to end (``reproduce``; today
+10. ``api`` (the commands as Python calls: ``eomopt.sweep``, ``search``, ``simulate``) and
+    ``tools``: orchestrators that run the layers below end to end (``reproduce``; today
     still ``eomopt.paper.reproduce``, the one known exception, to move here);
 11. ``cli``: the command line.
 
@@ -51,6 +52,7 @@ _EXPORTS = {
     "available_solvers": "eomopt.solvers.registry",
     "solve_batch": "eomopt.exact",
     "Solution": "eomopt.solvers.result",
+    "sweep": "eomopt.api", "search": "eomopt.api", "simulate": "eomopt.api",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -158,9 +158,13 @@ class Table:
         """DataFrame of rows (checked with :meth:`check_row`) with the declared dtypes; keys unique."""
         import pandas as pd
 
-        rows = [self.check_row(r) for r in rows]
         pd_types = {"str": object, "float": "float64", "int": "int64", "bool": "bool"}
-        data = {c.name: pd.Series([r[c.name] for r in rows], dtype=pd_types[c.dtype]) for c in self.columns}
+        rows = list(rows)
+        values = self._columns_checked(rows)
+        if values is None:  # some value needs coercion or is wrong: row by row (check_row names it)
+            rows = [self.check_row(r) for r in rows]
+            values = {c.name: [r[c.name] for r in rows] for c in self.columns}
+        data = {c.name: pd.Series(values[c.name], dtype=pd_types[c.dtype]) for c in self.columns}
         frame = pd.DataFrame(data, columns=self.names)
         if check_keys and self.keys and len(frame):
             dup = frame.duplicated(subset=list(self.keys), keep=False)
@@ -168,6 +172,22 @@ class Table:
                 raise EomoptError(f"{self.name} table: duplicate key rows, e.g. "
                                   f"{frame[dup].iloc[0][list(self.keys)].to_dict()}")
         return frame
+
+    #: Types a column accepts as they are (check_row would leave them unchanged, up to int -> float).
+    _EXACT_TYPES = {"str": {str}, "bool": {bool}, "int": {int}, "float": {float, int}}
+
+    def _columns_checked(self, rows) -> dict | None:
+        """The columns of ``rows`` when every value already has its column's type (what check_row
+        would accept without coercion), checked column by column; None when some row needs
+        check_row (a missing column, a numpy scalar, a wrong type)."""
+        try:
+            values = {c.name: [r[c.name] for r in rows] for c in self.columns}
+        except (KeyError, TypeError):
+            return None
+        for c in self.columns:
+            if not set(map(type, values[c.name])) <= self._EXACT_TYPES[c.dtype]:
+                return None
+        return values
 
     def validate(self, frame, *, what: str | None = None):
         """Raise unless ``frame`` has exactly these columns; return it with the columns in order."""
@@ -187,7 +207,8 @@ ORIENTATION = (
     Column("roll_deg", "float", "deg", "Fick roll ψ (about the rotated y, positive = extorsion)"),
 )
 PROBLEM = Column("problem", "str", "", "name of the anatomy (the problem file's [problem] name)")
-MOTION = Column("motion", "str", "", "primitive motion, or 'torque' for a torque vector")
+MOTION = Column("motion", "str", "", "primitive motion, 'torque' for a torque vector, or 'hold' for static "
+                                    "fixation (the hold load)")
 HILL = Column("hill", "bool", "", "Hill-model force bounds on")
 SUBSET = Column("muscles", "str", "", "muscle set allowed to pull ('all' or e.g. MR+SR+IR)")
 STATUS = Column("status", "str", "", "outcome of the row (see the table's statuses)")
@@ -197,6 +218,17 @@ FORCES = per_muscle("force_{m}_N", "float", "N",
 TENSIONS = per_muscle("tension_{m}_N", "float", "N",
                       "physical tension of {m}: λ F in moment strength mode, F in capacity mode")
 TARGET = per_axis("target_{a}_Nm", "float", "N·m", "target torque T, {a} component")
+#: The load the target torque answers (eomopt.mechanics.orbit) and the orbit's part of it.
+LOAD = (
+    Column("load", "str", "", "load of the target torque: inertial (the motion alone, the paper's), orbital (the "
+                              "motion against the orbit's tissues) or hold (static fixation)"),
+    *per_axis("load_{a}_Nm", "float", "N·m", "the orbit's part of the target torque (k_p θ + k_c |θ|² θ "
+              "[+ k_v ω]), {a} component; 0 for the inertial load"),
+)
+#: Activations under the Hill curves (eomopt.formulations.physiological).
+ACTIVATIONS = per_muscle("activation_{m}", "float", "1",
+                         "activation a of {m}: (tension − F0 f_PE) / (F0 f_L) under the Hill curves; NaN "
+                         "without Hill bounds or for a muscle that is off or slack")
 #: Internal loading of the globe (eomopt.mechanics.loading).
 LOADING = (
     *per_axis("net_force_{a}_N", "float", "N",
@@ -238,6 +270,8 @@ SOLVE = Table(
         *TENSIONS,
         *per_axis("torque_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *TARGET,
+        *LOAD,
+        *ACTIVATIONS,
         Column("residual_Nm", "float", "N·m", "|G F − T|, recomputed by eomopt"),
         Column("residual_rel", "float", "1", "|G F − T| / |T| (for T = 0: relative to Σ |g_i| |F_i|, 0 for F = 0)"),
         Column("bound_violation_N", "float", "N", "largest violation of the force bounds and of the muscle set"),
@@ -258,7 +292,7 @@ SOLVE = Table(
         *SOURCE,
         MESSAGE,
     ),
-    keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles", "formulation", "solver"),
+    keys=("problem", "motion", "load", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles", "formulation", "solver"),
     doc="one row per solved case (eomopt solve --output, sweep task solve)",
 )
 
@@ -268,7 +302,7 @@ SOLVE_COLUMNS = SOLVE.names
 SEARCH = Table(
     "search",
     (
-        PROBLEM, MOTION, *ORIENTATION, HILL, *TARGET,
+        PROBLEM, MOTION, *ORIENTATION, HILL, *TARGET, *LOAD,
         Column("muscles", "str", "", "the muscle set tested (e.g. MR+SR+IR)"),
         Column("size", "int", "", "number of muscles in the set"),
         Column("status", "str", "", "ok (settled), unproven (certificate failed its check) or error"),
@@ -293,7 +327,7 @@ SEARCH = Table(
         *SOURCE,
         MESSAGE,
     ),
-    keys=("problem", "motion", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"),
+    keys=("problem", "motion", "load", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"),
     doc="one row per (problem, motion, orientation, subset) (eomopt search --output)",
 )
 
@@ -317,7 +351,7 @@ HISTORY = Table(
         *TARGET,
         *per_axis("delivered_{a}_Nm", "float", "N·m", "delivered torque G F, {a} component"),
         *per_axis("residual_{a}_Nm", "float", "N·m", "G F − T, {a} component"),
-        *per_axis("load_{a}_Nm", "float", "N·m", "orbital load torque, {a} component"),
+        *LOAD,
         *LOADING,
         Column("status", "str", "", "status of the step's force solve"),
         Column("forces_from", "str", "", "formulation whose forces moved the eye at this step"),
@@ -336,9 +370,9 @@ _FORM_SOLVER = (SOLVE.column("formulation"), SOLVE.column("solver"))
 #: Key columns of a sweep case, in sort order, per task. Search rows add the subset
 #: (``muscles``) after these; solve and simulate cases carry it as an axis.
 SWEEP_KEYS: dict[str, tuple[Column, ...]] = {
-    "solve": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
-    "simulate": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
-    "search": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, *ORIENTATION, HILL),
+    "solve": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
+    "simulate": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL, SUBSET, *_FORM_SOLVER),
+    "search": (PROBLEM, SAMPLE, MOTION, MAGNITUDE, LOAD[0], *ORIENTATION, HILL),
 }
 CASE_KEYS = {task: [c.name for c in cols] for task, cols in SWEEP_KEYS.items()}
 

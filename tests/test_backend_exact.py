@@ -17,7 +17,7 @@ from eomopt.solvers.backends.exact_ import ExactBackend, Refused, map_program
 from eomopt.solvers.certificates import dual_bound
 from eomopt.solvers.engine import ForceSolver
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
-from eomopt.solvers.registry import DEFAULT_SOLVER, engine_default, resolve_solver
+from eomopt.solvers.registry import DEFAULT_SOLVER, default_solver, resolve_solver
 from eomopt.solvers.settings import Settings
 
 CONVEX = ("l2", "activation", "elastic", "l1", "nnls")
@@ -148,9 +148,9 @@ def test_programs_outside_their_kernels_layout_are_refused_with_the_reason(kerne
         map_program(program, kernel, get_formulation(kernel).kernel_params())
 
 
-@pytest.mark.parametrize("formulation", ["cardinality", "fewest-muscles", "pinv", "pinv-augmented"])
+@pytest.mark.parametrize("formulation", ["pinv", "pinv-augmented"])
 def test_formulations_the_engine_cannot_take_name_the_usable_solvers(formulation):
-    """ForceSolver(f, 'exact') for a mixed-integer or closed-form f raises FormulationError naming usable ones."""
+    """ForceSolver(f, 'exact') for a closed-form f raises FormulationError naming usable ones."""
     with pytest.raises(FormulationError, match="use one of") as info:
         ForceSolver(formulation, "exact")
     assert "exact" not in str(info.value).split("use one of")[1].split(", ")
@@ -173,18 +173,26 @@ def test_exact_is_registered_with_its_capabilities():
 
 @pytest.mark.parametrize("formulation", ["l2", "activation", "elastic", "l1", "nnls", "cardinality",
                                          "fewest-muscles", "pinv", "pinv-augmented"])
-def test_engine_default_is_exact_where_the_engine_applies(formulation):
-    """engine_default gives 'exact' for the convex formulations, the kind's default for the others."""
+def test_default_solver_is_exact_where_the_engine_applies(formulation):
+    """default_solver gives 'exact' for the convex and the enumerated formulations, the kind's default else."""
     form = get_formulation(formulation)
-    expected = "exact" if formulation in CONVEX else DEFAULT_SOLVER[form.kind]
-    assert engine_default(formulation) == expected and engine_default(form) == expected
+    exact = formulation in CONVEX or formulation in ("cardinality", "fewest-muscles")
+    expected = "exact" if exact else DEFAULT_SOLVER[form.kind]
+    assert default_solver(formulation) == expected and default_solver(form) == expected
+    assert eomopt.ForceSolver(formulation).solver_name == expected
 
 
-def test_solve_batch_is_a_top_level_name():
-    """eomopt.solve_batch is the exact engine's solve_batch."""
-    from eomopt.exact import solve_batch
-
-    assert eomopt.solve_batch is solve_batch and "solve_batch" in dir(eomopt)
+def test_top_level_solve_batch_agrees_with_clarabel(kim):
+    """eomopt.solve_batch (l2, three gazes, Hill bounds) gives Clarabel's certified forces, each certified."""
+    problems = [force_problem(kim, motion="depression", orientation=(yaw, 5, 0), hill=True) for yaw in (-15, 0, 15)]
+    batch = eomopt.solve_batch(np.stack([p.G for p in problems]), np.stack([p.torque for p in problems]),
+                               lower=np.stack([p.lower for p in problems]), upper=np.stack([p.upper for p in problems]),
+                               formulation="l2", fallback=None)
+    assert batch.certified.all() and "solve_batch" in dir(eomopt)
+    for p, forces in zip(problems, batch.forces):
+        ref = ForceSolver("l2", "clarabel").solve(p)
+        assert ref.certified
+        np.testing.assert_allclose(forces, ref.forces, rtol=1e-6, atol=1e-9 * ref.forces.max())
 
 
 # --- agreement --------------------------------------------------------------------------

@@ -242,3 +242,21 @@ def test_a_formulation_object_supplies_its_own_parameters():
     nnls = get_formulation("nnls")
     np.testing.assert_array_equal(solve_batch(G, T, formulation=nnls).forces,
                                   solve_batch(G, T, formulation="nnls", tie_break=nnls.tie_break).forces)
+
+
+def test_a_cache_that_cannot_be_written_still_solves():
+    """parallel.call: a kernel whose first call raises OSError (numba's cache save, after the compile) is called again."""
+    from eomopt.exact.parallel import call, run_chunks
+
+    calls = []
+
+    def kernel(*args):
+        calls.append(args)
+        if len(calls) == 1:
+            raise OSError(27, "File too large")
+        return "ran"
+
+    assert call(kernel, 1, 2) == "ran" and calls == [(1, 2), (1, 2)]
+    calls.clear()
+    run_chunks(kernel, 3, ("x",), threads=1)
+    assert calls == [(0, 3, "x"), (0, 3, "x")]

@@ -22,7 +22,7 @@ LAYERS = (
     ("analysis",),
     ("report",),
     ("paper",),
-    ("tools",),
+    ("tools", "api"),
     ("cli",),
 )
 RANK = {part: i for i, layer in enumerate(LAYERS) for part in layer}

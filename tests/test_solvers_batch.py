@@ -178,3 +178,14 @@ def test_a_formulation_in_other_variables_supplies_its_kernel_case(kim):
     for a, b in zip(mine, ref):
         assert a.status == b.status == "optimal" and a.certified
         np.testing.assert_allclose(a.forces, b.forces, rtol=1e-12, atol=1e-15 * np.abs(b.forces).max())
+
+
+def test_batch_solver_enumerates_cardinality_and_fewest_muscles(kim):
+    """BatchSolver('cardinality') gives the ForceSolver's certified enumeration answers, case by case."""
+
+    probs = [force_problem(kim, motion=m) for m in ("adduction", "elevation")]
+    for name in ("cardinality", "fewest-muscles"):
+        sols = BatchSolver(name).solve(probs)
+        refs = [ForceSolver(name).solve(p) for p in probs]
+        assert all(s.certified and s.solver == "exact" for s in sols)
+        assert [s.objective for s in sols] == [r.objective for r in refs]

@@ -1,8 +1,8 @@
-"""``eomopt simulate``: a constant-acceleration eye motion with geometry that follows the eye.
+"""``eomopt simulate``: an eye motion (constant acceleration or a saccade) with geometry that follows the eye.
 
     eomopt simulate [--problem P] --motion M [--muscles ...] [--formulation F] [--solver S]
-                    [--angle DEG | --accel RAD_S2] [--duration S] [--orbital-load] [--hill]
-                    [--output DIR]
+                    [--angle DEG | --accel RAD_S2] [--duration S] [--profile constant|saccade]
+                    [--load inertial|orbital] [--orbital-load] [--hill] [--output DIR]
 
 Prints the summary; with ``--output DIR`` also writes ``DIR/<label>.csv`` (the history),
 ``DIR/<label>.png`` (the figure) and ``DIR/<label>-summary.json``.
@@ -50,11 +50,19 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--accel", type=float, default=None, metavar="RAD_S2",
                    help="angular acceleration instead of --angle (rad/s²; the angle ½ α t² it reaches is bounded "
                         "like --angle)")
-    p.add_argument("--duration", type=float, default=0.1, metavar="S", help=f"simulated time (s, default 0.1; {DURATION_RANGE_S[0]:g} to {DURATION_RANGE_S[1]:g})")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help=f"simulated time (s, default 0.1; with --profile saccade the saccade's duration; "
+                        f"{DURATION_RANGE_S[0]:g} to {DURATION_RANGE_S[1]:g})")
+    p.add_argument("--profile", choices=("constant", "saccade"), default="constant",
+                   help="constant: the paper's constant acceleration (default); saccade: a human saccade of "
+                        "amplitude --angle from the main sequence (peak velocity 213, 352, 455 °/s at 5°, 15°, 30°)")
+    p.add_argument("--load", choices=("inertial", "orbital"), default=None,
+                   help="inertial: the motion alone (default); orbital: the motion against the orbit's tissues, "
+                        "k_p θ + k_c |θ|² θ + k_v ω with the problem's [orbit] (or the OpenSim model's) gains")
     p.add_argument("--start", default=None, metavar="YAW,PITCH,ROLL", help=f"start orientation, Fick angles (deg); {FICK_RULE}")
     p.add_argument("--orbital-load", action="store_true",
-                   help="muscles also overcome the orbital load k_p θ + k_v ω (docs/conventions.md §5; a model read from "
-                        "OpenSim brings its own k_p, k_v)")
+                   help="the same as --load orbital: muscles also overcome the orbital load k_p θ + k_c |θ|² θ + k_v ω "
+                        "(docs/conventions.md §5; a model read from OpenSim brings its own gains)")
     p.add_argument("--hill", action="store_true", help="Hill force bounds at every step")
     p.add_argument("--freeze-geometry", action="store_true", help="keep the moment matrix of the start orientation")
     p.add_argument("--steps", type=int, default=None, metavar="N",
@@ -104,8 +112,10 @@ def format_summary(summary: dict) -> str:
     s = summary
     top = max(abs(f) for f in s["final_forces_N"].values())
     forces = ", ".join(f"{m} {f * 1e3:.4f}" for m, f in s["final_forces_N"].items() if abs(f) > 1e-6 * top)
+    profile = (f"saccade (peak {s['peak_velocity_deg_s']:.0f} °/s, {s['motion_duration_s'] * 1e3:.1f} ms), "
+               if s.get("profile") == "saccade" else "")
     lines = [
-        f"problem {s['problem']}, {s['motion']} by {s['muscles']}, formulation {s['formulation']} "
+        f"problem {s['problem']}, {s['motion']} by {s['muscles']}, {profile}formulation {s['formulation']} "
         f"({s['solver']}), hill {'on' if s['hill'] else 'off'}, orbital load {'on' if s['orbital_load'] else 'off'}"
         + (", geometry frozen" if s["freeze_geometry"] else ""),
         f"target          {s['target_angle_deg']:.6g} deg in {s['duration_s']:.6g} s "
@@ -138,17 +148,23 @@ def run(args) -> int:
     check_positive_int(args.steps, "--steps", maximum=MAX_STEPS)
     check_number(args.duration, "--duration", unit="(s)", positive=True, within=DURATION_RANGE_S)
     check_number(args.max_step, "--max-step", unit="(s)", positive=True)
-    if args.max_step is not None and args.duration / args.max_step > MAX_STEPS:
-        raise InputError(f"--max-step {args.max_step:g}: {args.duration / args.max_step:.3g} steps over "
-                         f"{args.duration:g} s, more than {MAX_STEPS:,}; give a larger step")
+    duration = 0.1 if args.duration is None else args.duration
+    if args.max_step is not None and duration / args.max_step > MAX_STEPS:
+        raise InputError(f"--max-step {args.max_step:g}: {duration / args.max_step:.3g} steps over "
+                         f"{duration:g} s, more than {MAX_STEPS:,}; give a larger step")
+    if args.orbital_load and args.load == "inertial":
+        raise InputError("--orbital-load contradicts --load inertial; give one of them")
+    if args.profile == "saccade" and args.accel is not None:
+        raise InputError("--profile saccade: a saccade's acceleration follows from its amplitude; give --angle, "
+                         "not --accel")
     check_number(args.angle, "--angle", unit="(deg)", positive=True, within=ANGLE_RANGE_DEG)
     check_number(args.accel, "--accel", unit="(rad/s²)", positive=True)
     if args.accel is not None:
         import math
 
-        reached = math.degrees(0.5 * args.accel * args.duration**2)
+        reached = math.degrees(0.5 * args.accel * duration**2)
         if not ANGLE_RANGE_DEG[0] <= reached <= ANGLE_RANGE_DEG[1]:
-            raise InputError(f"--accel {args.accel:g}: reaches {reached:.3g} deg in {args.duration:g} s; expected "
+            raise InputError(f"--accel {args.accel:g}: reaches {reached:.3g} deg in {duration:g} s; expected "
                              f"an angle ½ α t² from {ANGLE_RANGE_DEG[0]:g} to {ANGLE_RANGE_DEG[1]:g} deg")
     if not args.formulation.strip():
         raise InputError("--formulation '': no formulation given (default l2)")
@@ -193,6 +209,7 @@ def run(args) -> int:
             model, motion=args.motion, torque_axis=args.torque_axis,
             angle_deg=args.angle, accel=args.accel, duration_s=args.duration, formulation=args.formulation,
             solver=args.solver, muscles=args.muscles, hill=args.hill, orbital_load=args.orbital_load,
+            load=args.load, profile=args.profile,
             start=start, max_step=args.max_step, n_steps=args.steps, freeze_geometry=args.freeze_geometry,
             method=args.method, progress=False if args.no_progress else None, **kwargs,
         )

@@ -3,14 +3,20 @@
 The kernels of :mod:`eomopt.exact.drivers` and :mod:`eomopt.exact.search` take
 ``(start, stop, *arrays)`` and write disjoint slices of their outputs, so chunks can run
 concurrently on Python threads (numba ``nogil``). Small batches run inline: a thread
-hand-off costs tens of microseconds, more than thousands of cases.
+hand-off costs tens of microseconds, more than thousands of cases. A small batch of an
+entry point that is not compiled yet runs interpreted (:func:`eomopt.exact.jit.runner`).
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+
+from eomopt.exact.jit import runner
+
+log = logging.getLogger(__name__)
 
 #: Batches smaller than this run on the calling thread.
 MIN_PARALLEL = 2048
@@ -35,6 +41,20 @@ def _pool() -> ThreadPoolExecutor:
         return _POOL
 
 
+def call(kernel, *args):
+    """``kernel(*args)``, compiled in memory even when its on-disk cache cannot be written.
+
+    numba adds a compiled kernel to its dispatcher before it saves it to the cache; a save that
+    fails (a read-only install, a full disk, ``ulimit -f``) raises OSError after that, so the
+    call is made again, with the kernel now in memory (and compiled again in the next process).
+    """
+    try:
+        return kernel(*args)
+    except OSError as exc:
+        log.info("the exact engine's compiled code could not be cached on disk (%s); using it from memory", exc)
+        return kernel(*args)
+
+
 def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_parallel: int = MIN_PARALLEL) -> None:
     """Call ``kernel(start, stop, *args)`` over [0, n) in contiguous chunks.
 
@@ -46,15 +66,19 @@ def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_para
         min_parallel: batches below this size run inline.
     """
     nthreads = available_threads() if threads is None else max(1, int(threads))
+    run = runner(kernel, n, (0, n, *args))
+    if run is not kernel:  # not compiled yet, and little work: the interpreted kernels, inline
+        run(0, n, *args)
+        return
     if nthreads == 1 or n < min_parallel:
-        kernel(0, n, *args)
+        call(kernel, 0, n, *args)
         return
     nchunks = min(n, 4 * nthreads)  # a few chunks per thread evens out slow cases
     bounds = [(n * j) // nchunks for j in range(nchunks + 1)]
 
     def worker(first: int) -> None:
         for j in range(first, nchunks, nthreads):
-            kernel(bounds[j], bounds[j + 1], *args)
+            call(kernel, bounds[j], bounds[j + 1], *args)
 
     futures = [_pool().submit(worker, t) for t in range(min(nthreads, nchunks))]
     for f in futures:

@@ -34,7 +34,7 @@ from eomopt.report.globe import MUSCLE_COLORS
 
 log = logging.getLogger(__name__)
 
-__all__ = ["AXIS_COLORS", "MUSCLE_COLORS", "simulation_figure", "simulation_figures", "simulation_title"]
+__all__ = ["AXIS_COLORS", "MUSCLE_COLORS", "simulation_figure", "simulation_title"]
 
 #: Colours of the x, y, z components: none of them is a muscle's colour (MUSCLE_COLORS).
 AXIS_COLORS = {"x": "#bcbd22", "y": "#e377c2", "z": "#17becf"}
@@ -156,9 +156,3 @@ def simulation_figure(result, path, *, title: str | None = None) -> Path:
     save_figure(fig, path, dpi=100)
     log.info("wrote %s", path)
     return path
-
-
-def simulation_figures(results, folder) -> list[Path]:
-    """One PNG per result in ``folder``, named after each result's label."""
-    folder = Path(folder)
-    return [simulation_figure(r, folder / f"{r.label}.png") for r in results]

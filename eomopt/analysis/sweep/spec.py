@@ -17,6 +17,9 @@ solver that is not installed, ...). Schema (``problems/sweeps/example.toml``)::
     # torques = [[0.0, 0.0, 1.5e-5]] # ... or a list of torque vectors (N·m), not both
     magnitudes_Nm = [1.5e-5]         # optional torque magnitudes (N·m); default I·α (10° in 0.1 s)
     hill = [false, true]             # optional, default [false]
+    loads = ["inertial", "orbital"]  # optional, default ["inertial"]: the motion alone (the paper's)
+                                     # or against the orbit's elastic torque at the orientation
+                                     # (eomopt.mechanics.orbit; simulate: also k_v ω)
     formulations = ["l2", "l1"]      # solve / simulate: names or "all" (default ["l2"])
     solvers = "default"              # solve / simulate: "default" (the exact engine where the
                                      # formulation allows: l2, activation, elastic, l1, nnls; else
@@ -55,7 +58,7 @@ solver that is not installed, ...). Schema (``problems/sweeps/example.toml``)::
     [run]
     chunk_size = 50                  # cases per checkpointed chunk
 
-Cases are crossed in the order problems → samples → motions / torques → magnitudes →
+Cases are crossed in the order problems → samples → motions / torques → magnitudes → loads →
 orientations (yaw outer, pitch, roll inner) → hill → muscles → (formulation, solver), each
 axis in the order its values are written (ranges ascending).
 """
@@ -77,7 +80,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eomopt import __version__
-from eomopt.errors import EomoptError, SweepSpecError
+from eomopt.errors import EomoptError, ProblemError, SweepSpecError
 from eomopt.mechanics.fick import FICK_LIMIT_DEG, FICK_RULE
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
@@ -98,7 +101,9 @@ _TOP = {"sweep": True, "axes": True, "perturbation": False, "solve": False, "sea
         "run": False}
 _SWEEP = {"name": True, "task": True, "description": False}
 _AXES = {"problems": True, "motions": False, "torques": False, "magnitudes_Nm": False, "orientation": False,
-         "hill": False, "formulations": False, "solvers": False, "muscles": False}
+         "hill": False, "formulations": False, "solvers": False, "muscles": False, "loads": False}
+#: Loads a sweep axis accepts (static fixation, ``hold``, has no motion: the ``fixation-tension`` study).
+SWEEP_LOADS = ("inertial", "orbital")
 _ORIENTATION = {"mode": True, "yaw_deg": False, "pitch_deg": False, "roll_deg": False}
 _RANGE = {"start": True, "stop": True, "step": True}
 _PERTURBATION = {"samples": True, "sigma_mm": True, "points": False, "muscles": False, "seed": False,
@@ -357,8 +362,7 @@ class Perturbation:
         """
         if sample == 0:
             return model
-        rng = np.random.default_rng([self.seed, zlib.crc32(model.name.encode("utf-8")), sample])
-        noise = rng.normal(0.0, self.sigma_mm * 1e-3, size=(len(MUSCLES), len(POINTS), 3))
+        noise = self._noise(model, sample)
         moved = []
         for i, m in enumerate(model.muscles):
             if m.name not in self.muscles:
@@ -367,6 +371,39 @@ class Perturbation:
             points = {p: getattr(m, p) + noise[i, j] for j, p in enumerate(POINTS) if p in self.points}
             moved.append(m.moved(**points))
         return model.replace(muscles=tuple(moved))
+
+    def _noise(self, model, sample: int) -> np.ndarray:
+        """The (6 muscles × 3 points × 3 coordinates) draw of a sample (m)."""
+        rng = np.random.default_rng([self.seed, zlib.crc32(model.name.encode("utf-8")), sample])
+        return rng.normal(0.0, self.sigma_mm * 1e-3, size=(len(MUSCLES), len(POINTS), 3))
+
+    def apply_many(self, model, samples) -> list:
+        """:meth:`apply` of several samples: the same models (field by field, bit for bit), or the
+        ProblemError of an invalid one, with the moved points checked in one array pass
+        (:func:`eomopt.model.eye.moved_models`); a sample that pass cannot clear is built by
+        :meth:`apply`."""
+        from eomopt.model.eye import moved_models
+
+        samples = list(samples)
+        moving = [s for s in samples if s != 0]
+        keys = tuple(p for p in POINTS if p in self.points)
+        fast = {}
+        if moving:
+            base = np.stack([model.points(p) for p in keys], axis=1)  # (6, k, 3)
+            noise = np.stack([self._noise(model, s) for s in moving])[:, :, [POINTS.index(p) for p in keys]]
+            mask = np.array([m.name in self.muscles for m in model.muscles])
+            pts = np.where(mask[None, :, None, None], base[None] + noise, base[None])
+            fast = dict(zip(moving, moved_models(model, pts, keys)))
+        out = []
+        for s in samples:
+            m = fast.get(s)
+            if m is None:
+                try:
+                    m = self.apply(model, s)
+                except ProblemError as exc:
+                    m = exc
+            out.append(m)
+        return out
 
 
 @dataclass(frozen=True)
@@ -401,6 +438,7 @@ class SweepSpec:
     magnitudes_Nm: tuple[float | None, ...] = (None,)
     orientation: OrientationAxis = field(default_factory=OrientationAxis)
     hill: tuple[bool, ...] = (False,)
+    loads: tuple[str, ...] = ("inertial",)
     pairs: tuple[tuple[str, str], ...] = (("l2", "clarabel"),)
     muscles: tuple[str, ...] = ("all",)
     perturbation: Perturbation | None = None
@@ -445,6 +483,14 @@ class SweepSpec:
         for h in self.hill:
             _boolean(h, f, "axes.hill")
         _unique(self.hill, f, "axes.hill")
+        if not self.loads:
+            _fail("empty axis: give at least one load", f, "axes.loads")
+        for load in self.loads:
+            if load == "hold":
+                _fail("'hold' (static fixation) has no motion; the bundled study 'eomopt sweep fixation-tension' "
+                      "holds gaze. Expected one of inertial, orbital", f, "axes.loads")
+            _choice(load, SWEEP_LOADS, f, "axes.loads")
+        _unique(self.loads, f, "axes.loads")
         if self.task in ("solve", "simulate"):
             if not self.pairs:
                 _fail("no (formulation, solver) pair left: every listed solver is unable to solve "
@@ -477,7 +523,7 @@ class SweepSpec:
         n_samples = 1 if self.perturbation is None else len(range(*self._sample_range()))
         n_targets = len(self.motions) if self.motions is not None else len(self.torques)
         n = (len(self.problems) * n_samples * n_targets * len(self.magnitudes_Nm)
-             * self.orientation.count() * len(self.hill))
+             * self.orientation.count() * len(self.hill) * len(self.loads))
         if self.task in ("solve", "simulate"):
             n *= len(self.muscles) * len(self.pairs)
         return n
@@ -488,6 +534,8 @@ class SweepSpec:
         d["problems"] = [str(p) for p in self.problems]
         d.pop("file", None)
         d["orientation"].pop("file", None)
+        if tuple(d["loads"]) == ("inertial",):  # the default: fingerprints of specs without the axis unchanged
+            d.pop("loads")
         if d["perturbation"] is not None:
             d["perturbation"].pop("file", None)
         return d
@@ -528,7 +576,7 @@ def _resolve_problem(value, spec_dir: Path, file, key):
 
 def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
     from eomopt.formulations import formulation_names, get_formulation
-    from eomopt.solvers.registry import available_solvers, engine_default, resolve_solver
+    from eomopt.solvers.registry import available_solvers, default_solver, resolve_solver
 
     known = formulation_names()
     forms = axes.get("formulations", ["l2"])
@@ -545,7 +593,7 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
         for name in forms:
             kind = get_formulation(name).kind
             if solvers == "default":
-                pairs.append((name, engine_default(get_formulation(name))))
+                pairs.append((name, default_solver(get_formulation(name))))
             else:
                 pairs += [(name, s) for s in installed if resolve_solver(s).supports(kind)]
         return tuple(pairs)
@@ -730,6 +778,7 @@ def spec_from_dict(data: dict, *, file=None, base=None) -> SweepSpec:
         orientation = OrientationAxis(mode=mode, file=file, **kw)
 
     hill = tuple(_list(axes.get("hill", [False]), file, "axes.hill"))
+    loads = tuple(_list(axes.get("loads", ["inertial"]), file, "axes.loads"))
     pairs, muscles = (), ("all",)
     if task in ("solve", "simulate"):
         pairs = _pairs(axes, task, file)
@@ -755,10 +804,15 @@ def spec_from_dict(data: dict, *, file=None, base=None) -> SweepSpec:
         perturbation = Perturbation(samples=p["samples"], sigma_mm=p["sigma_mm"], file=file, **kw)
 
     options = _task_options(task, data, file)
+    if task == "simulate" and options.get("orbital_load"):  # the older switch: the orbital load on every case
+        if "loads" in axes and loads != ("orbital",):
+            _fail("simulate.orbital_load = true contradicts axes.loads; give axes.loads = [\"orbital\"] alone",
+                  file, "simulate.orbital_load")
+        loads = ("orbital",)
     run = _table(data.get("run", {}), _RUN, "[run]", file, "run.")
     return SweepSpec(
         name=name, task=task, problems=problems, problem_names=tuple(names), motions=motions, torques=torques,
-        magnitudes_Nm=magnitudes, orientation=orientation, hill=hill, pairs=pairs, muscles=muscles,
+        magnitudes_Nm=magnitudes, orientation=orientation, hill=hill, loads=loads, pairs=pairs, muscles=muscles,
         perturbation=perturbation, options=options, chunk_size=run.get("chunk_size", 50), file=file,
         description=description,
     )
