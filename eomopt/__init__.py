@@ -20,8 +20,7 @@ it, at module level and inside functions alike, and no import cycle exists anywh
 8. ``report``: console tables, figures, study reports;
 9. ``paper``: the paper's claims checked;
 10. ``api`` (the commands as Python calls: ``eomopt.sweep``, ``search``, ``simulate``) and
-    ``tools``: orchestrators that run the layers below end to end (``reproduce``; today
-    still ``eomopt.paper.reproduce``, the one known exception, to move here);
+    ``tools``: orchestrators that run the layers below end to end (``eomopt.tools.reproduce``);
 11. ``cli``: the command line.
 
 The root package itself imports nothing: the public names below are imported on first

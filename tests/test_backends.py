@@ -59,7 +59,7 @@ def test_cvxpy_problem_is_built_once_per_structure(kim, monkeypatch):
         original(self, *args, **kwargs)
 
     monkeypatch.setattr(cvxpy_._Build, "__init__", counting)
-    solver = ForceSolver("l2")
+    solver = ForceSolver("l2", "clarabel")  # named: the default solver is the exact engine
     for motion in ("elevation", "adduction", "intorsion"):
         for fick in ((0, 0, 0), (10, -5, 0)):
             assert solver.solve(force_problem(kim, motion=motion, orientation=fick)).ok

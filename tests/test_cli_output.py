@@ -48,11 +48,11 @@ def _no_work(monkeypatch):
     import eomopt.cli.geometry
     import eomopt.model.osim
     import eomopt.paper.evaluation
-    import eomopt.paper.reproduce
+    import eomopt.tools.reproduce
 
     for module, name in [(eomopt.analysis.cases, "solve_cases"), (eomopt.analysis.search, "search_subsets"),
                          (eomopt.analysis.simulate, "simulate"), (eomopt.analysis.sweep.runner, "run_sweep"),
-                         (eomopt.paper.evaluation, "evaluate_paper"), (eomopt.paper.reproduce, "reproduce"),
+                         (eomopt.paper.evaluation, "evaluate_paper"), (eomopt.tools.reproduce, "reproduce"),
                          (eomopt.cli.geometry, "geometry_rows"), (eomopt.model.osim, "read_osim")]:
         monkeypatch.setattr(module, name, work)
 

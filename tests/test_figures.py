@@ -18,7 +18,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 def test_importing_the_figure_modules_leaves_matplotlib_alone():
     """Importing the report modules does not import matplotlib (so it cannot change its backend)."""
-    code = ("import sys, eomopt.report.figures, eomopt.report.globe, eomopt.report.studies, eomopt.paper.reproduce; "
+    code = ("import sys, eomopt.report.figures, eomopt.report.globe, eomopt.report.studies, eomopt.tools.reproduce; "
             "print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"

@@ -26,10 +26,9 @@ LAYERS = (
     ("cli",),
 )
 RANK = {part: i for i, layer in enumerate(LAYERS) for part in layer}
-#: The one known exception: eomopt.paper.reproduce orchestrates sweeps, figures and the OpenSim
-#: comparison from inside the paper package; it is to move to the tools layer (issue 15, item 6).
-#: Its imports are checked against the tools layer until then.
-KNOWN_EXCEPTIONS = {"eomopt.paper.reproduce": "tools"}
+#: Modules checked against another layer than their package's: none (eomopt.tools.reproduce, the
+#: orchestrator of sweeps, figures and the OpenSim comparison, left the paper package for tools).
+KNOWN_EXCEPTIONS: dict[str, str] = {}
 
 
 def _modules() -> dict[str, Path]:

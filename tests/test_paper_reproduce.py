@@ -1,4 +1,4 @@
-"""Smoke test of eomopt.paper.reproduce.reproduce (tiny studies, few claims) and of ``eomopt reproduce``'s errors."""
+"""Smoke test of eomopt.tools.reproduce.reproduce (tiny studies, few claims) and of ``eomopt reproduce``'s errors."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from eomopt.cli.main import main
 from eomopt.errors import InputError
 from eomopt.model.paper_data import PAPER_CASES
 from eomopt.paper import evaluation
-from eomopt.paper import reproduce as rep
+from eomopt.tools import reproduce as rep
 from eomopt.paper.claims import claim
 
 GAZE = """\

@@ -120,10 +120,11 @@ def test_exact_and_clarabel_agree_along_the_meridian(upat):
 
 
 def test_exact_engine_refuses_the_tonic_variant(upat):
-    """The tonic optimum lies inside the box, which the exact engine cannot express: it says so (error), not a guess."""
-    fp = force_problem(upat, load="hold", orientation=(10, 0, 0), hill=True)
-    sol = ForceSolver("physiological-tonic", "exact").solve(fp)
-    assert sol.status == "error" and "exact engine cannot take" in sol.message
+    """min Σ (a − a_0)² is no objective of the exact kernel: asking for it is refused up front, naming the reason."""
+    from eomopt.errors import FormulationError
+
+    with pytest.raises(FormulationError, match="has no exact kernel"):
+        ForceSolver("physiological-tonic", "exact")
 
 
 def mirrored(muscle):

@@ -39,7 +39,7 @@ def _max_digits(path) -> int:
 def test_reproduce_writes_report_csvs_with_ten_digits(tmp_path):
     """The study CSV of reproduce() carries at most 10 significant digits; a plain run_sweep keeps 17."""
     from eomopt.analysis.sweep import load_spec, run_sweep
-    from eomopt.paper.reproduce import Study, reproduce
+    from eomopt.tools.reproduce import Study, reproduce
 
     spec = write_spec(tmp_path, SPEC, "tiny.toml")
     result = reproduce(tmp_path / "reports", skip=["paper", "simulations"],

@@ -1,5 +1,5 @@
 """``eomopt reproduce``: every table, figure and report into ``reports/`` (a thin layer over
-:func:`eomopt.paper.reproduce.reproduce`)."""
+:func:`eomopt.tools.reproduce.reproduce`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import re
 import sys
 
 from eomopt.analysis.sweep.engines import ENGINES
-from eomopt.paper import REPRODUCE_STEPS as STEPS
+from eomopt.tools import REPRODUCE_STEPS as STEPS
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -41,7 +41,7 @@ def run(args) -> int:
 
     from eomopt.model.problem_file import DEFAULT_PROBLEM, load_problem
     from eomopt.paper.markdown import summary_lines
-    from eomopt.paper.reproduce import reproduce
+    from eomopt.tools.reproduce import reproduce
     from eomopt.report.headline import headline
 
     result = reproduce(

@@ -76,9 +76,18 @@ class Physiological(Formulation):
     """
 
     name, kind = "physiological", "qp"
+    #: In the activations a it is the exact kernel's ``activation`` program with f0 = 1 (kernel_case).
+    kernel = "activation"
     parameters = {"a_min": Param(Interval(0.0, 0.99), 0.0, "1", "lowest activation of an active muscle")}
     #: The tonic level a_0 the activations deviate from (0 here).
     tonic = 0.0
+
+    def kernel_case(self, problem) -> dict:
+        """The kernel's arrays in the activations: G c, T − G p, a in [a_min, 1] for the free muscles, f0 = 1."""
+        passive, capacity, free = muscle_curves(problem)
+        return dict(G=problem.G * capacity[None, :], torque=problem.torque - problem.G @ passive,
+                    lower=np.where(free, self.a_min, 0.0), upper=np.where(free, 1.0, 0.0), active=free,
+                    f0=np.ones(N_MUSCLES))
 
     def _a0(self) -> float:
         return self.tonic
@@ -135,6 +144,8 @@ class PhysiologicalTonic(Physiological):
     """
 
     name = "physiological-tonic"
+    #: min Σ (a − a_0)² is no objective code of the exact kernel: a general QP solver (Clarabel).
+    kernel = None
     parameters = {
         "a0": Param(Interval(0.0, 1.0), TONIC_ACTIVATION, "1", "tonic activation a_0 the activations deviate from"),
         **Physiological.parameters,

@@ -38,7 +38,7 @@ from eomopt.errors import InputError
 from eomopt.files import REPORT_PRECISION, float_precision, write_text_atomic
 from eomopt.model.paper_data import PAPER_CASES
 from eomopt.model.problem_file import PROBLEMS_DIR, load_problem, problem_hash
-from eomopt.paper import REPRODUCE_STEPS
+from eomopt.tools import REPRODUCE_STEPS
 from eomopt.paper.anatomy import Anatomy
 from eomopt.paper.evaluation import DEFAULT_PROBLEMS, PaperResults, evaluate_paper
 
