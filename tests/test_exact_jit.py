@@ -233,9 +233,11 @@ def test_interpreted_drivers_give_the_compiled_bytes(formulation):
     from eomopt.exact.drivers import solve_cases
     from eomopt.exact.validate import validated
 
+    from eomopt.formulations import get_formulation
+
     G, T, lower, upper, active = _fuzz_cases(40)
-    code = batch._code(formulation)
-    arrays = validated(G, T, lower, upper, active, None, None, None)
+    code, _, weights, rho, _ = batch.kernel_of(get_formulation(formulation))
+    arrays = validated(G, T, lower, upper, active, None, weights, rho)
     compiled, twin = batch._outputs(40), batch._outputs(40)
     for out, kernel in ((compiled, solve_cases), (twin, jit.interpreted(solve_cases))):
         args = (code, 1e-9, *arrays, out["forces"], out["objective"], out["multipliers"], out["status"],

@@ -383,7 +383,15 @@ def test_unsettled_case_falls_back_to_the_lp_path(monkeypatch):
     assert {SUBSETS[k] for k in np.flatnonzero(batch.balanced[1])} == {r.subset for r in lp.balanced_sets()}
     res = search_subsets(_model("kim2020"), motion=problems[1].motion, orientation=problems[1].orientation)  # same fallback
     assert all("LP path" in r.message for r in res.subsets)
-    _rows_equal(batch_rows(batch, 1, base=res.base_row()), res.rows())
+    # the two LP searches get their G by different calls (the stacked batch, the searcher's own geometry),
+    # equal to rounding: a float may differ in its last bits (seen: distance_rel 1 ulp apart in a full run)
+    got, want = batch_rows(batch, 1, base=res.base_row()), res.rows()
+    assert len(got) == len(want)
+    for g, w in zip(got, want):
+        assert list(g) == SEARCH_COLUMNS == list(w)
+        bad = {k: (g[k], w[k]) for k in SEARCH_COLUMNS if not _same(g[k], w[k])
+               and not (isinstance(g[k], float) and isinstance(w[k], float) and _close(g[k], w[k], rtol=1e-12))}
+        assert not bad, (w["muscles"], bad)
 
 
 def test_engine_failure_sends_every_case_to_the_lp_path(monkeypatch):

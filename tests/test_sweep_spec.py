@@ -293,3 +293,21 @@ def test_spec_by_bundled_name(tmp_path, monkeypatch):
     assert load_spec("gaze-field").file == str(PROBLEMS_DIR / "sweeps" / "gaze-field.toml")
     with pytest.raises(SweepSpecError, match="sweep spec not found; bundled specs: .*gaze-field"):
         load_spec("gaze-feld")
+
+
+def test_all_solvers_pairs_a_formulation_only_with_solvers_that_take_it(tmp_path):
+    """solvers = "all": the exact engine is paired with physiological (it has a kernel), not physiological-tonic."""
+    from eomopt.solvers.registry import available_solvers
+
+    text = BASE.replace('formulations = ["l2", "l1"]',
+                        'formulations = ["physiological", "physiological-tonic"]\nsolvers = "all"')
+    pairs = load_spec(_spec(tmp_path, text)).pairs
+    assert ("physiological", "exact") in pairs and ("physiological-tonic", "exact") not in pairs
+    assert ("physiological-tonic", "clarabel") in pairs and "exact" in available_solvers()
+
+
+def test_a_listed_solver_that_refuses_the_formulation_is_not_paired(tmp_path):
+    """solvers = ["exact"] for physiological-tonic alone: no usable solver, an error naming the field."""
+    text = BASE.replace('formulations = ["l2", "l1"]', 'formulations = ["physiological-tonic"]\nsolvers = ["exact"]')
+    err = _error(tmp_path, text)
+    assert "axes.solvers" in str(err) and "physiological-tonic" in str(err)

@@ -594,8 +594,8 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
             kind = get_formulation(name).kind
             if solvers == "default":
                 pairs.append((name, default_solver(get_formulation(name))))
-            else:
-                pairs += [(name, s) for s in installed if resolve_solver(s).supports(kind)]
+            else:  # the solvers that take this formulation itself (the exact engine only those with a kernel)
+                pairs += [(name, s) for s in installed if resolve_solver(s).supports(get_formulation(name))]
         return tuple(pairs)
     solvers = _list(solvers, file, "axes.solvers")
     for s in solvers:
@@ -605,10 +605,11 @@ def _pairs(axes, task, file) -> tuple[tuple[str, str], ...]:
     _unique(solvers, file, "axes.solvers")
     for name in forms:
         kind = get_formulation(name).kind
-        usable = [s.strip().lower() for s in solvers if resolve_solver(s).supports(kind)]
+        form = get_formulation(name)
+        usable = [s.strip().lower() for s in solvers if resolve_solver(s).supports(form)]
         if not usable:
             _fail(f"no listed solver can solve the {kind} formulation '{name}'; use one of: "
-                  + ", ".join(s for s in installed if resolve_solver(s).supports(kind)), file, "axes.solvers")
+                  + ", ".join(s for s in installed if resolve_solver(s).supports(form)), file, "axes.solvers")
         pairs += [(name, s) for s in usable]
     return tuple(pairs)
 
