@@ -28,6 +28,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--problem", default=None,
                    help="problem file or bundled name, or several separated by commas, the paper's own first "
                         f"(default {','.join(DEFAULT_PROBLEMS)})")
+    p.add_argument("--load", choices=("inertial", "orbital"), default="inertial",
+                   help="what the simulated cases' muscles answer: inertial (the paper's I θ'' alone, default) or "
+                        "orbital (also the orbit's restoring torque; the static claims, at primary position at "
+                        "rest, do not change)")
     p.add_argument("--output", default=str(DEFAULT_OUTPUT), metavar="FILE.md",
                    help=f"Markdown file to write (default {DEFAULT_OUTPUT})")
     return p
@@ -46,7 +50,7 @@ def run(args) -> int:
     from eomopt.paper.markdown import write_report
 
     start = time.perf_counter()
-    results = evaluate_paper(problems)
+    results = evaluate_paper(problems, load=args.load)
     paths = write_report(results, args.output)
     print(f"wrote {', '.join(str(p) for p in paths)} in {time.perf_counter() - start:.1f} s")
     return 0

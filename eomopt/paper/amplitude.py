@@ -81,7 +81,8 @@ class AmplitudeStudy:
 
 
 def amplitude_study(model: EyeModel, *, amplitudes_deg=AMPLITUDES_DEG, known: dict | None = None,
-                    bracket_deg=(1.0, 60.0), xtol_deg: float = 1e-3, formulation="nnls") -> AmplitudeStudy:
+                    bracket_deg=(1.0, 60.0), xtol_deg: float = 1e-3, formulation="nnls",
+                    load: str = "inertial") -> AmplitudeStudy:
     """Simulate SO+IR depression at each amplitude and solve for the paper's 0.86°.
 
     Args:
@@ -92,13 +93,15 @@ def amplitude_study(model: EyeModel, *, amplitudes_deg=AMPLITUDES_DEG, known: di
         xtol_deg: absolute tolerance of the root (deg of amplitude).
         formulation: the force rule (``nnls`` or a Formulation, e.g. eomopt.paper.rules.TwoAxes); the
             static slope is nnls's when the rule is nnls, else the simulated slope at small amplitude.
+        load: the simulations' load (``inertial`` or ``orbital``; the static slope is at rest, where
+            the orbit adds no torque).
     """
     known = dict(known or {})
     amps = np.asarray(amplitudes_deg, dtype=float)
 
     def off(theta: float) -> np.ndarray:
         if theta not in known:
-            known[theta] = simulate_case(model, CASE, formulation, angle_deg=theta, output_points=2)
+            known[theta] = simulate_case(model, CASE, formulation, angle_deg=theta, output_points=2, load=load)
         return offaxis(known[theta])
 
     table = np.array([off(float(a)) for a in amps])

@@ -14,6 +14,7 @@ import numpy as np
 
 from eomopt.analysis.search import SearchResult, search_subsets
 from eomopt.analysis.simulate import SimulationResult
+from eomopt.errors import InputError
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG
 from eomopt.model.eye import EyeModel
@@ -22,6 +23,9 @@ from eomopt.paper.amplitude import CASE, AmplitudeStudy, amplitude_study
 from eomopt.paper.rules import TwoAxes
 from eomopt.paper.simulation import as_case, simulate_case
 from eomopt.solvers.engine import ForceSolver
+
+#: The loads the paper's claims can be checked under (``hold`` has no motion).
+PAPER_LOADS = ("inertial", "orbital")
 
 
 @dataclass
@@ -34,6 +38,10 @@ class Anatomy:
         base: name of the anatomy before any sign change (the problem's name).
         variant: ``as given`` or which pulley heights were negated (e.g. ``LR z flipped``).
         hill: apply the Hill bounds in the searches.
+        load: what the muscles answer in the simulated cases: ``inertial`` (the paper's I θ'' alone) or
+            ``orbital`` (also the orbit's elastic, cubic and viscous torque). The static claims are at
+            primary position at rest, where the orbit's torque is zero, so the load changes the
+            simulations only.
         amplitude_from: another Anatomy whose amplitude study this one shares (the sign
             variants share their base's: the SO+IR case involves neither LR nor MR).
     """
@@ -43,6 +51,7 @@ class Anatomy:
     base: str = ""
     variant: str = "as given"
     hill: bool = False
+    load: str = "inertial"
     amplitude_from: "Anatomy | None" = field(default=None, repr=False)
     _amplitude: dict = field(default_factory=dict, repr=False)
     _searches: dict = field(default_factory=dict, repr=False)
@@ -52,6 +61,9 @@ class Anatomy:
 
     def __post_init__(self):
         self.base = self.base or self.model.name
+        if self.load not in PAPER_LOADS:
+            raise InputError(f"the paper's claims take load {' or '.join(PAPER_LOADS)}, got {self.load!r} "
+                             "(hold has no motion to check)")
 
     @property
     def as_given(self) -> bool:
@@ -97,7 +109,7 @@ class Anatomy:
         key = (as_case(case).key, formulation, float(angle_deg))
         if key not in self._sims:
             form = TwoAxes() if formulation == TwoAxes.name else formulation
-            self._sims[key] = simulate_case(self.model, case, form, angle_deg=angle_deg)
+            self._sims[key] = simulate_case(self.model, case, form, angle_deg=angle_deg, load=self.load)
         return self._sims[key]
 
     def amplitude(self, formulation: str = "nnls") -> AmplitudeStudy:
@@ -108,7 +120,7 @@ class Anatomy:
         if formulation not in self._amplitude:
             known = {DEFAULT_ANGLE_DEG: self.simulation(CASE, formulation)}
             form = TwoAxes() if formulation == TwoAxes.name else formulation
-            self._amplitude[formulation] = amplitude_study(self.model, known=known, formulation=form)
+            self._amplitude[formulation] = amplitude_study(self.model, known=known, formulation=form, load=self.load)
         return self._amplitude[formulation]
 
     def simulations(self) -> dict:

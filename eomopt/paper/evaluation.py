@@ -106,7 +106,8 @@ class PaperResults:
 
 
 def evaluate_paper(problems: Sequence[str] | str = DEFAULT_PROBLEMS, *, variants: bool = True,
-                   claims: Sequence[Claim] = CLAIMS, generated: str | None = None) -> PaperResults:
+                   claims: Sequence[Claim] = CLAIMS, generated: str | None = None,
+                   load: str = "inertial") -> PaperResults:
     """Evaluate the claims on the given anatomies.
 
     Args:
@@ -115,6 +116,8 @@ def evaluate_paper(problems: Sequence[str] | str = DEFAULT_PROBLEMS, *, variants
         variants: also evaluate the four pulley-sign combinations of every anatomy.
         claims: the claims to evaluate (default all).
         generated: time stamp for the report (default now, UTC).
+        load: the simulated cases' load, ``inertial`` (the paper's) or ``orbital`` (the orbit's
+            restoring torque too; the static claims, at primary position at rest, do not change).
     """
     if isinstance(problems, str):
         problems = [p.strip() for p in problems.split(",") if p.strip()]
@@ -125,7 +128,7 @@ def evaluate_paper(problems: Sequence[str] | str = DEFAULT_PROBLEMS, *, variants
     anatomies = []
     for spec in problems:
         model = load_problem(spec)
-        anatomies += sign_variants(model) if variants else [Anatomy(model.name, model)]
+        anatomies += sign_variants(model, load=load) if variants else [Anatomy(model.name, model, load=load)]
     names = [a.base for a in anatomies if a.as_given]
     if len(set(names)) != len(names):
         raise InputError(f"two problems have the same name: {', '.join(names)}")

@@ -94,6 +94,11 @@ def _provenance(results) -> list[str]:
         src = file_source(spec)
         lines.append(f"  - `{src.path}`: `{src.sha256}`")
     lines.append("- solvers: " + ", ".join(f"{k} {v}" for k, v in solver_versions().items()))
+    load = results.anatomies[0].load if results.anatomies else "inertial"
+    lines.append("- **load**: " + ("inertial, the paper's: the muscles answer I θ'' alone" if load == "inertial" else
+                                   "orbital (`eomopt paper --load orbital`): the simulated cases also overcome the "
+                                   "orbit's torque k_p θ + k_c |θ|² θ + k_v ω; the static claims, at primary position "
+                                   "at rest, are unchanged (the orbit's torque is zero there)"))
     mags = ", ".join(f"{b} {default_magnitude(results.anatomy(b).model):.4e} N·m" for b in results.bases)
     lines += [
         f"- **assumed amplitude**: the paper's trajectory is a constant angular acceleration for "

@@ -38,17 +38,17 @@ def flip_pulley_z(model: EyeModel, muscles: Sequence[str]) -> EyeModel:
     return model.replace(muscles=tuple(new))
 
 
-def sign_variants(model: EyeModel, *, hill: bool = False) -> list[Anatomy]:
+def sign_variants(model: EyeModel, *, hill: bool = False, load: str = "inertial") -> list[Anatomy]:
     """The model under the four sign combinations of the LR and MR pulley heights, as given first.
 
     The variants share the as-given anatomy's amplitude study: its case (SO+IR) involves
     neither LR nor MR.
     """
-    base = Anatomy(model.name, model, hill=hill)
+    base = Anatomy(model.name, model, hill=hill, load=load)
     out = [base]
     for name, muscles in VARIANTS[1:]:
         flipped = flip_pulley_z(model, muscles)
-        anat = Anatomy("", flipped, base=model.name, variant=name, hill=hill, amplitude_from=base)
+        anat = Anatomy("", flipped, base=model.name, variant=name, hill=hill, load=load, amplitude_from=base)
         anat.label = f"{model.name} ({anat.signs_label})"
         out.append(anat)
     return out
