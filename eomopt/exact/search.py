@@ -366,7 +366,7 @@ def _margin_arms(s, S, Marm, pen, U, D, nrm_T):
 INTERPRET_TARGETS = 12
 
 
-@entry(about="1-2 minutes", interpret=INTERPRET_TARGETS)
+@entry(about="15 s", interpret=INTERPRET_TARGETS)
 def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol, balanced, minimal, status,
                  distance, forces, forces_l1, cost_l2, cost_l1, margin, margin_arms, residual, certificate,
                  certificate_gap, certificate_ok):
