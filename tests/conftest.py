@@ -34,3 +34,25 @@ def write_spec(folder, text: str, name: str = "spec.toml") -> Path:
     path.write_text(textwrap.dedent(text), encoding="utf-8")
     return path
 
+
+
+def sweep_payload(spec) -> dict:
+    """The payload a sweep worker gets for ``spec``: the spec, its fingerprint, schema and models."""
+    from eomopt.analysis.sweep.runner import SweepSchema
+
+    return {"spec": spec, "fingerprint": spec.fingerprint(), "schema": SweepSchema.of(spec),
+            "models": [load_problem(p) for p in spec.problems]}
+
+
+def sweep_items(payload) -> list:
+    """Every case of the payload's spec, resolved (keys with its magnitude, its model) as a worker gets it."""
+    from eomopt.analysis.sweep import expand, tasks
+    from eomopt.analysis.sweep.cases import case_keys
+
+    spec = payload["spec"]
+    out = []
+    for case in expand(spec):
+        _, magnitude = tasks.target_of(spec, case, payload["models"][case.problem])
+        out.append(tasks.Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
+                                  tasks.model_of(payload, case.problem, case.sample)))
+    return out

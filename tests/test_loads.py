@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import sweep_items, sweep_payload
 
 from eomopt.analysis.search import search_subsets
 from eomopt.analysis.sweep import tasks
 from eomopt.analysis.sweep.cases import case_keys, expand
-from eomopt.analysis.sweep.runner import SweepSchema
 from eomopt.analysis.sweep.spec import spec_from_dict
 from eomopt.cli.main import main
 from eomopt.errors import InputError, SweepSpecError
@@ -61,19 +61,8 @@ def test_search_command_takes_load(tmp_path, capsys):
     assert "load hold" in capsys.readouterr().out
 
 
-def _payload(spec):
-    return {"spec": spec, "fingerprint": spec.fingerprint(), "schema": SweepSchema.of(spec),
-            "models": [load_problem(p) for p in spec.problems]}
 
 
-def _items(payload):
-    spec = payload["spec"]
-    out = []
-    for case in expand(spec):
-        _, magnitude = tasks.target_of(spec, case, payload["models"][case.problem])
-        out.append(tasks.Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
-                                  tasks.model_of(payload, case.problem, case.sample)))
-    return out
 
 
 def _spec(task, **extra):
@@ -106,8 +95,8 @@ def test_sweep_refuses_hold_naming_the_key():
 def test_sweep_solve_orbital_rows_batch_equal_case_rows():
     """Batched solve rows under both loads equal each case's own row, and the orbital target adds the orbit."""
     spec = _spec("solve", formulations=["l2"], solvers=["exact"])
-    payload = _payload(spec)
-    items = _items(payload)
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
     batch = tasks.TASKS["solve"].run_batch(payload, items)
     model = payload["models"][0]
     for it in items:
@@ -126,8 +115,8 @@ def test_sweep_solve_orbital_rows_batch_equal_case_rows():
 def test_sweep_search_orbital_rows_batch_equal_case_rows():
     """Batched search rows under the orbital load equal each case's own search (targets and balance)."""
     spec = _spec("search")
-    payload = _payload(spec)
-    items = [it for it in _items(payload) if it.keys["load"] == "orbital"]
+    payload = sweep_payload(spec)
+    items = [it for it in sweep_items(payload) if it.keys["load"] == "orbital"]
     batch = tasks.TASKS["search"].run_batch(payload, items)
     for it in items:
         alone, _ = tasks.TASKS["search"].run_one(payload, it)

@@ -6,29 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from conftest import sweep_items, sweep_payload
 
 from eomopt.analysis.sweep import tasks
-from eomopt.analysis.sweep.cases import case_keys, expand
-from eomopt.analysis.sweep.runner import SweepSchema
 from eomopt.analysis.sweep.spec import spec_from_dict
 from eomopt.errors import InputError, ProblemError
 from eomopt.model.problem_file import load_problem
 
 
-def _payload(spec):
-    return {"spec": spec, "fingerprint": spec.fingerprint(), "schema": SweepSchema.of(spec),
-            "models": [load_problem(p) for p in spec.problems]}
-
-
-def _items(payload):
-    spec = payload["spec"]
-    out = []
-    for case in expand(spec):
-        base = payload["models"][case.problem]
-        _, magnitude = tasks.target_of(spec, case, base)
-        out.append(tasks.Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
-                                  tasks.model_of(payload, case.problem, case.sample)))
-    return out
 
 
 def _spec(task, **axes):
@@ -63,8 +48,8 @@ def _same(a: dict, b: dict, force_rtol: float = 1e-9):
 def test_solve_batch_rows_equal_case_rows(solvers):
     """Batched geometry and solves give each case the row it gets alone (exact and a general solver)."""
     spec = _spec("solve", formulations=["l2", "l1", "nnls"], solvers=solvers, muscles=["all", "MR+SR+IR"])
-    payload = _payload(spec)
-    items = _items(payload)
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
     batch = tasks.TASKS["solve"].run_batch(payload, items)
     for it in items:
         (alone,), _ = tasks.TASKS["solve"].run_one(payload, it)
@@ -77,8 +62,8 @@ def test_solve_batch_rows_equal_case_rows(solvers):
 def test_search_summary_batch_equals_full_search():
     """The summary from the vectorised search equals the summary of the full per-case search."""
     spec = _spec("search")
-    payload = _payload(spec)
-    items = _items(payload)
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
     batch = tasks.TASKS["search"].run_batch(payload, items)
     for it in items:
         (alone,), _ = tasks.TASKS["search"].run_one(payload, it)
@@ -93,16 +78,16 @@ def test_search_summary_respects_max_size():
     """max_size = 1 tests the six single muscles only: nothing balances a primitive motion."""
     spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "axes": {"problems": ["kim2020"]},
                            "search": {"rows": "summary", "max_size": 1}})
-    payload = _payload(spec)
-    out = tasks.TASKS["search"].run_batch(payload, _items(payload))
+    payload = sweep_payload(spec)
+    out = tasks.TASKS["search"].run_batch(payload, sweep_items(payload))
     assert all(rows[0]["n_balanced"] == 0 and rows[0]["minimal_sets"] == "" for rows, _ in out.values())
 
 
 def test_failing_case_in_a_batch_is_its_own_row(monkeypatch):
     """One case whose problem cannot be built is an error row; the rest of the batch is solved."""
     spec = _spec("solve", formulations=["l2"], solvers=["exact"])
-    payload = _payload(spec)
-    items = _items(payload)
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
     real_torque, real_one = tasks._target_torque, tasks.SolveTask.run_one
 
     def bad_torque(model, target):
@@ -127,8 +112,8 @@ def test_failing_case_in_a_batch_is_its_own_row(monkeypatch):
 def test_invalid_model_is_a_row():
     """An invalid perturbed anatomy gives invalid_model rows without solving."""
     spec = _spec("solve", formulations=["l2"], solvers=["exact"])
-    payload = _payload(spec)
-    items = [tasks.Resolved(it.case, it.keys, ProblemError("pulley inside the globe")) for it in _items(payload)]
+    payload = sweep_payload(spec)
+    items = [tasks.Resolved(it.case, it.keys, ProblemError("pulley inside the globe")) for it in sweep_items(payload)]
     out = tasks.TASKS["solve"].run(payload, items)
     assert {rows[0]["status"] for rows, _ in out.values()} == {"invalid_model"}
 
@@ -136,8 +121,8 @@ def test_invalid_model_is_a_row():
 def test_batch_summary_orders_minimal_sets_by_cost():
     """minimal_sets is sorted by l2 cost, and best_set is the cheapest."""
     spec = _spec("search", hill=[False])
-    payload = _payload(spec)
-    out = tasks.TASKS["search"].run_batch(payload, _items(payload))
+    payload = sweep_payload(spec)
+    out = tasks.TASKS["search"].run_batch(payload, sweep_items(payload))
     for rows, _ in out.values():
         row = rows[0]
         if row["n_minimal"]:
@@ -152,8 +137,8 @@ def test_search_subset_rows_batch_equal_case_rows():
                                     "hill": [False, True],
                                     "orientation": {"mode": "listing", "yaw_deg": [-15, 10], "pitch_deg": [5]}},
                            "search": {"rows": "subsets", "max_size": 3}})
-    payload = _payload(spec)
-    items = _items(payload)
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
     batch = tasks.TASKS["search"].run_batch(payload, items)
     for it in items:
         alone, _ = tasks.TASKS["search"].run_one(payload, it)
@@ -170,8 +155,8 @@ def test_batched_geometry_equals_per_anatomy_geometry():
                                     "orientation": {"mode": "listing", "yaw_deg": [-20, 0, 25],
                                                     "pitch_deg": [-10, 15]}},
                            "perturbation": {"samples": 6, "sigma_mm": 0.5, "seed": 4}})
-    payload = _payload(spec)
-    groups = list(tasks._groups([it for it in _items(payload) if it.valid]).values())
+    payload = sweep_payload(spec)
+    groups = list(tasks._groups([it for it in sweep_items(payload) if it.valid]).values())
     batched = tasks._batched_geometry(spec, groups)
     assert len(groups) > 2 and all(g is not None for g in batched)
     for group, geo in zip(groups, batched):

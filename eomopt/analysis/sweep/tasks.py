@@ -289,14 +289,7 @@ def _geometry(spec, model, group: list[Resolved]) -> _Geometry:
     from eomopt.mechanics.orientation import fick_rotations, listing_rotations
     from eomopt.mechanics.paths import batch_geometry
 
-    index: dict = {}
-    angles = []
-    for it in group:
-        o = it.case.orientation
-        if o not in index:
-            index[o] = len(angles)
-            angles.append((it.keys["yaw_deg"], it.keys["pitch_deg"], it.keys["roll_deg"]))
-    angles = np.array(angles)
+    index, angles = _orientations(group)
     # All orientations as one stacked Rotation (one Orientation object per gaze cost more than the search).
     rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
         else fick_rotations(angles)
