@@ -189,3 +189,14 @@ def test_batch_solver_enumerates_cardinality_and_fewest_muscles(kim):
         refs = [ForceSolver(name).solve(p) for p in probs]
         assert all(s.certified and s.solver == "exact" for s in sols)
         assert [s.objective for s in sols] == [r.objective for r in refs]
+
+
+@pytest.mark.parametrize("bad", [0, 1, 2, float("nan"), "x", True])
+def test_rtol_is_validated_as_force_solver_does(bad):
+    """BatchSolver refuses an rtol that is not a number strictly between 0 and 1, naming it (ForceSolver's rule)."""
+    from eomopt.errors import InputError
+
+    with pytest.raises(InputError, match="rtol must be a number between 0 and 1"):
+        BatchSolver("l2", rtol=bad)
+    with pytest.raises(InputError, match="rtol must be a number between 0 and 1"):
+        ForceSolver("l2", rtol=bad)

@@ -68,7 +68,7 @@ def run_chunks(kernel, n: int, args: tuple, threads: int | None = None, min_para
     nthreads = available_threads() if threads is None else max(1, int(threads))
     run = runner(kernel, n, (0, n, *args))
     if run is not kernel:  # not compiled yet, and little work: the interpreted kernels, inline
-        run(0, n, *args)
+        call(run, 0, n, *args)  # a twin that raises compiles the kernel, whose cache save may fail too
         return
     if nthreads == 1 or n < min_parallel:
         call(kernel, 0, n, *args)

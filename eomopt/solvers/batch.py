@@ -33,6 +33,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from eomopt.checks import check_rtol
 from eomopt.errors import FormulationError
 from eomopt.formulations import get_formulation
 from eomopt.solvers.certificates import FarkasCertificate
@@ -71,7 +72,7 @@ class BatchSolver:
         if self.formulation.kernel is None and self.formulation.name not in ENUMERATED:
             raise FormulationError(f"the formulation {self.formulation.name!r} has no exact kernel; solve it with "
                                    "ForceSolver and a general solver")
-        self.rtol = float(rtol)
+        self.rtol = check_rtol(rtol)  # validated as ForceSolver's: a number strictly between 0 and 1
         self.fallback = fallback
         self.version = _version()
         self._fallback_solver = None

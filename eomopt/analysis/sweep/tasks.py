@@ -624,7 +624,9 @@ class SearchTask(Task):
                 if not members:
                     continue
                 js = [geo.index[it.case.orientation] for it in members]
-                loads = np.stack([load_torque_of(model, it.keys["load"], geo.orientation(j))
+                # the inertial load adds nothing: no Orientation per case for it (they cost more than the search)
+                loads = np.stack([np.zeros(3) if it.keys["load"] == "inertial"
+                                  else load_torque_of(model, it.keys["load"], geo.orientation(j))
                                   for it, j in zip(members, js)])
                 T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
                               for it in members]) + loads
@@ -645,7 +647,7 @@ class SearchTask(Task):
             timing = {"solve_time_s": (time.perf_counter() - start) / len(T)}
             k = 0
             summaries = batch_summaries(batch, tested) if summary else None
-            for group, model, geo, members, js, Tg, loads in todo:
+            for group, model, geo, members, _, _, loads in todo:
                 source = None if summary else source_row(payload, group[0].case.problem)
                 for m, it in enumerate(members):
                     if summary:
