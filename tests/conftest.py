@@ -1,5 +1,11 @@
-"""Shared fixtures: the bundled anatomies, the installed QP solvers and sweep-spec files."""
+"""Shared fixtures (the bundled anatomies, the installed QP solvers, sweep-spec files) and two session hooks:
+the exact engine compiled once before pytest-xdist's workers start, and a record of any solve run while the
+tests are collected (tests/test_suite.py checks that it is empty)."""
 
+import contextlib
+import importlib
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -56,3 +62,81 @@ def sweep_items(payload) -> list:
         out.append(tasks.Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
                                   tasks.model_of(payload, case.problem, case.sample)))
     return out
+
+
+# --- the session hooks -----------------------------------------------------------------------------------------
+#: The solve entry points that must not run while the tests are collected (module, class or None, attribute).
+SOLVE_ENTRY_POINTS = (("cvxpy", "Problem", "solve"), ("eomopt.solvers.engine", "ForceSolver", "solve"),
+                      ("eomopt.analysis.search", "SubsetSearcher", "search"),
+                      ("eomopt.analysis.simulate", None, "simulate"), ("qpsolvers", None, "solve_problem"))
+#: Where the collection's record of solves is kept (a list of entry-point names).
+COLLECTION_SOLVES = pytest.StashKey[list]()
+
+
+@contextlib.contextmanager
+def solver_calls():
+    """Inside the block every entry point of :data:`SOLVE_ENTRY_POINTS` still works and is recorded: yields the
+    list of the names called, in order; the originals are restored on exit."""
+    calls, saved = [], []
+    for module, owner, name in SOLVE_ENTRY_POINTS:
+        target = importlib.import_module(module)
+        if owner is not None:
+            target = getattr(target, owner)
+        original = vars(target)[name]
+        what = f"{module}.{owner + '.' if owner else ''}{name}"
+
+        def recording(*args, _real=getattr(target, name) if owner is None else original, _what=what, **kwargs):
+            calls.append(_what)
+            return _real(*args, **kwargs)
+        saved.append((target, name, original))
+        setattr(target, name, recording)
+    try:
+        yield calls
+    finally:
+        for target, name, original in saved:
+            setattr(target, name, original)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_collection(session):
+    """Record the solves run while the test modules are imported and collected (there should be none: work
+    belongs in tests, where it is timed and parallelised, not at import)."""
+    with solver_calls() as calls:
+        yield
+    session.config.stash[COLLECTION_SOLVES] = list(calls)
+
+
+#: Python run in a fresh process to compile one part of the exact engine into numba's disk cache.
+_COMPILE = {
+    "solver": """
+import eomopt
+from eomopt.exact import drivers, jit, solve_batch
+jit.compiled_only(drivers.solve_cases, drivers.solve_one_packed)
+p = eomopt.force_problem(eomopt.load_problem("kim2020"), motion="adduction")
+solve_batch(p.G[None], p.torque[None], formulation="l2")
+eomopt.ForceSolver("l2", "exact").solve(p)
+""",
+    "search": """
+import eomopt
+from eomopt.exact import jit, search
+jit.compiled_only(search.search_cases)
+p = eomopt.force_problem(eomopt.load_problem("kim2020"), motion="adduction")
+search.search_batch(p.G[None], p.torque[None])
+""",
+}
+
+
+def pytest_configure(config):
+    """Under pytest-xdist (``-n 2``), compile the exact engine once, in two processes side by side, before the
+    workers start: otherwise every worker compiles the same kernels at the same time (a fresh clone has no
+    numba cache). A warm cache makes this a few seconds; a failure here only means the tests compile it."""
+    workers = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not isinstance(workers, int) or workers < 2 or config.option.collectonly:
+        return
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True) for code in _COMPILE.values()]
+    for part, proc in zip(_COMPILE, procs):
+        _, err = proc.communicate(timeout=900)
+        if proc.returncode != 0:
+            sys.stderr.write(f"conftest: compiling the exact engine's {part} failed (the tests will compile it): "
+                             f"{err[-500:]}\n")

@@ -183,7 +183,8 @@ def test_bad_rtol_is_refused(rtol):
 @pytest.mark.parametrize("hill", [False, True])
 def test_fuzz_every_row_is_settled(hill):
     """On 400 hard random targets (strengths, torques at 10^±150, zero columns) every row is ok: balanced
-    with certified forces, or unbalanced with a certificate that plain numpy confirms."""
+    with certified forces, or unbalanced with a certificate that an independent LP confirms (three of each
+    target's unbalanced sets, drawn at random: the LP oracle costs milliseconds a row)."""
     from test_exact_batch import _fuzz_batch
 
     G, T, lo, up, act = _fuzz_batch(seed=5, n=440)
@@ -191,9 +192,11 @@ def test_fuzz_every_row_is_settled(hill):
     G, T, lo, up = G[keep], T[keep], lo[keep], up[keep]
     res = search_batch(G, T, **(dict(lower=lo, upper=up) if hill else {}))
     assert np.all(res.status_code == 0)
+    rng = np.random.default_rng(3)
     for c in range(len(G)):
         lower, upper = (lo[c], up[c]) if hill else (np.zeros(6), np.full(6, np.inf))
-        for s in np.flatnonzero(~res.balanced[c]):
+        unbalanced = np.flatnonzero(~res.balanced[c])
+        for s in rng.permutation(unbalanced)[:3]:
             active = np.zeros(6, bool)
             active[list(SUBSETS[s])] = True
             assert farkas_holds(G[c], T[c], res.certificate[c, s], lower, upper, active), (c, SUBSETS[s])

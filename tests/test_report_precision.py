@@ -42,7 +42,7 @@ def test_reproduce_writes_report_csvs_with_ten_digits(tmp_path):
     from eomopt.tools.reproduce import Study, reproduce
 
     spec = write_spec(tmp_path, SPEC, "tiny.toml")
-    result = reproduce(tmp_path / "reports", skip=["paper", "simulations"],
+    result = reproduce(tmp_path / "reports", skip=["paper", "simulations", "opensim", "physiology"],
                        studies=[Study("Tiny", spec, spec, "robustness")])
     csvs = [p for p in result.files if p.suffix == ".csv" and ".timing" not in p.name]
     assert csvs and all(_max_digits(p) <= REPORT_PRECISION for p in csvs), [(p.name, _max_digits(p)) for p in csvs]

@@ -2,43 +2,29 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
+from conftest import COLLECTION_SOLVES, solver_calls
 
-ROOT = Path(__file__).resolve().parents[1]
-
-GUARD = '''
-"""pytest plugin: any solve during collection is an error."""
+import eomopt
 
 
-def _forbid(what):
-    def refuse(*args, **kwargs):
-        raise RuntimeError(f"{what} called while pytest collects the tests")
-    return refuse
+def test_collection_ran_no_solver(request):
+    """No solve entry point (cvxpy, ForceSolver, the search, simulate, qpsolvers) ran while this session's tests
+    were collected."""
+    assert request.config.stash[COLLECTION_SOLVES] == []
 
 
-def pytest_configure(config):
-    import importlib
-
-    for module, owner, name in [("cvxpy", "Problem", "solve"), ("eomopt.solvers.engine", "ForceSolver", "solve"),
-                                ("eomopt.analysis.search", "SubsetSearcher", "search"),
-                                ("eomopt.analysis.simulate", None, "simulate"),
-                                ("qpsolvers", None, "solve_problem")]:
-        target = importlib.import_module(module)
-        if owner is not None:
-            target = getattr(target, owner)
-        setattr(target, name, _forbid(f"{module}.{owner + '.' if owner else ''}{name}"))
-'''
+def test_the_collection_record_sees_a_solve(kim):
+    """The recorder used during collection records a ForceSolver solve and the cvxpy solve under it."""
+    problem = eomopt.force_problem(kim, motion="adduction")
+    with solver_calls() as calls:
+        sol = eomopt.ForceSolver("l2", "clarabel").solve(problem)
+    assert sol.status == "optimal"
+    assert calls[0] == "eomopt.solvers.engine.ForceSolver.solve" and "cvxpy.Problem.solve" in calls
 
 
-def test_collection_runs_no_solver(tmp_path):
-    """`pytest --collect-only` with every solve entry point replaced by an error collects all tests cleanly."""
-    (tmp_path / "collect_guard.py").write_text(GUARD, encoding="utf-8")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT)]))
-    proc = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "collect_guard",
-                           "-p", "no:cacheprovider", str(ROOT / "tests")], capture_output=True, text=True,
-                          env=env, cwd=ROOT, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
-    assert "error" not in proc.stdout.lower().split("\n")[-2]
+def test_the_collection_record_restores_the_entry_points():
+    """After the recorder's block the solve entry points are the originals again."""
+    before = eomopt.ForceSolver.solve
+    with solver_calls():
+        assert eomopt.ForceSolver.solve is not before
+    assert eomopt.ForceSolver.solve is before
