@@ -231,11 +231,52 @@ def test_a_set_three_rtol_away_is_unbalanced_on_every_path():
         assert not result.get("LR").balanced and result.get("LR").status == "ok", engine
 
 
-@pytest.mark.xfail(strict=True, reason="known: a set balanced within rtol but not exactly (residual 0.3 rtol) is "
-                                       "re-checked as an l2 equality and left 'error' by search_many and the LP path")
+def _reaches_within(G, T, forces, rtol) -> bool:
+    """Finite forces whose 2-norm residual |G F - T| is at most rtol |T| (numpy, here)."""
+    return bool(np.isfinite(forces).all()) and np.linalg.norm(G @ forces - T) <= rtol * np.linalg.norm(T)
+
+
 def test_a_set_within_rtol_is_balanced_by_search_many():
-    """LR 0.3 × rtol from T is balanced by search_many (as by the kernel)."""
+    """Every set containing LR (LR 0.3 × rtol from T) is balanced by search_many, status ok, forces within rtol."""
     rtol = 1e-6
     G, T = _within(0.3, rtol)
     many = search_many(G[None], T[None], rtol=rtol)
-    assert bool(many.balanced[0, SUBSETS.index((0,))])
+    assert not many.fallback[0]
+    for s, sub in enumerate(SUBSETS):
+        if 0 in sub:
+            assert many.balanced[0, s] and many.status[0, s] == "ok", (sub, many.message[0, s])
+            assert _reaches_within(G, T, many.forces[0, s], rtol) and _reaches_within(G, T, many.forces_l1[0, s], rtol)
+
+
+#: Sets containing LR whose l2 forces cannot reach T exactly (its part off the plane of LR and SR).
+NEAR_SETS = ["LR", "LR+MR", "LR+SR", "LR+MR+SR"]
+
+
+@pytest.mark.parametrize("engine", ["exact", "lp"])
+def test_a_set_within_rtol_is_balanced_by_the_search(engine):
+    """LR 0.3 × rtol from T: LR, LR+MR, LR+SR, LR+MR+SR are balanced and ok, l2 and l1 forces within rtol of T."""
+    rtol = 1e-6
+    G, T = _within(0.3, rtol)
+    result = search_subsets(model("kim2020"), torque=T, rtol=rtol, subsets=NEAR_SETS, engine=engine)
+    assert [r.label for r in result.subsets] == NEAR_SETS
+    for r in result.subsets:
+        assert r.balanced and r.status == "ok", (engine, r.label, r.message)
+        assert _reaches_within(G, T, r.l2.forces, rtol) and _reaches_within(G, T, r.l1.forces, rtol), r.label
+    assert result.get("LR").minimal and not result.get("LR+MR").minimal
+
+
+def test_a_set_within_rtol_is_balanced_by_the_lp_fallback(monkeypatch):
+    """When the exact engine fails, search_many's LP fallback balances the sets containing LR (0.3 × rtol away)."""
+    from eomopt.analysis import search_exact
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("injected engine fault")
+    monkeypatch.setattr(search_exact, "search_batch", broken)
+    rtol = 1e-6
+    G, T = _within(0.3, rtol)
+    many = search_many(G[None], T[None], rtol=rtol, subsets=NEAR_SETS)
+    assert many.fallback[0]
+    for label in NEAR_SETS:
+        s = SUBSETS.index(tuple(["LR", "MR", "SR"].index(m) for m in label.split("+")))
+        assert many.balanced[0, s] and many.status[0, s] == "ok", (label, many.message[0, s])
+        assert _reaches_within(G, T, many.forces[0, s], rtol) and _reaches_within(G, T, many.forces_l1[0, s], rtol)

@@ -37,7 +37,11 @@ must pull at least its passive force l_i: minimality is checked against every pr
 subset, not only against the sets one muscle smaller.)
 
 Forces and costs of balanced sets. The ``l2`` forces (min ‖F‖², cost in N²) and the
-``l1`` forces (min Σ F_i, cost in N) on S, both through :class:`ForceSolver`.
+``l1`` forces (min Σ F_i, cost in N) on S, both through :class:`ForceSolver`. A set with
+d_S <= rtol need not reach T exactly (T may lie outside its reachable set by up to rtol);
+then no forces give G F = T, and its forces are those of its nearest point T* = G F_nnls
+(the nnls forces of the set, below), which both engines use, with the residual G F − T
+(within rtol, in the engine's norm of d_S) reported against T itself.
 
 Margin. For a balanced S, with Z_S = {G F : F ∈ B_S} (a cone without Hill bounds, a
 zonotope with them),

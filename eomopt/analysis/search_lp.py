@@ -28,6 +28,7 @@ from eomopt.analysis.balance import (
 from eomopt.analysis.search_results import DEFAULT_QP_SOLVERS, SubsetResult, proper_subsets, safe_norm
 from eomopt.errors import InputError
 from eomopt.model.muscles import subset_label, subset_mask
+from eomopt.solvers.result import feasibility
 
 logger = logging.getLogger(__name__)
 
@@ -131,18 +132,22 @@ class LPSearch:
                                 balance_solver=self.lp_solver.lower())
         problem = replace(base, active=mask)
         if dist <= rtol:
-            return self._balanced(problem, sub, dist, lower, upper, inertia)
+            return self._balanced(problem, sub, dist, rtol, lower, upper, inertia)
         return self._unbalanced(problem, sub, dist, y, bounded, lower, upper, inertia)
 
-    def _balanced(self, problem, sub, dist, lower, upper, inertia) -> SubsetResult:
+    def _balanced(self, problem, sub, dist, rtol, lower, upper, inertia) -> SubsetResult:
         l2 = self._force("l2", problem)
         l1 = self._force("l1", problem)
+        near = []
+        if not (l2.ok and l1.ok):  # T may be out of reach by <= rtol: the forces of the nearest point
+            l2, l1, near = self._nearest(problem, rtol, l2, l1)
         margin = balance_margin(problem.G, problem.torque, sub, lower, upper)
         msgs = [f"{sol.formulation}: {sol.status} {sol.message}".strip() for sol in (l2, l1) if not sol.ok]
         if msgs:  # the LP says balanced, but without certified forces the row is not settled
             msgs.insert(0, f"balance LP d_S = {dist:.2e} <= rtol, but the forces failed")
             return SubsetResult(sub, "error", False, distance_rel=dist, l2=l2, l1=l1, message="; ".join(msgs),
                                 balance_solver=self.lp_solver.lower())
+        msgs += near
         if margin < -1e-6:
             msgs.append(f"balance LP and facet margin disagree (margin {margin:.2e})")
         margin_arms = arm_margin(problem.G, problem.torque, sub)
@@ -151,6 +156,33 @@ class LPSearch:
         return SubsetResult(sub, "ok", True, distance_rel=dist, margin=margin, margin_arms=margin_arms, l2=l2, l1=l1,
                             residual_Nm=residual, offaxis_deg=off, message="; ".join(msgs),
                             balance_solver=self.lp_solver.lower())
+
+    def _nearest(self, problem, rtol, l2, l1):
+        """(l2, l1, messages) at the nearest point T* = G F_nnls of the set, when T is out of its reach.
+
+        A set with d_S <= rtol need not reach T itself; its l2 and l1 forces are then those
+        of T* (the exact engine's choice too), provided T* passes the balance test itself,
+        ‖T* − T‖∞ <= rtol ‖T‖. The Solutions keep T as their target, with the residual
+        G F − T recomputed; the given ones are returned when there is no such T*.
+        """
+        nnls = self._force("nnls", problem)
+        if not nnls.ok:
+            return l2, l1, [f"nearest point: nnls {nnls.status} {nnls.message}".strip()]
+        target = problem.G @ nnls.forces
+        off = float(np.abs(target - problem.torque).max()) / problem.torque_norm
+        if not off <= rtol:
+            return l2, l1, [f"nearest point |T* - T|inf / |T| = {off:.2e} > rtol"]
+        at = replace(problem, torque=target)
+        out = []
+        for name in ("l2", "l1"):
+            sol = self._force(name, at)
+            if np.isfinite(sol.forces).all():
+                feas = feasibility(problem, sol.forces)
+                sol = replace(sol, torque_target=problem.torque, torque_achieved=feas.achieved,
+                              residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel)
+            out.append(sol)
+        return out[0], out[1], [f"T is out of reach by {off:.2e} |T| (<= rtol): the forces of the nearest point "
+                                f"T* = G F_nnls"]
 
     def _unbalanced(self, problem, sub, dist, y, bounded, lower, upper, inertia) -> SubsetResult:
         msgs = []
@@ -177,3 +209,4 @@ class LPSearch:
 
 def _offaxis(residual, torque, inertia) -> np.ndarray:
     return np.full(3, np.nan) if inertia is None else offaxis_rotation(residual, torque, inertia)
+

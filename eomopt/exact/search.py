@@ -16,7 +16,8 @@ definitions (see that module's docstring):
   resolve T below it, and the l2 forces of such a set are certified by the same test.
 * ``minimal``: balanced, and no proper subset balances (checked against every subset).
 * for balanced sets: the ``l2`` forces (min ‖F‖²) and the ``l1`` forces (min Σ w F) on S
-  with their costs, ``margin`` (distance of T from the boundary of the reachable set,
+  with their costs (a set that balances T within rtol but cannot reach it exactly gets
+  those of its nearest point T* = G F_nnls, whose residual T* − T is within rtol), ``margin`` (distance of T from the boundary of the reachable set,
   relative to ‖T‖) and ``margin_arms`` (the moment-arm margin);
 * for unbalanced sets: the nnls forces and a Farkas certificate y (unit) with
   y·T > h_S(y), verified with plain arithmetic (:func:`eomopt.exact.certify.farkas_check`),
@@ -360,6 +361,20 @@ def _margin_arms(s, S, Marm, pen, U, D, nrm_T):
     return best
 
 
+@jit
+def _at_point(D, W, IW, S, p0, p1, p2, linear):
+    """The l2 (``linear`` False: qp_case, cold start) or l1 (lp_case) problem of S with the target
+    b replaced by the point (p0, p1, p2), b restored afterwards; returns the solver's code."""
+    b0, b1, b2 = D[D_B, 0], D[D_B, 1], D[D_B, 2]
+    D[D_B, 0], D[D_B, 1], D[D_B, 2] = p0, p1, p2
+    if linear:
+        res, _, _ = lp_case(D, W, IW, S)
+    else:
+        res, _, _ = qp_case(D, W, IW, S, False)
+    D[D_B, 0], D[D_B, 1], D[D_B, 2] = b0, b1, b2
+    return res
+
+
 # --- the search ------------------------------------------------------------------------------
 #: Targets per process searched by the interpreted kernels before the search compiles
 #: (:func:`eomopt.exact.jit.runner`): a fraction of a second each, against a minute of compile.
@@ -524,6 +539,9 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             size = 0
             for i in range(6):
                 size += (S >> i) & 1
+            # the nearest point of the reachable set, b − r (r: step 1's nnls residual, still in
+            # lams[s]): the target of a set that balances within rtol but does not reach T exactly
+            p0, p1, p2 = D[D_B, 0] - lams[s, 0], D[D_B, 1] - lams[s, 1], D[D_B, 2] - lams[s, 2]
             # l2
             done = False
             if not bounded and size <= 3:
@@ -555,6 +573,8 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             if not done:
                 res, _, _ = qp_case(D, W, IW, S, warm)
                 done = res == QP_OPTIMAL
+                if not done:  # T itself out of reach (by <= rtol): the forces of the nearest point
+                    done = _at_point(D, W, IW, S, p0, p1, p2, False) == QP_OPTIMAL
                 if not done:
                     status[c, s] = ROW_ERROR
                 for i in range(6):
@@ -583,6 +603,8 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                     x6[:] = np.nan
             else:
                 res, _, _ = lp_case(D1, W1, IW1, S)
+                if res != LP_OPTIMAL:  # as the l2 forces: those of the nearest point
+                    res = _at_point(D1, W1, IW1, S, p0, p1, p2, True)
                 if res != LP_OPTIMAL:
                     status[c, s] = ROW_ERROR
                 bestc = 0.0
