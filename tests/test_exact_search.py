@@ -10,7 +10,7 @@ import pytest
 from exact_cases import ANATOMIES, TORQUE_NM, farkas_holds, geometry, model
 
 import eomopt
-from eomopt.analysis.search import search_many, search_subsets
+from eomopt.analysis.search import default_searcher, search_many, search_subsets
 from eomopt.errors import InputError
 from eomopt.exact import solve_batch
 from eomopt.exact.search import SUBSETS, search_batch
@@ -236,11 +236,14 @@ def _reaches_within(G, T, forces, rtol) -> bool:
     return bool(np.isfinite(forces).all()) and np.linalg.norm(G @ forces - T) <= rtol * np.linalg.norm(T)
 
 
-def test_a_set_within_rtol_is_balanced_by_search_many():
-    """Every set containing LR (LR 0.3 × rtol from T) is balanced by search_many, status ok, forces within rtol."""
+@pytest.mark.parametrize("hill", [False, True])
+def test_a_set_within_rtol_is_balanced_by_search_many(hill):
+    """Every set containing LR (LR 0.3 × rtol from T) is balanced by search_many, status ok, forces within rtol
+    (hill: bounds 0 <= F <= 1 N around the 0.01 N the set needs, so the kernel's bounded l2 and l1 are used)."""
     rtol = 1e-6
     G, T = _within(0.3, rtol)
-    many = search_many(G[None], T[None], rtol=rtol)
+    bounds = dict(lower=np.zeros(6), upper=np.ones(6)) if hill else {}
+    many = search_many(G[None], T[None], rtol=rtol, **bounds)
     assert not many.fallback[0]
     for s, sub in enumerate(SUBSETS):
         if 0 in sub:
@@ -274,7 +277,8 @@ def test_a_set_within_rtol_is_balanced_by_the_lp_fallback(monkeypatch):
     monkeypatch.setattr(search_exact, "search_batch", broken)
     rtol = 1e-6
     G, T = _within(0.3, rtol)
-    many = search_many(G[None], T[None], rtol=rtol, subsets=NEAR_SETS)
+    lp = default_searcher("lp")._lp_path  # the LP path the engine-lp tests build (built once)
+    many = search_many(G[None], T[None], rtol=rtol, subsets=NEAR_SETS, lp=lp)
     assert many.fallback[0]
     for label in NEAR_SETS:
         s = SUBSETS.index(tuple(["LR", "MR", "SR"].index(m) for m in label.split("+")))
