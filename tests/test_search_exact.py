@@ -19,6 +19,7 @@ from eomopt.analysis.search import (
     SubsetResult,
     SubsetSearcher,
     batch_rows,
+    default_searcher,
     search_many,
     search_subsets,
     verify_certificate,
@@ -173,12 +174,7 @@ def test_balance_is_invariant_to_positive_column_scaling(engine, strength, hill)
 
 @pytest.mark.parametrize("hill", [False, True])
 @pytest.mark.parametrize("strength", [1e9, 1e-12])
-@pytest.mark.parametrize("engine", [
-    "exact",
-    pytest.param("lp", marks=pytest.mark.xfail(strict=True, reason=(
-        "the LP path's ForceSolver chain (DAQP, PIQP, Clarabel) finds no forces when one column is scaled by "
-        "1e9 or 1e-12: those rows are 'error', never balanced (eomopt/solvers, not the search)"))),
-])
+@pytest.mark.parametrize("engine", ENGINES)
 def test_scaled_columns_give_the_same_settled_sets(engine, strength, hill):
     """With one column scaled by 1e9 or 1e-12 every row is settled and the balanced and minimal sets are unchanged."""
     base, scaled = _scaled(strength, hill)
@@ -186,6 +182,70 @@ def test_scaled_columns_give_the_same_settled_sets(engine, strength, hill):
     a, b = searcher.search_problem(base, hill=hill), searcher.search_problem(scaled, hill=hill)
     assert all(s.status == "ok" for s in b.subsets), [(s.label, s.message) for s in b.subsets if s.status != "ok"]
     assert _sets(a) == _sets(b)
+
+
+def test_lp_path_costs_match_the_exact_engine_on_a_scaled_column():
+    """SR's column times 1e9 (Hill bounds): the LP path's l2 and l1 costs of every balanced set equal the exact
+    engine's to 1e-6 (the LP's certified gap), so the normalised solve finds the minimiser, not just some forces."""
+    _, scaled = _scaled(1e9, True)
+    ex = default_searcher("exact").search_problem(scaled, hill=True)
+    sets = [a.subset for a in ex.subsets if a.balanced]
+    lp = default_searcher("lp").search_problem(scaled, hill=True, subsets=sets)
+    balanced = [(ex.get(b.subset), b) for b in lp.subsets]
+    assert len(balanced) == len(sets) > 0 and all(b.balanced for _, b in balanced)
+    for a, b in balanced:
+        assert abs(a.cost_l2 - b.cost_l2) <= 1e-6 * a.cost_l2, (a.label, a.cost_l2, b.cost_l2)
+        assert abs(a.cost_l1 - b.cost_l1) <= 1e-6 * a.cost_l1, (a.label, a.cost_l1, b.cost_l1)
+
+
+def _normalised_l2():
+    """(problem, its l2 Solution from activation on the normalised problem by Clarabel, the column norms)."""
+    from eomopt.analysis.search_lp import normalised
+    from eomopt.solvers.engine import ForceSolver
+
+    problem = force_problem(_model("kim2020"), motion="elevation", orientation=(15.0, -10.0, 0.0))
+    scaled, norms = normalised(problem)
+    return problem, ForceSolver("activation", "clarabel").solve(scaled), norms
+
+
+def test_unscaled_l2_forces_are_the_direct_l2_forces():
+    """Forces solved as activation in normalised variables and unscaled equal the direct l2 solve's (1e-6)."""
+    from eomopt.analysis.search_lp import unscaled
+    from eomopt.solvers.engine import ForceSolver
+
+    problem, sol, norms = _normalised_l2()
+    got = unscaled(sol, problem, norms, "l2", 1e-6)
+    want = ForceSolver("l2", "clarabel").solve(problem)
+    assert got.ok and got.formulation == "l2" and want.ok
+    np.testing.assert_allclose(got.forces, want.forces, rtol=1e-6, atol=1e-6 * want.forces.max())
+    assert got.objective == pytest.approx(float(want.forces @ want.forces), rel=1e-6)
+    assert np.linalg.norm(problem.G @ got.forces - problem.torque) == pytest.approx(got.residual_Nm, rel=1e-12)
+
+
+def test_unscaled_forces_that_miss_the_torque_are_inaccurate():
+    """Normalised forces 1e-3 off (so G F misses T by 1e-3 |T|) come back inaccurate, rechecked in SI units."""
+    from eomopt.analysis.search_lp import unscaled
+
+    problem, sol, norms = _normalised_l2()
+    bad = unscaled(replace(sol, forces=sol.forces * (1 + 1e-3)), problem, norms, "l2", 1e-6)
+    assert bad.status == "inaccurate" and not bad.certified and "original units" in bad.message
+    assert bad.residual_rel == pytest.approx(1e-3, rel=1e-6)
+
+
+def test_unscaled_forces_outside_the_box_are_inaccurate():
+    """Normalised forces moved along the null space of G until one is -1e-3 of the largest: inaccurate (bounds)."""
+    from eomopt.analysis.search_lp import unscaled
+
+    problem, sol, norms = _normalised_l2()
+    G = problem.G / norms
+    v = np.linalg.svd(G)[2][-1]  # a null direction of the normalised G
+    x = sol.forces
+    k = int(np.argmax(np.abs(v)))
+    t = -(x[k] + 1e-3 * x.max()) / v[k]
+    moved = x + t * v
+    assert np.linalg.norm(G @ moved - G @ x) <= 1e-12 * np.linalg.norm(G @ x)
+    bad = unscaled(replace(sol, forces=moved), problem, norms, "l2", 1e-6)
+    assert bad.status == "inaccurate" and "bound violation" in bad.message
 
 
 def _failing(solve):

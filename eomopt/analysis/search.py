@@ -18,7 +18,9 @@ With ``subsets`` or ``max_size``, the exact engine still judges minimality again
 proper subset; the LP path against the tested ones (and says so). Both are invariant to
 a positive scaling of a column of G (a muscle's strength) and to the magnitude of T
 (torques of 1e160 or 1e-200 N·m give the sets of 1e-5 N·m): every test is on unit
-columns and T / |T|, with norms by hypot. A zero torque is refused (every set balances
+columns and T / |T|, with norms by hypot, and the LP path's forces are solved in
+column-normalised variables (:func:`eomopt.analysis.search_lp.normalised`) and checked
+again in SI units. A zero torque is refused (every set balances
 it with F = 0).
 
 Balance. S *balances* T when some forces F supported on S, inside the force box B_S

@@ -48,8 +48,8 @@ from eomopt.analysis.search_results import (
     SEARCH_COLUMNS,
     SubsetResult,
     candidates,
-    load_values,
     check_rtol,
+    load_values,
     proper_subsets,
     safe_norm,
 )

@@ -4,7 +4,11 @@ The definitions are in :mod:`eomopt.analysis.search`. This is the general path: 
 block LP (all 63 balance LPs at once, :class:`~eomopt.analysis.balance.BlockBalanceLP`),
 then l2 and l1 forces of balanced sets and nnls forces of unbalanced ones through
 :class:`~eomopt.solvers.engine.ForceSolver` (DAQP, then PIQP, then Clarabel), about
-80 ms per target. The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
+80 ms per target. The ForceSolvers work in column-normalised variables x_i = ‖g_i‖ F_i
+(:func:`normalised`: the same objective of the same forces, on data that do not depend
+on a muscle's strength, so that a column scaled by 1e9 or 1e-12 is solved as well as the
+others); their forces are unscaled and checked again in the original units
+(:func:`unscaled`). The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
 this path is the explicit alternative and its fallback for targets it cannot settle.
 """
 
@@ -27,8 +31,9 @@ from eomopt.analysis.balance import (
 )
 from eomopt.analysis.search_results import DEFAULT_QP_SOLVERS, SubsetResult, proper_subsets, safe_norm
 from eomopt.errors import InputError
+from eomopt.formulations import get_formulation
 from eomopt.model.muscles import subset_label, subset_mask
-from eomopt.solvers.result import feasibility
+from eomopt.solvers.result import feasibility, support_of
 
 logger = logging.getLogger(__name__)
 
@@ -54,21 +59,47 @@ class LPSearch:
         self._lps: dict[bool, BalanceLP] = {}
         self._blocks: dict[bool, BlockBalanceLP] = {}
         self._chains: dict[str, list] | None = None
+        self._l1s: dict[tuple, object] = {}
 
     def _force(self, formulation: str, problem):
-        """Solve with the first solver of the chain that succeeds (the last failure otherwise)."""
+        """Solve in column-normalised variables with the first solver of the chain that succeeds.
+
+        The chain solves the problem in x_i = ‖g_i‖ F_i (unit columns, bounds times ‖g_i‖; see
+        :func:`normalised`), where ``l2`` is ``activation`` with F0 = ‖g_i‖ and ``l1`` has the
+        weights 1 / ‖g_i‖: the same objective of the same forces, so the minimiser is the
+        same, but the data no longer depend on a muscle's strength. Each answer is unscaled
+        and checked again in the original units (:func:`unscaled`); the last failure is
+        returned when no solver succeeds.
+        """
         if self._chains is None:
             from eomopt.solvers.engine import ForceSolver
 
-            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("l2", "l1", "nnls")}
+            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("activation", "nnls")}
+            self._solver = ForceSolver
+        scaled, norms = normalised(problem)
         sol = None
-        for fs in self._chains[formulation]:
-            sol = fs.solve(problem)
+        for k in range(len(self.chain)):
+            fs = self._l1(norms, k) if formulation == "l1" else \
+                self._chains["activation" if formulation == "l2" else formulation][k]
+            sol = unscaled(fs.solve(scaled), problem, norms, formulation, fs.rtol)
             if sol.ok:
                 return sol
             logger.info("%s/%s on %s: %s %s; trying the next solver", formulation, fs.solver_name,
                         subset_label(np.flatnonzero(problem.active)), sol.status, sol.message)
         return sol
+
+    def _l1(self, norms, k: int):
+        """The k-th l1 ForceSolver of the chain with the weights 1 / ‖g_i‖ (their largest 1), made
+        when first needed and kept for the columns of the last few targets (the weights are the
+        formulation's parameters; the 63 subsets of a target share them)."""
+        w = 1.0 / norms
+        key = (tuple((w / w.max()).tolist()), k)
+        fs = self._l1s.get(key)
+        if fs is None:
+            if len(self._l1s) >= 16:
+                self._l1s.clear()
+            fs = self._l1s[key] = self._solver("l1", self.chain[k], weights=np.array(key[0]))
+        return fs
 
     def _block(self, bounded: bool) -> BlockBalanceLP:
         if bounded not in self._blocks:
@@ -210,3 +241,44 @@ class LPSearch:
 def _offaxis(residual, torque, inertia) -> np.ndarray:
     return np.full(3, np.nan) if inertia is None else offaxis_rotation(residual, torque, inertia)
 
+
+def normalised(problem):
+    """(problem in column-normalised variables, the column norms ‖g_i‖ (N·m per unit F)).
+
+    x_i = ‖g_i‖ F_i: G becomes G / ‖g_i‖ (unit columns), the bounds are multiplied by
+    ‖g_i‖ and F0 is ‖g_i‖ (so that Σ (x_i / F0_i)² = ‖F‖²); a zero column keeps norm 1.
+    """
+    norms = np.hypot.reduce(problem.G, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    with np.errstate(over="ignore"):
+        upper = problem.upper * norms
+    return replace(problem, G=problem.G / norms, lower=problem.lower * norms, upper=upper, f0=norms), norms
+
+
+def unscaled(sol, problem, norms, formulation: str, rtol: float):
+    """The Solution of the normalised problem as one of ``problem`` (formulation ``formulation``),
+    with the forces F = x / ‖g_i‖ checked again in the original units.
+
+    The torque residual (for the formulations that require G F = T) and the bounds are
+    recomputed from F (:func:`eomopt.solvers.result.feasibility`, to ``rtol``), and the
+    objective from F; an answer that fails becomes ``inaccurate``. A Farkas certificate y
+    of an infeasible answer is one of the original problem too (y·Ĝx = y·G F).
+    """
+    form = get_formulation(formulation)
+    if not np.isfinite(sol.forces).all():  # no forces: nothing to unscale
+        return replace(sol, formulation=form.name)
+    forces = sol.forces / norms
+    feas = feasibility(problem, forces)
+    status, message = sol.status, sol.message
+    why = []
+    if form.exact_torque and not feas.torque_ok(rtol):
+        why.append(f"|G F - T| / |T| = {feas.residual_rel:.2e} > {rtol:.0e} in the original units")
+    if not feas.bounds_ok(rtol):
+        why.append(f"bound violation {feas.violation_N:.3e} N > {rtol:.0e} x force scale in the original units")
+    if why and status == "optimal":
+        status, message = "inaccurate", "; ".join(why)
+    return replace(sol, formulation=form.name, status=status, forces=forces, torque_achieved=feas.achieved,
+                   residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel,
+                   bound_violation_N=feas.violation_N, objective=float(form.objective(problem, forces)),
+                   support=support_of(forces), certified=bool(sol.certified and status == "optimal"),
+                   message=message)
