@@ -7,8 +7,9 @@ then l2 and l1 forces of balanced sets and nnls forces of unbalanced ones throug
 80 ms per target. The ForceSolvers work in column-normalised variables x_i = ‖g_i‖ F_i
 (:func:`normalised`: the same objective of the same forces, on data that do not depend
 on a muscle's strength, so that a column scaled by 1e9 or 1e-12 is solved as well as the
-others); their forces are unscaled and checked again in the original units
-(:func:`unscaled`). The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
+others; l1 there only when its SI solve fails, see :meth:`LPSearch._force`); their forces
+are unscaled and checked again in the original units (:func:`unscaled`). The exact
+engine (:mod:`eomopt.analysis.search_exact`) is the default;
 this path is the explicit alternative and its fallback for targets it cannot settle.
 """
 
@@ -62,36 +63,51 @@ class LPSearch:
         self._l1s: dict[tuple, object] = {}
 
     def _force(self, formulation: str, problem):
-        """Solve in column-normalised variables with the first solver of the chain that succeeds.
+        """Solve with the first solver of the chain that succeeds, in column-normalised variables.
 
-        The chain solves the problem in x_i = ‖g_i‖ F_i (unit columns, bounds times ‖g_i‖; see
-        :func:`normalised`), where ``l2`` is ``activation`` with F0 = ‖g_i‖ and ``l1`` has the
-        weights 1 / ‖g_i‖: the same objective of the same forces, so the minimiser is the
-        same, but the data no longer depend on a muscle's strength. Each answer is unscaled
-        and checked again in the original units (:func:`unscaled`); the last failure is
-        returned when no solver succeeds.
+        The chain solves the problem in x_i = ‖g_i‖ F_i (unit columns, bounds times ‖g_i‖;
+        :func:`normalised`), where ``l2`` is ``activation`` with F0 = ‖g_i‖: the same
+        objective of the same forces, so the same minimiser, on data that do not depend on a
+        muscle's strength. ``l1`` would need the weights 1 / ‖g_i‖, which are the
+        formulation's parameters (a ForceSolver per target), so it is solved in SI variables
+        first and in normalised ones only when no solver of the chain succeeds there. Every
+        normalised answer is unscaled and checked again in the original units
+        (:func:`unscaled`). The last failure is returned when no solver succeeds.
         """
         if self._chains is None:
             from eomopt.solvers.engine import ForceSolver
 
-            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("activation", "nnls")}
             self._solver = ForceSolver
+            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("activation", "l1", "nnls")}
         scaled, norms = normalised(problem)
-        sol = None
-        for k in range(len(self.chain)):
-            fs = self._l1(norms, k) if formulation == "l1" else \
-                self._chains["activation" if formulation == "l2" else formulation][k]
-            sol = unscaled(fs.solve(scaled), problem, norms, formulation, fs.rtol)
+        if formulation == "l1":
+            sol = self._first(formulation, problem, ((fs, problem, None) for fs in self._chains["l1"]))
             if sol.ok:
                 return sol
-            logger.info("%s/%s on %s: %s %s; trying the next solver", formulation, fs.solver_name,
-                        subset_label(np.flatnonzero(problem.active)), sol.status, sol.message)
+            tries = ((self._l1(norms, k), scaled, norms) for k in range(len(self.chain)))
+        else:
+            tries = ((fs, scaled, norms) for fs in self._chains["activation" if formulation == "l2" else formulation])
+        return self._first(formulation, problem, tries)
+
+    @staticmethod
+    def _first(formulation, problem, tries):
+        """The first optimal Solution of (ForceSolver, problem solved, column norms or None) in turn, else the last."""
+        sol = None
+        for fs, solved, norms in tries:
+            sol = fs.solve(solved)
+            if norms is not None:
+                sol = unscaled(sol, problem, norms, formulation, fs.rtol)
+            if sol.ok:
+                return sol
+            logger.info("%s/%s on %s%s: %s %s; trying the next solver", formulation, fs.solver_name,
+                        subset_label(np.flatnonzero(problem.active)), "" if norms is None else " (normalised)",
+                        sol.status, sol.message)
         return sol
 
     def _l1(self, norms, k: int):
-        """The k-th l1 ForceSolver of the chain with the weights 1 / ‖g_i‖ (their largest 1), made
-        when first needed and kept for the columns of the last few targets (the weights are the
-        formulation's parameters; the 63 subsets of a target share them)."""
+        """The k-th l1 ForceSolver of the chain with the weights 1 / ‖g_i‖ (their largest 1) of the
+        normalised variables, made when first needed and kept for the columns of the last few
+        targets (the 63 subsets of a target share them)."""
         w = 1.0 / norms
         key = (tuple((w / w.max()).tolist()), k)
         fs = self._l1s.get(key)
