@@ -238,8 +238,8 @@ def _reaches_within(G, T, forces, rtol) -> bool:
 
 @pytest.mark.parametrize("hill", [False, True])
 def test_a_set_within_rtol_is_balanced_by_search_many(hill):
-    """Every set containing LR (LR 0.3 × rtol from T) is balanced by search_many, status ok, forces within rtol
-    (hill: bounds 0 <= F <= 1 N around the 0.01 N the set needs, so the kernel's bounded l2 and l1 are used)."""
+    """Every set containing LR (0.3 × rtol from T) is balanced by search_many, ok, forces within rtol (cone or box)."""
+    # hill: bounds 0 <= F <= 1 N around the 0.01 N the set needs, so that the kernel's bounded l2 and l1 are used
     rtol = 1e-6
     G, T = _within(0.3, rtol)
     bounds = dict(lower=np.zeros(6), upper=np.ones(6)) if hill else {}

@@ -185,8 +185,8 @@ def test_scaled_columns_give_the_same_settled_sets(engine, strength, hill):
 
 
 def test_lp_path_costs_match_the_exact_engine_on_a_scaled_column():
-    """SR's column times 1e9 (Hill bounds): the LP path's l2 and l1 costs of every balanced set equal the exact
-    engine's to 1e-6 (the LP's certified gap), so the normalised solve finds the minimiser, not just some forces."""
+    """SR's column × 1e9 (Hill bounds): the LP path's l2 and l1 costs of balanced sets equal the exact engine's (1e-6)."""
+    # 1e-6 is the LP's certified gap: the normalised solve finds the minimiser, not just some forces
     _, scaled = _scaled(1e9, True)
     ex = default_searcher("exact").search_problem(scaled, hill=True)
     sets = [a.subset for a in ex.subsets if a.balanced]
