@@ -18,7 +18,9 @@ With ``subsets`` or ``max_size``, the exact engine still judges minimality again
 proper subset; the LP path against the tested ones (and says so). Both are invariant to
 a positive scaling of a column of G (a muscle's strength) and to the magnitude of T
 (torques of 1e160 or 1e-200 N·m give the sets of 1e-5 N·m): every test is on unit
-columns and T / |T|, with norms by hypot. A zero torque is refused (every set balances
+columns and T / |T|, with norms by hypot, and the LP path's forces are solved in
+column-normalised variables (:func:`eomopt.analysis.search_lp.normalised`) and checked
+again in SI units. A zero torque is refused (every set balances
 it with F = 0).
 
 Balance. S *balances* T when some forces F supported on S, inside the force box B_S
@@ -37,7 +39,11 @@ must pull at least its passive force l_i: minimality is checked against every pr
 subset, not only against the sets one muscle smaller.)
 
 Forces and costs of balanced sets. The ``l2`` forces (min ‖F‖², cost in N²) and the
-``l1`` forces (min Σ F_i, cost in N) on S, both through :class:`ForceSolver`.
+``l1`` forces (min Σ F_i, cost in N) on S, both through :class:`ForceSolver`. A set with
+d_S <= rtol need not reach T exactly (T may lie outside its reachable set by up to rtol);
+then no forces give G F = T, and its forces are those of its nearest point T* = G F_nnls
+(the nnls forces of the set, below), which both engines use, with the residual G F − T
+(within rtol, in the engine's norm of d_S) reported against T itself.
 
 Margin. For a balanced S, with Z_S = {G F : F ∈ B_S} (a cone without Hill bounds, a
 zonotope with them),

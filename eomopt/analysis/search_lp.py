@@ -4,7 +4,12 @@ The definitions are in :mod:`eomopt.analysis.search`. This is the general path: 
 block LP (all 63 balance LPs at once, :class:`~eomopt.analysis.balance.BlockBalanceLP`),
 then l2 and l1 forces of balanced sets and nnls forces of unbalanced ones through
 :class:`~eomopt.solvers.engine.ForceSolver` (DAQP, then PIQP, then Clarabel), about
-80 ms per target. The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
+80 ms per target. The ForceSolvers work in column-normalised variables x_i = ‖g_i‖ F_i
+(:func:`normalised`: the same objective of the same forces, on data that do not depend
+on a muscle's strength, so that a column scaled by 1e9 or 1e-12 is solved as well as the
+others; l1 there only when its SI solve fails, see :meth:`LPSearch._force`); their forces
+are unscaled and checked again in the original units (:func:`unscaled`). The exact
+engine (:mod:`eomopt.analysis.search_exact`) is the default;
 this path is the explicit alternative and its fallback for targets it cannot settle.
 """
 
@@ -27,7 +32,9 @@ from eomopt.analysis.balance import (
 )
 from eomopt.analysis.search_results import DEFAULT_QP_SOLVERS, SubsetResult, proper_subsets, safe_norm
 from eomopt.errors import InputError
+from eomopt.formulations import get_formulation
 from eomopt.model.muscles import subset_label, subset_mask
+from eomopt.solvers.result import feasibility, support_of
 
 logger = logging.getLogger(__name__)
 
@@ -53,21 +60,62 @@ class LPSearch:
         self._lps: dict[bool, BalanceLP] = {}
         self._blocks: dict[bool, BlockBalanceLP] = {}
         self._chains: dict[str, list] | None = None
+        self._l1s: dict[tuple, object] = {}
 
     def _force(self, formulation: str, problem):
-        """Solve with the first solver of the chain that succeeds (the last failure otherwise)."""
+        """Solve with the first solver of the chain that succeeds, in column-normalised variables.
+
+        The chain solves the problem in x_i = ‖g_i‖ F_i (unit columns, bounds times ‖g_i‖;
+        :func:`normalised`), where ``l2`` is ``activation`` with F0 = ‖g_i‖: the same
+        objective of the same forces, so the same minimiser, on data that do not depend on a
+        muscle's strength. ``l1`` would need the weights 1 / ‖g_i‖, which are the
+        formulation's parameters (a ForceSolver per target), so it is solved in SI variables
+        first and in normalised ones only when no solver of the chain succeeds there. Every
+        normalised answer is unscaled and checked again in the original units
+        (:func:`unscaled`). The last failure is returned when no solver succeeds.
+        """
         if self._chains is None:
             from eomopt.solvers.engine import ForceSolver
 
-            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("l2", "l1", "nnls")}
-        sol = None
-        for fs in self._chains[formulation]:
-            sol = fs.solve(problem)
+            self._solver = ForceSolver
+            self._chains = {f: [ForceSolver(f, s) for s in self.chain] for f in ("activation", "l1", "nnls")}
+        scaled, norms = normalised(problem)
+        if formulation == "l1":
+            sol = self._first(formulation, problem, ((fs, problem, None) for fs in self._chains["l1"]))
             if sol.ok:
                 return sol
-            logger.info("%s/%s on %s: %s %s; trying the next solver", formulation, fs.solver_name,
-                        subset_label(np.flatnonzero(problem.active)), sol.status, sol.message)
+            tries = ((self._l1(norms, k), scaled, norms) for k in range(len(self.chain)))
+        else:
+            tries = ((fs, scaled, norms) for fs in self._chains["activation" if formulation == "l2" else formulation])
+        return self._first(formulation, problem, tries)
+
+    @staticmethod
+    def _first(formulation, problem, tries):
+        """The first optimal Solution of (ForceSolver, problem solved, column norms or None) in turn, else the last."""
+        sol = None
+        for fs, solved, norms in tries:
+            sol = fs.solve(solved)
+            if norms is not None:
+                sol = unscaled(sol, problem, norms, formulation, fs.rtol)
+            if sol.ok:
+                return sol
+            logger.info("%s/%s on %s%s: %s %s; trying the next solver", formulation, fs.solver_name,
+                        subset_label(np.flatnonzero(problem.active)), "" if norms is None else " (normalised)",
+                        sol.status, sol.message)
         return sol
+
+    def _l1(self, norms, k: int):
+        """The k-th l1 ForceSolver of the chain with the weights 1 / ‖g_i‖ (their largest 1) of the
+        normalised variables, made when first needed and kept for the columns of the last few
+        targets (the 63 subsets of a target share them)."""
+        w = 1.0 / norms
+        key = (tuple((w / w.max()).tolist()), k)
+        fs = self._l1s.get(key)
+        if fs is None:
+            if len(self._l1s) >= 16:
+                self._l1s.clear()
+            fs = self._l1s[key] = self._solver("l1", self.chain[k], weights=np.array(key[0]))
+        return fs
 
     def _block(self, bounded: bool) -> BlockBalanceLP:
         if bounded not in self._blocks:
@@ -131,18 +179,22 @@ class LPSearch:
                                 balance_solver=self.lp_solver.lower())
         problem = replace(base, active=mask)
         if dist <= rtol:
-            return self._balanced(problem, sub, dist, lower, upper, inertia)
+            return self._balanced(problem, sub, dist, rtol, lower, upper, inertia)
         return self._unbalanced(problem, sub, dist, y, bounded, lower, upper, inertia)
 
-    def _balanced(self, problem, sub, dist, lower, upper, inertia) -> SubsetResult:
+    def _balanced(self, problem, sub, dist, rtol, lower, upper, inertia) -> SubsetResult:
         l2 = self._force("l2", problem)
         l1 = self._force("l1", problem)
+        near = []
+        if not (l2.ok and l1.ok):  # T may be out of reach by <= rtol: the forces of the nearest point
+            l2, l1, near = self._nearest(problem, rtol, l2, l1)
         margin = balance_margin(problem.G, problem.torque, sub, lower, upper)
         msgs = [f"{sol.formulation}: {sol.status} {sol.message}".strip() for sol in (l2, l1) if not sol.ok]
         if msgs:  # the LP says balanced, but without certified forces the row is not settled
             msgs.insert(0, f"balance LP d_S = {dist:.2e} <= rtol, but the forces failed")
             return SubsetResult(sub, "error", False, distance_rel=dist, l2=l2, l1=l1, message="; ".join(msgs),
                                 balance_solver=self.lp_solver.lower())
+        msgs += near
         if margin < -1e-6:
             msgs.append(f"balance LP and facet margin disagree (margin {margin:.2e})")
         margin_arms = arm_margin(problem.G, problem.torque, sub)
@@ -151,6 +203,33 @@ class LPSearch:
         return SubsetResult(sub, "ok", True, distance_rel=dist, margin=margin, margin_arms=margin_arms, l2=l2, l1=l1,
                             residual_Nm=residual, offaxis_deg=off, message="; ".join(msgs),
                             balance_solver=self.lp_solver.lower())
+
+    def _nearest(self, problem, rtol, l2, l1):
+        """(l2, l1, messages) at the nearest point T* = G F_nnls of the set, when T is out of its reach.
+
+        A set with d_S <= rtol need not reach T itself; its l2 and l1 forces are then those
+        of T* (the exact engine's choice too), provided T* passes the balance test itself,
+        ‖T* − T‖∞ <= rtol ‖T‖. The Solutions keep T as their target, with the residual
+        G F − T recomputed; the given ones are returned when there is no such T*.
+        """
+        nnls = self._force("nnls", problem)
+        if not nnls.ok:
+            return l2, l1, [f"nearest point: nnls {nnls.status} {nnls.message}".strip()]
+        target = problem.G @ nnls.forces
+        off = float(np.abs(target - problem.torque).max()) / problem.torque_norm
+        if not off <= rtol:
+            return l2, l1, [f"nearest point |T* - T|inf / |T| = {off:.2e} > rtol"]
+        at = replace(problem, torque=target)
+        out = []
+        for name in ("l2", "l1"):
+            sol = self._force(name, at)
+            if np.isfinite(sol.forces).all():
+                feas = feasibility(problem, sol.forces)
+                sol = replace(sol, torque_target=problem.torque, torque_achieved=feas.achieved,
+                              residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel)
+            out.append(sol)
+        return out[0], out[1], [f"T is out of reach by {off:.2e} |T| (<= rtol): the forces of the nearest point "
+                                f"T* = G F_nnls"]
 
     def _unbalanced(self, problem, sub, dist, y, bounded, lower, upper, inertia) -> SubsetResult:
         msgs = []
@@ -177,3 +256,45 @@ class LPSearch:
 
 def _offaxis(residual, torque, inertia) -> np.ndarray:
     return np.full(3, np.nan) if inertia is None else offaxis_rotation(residual, torque, inertia)
+
+
+def normalised(problem):
+    """(problem in column-normalised variables, the column norms ‖g_i‖ (N·m per unit F)).
+
+    x_i = ‖g_i‖ F_i: G becomes G / ‖g_i‖ (unit columns), the bounds are multiplied by
+    ‖g_i‖ and F0 is ‖g_i‖ (so that Σ (x_i / F0_i)² = ‖F‖²); a zero column keeps norm 1.
+    """
+    norms = np.hypot.reduce(problem.G, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    with np.errstate(over="ignore"):
+        upper = problem.upper * norms
+    return replace(problem, G=problem.G / norms, lower=problem.lower * norms, upper=upper, f0=norms), norms
+
+
+def unscaled(sol, problem, norms, formulation: str, rtol: float):
+    """The Solution of the normalised problem as one of ``problem`` (formulation ``formulation``),
+    with the forces F = x / ‖g_i‖ checked again in the original units.
+
+    The torque residual (for the formulations that require G F = T) and the bounds are
+    recomputed from F (:func:`eomopt.solvers.result.feasibility`, to ``rtol``), and the
+    objective from F; an answer that fails becomes ``inaccurate``. A Farkas certificate y
+    of an infeasible answer is one of the original problem too (y·Ĝx = y·G F).
+    """
+    form = get_formulation(formulation)
+    if not np.isfinite(sol.forces).all():  # no forces: nothing to unscale
+        return replace(sol, formulation=form.name)
+    forces = sol.forces / norms
+    feas = feasibility(problem, forces)
+    status, message = sol.status, sol.message
+    why = []
+    if form.exact_torque and not feas.torque_ok(rtol):
+        why.append(f"|G F - T| / |T| = {feas.residual_rel:.2e} > {rtol:.0e} in the original units")
+    if not feas.bounds_ok(rtol):
+        why.append(f"bound violation {feas.violation_N:.3e} N > {rtol:.0e} x force scale in the original units")
+    if why and status == "optimal":
+        status, message = "inaccurate", "; ".join(why)
+    return replace(sol, formulation=form.name, status=status, forces=forces, torque_achieved=feas.achieved,
+                   residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel,
+                   bound_violation_N=feas.violation_N, objective=float(form.objective(problem, forces)),
+                   support=support_of(forces), certified=bool(sol.certified and status == "optimal"),
+                   message=message)
