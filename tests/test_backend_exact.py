@@ -342,7 +342,7 @@ def test_duals_of_elastic_are_rescaled_by_kappa(kim):
 
     m = map_program(prog, "elastic")
     res = solve_one(formulation="elastic", **m.kwargs)
-    np.testing.assert_allclose(raw.duals.eq, -res.multipliers * prog.p_diagonal[0] / 2, rtol=1e-14)
+    np.testing.assert_allclose(raw.duals.eq, -res.multipliers[0] * prog.p_diagonal[0] / 2, rtol=1e-14)
 
 
 def test_one_muscle_nnls_is_solved_not_refused(kim):

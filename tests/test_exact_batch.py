@@ -7,7 +7,7 @@ import pytest
 from exact_cases import TORQUE_NM, geometry
 
 from eomopt.errors import InputError
-from eomopt.exact import FORMULATIONS, STATUS_NAMES, solve_batch, solve_one
+from eomopt.exact import FORMULATIONS, STATUS_NAMES, BatchResult, solve_batch, solve_one
 from eomopt.formulations import get_formulation
 
 
@@ -54,14 +54,17 @@ def test_multipliers_are_the_sensitivity_of_the_objective():
 
 
 def test_solve_one_equals_a_batch_of_one():
-    """solve_one gives the batch's row."""
+    """solve_one gives the batch's row as a one-row BatchResult: every field equal."""
     G = _G(1)
     T = np.array([1e-6, 2e-6, TORQUE_NM])
     one = solve_one(G[0], T, formulation="elastic", rho=1e-4)
     batch = solve_batch(G, T[None], formulation="elastic", rho=1e-4)
-    np.testing.assert_array_equal(one.forces, batch.forces[0])
-    assert one.status == batch.status[0] and one.certified == batch.certified[0]
-    assert one.objective == batch.objective[0]
+    assert isinstance(one, BatchResult) and len(one) == 1
+    for name in ("forces", "status", "certified", "objective", "multipliers", "primal_residual_rel",
+                 "bound_violation", "dual_infeasibility", "complementarity", "gap", "farkas", "farkas_gap",
+                 "residual", "steps", "method"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(batch, name), err_msg=name)
+    assert one.messages == batch.messages
 
 
 def test_threads_give_identical_answers():
@@ -174,9 +177,9 @@ def test_solve_one_matches_batch_for_every_formulation(formulation):
     kw = dict(lower=np.full(6, 1e-4), upper=np.full(6, 0.5), f0=np.linspace(0.5, 1.5, 6), weights=np.arange(1, 7.0))
     one = solve_one(G[0], T, formulation=get_formulation(formulation), **kw)
     batch = solve_batch(G, T[None], formulation=get_formulation(formulation), **kw)
-    np.testing.assert_array_equal(one.forces, batch.forces[0])
-    np.testing.assert_array_equal(one.multipliers, batch.multipliers[0])
-    assert one.status == batch.status[0] and one.objective == batch.objective[0]
+    np.testing.assert_array_equal(one.forces, batch.forces)
+    np.testing.assert_array_equal(one.multipliers, batch.multipliers)
+    assert one.status[0] == batch.status[0] and one.objective[0] == batch.objective[0]
 
 
 def _fuzz_batch(seed=11, n=1500):

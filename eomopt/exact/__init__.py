@@ -5,7 +5,7 @@ A pure array kernel: stacked arrays and a formulation's kernel code and paramete
 :mod:`eomopt.formulations.base`), raw forces, multipliers, certificates and Farkas vectors
 out. It imports nothing of eomopt but :mod:`eomopt.errors`, :mod:`eomopt.arrays` and :mod:`eomopt.checks`, and
 calls no other solver: a case it cannot certify is handed on by the solver layer
-(:class:`eomopt.solvers.batch.BatchSolver`, option ``fallback``). Modules, bottom up:
+(:class:`eomopt.solvers.engine.ForceSolver`, option ``fallback``). Modules, bottom up:
 
 * :mod:`~eomopt.exact.jit` — the numba decorators, and the on-disk cache of the entry points;
 * :mod:`~eomopt.exact.layout` — the packed per-case arrays the kernels work on;
@@ -29,8 +29,8 @@ interpreted; beyond that they compile, once, announced on the terminal (the meas
 are in ``reports/benchmarks-exact.md``).
 """
 
-from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, CaseResult, kernel_of, solve_batch, solve_one
+from eomopt.exact.batch import FORMULATIONS, METHOD_NAMES, BatchResult, kernel_of, solve_batch, solve_one
 from eomopt.exact.drivers import STATUS_NAMES
 
-__all__ = ["FORMULATIONS", "METHOD_NAMES", "STATUS_NAMES", "BatchResult", "CaseResult", "kernel_of", "solve_batch",
+__all__ = ["FORMULATIONS", "METHOD_NAMES", "STATUS_NAMES", "BatchResult", "kernel_of", "solve_batch",
            "solve_one"]

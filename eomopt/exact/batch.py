@@ -31,7 +31,7 @@ object that carries them, as eomopt's formulations do (``formulation.kernel``, t
 and ``formulation.kernel_params()``, the parameters: l1 ``weights``, elastic ``rho``,
 nnls ``tie_break``); the engine has no default of its own for ρ or the tie-break. The
 cases it cannot certify are handed to another solver by the solver layer
-(:class:`eomopt.solvers.batch.BatchSolver`, option ``fallback``), never from here.
+(:class:`eomopt.solvers.engine.ForceSolver`, option ``fallback``), never from here.
 """
 
 from __future__ import annotations
@@ -69,7 +69,13 @@ _STATUS = np.array(STATUS_NAMES, dtype=object)
 
 @dataclass(frozen=True)
 class BatchResult:
-    """The answers of :func:`solve_batch`, one row per case (arrays, SI units).
+    """The kernel's raw answers, one row per case (arrays, SI units): :func:`solve_batch`'s, and
+    :func:`solve_one`'s as one row.
+
+    Raw and unchecked, like :class:`eomopt.solvers.raw.RawResult`: the status and the
+    certificate figures are the engine's own word. The checked record of a solve is the
+    :class:`~eomopt.solvers.result.Solution` that ``ForceSolver(formulation, "exact").solve_many``
+    returns (:func:`eomopt.solvers.assess.assess`).
 
     Attributes:
         formulation: formulation name.
@@ -170,7 +176,7 @@ def kernel_of(formulation, weights=None, rho=None, tie_break=None):
 def _no_fallback(fallback):
     if fallback is not None:
         raise InputError(f"the exact engine calls no other solver (fallback={fallback!r}); the fallback is an "
-                         "option of the solver layer: eomopt.solvers.batch.BatchSolver(..., fallback=...)")
+                         "option of the solver layer: eomopt.ForceSolver(..., fallback=...)")
 
 
 # --- the solve --------------------------------------------------------------------------
@@ -206,7 +212,7 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
         tie_break: nnls tie-break t (the objective adds t g_s² ‖F‖², g_s = max |G_ki| over
             the active columns, see :mod:`eomopt.exact.scaling`); required for ``nnls``.
         fallback: must be None: the engine calls no other solver (the solver layer's
-            :class:`eomopt.solvers.batch.BatchSolver` has the option).
+            :class:`eomopt.solvers.engine.ForceSolver` has the option).
         threads: threads for large batches, an integer >= 1 (default: all available CPUs).
 
     Returns:
@@ -251,37 +257,18 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
 
 
 # --- one case ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class CaseResult:
-    """One case of :func:`solve_one` (the fields of :class:`BatchResult` for a single case)."""
-
-    formulation: str
-    forces: np.ndarray
-    status: str
-    certified: bool
-    objective: float
-    multipliers: np.ndarray
-    figures: np.ndarray
-    farkas: np.ndarray
-    farkas_gap: float
-    residual: np.ndarray
-    message: str = ""
-
-    def __post_init__(self):
-        if self.status not in STATUS_NAMES:
-            raise ValueError(f"unknown status {self.status!r}")
-
-
 _ONE_DEFAULTS = np.concatenate([np.zeros(6), np.full(6, np.inf), np.ones(6), np.ones(6), np.ones(6)])
 
 
 def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=None, f0=None, weights=None,
-              rho=None, tie_break=None, fallback=None) -> CaseResult:
+              rho=None, tie_break=None, fallback=None) -> BatchResult:
     """One problem: G (3, 6) N·m per unit F, torque (3,) N·m, bounds / masks / weights (6,).
 
-    The arguments and the answer are those of :func:`solve_batch` for a single case, for the
-    single-problem adapter of ``ForceSolver(formulation, "exact")``. The case is packed into
-    one array and solved by one compiled call (a few µs).
+    The arguments are those of :func:`solve_batch` for a single case and the answer is its
+    one-row :class:`BatchResult` (the same numbers, bit for bit), for the single-program
+    adapter of the exact backend. The case is packed into one array and solved by one
+    compiled call (a few µs). The magnitude rule of :func:`solve_batch` (status ``error``
+    outside double precision) is not applied: the adapter's programs are scaled.
 
     Raises:
         InputError: as :func:`solve_batch`.
@@ -311,15 +298,20 @@ def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=Non
     if err:
         raise InputError(ONE_ERRORS[err])
     status = STATUS_NAMES[int(out[22])]
-    message = ("the exact engine could not certify this case" if status == "not_converged"
-               else "forces or objective weights outside the float range after scaling" if status == "error" else "")
-    return CaseResult(name, out[0:6], status, out[23] == 1.0, float(out[6]), out[7:10], out[10:15],
-                      out[15:18], float(out[18]), out[19:22], message)
+    messages = {0: "the exact engine could not certify this case"} if status == "not_converged" else \
+        {0: "forces or objective weights outside the float range after scaling"} if status == "error" else {}
+    return BatchResult(
+        formulation=name, forces=out[None, 0:6], status=np.array([status], dtype=object),
+        certified=np.array([out[23] == 1.0]), objective=out[6:7], multipliers=out[None, 7:10],
+        primal_residual_rel=out[10:11], bound_violation=out[11:12], dual_infeasibility=out[12:13],
+        complementarity=out[13:14], gap=out[14:15], farkas=out[None, 15:18], farkas_gap=out[18:19],
+        residual=out[None, 19:22], steps=out[24:25].astype(np.int16), method=out[25:26].astype(np.int8),
+        messages=messages)
 
 
 def _bad_shape(name, value, expected):
     raise InputError(f"{name} must have shape {expected}, got {np.shape(value)}")
 
 
-__all__ = ["BatchResult", "CaseResult", "FORMULATIONS", "METHOD_NAMES", "OPTIMAL", "INFEASIBLE", "kernel_of",
+__all__ = ["BatchResult", "FORMULATIONS", "METHOD_NAMES", "OPTIMAL", "INFEASIBLE", "kernel_of",
            "solve_batch", "solve_one"]

@@ -3,12 +3,18 @@
 >>> solver = ForceSolver("l2", "qpsolvers:daqp")
 >>> sol = solver.solve(force_problem(model, motion="adduction"))   # doctest: +SKIP
 >>> sol.status, sol.certified, sol.forces                          # doctest: +SKIP
+>>> sols = ForceSolver("l2", "exact").solve_many(problems)         # doctest: +SKIP
 
-One solve is a pipeline, the same for every backend::
+One solve is a pipeline, the same for every backend and for one problem or many::
 
     ForceProblem ──formulation.program──▶ Program (SI) ──DropFixed, Scale──▶ Program (unit-free)
-        ──backend.solve──▶ RawResult ──sanitized, inverted──▶ x (SI) ──formulation.forces──▶ F
-        ──checks, dual bound, Farkas proof──▶ Solution
+        ──backend.solve_many──▶ RawResult ──sanitized, inverted──▶ x (SI) ──formulation.forces──▶ F
+        ──dual bound; checks and Farkas proof (solvers.assess)──▶ Solution
+
+``solve(problem)`` is ``solve_many([problem])[0]``. For many problems the backend is called
+once (the exact engine solves them all in one kernel call, :meth:`ExactBackend.solve_many
+<eomopt.solvers.backends.exact_.ExactBackend.solve_many>`; other backends one program after
+the other) and every answer goes through the one checker, :func:`eomopt.solvers.assess.assess`.
 
 A homogeneous program (zero torque without passive forces) whose x = 0 is certified
 optimal by the dual bound is answered by x = 0 exactly, without a solver call, so that
@@ -30,18 +36,20 @@ import numpy as np
 from eomopt.checks import check_rtol
 from eomopt.errors import EomoptError
 from eomopt.formulations import get_formulation
+from eomopt.model.muscles import N_MUSCLES
+from eomopt.solvers.assess import INTEGRALITY_TOL, assess  # noqa: F401 - INTEGRALITY_TOL: re-exported
 from eomopt.solvers.certificates import dual_bound, farkas_certificate
 from eomopt.solvers.enumeration import ENUMERATED, solve_by_enumeration
 from eomopt.solvers.raw import RawResult
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
 from eomopt.solvers.registry import DEFAULT_SOLVER, solver_for
-from eomopt.solvers.result import DEFAULT_RTOL, Solution, failed_solution, feasibility, support_of
+from eomopt.solvers.result import DEFAULT_RTOL, Solution, support_of
 from eomopt.solvers.settings import Settings
 
 log = logging.getLogger(__name__)
 
-#: Largest |z − round(z)| accepted for an integer variable.
-INTEGRALITY_TOL = 1e-6
+#: Statuses the fallback solver is asked to settle (class docstring).
+FALLBACK_STATUSES = ("error", "not_converged", "inaccurate")
 #: Polishing solver of the formulations that polish (``fewest-muscles``): None, the default (the exact engine).
 POLISH_SOLVER = None
 
@@ -55,11 +63,16 @@ class ForceSolver:
             :func:`~eomopt.solvers.registry.default_solver`: ``exact`` wherever the exact engine takes
             the formulation (``cardinality`` and ``fewest-muscles`` by enumerating the subsets), else
             numpy for closed forms, clarabel for QP/LP.
-        fallback: solver of the programs the first one refuses or leaves unsettled (``error``,
-            ``not_converged``, ``inaccurate``); default: the kind's solver
+        fallback: solver of the problems the first one leaves unsettled. The one fallback rule, for
+            :meth:`solve` and :meth:`solve_many` alike: every problem whose checked status is
+            ``error``, ``not_converged`` or ``inaccurate`` (:data:`FALLBACK_STATUSES`) is solved again
+            by ``ForceSolver(formulation, fallback, rtol=rtol, fallback=None)``, all such problems of a
+            call in one :meth:`solve_many`, and the fallback's checked Solution is returned, with its
+            own ``solver``, ``solver_status`` ``fallback:<solver>:…`` and a message that gives the
+            first solver's status and why. ``optimal``, ``infeasible`` (proven) and the closed forms'
+            ``torque_not_met`` / ``bounds_violated`` are final. Default: the kind's solver
             (:data:`~eomopt.solvers.registry.DEFAULT_SOLVER`) when ``solver`` is not given and the
-            default is ``exact``, else none. Its Solution is returned with ``solver_status``
-            ``fallback:<solver>:…``.
+            default is ``exact``, else none.
         rtol: relative tolerance of the recomputed torque residual, bound and
             duality-gap checks (0 < rtol < 1).
         options: native solver options, on top of the settings table
@@ -92,47 +105,115 @@ class ForceSolver:
     def __repr__(self) -> str:
         return f"ForceSolver({self.formulation!r}, {self.spec.name!r})"
 
-    # --- one solve ----------------------------------------------------------------------
+    # --- solves -------------------------------------------------------------------------
     def solve(self, problem) -> Solution:
-        """Solve one ForceProblem and return a checked Solution (never raises for solver failures).
+        """Solve one ForceProblem and return a checked Solution (never raises for solver failures):
+        ``solve_many([problem])[0]``.
 
         Raises:
             FormulationError: the formulation cannot apply to this problem.
             InputError: magnitudes that double precision cannot hold, even scaled.
         """
-        sol = self._solve(problem)
-        if self.fallback is not None and sol.status in ("error", "not_converged", "inaccurate"):
+        return self.solve_many([problem])[0]
+
+    def solve_many(self, problems) -> list[Solution]:
+        """One checked Solution per ForceProblem, in order: the one way to solve many.
+
+        Each problem takes the path of :meth:`solve`, with the backend called once for all of
+        them (the exact engine solves them in one kernel call; other backends one by one), and
+        every answer checked by :func:`eomopt.solvers.assess.assess`; then the fallback rule
+        (class docstring). The records equal those of :meth:`solve` one by one.
+
+        Raises:
+            FormulationError: the formulation cannot apply to one of the problems.
+            InputError: one of the problems has magnitudes that double precision cannot hold.
+        """
+        problems = list(problems)
+        sols = self._solve_many(problems)
+        if self.fallback is None:
+            return sols
+        redo = [i for i, sol in enumerate(sols) if sol.status in FALLBACK_STATUSES]
+        if redo:
             if self._fallback_solver is None:
                 self._fallback_solver = ForceSolver(self.formulation, self.fallback, rtol=self.rtol, fallback=None)
-            fb = self._fallback_solver.solve(problem)
-            sol = replace(fb, solver_status=f"fallback:{fb.solver}:{fb.solver_status}", message=(
-                f"{self.spec.name}: {sol.status} ({sol.message[:120]}); {fb.solver}: {fb.message}")[:300])
-        return sol
+            for i, fb in zip(redo, self._fallback_solver.solve_many([problems[i] for i in redo])):
+                sol = sols[i]
+                sols[i] = replace(fb, solver_status=f"fallback:{fb.solver}:{fb.solver_status}", message=(
+                    f"{self.spec.name}: {sol.status} ({sol.message[:120]}); {fb.solver}: {fb.message}")[:300])
+        return sols
 
-    def _solve(self, problem) -> Solution:
+    def _solve_many(self, problems) -> list[Solution]:
         form = self.formulation
-        form.check(problem)
+        for problem in problems:
+            form.check(problem)
         if self._boxes is not None:
-            sol = solve_by_enumeration(form, problem, self._boxes, self.rtol, self._common())
-            if form.polish is not None and sol.ok:
-                sol = self._polished(problem, sol)
-            return sol
-        program = form.program(problem)
-        reduced, inverse = self.reductions.apply(program)
-        raw, shortcut = self._homogeneous(reduced), True
-        if raw is None:
-            shortcut = False
-            raw = self._call_backend(reduced)
-        raw = raw.sanitized(reduced.n)
-        sol = self._assess(problem, program, reduced, inverse, raw, shortcut)
-        if form.polish is not None and sol.ok:
-            sol = self._polished(problem, sol)
-        return sol
+            sols = [solve_by_enumeration(form, p, self._boxes, self.rtol, self._common()) for p in problems]
+        else:
+            sols = self._solve_programs(problems)
+        if form.polish is not None:
+            sols = [self._polished(p, sol) if sol.ok else sol for p, sol in zip(problems, sols)]
+        return sols
 
-    def _call_backend(self, reduced) -> RawResult:
-        why = self.backend.refuses(reduced)
-        if why is not None:
-            return RawResult(None, "error", "refused", message=f"{self.spec.name} cannot solve {why}")
+    def _solve_programs(self, problems) -> list[Solution]:
+        """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline)."""
+        form, n = self.formulation, len(problems)
+        programs, reduced, inverses = [], [], []
+        raws: list[RawResult | None] = [None] * n
+        shortcut = np.zeros(n, dtype=bool)
+        for i, problem in enumerate(problems):
+            program = form.program(problem)
+            red, inverse = self.reductions.apply(program)
+            programs.append(program)
+            reduced.append(red)
+            inverses.append(inverse)
+            raws[i] = self._homogeneous(red)
+            shortcut[i] = raws[i] is not None
+        pending = [i for i in range(n) if raws[i] is None]
+        for i, raw in zip(pending, self._call_backend([reduced[i] for i in pending])):
+            raws[i] = raw
+        raws = [raw.sanitized(red.n) for raw, red in zip(raws, reduced)]
+        mixed = form.kind in ("miqp", "milp")
+        forces, gaps, off = np.full((n, N_MUSCLES), np.nan), np.full(n, np.nan), np.zeros(n)
+        for i, raw in enumerate(raws):
+            if raw.x is None:
+                continue
+            full = self.reductions.invert(raw, inverses[i])
+            forces[i] = form.forces(problems[i], full.x)
+            if mixed:
+                z = full.x[programs[i].integrality]
+                off[i] = float(np.max(np.abs(z - np.round(z)))) if z.size else 0.0
+            if not mixed or shortcut[i]:
+                gaps[i] = dual_bound(reduced[i], raw.x, raw.duals).gap
+        common = [self._common(build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
+                  for raw in raws]
+        return assess(problems, forces, formulation=form, rtol=self.rtol, claims=[raw.status for raw in raws],
+                      messages=[raw.message for raw in raws], common=common, solver_name=self.spec.name, gaps=gaps,
+                      shortcut=shortcut, integrality_off=off, prove=lambda i: self._infeasibility_proof(problems[i]))
+
+    def _call_backend(self, programs) -> list[RawResult]:
+        """The backend's RawResult of each reduced program: its batch method once, program by program if it raises."""
+        out: list[RawResult | None] = [None] * len(programs)
+        todo = []
+        for i, red in enumerate(programs):
+            why = self.backend.refuses(red)
+            if why is not None:
+                out[i] = RawResult(None, "error", "refused", message=f"{self.spec.name} cannot solve {why}")
+            else:
+                todo.append(i)
+        if len(todo) > 1:
+            try:
+                for i, raw in zip(todo, self.backend.solve_many([programs[i] for i in todo], self.settings)):
+                    out[i] = raw
+                return out
+            except EomoptError:
+                raise
+            except Exception as exc:  # one program's crash must not take the others: program by program
+                log.info("%s: the batch call raised %s; solving program by program", self.spec.name, exc)
+        for i in todo:
+            out[i] = self._call_one(programs[i])
+        return out
+
+    def _call_one(self, reduced) -> RawResult:
         try:
             return self.backend.solve(reduced, self.settings)
         except EomoptError:
@@ -154,68 +235,6 @@ class ForceSolver:
             return None
         return RawResult(zero, "optimal", "x = 0 (homogeneous program, certified)",
                          time_s=time.perf_counter() - start)
-
-    def _assess(self, problem, program, reduced, inverse, raw, shortcut) -> Solution:
-        """Settle the status from the forces (see :data:`eomopt.solvers.result.STATUSES`)."""
-        form, rtol = self.formulation, self.rtol
-        common = self._common(build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
-        if raw.x is None:
-            cert = self._infeasibility_proof(problem)
-            if cert is not None:
-                return failed_solution(problem, status="infeasible", certificate=cert, message=(
-                    f"no admissible forces reach T: Farkas certificate, |G F - T| >= {cert.gap_Nm:.3e} N·m "
-                    f"(solver: {raw.status}{': ' + raw.message if raw.message else ''})"), **common)
-            status = "error" if raw.status == "error" else "not_converged"
-            message = raw.message or (
-                "the solver said infeasible, but no Farkas certificate was found" if raw.status == "infeasible"
-                else f"solver returned {raw.raw_status or raw.status}")
-            return failed_solution(problem, status=status, message=message, **common)
-
-        full = self.reductions.invert(raw, inverse)
-        forces = form.forces(problem, full.x)
-        feas = feasibility(problem, forces)
-        mixed = form.kind in ("miqp", "milp")
-        closed = form.kind == "closed-form"
-        status, why, cert = "optimal", "", None
-        torque_bad = form.exact_torque and not feas.torque_ok(rtol)
-        if torque_bad:
-            status = "torque_not_met" if closed else "inaccurate"
-            why = f"|G F - T| / |T| = {feas.residual_rel:.2e} > {rtol:.0e}"
-            cert = None if closed else self._infeasibility_proof(problem)
-        elif not feas.bounds_ok(rtol):
-            status = "bounds_violated" if closed else "inaccurate"
-            why = f"bound violation {feas.violation_N:.3e} N > {rtol:.0e} x force scale"
-        if cert is not None:
-            return failed_solution(problem, status="infeasible", certificate=cert, message=(
-                f"no admissible forces reach T: Farkas certificate, |G F - T| >= {cert.gap_Nm:.3e} N·m "
-                f"(the solver's forces missed T: {why})"), **common)
-        if mixed and status == "optimal":
-            z = full.x[program.integrality]
-            off = float(np.max(np.abs(z - np.round(z)))) if z.size else 0.0
-            if off > INTEGRALITY_TOL:
-                status, why = "inaccurate", f"integer variables off by {off:.1e} > {INTEGRALITY_TOL:.0e}"
-        gap, certified = float("nan"), False
-        if not mixed or shortcut:
-            bound = dual_bound(reduced, raw.x, raw.duals)
-            gap = bound.gap
-            good = gap <= rtol
-            certified = good and status in ("optimal", "bounds_violated")
-            if status == "optimal" and not good:
-                status = "inaccurate"
-                why = (f"objective not optimal: it exceeds eomopt's dual bound by a relative gap of {gap:.2e} "
-                       f"> {rtol:.0e}")
-        elif status == "optimal":
-            why = f"feasible and integral; optimality by {self.spec.name}'s word (mixed-integer, not certified)"
-        objective = float(form.objective(problem, forces))
-        if not np.isfinite(objective):
-            why = "; ".join(filter(None, [why, "the objective's value is beyond double precision (the forces "
-                                               "and checks are not)"]))
-        return Solution(
-            status=status, forces=forces, torque_target=problem.torque, torque_achieved=feas.achieved,
-            residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel, bound_violation_N=feas.violation_N,
-            objective=objective, support=support_of(forces), certified=certified, optimality_gap=gap,
-            message=why, **common,
-        )
 
     def _common(self, **fields) -> dict:
         """The Solution fields naming the formulation and the solver."""

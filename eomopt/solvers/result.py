@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eomopt.checks import relative_residual, safe_norm, within_rtol  # noqa: F401 - safe_norm: part of this module's API
+from eomopt.checks import column_norms, safe_norm, within_rtol  # noqa: F401 - safe_norm: part of this module's API
 from eomopt.formulations.base import SUPPORT_RTOL
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, subset_label
 
@@ -168,17 +168,58 @@ def bound_violation(problem, forces: np.ndarray) -> float:
     return max(viol, 0.0)
 
 
+@dataclass(frozen=True)
+class Feasibilities:
+    """:class:`Feasibility` of N cases as arrays: achieved (N, 3), the others (N,)."""
+
+    achieved: np.ndarray
+    residual_Nm: np.ndarray
+    residual_rel: np.ndarray
+    violation_N: np.ndarray
+    violation_rel: np.ndarray
+
+    def __getitem__(self, i) -> Feasibility:
+        return Feasibility(self.achieved[i], float(self.residual_Nm[i]), float(self.residual_rel[i]),
+                           float(self.violation_N[i]), float(self.violation_rel[i]))
+
+
+def feasibility_many(problems, forces) -> Feasibilities:
+    """:func:`feasibility` of N ForceProblems and forces (N, 6) in one array pass (the same numbers, bit for bit:
+    G F by stacked matmul, the norms by hypot, the violations over arrays)."""
+    n = len(problems)
+    F = np.asarray(forces, dtype=float).reshape(n, N_MUSCLES)
+    if not n:
+        empty = np.empty(0)
+        return Feasibilities(np.empty((0, 3)), empty, empty, empty, empty)
+    G = np.stack([p.G for p in problems]).astype(float, copy=False)
+    T = np.stack([p.torque for p in problems]).astype(float, copy=False)
+    achieved = (G @ F[:, :, None])[:, :, 0]
+    residual = np.hypot.reduce(achieved - T, axis=1)
+    tnorm = np.hypot.reduce(T, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = residual / np.where(tnorm > 0, tnorm, 1.0)
+        zero = tnorm == 0
+        if zero.any():  # T = 0: relative to the torque the forces could make (checks.relative_residual)
+            made = (column_norms(G[zero])[:, None, :] @ np.abs(F[zero])[:, :, None])[:, 0, 0]
+            r = residual[zero]
+            rel[zero] = np.where(made > 0, r / np.where(made > 0, made, 1.0), np.where(r == 0, 0.0, np.inf))
+    lower = np.stack([p.effective_lower for p in problems])
+    upper = np.stack([p.effective_upper for p in problems])
+    violation = np.maximum(np.maximum((lower - F).max(axis=1), (F - upper).max(axis=1)), 0.0)
+    scale = np.maximum(np.abs(F).max(axis=1), np.array([p.force_scale for p in problems]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vrel = np.where(scale > 0, violation / np.where(scale > 0, scale, 1.0),
+                        np.where(violation == 0, 0.0, np.inf))
+    return Feasibilities(achieved, residual, rel, violation, vrel)
+
+
 def feasibility(problem, forces) -> Feasibility:
     """Recompute G F, the torque residual and the bound violation, all scale-invariant.
 
     Forces and torques within double precision cannot overflow here: |G F| is at most the
     torque the forces make, and the norms are taken with hypot.
     """
-    achieved, residual, rel = relative_residual(problem.G, forces, problem.torque)
-    violation = bound_violation(problem, forces)
-    scale = max(float(np.abs(forces).max()), problem.force_scale)
-    vrel = violation / scale if scale > 0 else (0.0 if violation == 0 else math.inf)
-    return Feasibility(achieved, residual, rel, violation, vrel)
+    return feasibility_many([problem], np.asarray(forces, dtype=float)[None])[0]
 
 
 def support_of(forces: np.ndarray) -> tuple[int, ...]:

@@ -1,5 +1,5 @@
-"""The backend interface: one signature, ``solve(program, settings) -> RawResult``, and a
-declaration of what the backend can solve.
+"""The backend interface: one signature, ``solve(program, settings) -> RawResult`` (and its batch
+form ``solve_many(programs, settings)``), and a declaration of what the backend can solve.
 
 A backend adapts one solver (or a family, like cvxpy's) to the canonical
 :class:`~eomopt.formulations.program.Program`. It declares its capabilities as
@@ -102,6 +102,12 @@ class Backend:
     def solve(self, program, settings):  # pragma: no cover - abstract
         """Solve a reduced, scaled Program with these Settings; return a RawResult."""
         raise NotImplementedError
+
+    def solve_many(self, programs, settings) -> list:
+        """One RawResult per program (default: :meth:`solve` on each; a backend with a batch method,
+        the exact engine's, overrides it). May raise for the whole list: the ForceSolver then calls
+        :meth:`solve` program by program."""
+        return [self.solve(p, settings) for p in programs]
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.solver} {self.version}>"

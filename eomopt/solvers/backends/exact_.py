@@ -49,7 +49,7 @@ class Refused(Exception):
 
 
 class Mapping:
-    """A program mapped onto the engine: the arguments of :func:`eomopt.exact.solve_one`.
+    """A program mapped onto the engine: the arguments of :func:`eomopt.exact.solve_one` for one case.
 
     Attributes:
         formulation: engine formulation name.
@@ -184,42 +184,69 @@ class ExactBackend(Backend):
         return ExactBackend(self.solver, self.native, self.version, formulation.kernel, formulation.kernel_params())
 
     def solve(self, program, settings) -> RawResult:
+        return self.solve_many([program], settings)[0]
+
+    def solve_many(self, programs, settings) -> list[RawResult]:
+        """One RawResult per program, the engine called once for all it takes (:func:`eomopt.exact.solve_batch`;
+        :func:`eomopt.exact.solve_one` for a single program: the same numbers, bit for bit)."""
+        from eomopt.exact import solve_batch, solve_one
+
         start = time.perf_counter()
         if settings.options:
-            return RawResult(None, "error", "refused", message=(
-                f"the exact engine takes no options, got {', '.join(sorted(settings.options))}"))
+            return [RawResult(None, "error", "refused", message=(
+                f"the exact engine takes no options, got {', '.join(sorted(settings.options))}"))] * len(programs)
         if self.kernel is None:
-            return RawResult(None, "error", "refused", message=(
-                "the exact engine needs the formulation's kernel code (ForceSolver binds it)"))
-        try:
-            mapped = map_program(program, self.kernel, self.params)
-        except Refused as why:
-            return RawResult(None, "error", "refused", message=f"the exact engine cannot take {why}")
-        from eomopt.exact import solve_one
+            return [RawResult(None, "error", "refused", message=(
+                "the exact engine needs the formulation's kernel code (ForceSolver binds it)"))] * len(programs)
+        out: list[RawResult | None] = [None] * len(programs)
+        mapped = {}
+        for i, program in enumerate(programs):
+            try:
+                mapped[i] = map_program(program, self.kernel, self.params)
+            except Refused as why:
+                out[i] = RawResult(None, "error", "refused", message=f"the exact engine cannot take {why}")
+        if not mapped:
+            return out
+        order = list(mapped)
+        code = mapped[order[0]].formulation
+        if len(order) == 1:
+            res = solve_one(formulation=code, **mapped[order[0]].kwargs)
+        else:
+            stacked = {key: np.stack([mapped[i].kwargs.get(key, default) for i in order])
+                       for key, default in (("G", None), ("torque", None), ("lower", None), ("upper", None),
+                                            ("active", None), ("f0", np.ones(6)), ("weights", np.ones(6)))}
+            rho = np.array([mapped[i].kwargs.get("rho", 0.0) for i in order])
+            res = solve_batch(stacked.pop("G"), stacked.pop("torque"), formulation=code, rho=rho,
+                              tie_break=mapped[order[0]].kwargs.get("tie_break"), **stacked)
+        elapsed = (time.perf_counter() - start) / len(order)
+        for row, i in enumerate(order):
+            out[i] = self._raw(programs[i], mapped[i], res, row, elapsed)
+        return out
 
-        res = solve_one(formulation=mapped.formulation, **mapped.kwargs)
-        elapsed = time.perf_counter() - start
-        n = program.n
-        if res.status == "optimal" and res.certified:
-            x = res.forces[:n].copy()
-            return RawResult(x, "optimal", "optimal (KKT certified)", self._duals(program, mapped, res, x), elapsed)
-        if res.status == "infeasible":
+    def _raw(self, program, mapped, res, row, elapsed) -> RawResult:
+        """The RawResult of one row of the engine's answer."""
+        status = str(res.status[row])
+        if status == "optimal" and res.certified[row]:
+            x = res.forces[row, :program.n].copy()
+            return RawResult(x, "optimal", "optimal (KKT certified)", self._duals(program, mapped, res.multipliers[row], x),
+                             elapsed)
+        if status == "infeasible":
             return RawResult(None, "infeasible", "infeasible (Farkas certified)", time_s=elapsed, message=(
-                f"the exact engine proved the program infeasible (Farkas gap {res.farkas_gap:.3e} in scaled "
+                f"the exact engine proved the program infeasible (Farkas gap {res.farkas_gap[row]:.3e} in scaled "
                 "units)"))
-        if res.status == "error":
+        if status == "error":
             return RawResult(None, "error", "error", time_s=elapsed,
-                             message=res.message or "the exact engine failed on this program")
-        return RawResult(None, "not_converged", res.status, time_s=elapsed,
-                         message=res.message or "the exact engine could not certify this program")
+                             message=res.messages.get(row) or "the exact engine failed on this program")
+        return RawResult(None, "not_converged", status, time_s=elapsed,
+                         message=res.messages.get(row) or "the exact engine could not certify this program")
 
     @staticmethod
-    def _duals(program, mapped, res, x) -> Duals:
+    def _duals(program, mapped, multipliers, x) -> Duals:
         """The engine's multipliers in the convention of :mod:`eomopt.solvers.raw` (module docstring)."""
         grad = program.gradient(x)
         if not program.n_eq:
             return Duals(eq=None, bound=-grad)
-        eq = -np.asarray(res.multipliers[:program.n_eq], dtype=float) / mapped.kappa
+        eq = -np.asarray(multipliers[:program.n_eq], dtype=float) / mapped.kappa
         if not np.isfinite(eq).all():
             return Duals(eq=None, bound=None)
         return Duals(eq=eq, bound=-(grad + program.A.T @ eq))
