@@ -76,8 +76,9 @@ def test_zero_torque_needs_no_muscle(kim):
 def test_an_unsettled_box_withdraws_the_certificate(kim):
     """When one box's l2 answer is not certified, the enumeration's answer is not certified either."""
     fs = ForceSolver("cardinality")
-    solve_box = fs._boxes.solve
-    fs._boxes.solve = lambda p: replace(solve_box(p), certified=False) if p.upper[0] == p.lower[0] else solve_box(p)
+    solve_boxes = fs._boxes.solve_many
+    fs._boxes.solve_many = lambda ps: [replace(s, certified=False) if p.upper[0] == p.lower[0] else s
+                                       for p, s in zip(ps, solve_boxes(ps))]
     sol = fs.solve(force_problem(kim, motion="abduction"))
     assert sol.ok and not sol.certified and "not certified" in sol.message
 
@@ -85,14 +86,12 @@ def test_an_unsettled_box_withdraws_the_certificate(kim):
 def test_an_unsettled_smaller_set_withdraws_the_fewest_muscles_certificate(kim):
     """A one-muscle box that is not_converged (not proven infeasible) leaves the count uncertified."""
     fs = ForceSolver("fewest-muscles")
-    solve_box = fs._boxes.solve
+    solve_boxes = fs._boxes.solve_many
 
-    def shaky(p):
-        sol = solve_box(p)
-        if int(np.sum(p.upper > p.lower)) == 1 and sol.status == "infeasible":
-            return replace(sol, status="not_converged")
-        return sol
+    def shaky(ps):
+        return [replace(sol, status="not_converged") if int(np.sum(p.upper > p.lower)) == 1
+                and sol.status == "infeasible" else sol for p, sol in zip(ps, solve_boxes(ps))]
 
-    fs._boxes.solve = shaky
+    fs._boxes.solve_many = shaky
     sol = fs.solve(force_problem(kim, motion="elevation"))
     assert sol.ok and not sol.certified

@@ -8,7 +8,8 @@ Six muscles have 63 non-empty subsets, so the mixed-integer programs of
     B_S = \{F : \ell_i \le F_i \le u_i \ (i \in S), \ F_i = \ell_i \ (i \notin S)\}
 
 (a muscle not recruited carries its passive force ℓ_i, zero without Hill bounds), and one
-certified ``l2`` solve per box (the exact engine, :class:`~eomopt.solvers.engine.ForceSolver`)
+certified ``l2`` solve per box (the exact engine, :class:`~eomopt.solvers.engine.ForceSolver`;
+the boxes of one size in one ``solve_many``)
 says either "feasible, with least ‖F‖² on B_S" (KKT certificate) or "infeasible" (Farkas
 certificate). From these:
 
@@ -44,8 +45,7 @@ def _box(problem, subset):
     """The problem restricted to the box B_S: muscles outside S fixed at their passive force."""
     mask = np.zeros(problem.G.shape[1], dtype=bool)
     mask[list(subset)] = True
-    lower = problem.effective_lower
-    return replace(problem, upper=np.where(mask, problem.effective_upper, lower))
+    return replace(problem, upper=np.where(mask, problem.upper, problem.lower))
 
 
 def _settled(sol: Solution) -> bool:
@@ -77,12 +77,10 @@ def solve_by_enumeration(formulation, problem, l2_solver, rtol: float, common: d
     tried: list[Solution] = []
     best, settled_before = None, True
     for size in sizes:
-        level = []
-        for subset in combinations(on, size):
-            if size == 0:  # the point F = ℓ: its residual decides, exactly
-                level.append(_point(problem, rtol, common))
-            else:
-                level.append(l2_solver.solve(_box(problem, subset)))
+        if size == 0:  # the point F = ℓ: its residual decides, exactly
+            level = [_point(problem, rtol, common)]
+        else:  # every box of this size in one solve_many (one kernel call)
+            level = l2_solver.solve_many([_box(problem, subset) for subset in combinations(on, size)])
         tried += level
         feasible = [s for s in level if s.ok]
         if feasible:

@@ -8,7 +8,7 @@ task turns a list of them into rows of the sweep's table, one list per case:
   Hill bounds, pull directions) of all of a group's orientations in one vectorised call
   (:func:`eomopt.mechanics.paths.batch_geometry`), and solves every (formulation, solver)
   pair's cases in one call of the exact engine when the solver is ``exact``
-  (:class:`eomopt.solvers.batch.BatchSolver`), or case by case with one ForceSolver per
+  (:meth:`eomopt.solvers.engine.ForceSolver.solve_many`), or case by case with one ForceSolver per
   pair, built once per worker thread, for any other solver;
 * :class:`SearchTask` does the same geometry and hands a group's targets to the
   vectorised, checked 63-subset search (:func:`eomopt.analysis.search.search_many`: the
@@ -76,13 +76,14 @@ def force_solver(formulation: str, solver: str, rtol: float):
 
 
 def batch_solver(formulation: str, rtol: float):
-    """The BatchSolver (exact engine) of this thread for (formulation, rtol), built on first use."""
-    from eomopt.solvers.batch import BatchSolver
+    """The exact engine's ForceSolver of this thread for (formulation, rtol), falling back to Clarabel, built on
+    first use (its ``solve_many`` solves a chunk's cases in one kernel call)."""
+    from eomopt.solvers.engine import ForceSolver
 
     cache = _state()["batch"]
     key = (formulation, float(rtol))
     if key not in cache:
-        cache[key] = BatchSolver(formulation, rtol=rtol)
+        cache[key] = ForceSolver(formulation, "exact", rtol=rtol, fallback="clarabel")
     return cache[key]
 
 
@@ -374,7 +375,7 @@ class SolveTask(Task):
     @staticmethod
     def _solve_one(spec, formulation, solver, fp):
         if solver == "exact":
-            return batch_solver(formulation, spec.options["rtol"]).solve([fp])[0]
+            return batch_solver(formulation, spec.options["rtol"]).solve(fp)
         return force_solver(formulation, solver, spec.options["rtol"]).solve(fp)
 
     def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
@@ -411,7 +412,7 @@ class SolveTask(Task):
                 fps = [problems[it.case.index][0] for it in members]
                 if solver == "exact":
                     try:
-                        sols = batch_solver(formulation, spec.options["rtol"]).solve(fps)
+                        sols = batch_solver(formulation, spec.options["rtol"]).solve_many(fps)
                     except EomoptError:  # e.g. a formulation that cannot apply: each case says why
                         out.update({it.case.index: self.run_safely(payload, it) for it in members})
                         continue
