@@ -3,8 +3,9 @@
 A backend's word is a *claim*: :data:`CLAIMS` says what it may claim, and
 :meth:`RawResult.sanitized` turns malformed answers (no x, NaN or inf entries, a wrong
 shape) into ``not_converged`` or ``error`` before anything else looks at them. The
-final status of a solve is settled by :mod:`eomopt.solvers.result` from the forces
-alone (residuals, bounds, a duality gap, a Farkas certificate), never from the claim.
+final status of a solve is settled by the one checker, :func:`eomopt.solvers.assess.assess`,
+from the forces alone (residuals, bounds, a duality gap, a Farkas certificate), never from
+the claim.
 
 Duals follow the qpsolvers convention: at a solution of
 min f(x) s.t. A x = b, C x <= d, l <= x <= u,

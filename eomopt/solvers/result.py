@@ -1,4 +1,5 @@
-"""The one result record of every solve, and the checks that settle its status.
+"""The one result record of every solve, and the recomputed figures its status is settled from
+(by the one checker, :func:`eomopt.solvers.assess.assess`).
 
 A solver's status is never trusted alone. From the returned forces eomopt recomputes the
 achieved torque G F, the torque residual, the bound violation and the formulation's
