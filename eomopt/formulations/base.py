@@ -14,7 +14,7 @@ Formulations compare equal, and hash, by class and parameters; their repr shows 
 ``L1(weights=None)``, ``Elastic(rho=0.001)``.
 
 The exact kernel. A formulation the exact engine (:mod:`eomopt.exact`) solves says so
-itself, and the engine never guesses it back from a program. It provides three things:
+itself, and the engine never guesses it back from a program. It provides two things:
 
 * :attr:`Formulation.kernel`: the kernel's objective code, one of ``l2`` (min ‖x‖²),
   ``activation`` (min Σ (x_i / f0_i)²), ``elastic`` (min ‖x‖² + ρ Σ x_i), ``l1``
@@ -22,11 +22,12 @@ itself, and the engine never guesses it back from a program. It provides three t
   A x = b (except nnls), lower <= x <= upper, x_i = 0 where inactive; None (the default)
   when the kernel cannot solve it;
 * :meth:`Formulation.kernel_params`: the code's parameters, from the formulation's own
-  (``weights`` for l1, ``rho`` for elastic, ``tie_break`` for nnls);
-* :meth:`Formulation.kernel_case`: the kernel's arrays of one problem, ``G``, ``torque``,
-  ``lower``, ``upper``, ``active``, ``f0`` (default: the problem's own, x = F). A
-  formulation in other variables (activations a with F = p + c a) returns its A, b and
-  bounds of x here, and :meth:`Formulation.forces` maps the kernel's x back to F.
+  (``weights`` for l1, ``rho`` for elastic, ``tie_break`` for nnls).
+
+The kernel's arrays are those of the formulation's own program (:meth:`Formulation.program`,
+reduced and scaled by the ForceSolver, :mod:`eomopt.solvers.backends.exact_`): a formulation
+in other variables (activations a with F = p + c a) gives its A, b and bounds of x there, and
+:meth:`Formulation.forces` maps the kernel's x back to F.
 """
 
 from __future__ import annotations
@@ -132,12 +133,6 @@ class Formulation:
     def kernel_params(self) -> dict:
         """The exact kernel's parameters of this formulation (module docstring); default none."""
         return {}
-
-    def kernel_case(self, problem) -> dict:
-        """The exact kernel's arrays of one problem (module docstring): G (3, 6), torque (3,),
-        lower, upper (6,) in units of x, active (6,) bool, f0 (6,); default the problem's own (x = F)."""
-        return dict(G=problem.G, torque=problem.torque, lower=problem.lower, upper=problem.upper,
-                    active=problem.active, f0=problem.f0)
 
     def forces(self, problem, x) -> np.ndarray:
         """The forces F (N), shape (6,), from the program's solution x (default: the first six variables)."""

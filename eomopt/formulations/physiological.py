@@ -76,18 +76,11 @@ class Physiological(Formulation):
     """
 
     name, kind = "physiological", "qp"
-    #: In the activations a it is the exact kernel's ``activation`` program with f0 = 1 (kernel_case).
+    #: In the activations a its program is the exact kernel's ``activation`` program with f0 = 1.
     kernel = "activation"
     parameters = {"a_min": Param(Interval(0.0, 0.99), 0.0, "1", "lowest activation of an active muscle")}
     #: The tonic level a_0 the activations deviate from (0 here).
     tonic = 0.0
-
-    def kernel_case(self, problem) -> dict:
-        """The kernel's arrays in the activations: G c, T − G p, a in [a_min, 1] for the free muscles, f0 = 1."""
-        passive, capacity, free = muscle_curves(problem)
-        return dict(G=problem.G * capacity[None, :], torque=problem.torque - problem.G @ passive,
-                    lower=np.where(free, self.a_min, 0.0), upper=np.where(free, 1.0, 0.0), active=free,
-                    f0=np.ones(N_MUSCLES))
 
     def _a0(self) -> float:
         return self.tonic
