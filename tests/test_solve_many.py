@@ -320,3 +320,12 @@ def test_rtol_is_validated(bad):
     """ForceSolver refuses an rtol that is not a number strictly between 0 and 1, naming it."""
     with pytest.raises(InputError, match="rtol must be a number between 0 and 1"):
         ForceSolver("l2", "exact", rtol=bad)
+
+
+def test_the_sweep_solver_falls_back_where_clarabel_can_solve():
+    """The sweep's exact ForceSolver falls back to Clarabel for QPs and LPs, to nothing for the enumerated subsets."""
+    from eomopt.analysis.sweep import tasks
+
+    assert tasks.batch_solver("l2", 1e-6).fallback == "clarabel"
+    assert tasks.batch_solver("l1", 1e-6).fallback == "clarabel"
+    assert tasks.batch_solver("cardinality", 1e-6).fallback is None

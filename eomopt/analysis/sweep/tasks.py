@@ -76,14 +76,16 @@ def force_solver(formulation: str, solver: str, rtol: float):
 
 
 def batch_solver(formulation: str, rtol: float):
-    """The exact engine's ForceSolver of this thread for (formulation, rtol), falling back to Clarabel, built on
-    first use (its ``solve_many`` solves a chunk's cases in one kernel call)."""
+    """The exact engine's ForceSolver of this thread for (formulation, rtol), built on first use (its ``solve_many``
+    solves a chunk's cases in one kernel call); QPs and LPs fall back to Clarabel, the enumerated subsets to none."""
+    from eomopt.formulations import get_formulation
     from eomopt.solvers.engine import ForceSolver
 
     cache = _state()["batch"]
     key = (formulation, float(rtol))
     if key not in cache:
-        cache[key] = ForceSolver(formulation, "exact", rtol=rtol, fallback="clarabel")
+        form = get_formulation(formulation)
+        cache[key] = ForceSolver(form, "exact", rtol=rtol, fallback="clarabel" if form.kind in ("qp", "lp") else None)
     return cache[key]
 
 
