@@ -63,14 +63,14 @@ def test_net_force_columns_sum_the_pulls(kim):
 
 def test_each_formulation_failure_is_its_own_row(tmp_path, monkeypatch):
     """One formulation failing mid-batch (here: fewest-muscles raising an eomopt error) is its own row."""
-    real = ForceSolver.solve
+    real = ForceSolver.solve_many
 
-    def flaky(self, problem):
+    def flaky(self, problems):
         if self.formulation.name == "fewest-muscles":
             raise InputError("at least one muscle must be active")
-        return real(self, problem)
+        return real(self, problems)
 
-    monkeypatch.setattr(ForceSolver, "solve", flaky)
+    monkeypatch.setattr(ForceSolver, "solve_many", flaky)
     rows = solve_cases(torque=[0.0, 0.0, 0.0], formulations="l2,fewest-muscles")
     assert [(r["formulation"], r["status"]) for r in rows] == [("l2", "optimal"), ("fewest-muscles", "error")]
     assert "at least one muscle" in rows[1]["message"] and np.isnan(rows[1]["force_LR_N"])

@@ -134,14 +134,23 @@ def solve_cases(*, problem=None, motion=None, torque=None, magnitude=None, orien
     for fp in problems:  # refuse what cannot apply before any work
         for fs in solvers:
             fs.formulation.check(fp)
-    rows = []
+    sols = [_solve_all(fs, problems) for fs in solvers]  # each solver's problems in one solve_many
+    return [case_row(model.name, fp, by[i], hill=hill, muscles=subset, model=model, source=source)
+            for i, fp in enumerate(problems) for by in sols]
+
+
+def _solve_all(fs, problems) -> list:
+    """fs.solve_many(problems); when it raises, case by case, a case's failure being its row (status error)."""
+    try:
+        return fs.solve_many(problems)
+    except EomoptError:
+        pass
+    out = []
     for fp in problems:
-        for fs in solvers:
-            try:
-                sol = fs.solve(fp)
-            except EomoptError as exc:  # this case's failure is its row
-                log.warning("%s on %s: %s", fs.formulation.name, fp.motion or "torque", exc)
-                sol = failed_solution(fp, formulation=fs.formulation.name, solver=fs.solver_name,
-                                      solver_version=fs.spec.version, status="error", message=str(exc))
-            rows.append(case_row(model.name, fp, sol, hill=hill, muscles=subset, model=model, source=source))
-    return rows
+        try:
+            out.append(fs.solve(fp))
+        except EomoptError as exc:  # this case's failure is its row
+            log.warning("%s on %s: %s", fs.formulation.name, fp.motion or "torque", exc)
+            out.append(failed_solution(fp, formulation=fs.formulation.name, solver=fs.solver_name,
+                                       solver_version=fs.spec.version, status="error", message=str(exc)))
+    return out
