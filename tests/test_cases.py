@@ -98,6 +98,7 @@ def test_bad_input_is_refused_before_any_solve(monkeypatch):
     """pinv-augmented on a bare torque is refused up front, even after a formulation that works."""
     calls = []
     monkeypatch.setattr(ForceSolver, "solve", lambda self, p: calls.append(1))
+    monkeypatch.setattr(ForceSolver, "solve_many", lambda self, ps: calls.append(1))
     with pytest.raises(FormulationError, match="needs a primitive motion"):
         solve_cases(torque=[1e-5, 0, 0], formulations="l2,pinv-augmented")
     assert calls == []

@@ -23,6 +23,7 @@ def pytest_configure(config):
     import importlib
 
     for module, owner, name in [("cvxpy", "Problem", "solve"), ("eomopt.solvers.engine", "ForceSolver", "solve"),
+                                ("eomopt.solvers.engine", "ForceSolver", "solve_many"),
                                 ("eomopt.analysis.search", "SubsetSearcher", "search"),
                                 ("eomopt.analysis.simulate", None, "simulate"),
                                 ("qpsolvers", None, "solve_problem")]:
