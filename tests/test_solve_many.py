@@ -110,6 +110,16 @@ def test_mixed_list_gives_the_records_of_one_by_one(kim, solver):
     _assert_same_records(many, [fs.solve(p) for p in problems])
 
 
+@pytest.mark.parametrize("name", EXACT_FORMULATIONS)
+def test_one_kernel_call_gives_the_records_of_one_by_one(kim, name):
+    """On the exact engine, every formulation's batch (Hill bounds, muscle subsets, gazes) equals solve one by one."""
+    problems = [force_problem(kim, motion=m, orientation=o, hill=h, muscles=mu)
+                for m in ("adduction", "depression", "extorsion") for o in ((0, 0, 0), (20, -10, 0))
+                for h, mu in ((False, None), (True, "MR,SR,IR,LR"), (True, "SR,IO"))]
+    fs = ForceSolver(name, "exact")
+    _assert_same_records(fs.solve_many(problems), [fs.solve(p) for p in problems])
+
+
 def test_the_engine_is_called_once_for_many(kim, monkeypatch):
     """solve_many hands every program to one solve_batch call."""
     import eomopt.exact as exact
