@@ -192,25 +192,22 @@ def feasibility_many(problems, forces) -> Feasibilities:
     if not n:
         empty = np.empty(0)
         return Feasibilities(np.empty((0, 3)), empty, empty, empty, empty)
-    G = np.stack([p.G for p in problems]).astype(float, copy=False)
-    T = np.stack([p.torque for p in problems]).astype(float, copy=False)
+    G = np.array([p.G for p in problems], dtype=float)
+    T = np.array([p.torque for p in problems], dtype=float)
     achieved = (G @ F[:, :, None])[:, :, 0]
     residual = np.hypot.reduce(achieved - T, axis=1)
     tnorm = np.hypot.reduce(T, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = residual / np.where(tnorm > 0, tnorm, 1.0)
-        zero = tnorm == 0
-        if zero.any():  # T = 0: relative to the torque the forces could make (checks.relative_residual)
-            made = (column_norms(G[zero])[:, None, :] @ np.abs(F[zero])[:, :, None])[:, 0, 0]
-            r = residual[zero]
-            rel[zero] = np.where(made > 0, r / np.where(made > 0, made, 1.0), np.where(r == 0, 0.0, np.inf))
-    lower = np.stack([p.effective_lower for p in problems])
-    upper = np.stack([p.effective_upper for p in problems])
+    zero = tnorm == 0
+    rel = residual / np.where(zero, 1.0, tnorm)  # every denominator is non-zero: no warning to silence
+    if zero.any():  # T = 0: relative to the torque the forces could make (checks.relative_residual)
+        made = (column_norms(G[zero])[:, None, :] @ np.abs(F[zero])[:, :, None])[:, 0, 0]
+        r = residual[zero]
+        rel[zero] = np.where(made > 0, r / np.where(made > 0, made, 1.0), np.where(r == 0, 0.0, np.inf))
+    lower = np.array([p.effective_lower for p in problems])
+    upper = np.array([p.effective_upper for p in problems])
     violation = np.maximum(np.maximum((lower - F).max(axis=1), (F - upper).max(axis=1)), 0.0)
     scale = np.maximum(np.abs(F).max(axis=1), np.array([p.force_scale for p in problems]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vrel = np.where(scale > 0, violation / np.where(scale > 0, scale, 1.0),
-                        np.where(violation == 0, 0.0, np.inf))
+    vrel = np.where(scale > 0, violation / np.where(scale > 0, scale, 1.0), np.where(violation == 0, 0.0, np.inf))
     return Feasibilities(achieved, residual, rel, violation, vrel)
 
 
