@@ -67,6 +67,7 @@ def sweep_items(payload) -> list:
 # --- the session hooks -----------------------------------------------------------------------------------------
 #: The solve entry points that must not run while the tests are collected (module, class or None, attribute).
 SOLVE_ENTRY_POINTS = (("cvxpy", "Problem", "solve"), ("eomopt.solvers.engine", "ForceSolver", "solve"),
+                      ("eomopt.solvers.engine", "ForceSolver", "solve_many"),
                       ("eomopt.analysis.search", "SubsetSearcher", "search"),
                       ("eomopt.analysis.simulate", None, "simulate"), ("qpsolvers", None, "solve_problem"))
 #: Where the collection's record of solves is kept (a list of entry-point names).
