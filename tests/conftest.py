@@ -4,6 +4,7 @@ tests are collected (tests/test_suite.py checks that it is empty)."""
 
 import contextlib
 import importlib
+import os
 import subprocess
 import sys
 import textwrap
@@ -15,6 +16,10 @@ from eomopt.model import load_problem
 from eomopt.solvers.registry import available_solvers
 
 BUNDLED = ("kim2020", "seekid", "volkmann")
+
+#: EOMOPT_SLOW=1 runs the full grids of the agreement tests (and the README's slow commands); by default each
+#: grid is cut to a spread that still visits every anatomy, motion, gaze and bound setting.
+SLOW = os.environ.get("EOMOPT_SLOW") == "1"
 
 #: QP solvers the l2 agreement tests run over, when installed.
 QP_SOLVERS = [s for s in ("clarabel", "exact", "qpsolvers:daqp", "qpsolvers:quadprog", "qpsolvers:piqp",

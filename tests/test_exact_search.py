@@ -7,6 +7,7 @@ import logging
 
 import numpy as np
 import pytest
+from conftest import SLOW
 from exact_cases import ANATOMIES, TORQUE_NM, farkas_holds, geometry, model
 
 import eomopt
@@ -37,7 +38,10 @@ def _batch(name, hill):
     return problems, search_batch(G, T, inertia=model(name).inertia, **kw)
 
 
-CASES = [(name, hill, c) for name in ANATOMIES for hill in (False, True) for c in range(6 * len(ORIENTATIONS))]
+#: Cases c = motion × len(ORIENTATIONS) + orientation: every anatomy, bounds and motion, each motion at one of the
+#: orientations in turn (36 cases; every orientation of every motion, 108, with EOMOPT_SLOW=1).
+CASES = [(name, hill, c) for name in ANATOMIES for hill in (False, True) for c in range(6 * len(ORIENTATIONS))
+         if SLOW or c % len(ORIENTATIONS) == (c // len(ORIENTATIONS) + ANATOMIES.index(name) + hill) % len(ORIENTATIONS)]
 
 
 @pytest.mark.parametrize("name,hill,c", CASES)

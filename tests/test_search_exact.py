@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SLOW
 from scipy.optimize import linprog
 
 from eomopt.analysis import search_exact
@@ -36,7 +37,10 @@ from eomopt.model.muscles import subset_label
 BUNDLED = ("kim2020", "seekid", "volkmann")
 ENGINES = ("exact", "lp")
 GAZES = ((0.0, 0.0, 0.0), (-20.0, -15.0, 0.0), (20.0, 15.0, 0.0), (-20.0, 15.0, 0.0), (20.0, -15.0, 0.0))
-AGREE = [(p, m, g, h) for p in BUNDLED for m in MOTIONS for g in GAZES for h in (False, True)]
+#: Every anatomy × motion × bounds, each at one of the five gazes in turn (36 cases; all 180 with EOMOPT_SLOW=1).
+AGREE = ([(p, m, g, h) for p in BUNDLED for m in MOTIONS for g in GAZES for h in (False, True)] if SLOW else
+         [(p, m, GAZES[(i + 2 * j + k) % len(GAZES)], h) for i, p in enumerate(BUNDLED)
+          for j, m in enumerate(MOTIONS) for k, h in enumerate((False, True))])
 TORQUE = (1.5e-5, 0.0, 0.0)  # N·m, of the size of the primitive motions'
 
 
