@@ -34,7 +34,7 @@ Floats in CSV files are written with ``precision`` significant digits: 17 (the d
 ``%.17g``) round-trips every double, so equal inputs give byte-identical files and a
 resumed sweep equals an uninterrupted one; the committed reports are written inside
 ``with float_precision(REPORT_PRECISION)`` (10 digits) so that last-bit differences
-between machines do not change their bytes. The checkpoints (JSON) always keep every bit.
+between machines do not change their bytes. The checkpoints (.npz) always keep every bit.
 """
 
 from __future__ import annotations
@@ -320,6 +320,15 @@ def write_bytes_atomic(path, data: bytes, *, what: str = "output") -> Path:
         OutputError: ``path`` exists and is not a regular file, or the operating system
             refused a step (the message names the file and the reason).
     """
+    return write_parts_atomic(path, (data,), what=what)
+
+
+def write_parts_atomic(path, parts, *, what: str = "output") -> Path:
+    """:func:`write_bytes_atomic` of the concatenation of ``parts`` (an iterable of bytes or str,
+    str as UTF-8), written one part at a time: the whole file is never held in memory.
+
+    An exception raised by the iterable leaves the old file (or none), like a failed write.
+    """
     path = _target(path, what)
     try:
         mode = stat.S_IMODE(os.stat(path).st_mode)
@@ -330,7 +339,8 @@ def write_bytes_atomic(path, data: bytes, *, what: str = "output") -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            for part in parts:
+                fh.write(part.encode("utf-8") if isinstance(part, str) else part)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, mode)  # mkstemp makes 0600

@@ -12,13 +12,24 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import write_spec
 
 from eomopt.analysis.sweep import load_spec, run_sweep
 from eomopt.analysis.sweep import runner as runner_mod
 from eomopt.analysis.sweep.cases import chunks, expand
-from eomopt.analysis.sweep.checkpoints import Checkpoints, OutputLock, SweepLockedError, chunk_digest, lock_path
+from eomopt.analysis.sweep.checkpoints import (
+    ROWS,
+    TIMINGS,
+    Checkpoints,
+    OutputLock,
+    SweepLockedError,
+    chunk_arrays,
+    chunk_digest,
+    lock_path,
+)
+from eomopt.analysis.sweep.columns import Columns
 from eomopt.cli.main import main
 from eomopt.errors import EomoptError
 
@@ -41,12 +52,16 @@ chunk_size = 4
 """
 
 
+_SPEC = []
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The spec and the bytes of its uninterrupted run."""
     folder = tmp_path_factory.mktemp("ckpt")
     path = write_spec(folder, SPEC, "spec.toml")
     spec = load_spec(path)
+    _SPEC[:] = [spec]
     out = folder / "reference.csv"
     run_sweep(spec, out, workers=1, progress=False)
     return spec, out.read_bytes()
@@ -68,34 +83,45 @@ def _interrupted(spec, out, monkeypatch, n_done=4) -> Path:
         run_sweep(spec, out, workers=1, progress=False)
     monkeypatch.setattr(runner_mod, "run_chunk", real)
     ckpt = out.with_name(out.name + ".ckpt")
-    assert len(list(ckpt.glob("chunk-*.json"))) == n_done
+    assert len(list(ckpt.glob("chunk-*.npz"))) == n_done
     return ckpt
 
 
 def _edit(path: Path, fn):
-    data = json.loads(path.read_text())
-    fn(data)
-    path.write_text(json.dumps(data, allow_nan=True, separators=(",", ":")))
+    """Change a chunk file's content with ``fn(meta, rows, timings)``, keeping its old digest."""
+    tables = (runner_mod.SweepSchema.of(_SPEC[0]).table, runner_mod.SweepSchema.of(_SPEC[0]).timing_table)
+    with np.load(path, allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files}
+    meta = json.loads(arrays["meta"].tobytes())
+    rows, timings = Columns.decode(tables[0], arrays, ROWS), Columns.decode(tables[1], arrays, TIMINGS)
+    fn(meta, rows, timings)
+    new = chunk_arrays(meta["chunk"], meta["fingerprint"], meta["cases"], rows, timings)
+    new["digest"] = arrays["digest"]
+    with open(path, "wb") as fh:
+        np.savez(fh, **new)
 
 
-def _change_a_digit(data):
-    row = data["rows"][0][1]
-    text = repr(row["force_MR_N"])  # e.g. 0.0010734...: change its 5th character, a digit
+def _change_a_digit(meta, rows, timings):
+    text = repr(float(rows.data["force_MR_N"][0]))  # e.g. 0.0010734...: change its 5th character, a digit
     assert text[4].isdigit()
-    row["force_MR_N"] = float(text[:4] + str((int(text[4]) + 1) % 10) + text[5:])
+    rows.data["force_MR_N"][0] = float(text[:4] + str((int(text[4]) + 1) % 10) + text[5:])
 
 
-def _change_a_set_name(data):
-    data["rows"][1][1]["support"] = "LR+SR+IO"
+def _change_a_set_name(meta, rows, timings):
+    rows.data["support"][1] = "LR+SR+IO"
 
 
-def _edit_the_index(data):
-    data["chunk"] = 9
+def _edit_the_index(meta, rows, timings):
+    meta["chunk"] = 9
 
 
-def _remove_a_row(data):
-    del data["rows"][2]
-    del data["timings"][2]
+def _remove_a_row(meta, rows, timings):
+    for block in (rows, timings):
+        keep = np.arange(len(block)) != 2
+        block.cases = block.cases[keep]
+        for c in block.table.columns:
+            v = block.data[c.name]
+            block.data[c.name] = [x for x, k in zip(v, keep) if k] if c.dtype == "str" else v[keep]
 
 
 @pytest.mark.parametrize("damage", [_change_a_digit, _change_a_set_name, _edit_the_index, _remove_a_row],
@@ -105,12 +131,12 @@ def test_damaged_chunk_is_recomputed_with_a_warning(reference, tmp_path, monkeyp
     spec, data = reference
     out = tmp_path / "o.csv"
     ckpt = _interrupted(spec, out, monkeypatch)
-    _edit(ckpt / "chunk-000001.json", damage)
+    _edit(ckpt / "chunk-000001.npz", damage)
     with caplog.at_level(logging.WARNING, logger="eomopt.analysis.sweep.checkpoints"):
         run = run_sweep(spec, out, resume=True, workers=1, progress=False)
     assert out.read_bytes() == data
     assert (run.chunks_resumed, run.chunks_run) == (3, 3)
-    warned = [r.getMessage() for r in caplog.records if "chunk-000001.json" in r.getMessage()]
+    warned = [r.getMessage() for r in caplog.records if "chunk-000001.npz" in r.getMessage()]
     assert warned and "recomputed" in warned[0]
 
 
@@ -119,18 +145,18 @@ def test_chunk_copied_under_another_number_is_recomputed(reference, tmp_path, mo
     spec, data = reference
     out = tmp_path / "o.csv"
     ckpt = _interrupted(spec, out, monkeypatch, n_done=2)
-    (ckpt / "chunk-000004.json").write_text((ckpt / "chunk-000000.json").read_text())
+    (ckpt / "chunk-000004.npz").write_bytes((ckpt / "chunk-000000.npz").read_bytes())
     run = run_sweep(spec, out, resume=True, workers=1, progress=False)
     assert out.read_bytes() == data and run.chunks_resumed == 2
 
 
 def test_truncated_chunk_is_recomputed(reference, tmp_path, monkeypatch):
-    """A half-written chunk (invalid JSON) is recomputed on resume."""
+    """A half-written chunk (a truncated .npz) is recomputed on resume."""
     spec, data = reference
     out = tmp_path / "o.csv"
     ckpt = _interrupted(spec, out, monkeypatch)
-    p = ckpt / "chunk-000002.json"
-    p.write_text(p.read_text()[:100])
+    p = ckpt / "chunk-000002.npz"
+    p.write_bytes(p.read_bytes()[:100])
     run_sweep(spec, out, resume=True, workers=1, progress=False)
     assert out.read_bytes() == data
 
@@ -139,7 +165,9 @@ def test_collect_names_the_chunk_and_says_how_to_recover(reference, tmp_path):
     """A chunk damaged after it was checked makes collect() raise a message naming the chunk and --resume."""
     spec, _ = reference
     chunk_list = chunks(expand(spec), spec.chunk_size)
-    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size)
+    schema = runner_mod.SweepSchema.of(spec)
+    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size,
+                       (schema.table, schema.timing_table))
     ckpt.start(False, chunk_list=chunk_list)
     result = runner_mod.run_chunk(_payload(spec), 0, chunk_list[0])
     ckpt.write(result)
@@ -148,13 +176,15 @@ def test_collect_names_the_chunk_and_says_how_to_recover(reference, tmp_path):
         ckpt.collect(chunk_list[:1])
 
 
-def test_chunk_digest_covers_every_value(reference):
-    """The digest changes with any value of a chunk and not with the key order."""
-    data = {"chunk": 0, "rows": [[0, {"a": 1.5, "b": "MR+SR"}]], "cases": [0, 0]}
-    reordered = {"cases": [0, 0], "rows": [[0, {"b": "MR+SR", "a": 1.5}]], "chunk": 0}
-    assert chunk_digest(data) == chunk_digest(reordered)
-    changed = {"chunk": 0, "rows": [[0, {"a": 1.5000000000000002, "b": "MR+SR"}]], "cases": [0, 0]}
-    assert chunk_digest(data) != chunk_digest(changed)
+def test_chunk_digest_covers_every_value():
+    """The digest changes with any value, dtype or name of a chunk's arrays and not with their order."""
+    arrays = {"meta": np.frombuffer(b'{"chunk":0}', np.uint8), "r.x": np.array([1.5, 2.0]), "r.n": np.array([1, 2])}
+    reordered = dict(reversed(list(arrays.items())))
+    assert chunk_digest(arrays) == chunk_digest(reordered)
+    assert chunk_digest(arrays) != chunk_digest({**arrays, "r.x": np.array([1.5000000000000002, 2.0])})
+    assert chunk_digest(arrays) != chunk_digest({**arrays, "r.n": np.array([1, 2], dtype=np.int32)})
+    renamed = {("r.y" if k == "r.x" else k): v for k, v in arrays.items()}
+    assert chunk_digest(arrays) != chunk_digest(renamed)
 
 
 def _payload(spec):
@@ -189,7 +219,7 @@ def test_lock_of_a_killed_sweep_is_not_stale(tmp_path):
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while not list(out.with_name("o.csv.ckpt").glob("chunk-*.json")):
+        while not list(out.with_name("o.csv.ckpt").glob("chunk-*.npz")):
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.01)
         with pytest.raises(SweepLockedError, match=r"another sweep \(pid \d+\)"):

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import numpy as np
 import pytest
 from conftest import write_spec
 
@@ -164,7 +165,7 @@ def test_resume_in_process_reuses_checkpoints(tiny, tmp_path, monkeypatch):
         run_sweep(spec, out, workers=1, progress=False)
     assert not out.exists()
     ckpt = out.with_name("resume.csv.ckpt")
-    assert len(list(ckpt.glob("chunk-*.json"))) == 3
+    assert len(list(ckpt.glob("chunk-*.npz"))) == 3
     monkeypatch.setattr(runner_mod, "run_chunk", real)
     run = run_sweep(spec, out, resume=True, workers=1, progress=False)
     assert (run.chunks_resumed, run.chunks_run) == (3, 5)
@@ -313,7 +314,7 @@ def _kill_when(proc: subprocess.Popen, ckpt: Path, n_chunks: int, timeout: float
     while time.monotonic() < deadline:
         if proc.poll() is not None:
             return -1  # finished before the kill point
-        have = len(list(ckpt.glob("chunk-*.json"))) if ckpt.exists() else -1
+        have = len(list(ckpt.glob("chunk-*.npz"))) if ckpt.exists() else -1
         if (n_chunks == 0 and (ckpt / "manifest.json").exists()) or (n_chunks > 0 and have >= n_chunks):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
@@ -347,10 +348,11 @@ def test_sigkill_and_resume_is_byte_identical(tmp_path):
         assert have != -1, proc.stderr.read().decode()
         kills.append(have)
         assert not out.exists()
-        # checkpoints are whole JSON files: nothing half-written is left as a chunk
-        for p in ckpt.glob("chunk-*.json"):
-            json.loads(p.read_text())
-    assert len(list(ckpt.glob("chunk-*.json"))) >= 32
+        # checkpoints are whole .npz files: nothing half-written is left as a chunk
+        for p in ckpt.glob("chunk-*.npz"):
+            with np.load(p, allow_pickle=False) as f:
+                assert "digest" in f.files
+    assert len(list(ckpt.glob("chunk-*.npz"))) >= 32
     proc = _sweep_process(spec_path, out, resume=True)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr.decode()

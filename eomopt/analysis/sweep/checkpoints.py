@@ -4,18 +4,19 @@ A sweep writing ``FILE.csv`` keeps its finished chunks in ``FILE.csv.ckpt/``:
 
 * ``manifest.json``: the spec's fingerprint, the number of chunks, the chunk size and the
   checkpoint format; ``--resume`` refuses a folder written for another spec;
-* ``chunk-NNNNNN.json``: one finished chunk — its number, the fingerprint, its first and
-  last case, its rows and timings, and ``digest``, the SHA-256 of all of these in
-  canonical JSON (sorted keys, no spaces; floats as Python writes them, which read back
-  to the same bits).
+* ``chunk-NNNNNN.npz``: one finished chunk, columnar (numpy ``.npz``, no pickles): ``meta``
+  (its number, the fingerprint, its first and last case, as JSON), its rows and its
+  timings as one array per declared column (:class:`~eomopt.analysis.sweep.columns.Columns`:
+  floats as float64, every bit kept; text as UTF-8 with one code per row), and ``digest``,
+  the SHA-256 of every other array's name, dtype, shape and bytes, in name order.
 
-On resume every chunk file is checked before it is used: readable JSON, the right
+On resume every chunk file is checked before it is used: a readable ``.npz``, the right
 fingerprint, the digest of its content, its number matching its file name, its cases
-those of that chunk, and one or more rows per case in case order. A chunk that fails any
-check — a digit or a set name changed inside it, its index edited, a row removed, a
-half-written or foreign file — is logged with a warning saying what is wrong, deleted and
-recomputed; it is never resumed into the CSV. What is written therefore always equals an
-uninterrupted run, byte for byte.
+those of that chunk, every declared column present with its dtype, and one or more rows
+per case in case order. A chunk that fails any check — a digit or a set name changed
+inside it, its index edited, a row removed, a half-written or foreign file — is logged
+with a warning saying what is wrong, deleted and recomputed; it is never resumed into the
+CSV. What is written therefore always equals an uninterrupted run, byte for byte.
 
 The lock: a run holds an exclusive ``flock`` on ``FILE.csv.lock`` (next to the output)
 from before it touches the checkpoints until it has written the CSV; a second sweep on
@@ -28,29 +29,57 @@ not available (Windows) runs are not locked.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import logging
 import os
+import zipfile
 from pathlib import Path
 
+import numpy as np
+
+from eomopt.analysis.sweep.columns import Columns
 from eomopt.errors import EomoptError, SweepSpecError
-from eomopt.files import write_text_atomic
+from eomopt.files import write_bytes_atomic, write_text_atomic
 
 log = logging.getLogger(__name__)
 
-#: Version of the checkpoint files (2: chunks carry a content digest).
-FORMAT = 2
+#: Version of the checkpoint files (2: JSON chunks with a content digest; 3: columnar .npz chunks).
+FORMAT = 3
+#: Prefixes of the rows' and the timings' arrays in a chunk file.
+ROWS, TIMINGS = "r.", "t."
 
 
 class SweepLockedError(EomoptError):
     """Another sweep is writing the same output file."""
 
 
-def chunk_digest(data: dict) -> str:
-    """SHA-256 of a chunk's content (every key but ``digest``) in canonical JSON."""
-    body = {k: v for k, v in data.items() if k != "digest"}
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+def chunk_digest(arrays: dict) -> str:
+    """SHA-256 of a chunk's arrays (every one but ``digest``): name, dtype, shape and bytes, in name order."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        if name == "digest":
+            continue
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def chunk_arrays(chunk: int, fingerprint: str, cases: tuple[int, int], rows: Columns, timings: Columns) -> dict:
+    """The arrays of a chunk file (without its digest): meta, rows and timings."""
+    meta = json.dumps({"chunk": int(chunk), "fingerprint": fingerprint, "cases": [int(cases[0]), int(cases[1])]},
+                      sort_keys=True)
+    return {"meta": np.frombuffer(meta.encode("utf-8"), dtype=np.uint8), **rows.encode(ROWS),
+            **timings.encode(TIMINGS)}
+
+
+def _meta(arrays) -> dict | None:
+    try:
+        meta = json.loads(np.asarray(arrays["meta"], dtype=np.uint8).tobytes().decode("utf-8"))
+    except (KeyError, ValueError, TypeError):
+        return None
+    return meta if isinstance(meta, dict) else None
 
 
 class Checkpoints:
@@ -61,17 +90,20 @@ class Checkpoints:
         fingerprint: the spec's fingerprint.
         n_chunks: number of chunks.
         chunk_size: cases per chunk.
+        tables: the rows' and the timings' :class:`~eomopt.tables.Table` (the sweep's schema:
+            ``schema.table, schema.timing_table``); a chunk is checked against them.
     """
 
     MANIFEST = "manifest.json"
 
-    def __init__(self, output: Path, fingerprint: str, n_chunks: int, chunk_size: int):
+    def __init__(self, output: Path, fingerprint: str, n_chunks: int, chunk_size: int, tables=None):
         self.dir = checkpoint_dir(output)
         self.manifest = {"fingerprint": fingerprint, "n_chunks": n_chunks, "chunk_size": chunk_size,
                          "format": FORMAT}
+        self.tables = tables
 
     def path(self, chunk: int) -> Path:
-        return self.dir / f"chunk-{chunk:06d}.json"
+        return self.dir / f"chunk-{chunk:06d}.npz"
 
     def start(self, resume: bool, spec_file=None, chunk_list=None) -> set[int]:
         """Prepare the folder; return the chunks already done and valid (resume) or an empty set.
@@ -102,10 +134,10 @@ class Checkpoints:
         if not (self.dir / self.MANIFEST).exists():
             write_text_atomic(self.dir / self.MANIFEST, json.dumps(self.manifest, sort_keys=True), what="checkpoint")
         done = set()
-        for p in sorted(self.dir.glob("chunk-*.json")):
+        for p in sorted(self.dir.glob("chunk-*.npz")):
             index = self._index_of(p)
             data = self.read(p)
-            problem = "it is not readable JSON" if data is None else \
+            problem = "it is not a readable .npz file" if data is None else \
                 self.check(data, index, None if chunk_list is None or index is None or index >= len(chunk_list)
                            else chunk_list[index])
             if problem is None and chunk_list is not None and (index is None or index >= len(chunk_list)):
@@ -126,61 +158,88 @@ class Checkpoints:
 
     def check(self, data, index, cases=None) -> str | None:
         """What is wrong with the content of the checkpoint of chunk ``index``, or None if it is valid."""
+        return self._decode(data, index, cases)[0]
+
+    def _decode(self, data, index, cases=None):
+        """(problem or None, rows, timings) of a chunk file's arrays."""
         if not isinstance(data, dict):
-            return "not a JSON object"
-        if data.get("digest") != chunk_digest(data):
-            return "its content does not match its digest: it was edited or damaged"
-        if data.get("fingerprint") != self.manifest["fingerprint"]:
-            return "it was written for another spec"
-        if data.get("chunk") != index:
-            return f"it holds chunk {data.get('chunk')!r}, not chunk {index}"
-        rows = data.get("rows")
-        if not isinstance(rows, list) or not all(isinstance(r, list) and len(r) == 2 for r in rows):
-            return "its rows are malformed"
+            return "not a set of arrays", None, None
+        digest = data.get("digest")
+        try:
+            stored = np.asarray(digest, dtype=np.uint8).tobytes().decode("ascii") if digest is not None else None
+        except (ValueError, TypeError):
+            stored = None
+        if stored != chunk_digest(data):
+            return "its content does not match its digest: it was edited or damaged", None, None
+        meta = _meta(data)
+        if meta is None:
+            return "its meta record is unreadable", None, None
+        if meta.get("fingerprint") != self.manifest["fingerprint"]:
+            return "it was written for another spec", None, None
+        if meta.get("chunk") != index:
+            return f"it holds chunk {meta.get('chunk')!r}, not chunk {index}", None, None
+        rows = timings = None
+        if self.tables is not None:
+            try:
+                rows = Columns.decode(self.tables[0], data, ROWS)
+                timings = Columns.decode(self.tables[1], data, TIMINGS)
+            except EomoptError as exc:
+                return f"its rows are malformed ({exc})", None, None
         if cases is not None:
             first, last = cases[0].index, cases[-1].index
-            if data.get("cases") != [first, last]:
-                return f"it holds cases {data.get('cases')!r}, not [{first}, {last}]"
-            seen = [c for c, _ in rows]
-            if sorted(set(seen)) != [c.index for c in cases] or seen != sorted(seen):
-                return "it does not hold one or more rows per case, in case order"
-            timings = data.get("timings")
-            if not isinstance(timings, list) or [t[0] for t in timings] != [c.index for c in cases]:
-                return "its timings do not match its cases"
-        return None
+            if meta.get("cases") != [first, last]:
+                return f"it holds cases {meta.get('cases')!r}, not [{first}, {last}]", None, None
+            if rows is not None:
+                seen = rows.cases
+                want = np.fromiter((c.index for c in cases), dtype=np.int64, count=len(cases))
+                if len(seen) == 0 or np.any(np.diff(seen) < 0) or not np.array_equal(np.unique(seen), want):
+                    return "it does not hold one or more rows per case, in case order", None, None
+                if not np.array_equal(timings.cases, want):
+                    return "its timings do not match its cases", None, None
+        return None, rows, timings
 
     def write(self, result: dict):
-        data = dict(result)
-        data["digest"] = chunk_digest(data)
-        write_text_atomic(self.path(result["chunk"]), json.dumps(data, allow_nan=True, separators=(",", ":")),
-                          what="checkpoint")
+        """Write a worker's result (``{"chunk", "arrays"}``, see :func:`chunk_arrays`) with its digest."""
+        arrays = dict(result["arrays"])
+        arrays["digest"] = np.frombuffer(chunk_digest(arrays).encode("ascii"), dtype=np.uint8)
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        write_bytes_atomic(self.path(result["chunk"]), buf.getvalue(), what="checkpoint")
 
     @staticmethod
     def read(path: Path) -> dict | None:
+        """The arrays of a chunk file, or None (with a warning) when it cannot be read."""
         try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
+            with np.load(path, allow_pickle=False) as f:
+                return {k: f[k] for k in f.files}
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
             log.warning("ignoring unreadable checkpoint %s: %s", path, exc)
             return None
 
-    def collect(self, chunk_list) -> tuple[list[dict], list]:
-        """Rows and timings of every chunk, in case order; raise if one is missing or corrupt."""
-        rows, timings = [], []
+    def chunks(self, chunk_list):
+        """Yield (rows, timings) of every chunk, in case order; raise if one is missing or corrupt."""
         for i, cases in enumerate(chunk_list):
             data = self.read(self.path(i))
-            problem = "it is missing or unreadable" if data is None else self.check(data, i, cases)
+            problem, rows, timings = ("it is missing or unreadable", None, None) if data is None else \
+                self._decode(data, i, cases)
+            if problem is None and rows is None:
+                problem = "the checkpoints were opened without the sweep's tables"
             if problem is not None:
                 raise EomoptError(f"checkpoint of chunk {i} in {self.dir} is corrupt ({problem}); run the same "
                                   "command again with --resume to recompute it, or without --resume to start over")
-            rows += [r for _, r in data["rows"]]
-            timings += data["timings"]
-        return rows, timings
+            yield rows, timings
+
+    def collect(self, chunk_list) -> tuple[Columns, Columns]:
+        """Rows and timings of every chunk together (in memory: :meth:`chunks` streams them)."""
+        parts = list(self.chunks(chunk_list))
+        return (Columns.concat(self.tables[0], [r for r, _ in parts]),
+                Columns.concat(self.tables[1], [t for _, t in parts]))
 
     def remove(self):
         """Delete the checkpoint files this runner writes, then the folder."""
         if not self.dir.exists():
             return
-        for p in [*self.dir.glob("chunk-*.json"), *self.dir.glob(".*.tmp"), self.dir / self.MANIFEST]:
+        for p in [*self.dir.glob("chunk-*.npz"), *self.dir.glob(".*.tmp"), self.dir / self.MANIFEST]:
             p.unlink(missing_ok=True)
         try:
             self.dir.rmdir()

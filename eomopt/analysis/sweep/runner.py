@@ -2,12 +2,14 @@
 
 :func:`run_sweep` expands a :class:`~eomopt.analysis.sweep.spec.SweepSpec` into its cases
 (:mod:`~eomopt.analysis.sweep.cases`), cuts them into chunks of ``run.chunk_size`` cases
-and hands the chunks to an engine (:mod:`~eomopt.analysis.sweep.engines`). Each finished
-chunk is written to ``FILE.csv.ckpt/chunk-NNNNNN.json`` (temporary file, then rename),
-next to a manifest holding the spec's fingerprint. When every chunk is there the table
-is assembled *from the checkpoint files* — always, also in an uninterrupted run — in case
-order, validated against the task's schema and written with
-:func:`eomopt.files.write_csv` (temporary file, then rename); the checkpoints are
+and hands the chunks to an engine (:mod:`~eomopt.analysis.sweep.engines`). A worker returns
+its chunk's rows as columns (:mod:`~eomopt.analysis.sweep.columns`: one array per declared
+column, checked against the task's schema), and each finished chunk is written to
+``FILE.csv.ckpt/chunk-NNNNNN.npz`` (temporary file, then rename), next to a manifest
+holding the spec's fingerprint. When every chunk is there the table is written *from the
+checkpoint files* — always, also in an uninterrupted run — chunk after chunk in case
+order, straight from the columns into the CSV (temporary file, then rename: only one
+chunk is in memory at a time, never a Python dict per row); the checkpoints are
 then removed. Each chunk carries a digest of its content, checked on resume, and a lock
 keeps a second sweep off the same output (see :mod:`~eomopt.analysis.sweep.checkpoints`).
 Hence:
@@ -65,6 +67,7 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
@@ -86,7 +89,6 @@ from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
     target_of,
 )
 from eomopt.errors import EomoptError, InputError
-from eomopt.files import write_csv
 from eomopt.tables import (
     CASE_KEYS,
     CASE_TIME,
@@ -122,6 +124,7 @@ class SweepSchema:
 
     table: Table
     timing: tuple[str, ...]
+    timing_table: Table | None = None
 
     @classmethod
     def of(cls, spec) -> "SweepSchema":
@@ -143,7 +146,11 @@ class SweepSchema:
         columns = (*keys, *(c for c in rest.columns if c.name not in names))
         table = Table(f"sweep-{spec.task}", columns, tuple(c.name for c in keys),
                       f"one row per case of a {spec.task} sweep")
-        return cls(table, tuple(timing))
+        case_keys_ = list(SWEEP_KEYS[spec.task])
+        timing_table = Table(f"sweep-{spec.task}-timing",
+                             (*case_keys_, CASE_TIME, *(TIMING if spec.task == "solve" else ())),
+                             tuple(c.name for c in case_keys_), "one row per case: its timings")
+        return cls(table, tuple(timing), timing_table)
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -206,31 +213,49 @@ def _quiet_solvers():
 
 
 def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
+    from eomopt.analysis.sweep.checkpoints import chunk_arrays
+    from eomopt.analysis.sweep.columns import Columns
+
     spec, schema = payload["spec"], payload["schema"]
     start = time.perf_counter()
-    items = []
     models = models_of(payload, cases)
-    for case in cases:
-        base = payload["models"][case.problem]
-        try:
-            magnitude = simulate_magnitude(spec, base) if spec.task == "simulate" else target_of(spec, case, base)[1]
-        except EomoptError:
-            magnitude = math.nan
-        items.append(Resolved(case, case_keys(spec, case, magnitude_Nm=magnitude),
-                              models[case.problem, case.sample]))
-    outcomes = TASKS[spec.task].run(payload, items)
+    keys_of = _KeysOf(spec, payload)
+    items = [Resolved(case, keys_of(case), models[case.problem, case.sample]) for case in cases]
+    rows, outcomes = TASKS[spec.task].run_columns(payload, items)
     # A batch's wall time, shared by its cases (the sidecar's case_time_s).
     per_case = (time.perf_counter() - start) / len(cases)
-    rows, timings = [], []
-    for it in items:
-        case_rows, timing = outcomes[it.case.index]
-        sigma = 0.0 if spec.perturbation is None or it.case.sample == 0 else spec.perturbation.sigma_mm
-        for r in case_rows:
-            r["sigma_mm"] = sigma
-            rows.append([it.case.index, schema.check_row(r, f"case {it.case.index}")])
-        timings.append([it.case.index, {**timing, "case_time_s": per_case}])
-    return {"chunk": chunk, "fingerprint": payload["fingerprint"], "cases": [cases[0].index, cases[-1].index],
-            "rows": rows, "timings": timings}
+    timing = schema.timing_table
+    data = {c.name: [it.keys[c.name] for it in items] for c in timing.columns if c.name in timing.keys}
+    data["case_time_s"] = np.full(len(items), per_case)
+    for c in TIMING_COLUMNS:
+        if c in timing:
+            data[c] = np.array([float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items])
+    timings = Columns.from_rows(timing, [it.case.index for it in items],
+                                [dict(zip(data, values)) for values in zip(*data.values())], "sweep timing")
+    first, last = cases[0].index, cases[-1].index
+    return {"chunk": chunk, "fingerprint": payload["fingerprint"], "cases": [first, last],
+            "arrays": chunk_arrays(chunk, payload["fingerprint"], (first, last), rows, timings)}
+
+
+class _KeysOf:
+    """case_keys of the cases of a chunk: the magnitude and the axis values computed once per
+    combination of axes, the sample added per case."""
+
+    def __init__(self, spec, payload):
+        self.spec, self.payload, self.cache = spec, payload, {}
+
+    def __call__(self, case: Case) -> dict:
+        key = case._replace(index=0, sample=0)
+        base = self.cache.get(key)
+        if base is None:
+            spec, model = self.spec, self.payload["models"][case.problem]
+            try:
+                magnitude = simulate_magnitude(spec, model) if spec.task == "simulate" else \
+                    target_of(spec, case, model)[1]
+            except EomoptError:
+                magnitude = math.nan
+            base = self.cache[key] = case_keys(spec, case, magnitude_Nm=magnitude)
+        return {**base, "sample": int(case.sample)}
 
 
 # --- driver ---------------------------------------------------------------------------------
@@ -315,7 +340,7 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
     cases = expand(spec)
     chunk_list = chunks(cases, spec.chunk_size)
     fingerprint = spec.fingerprint()
-    ckpt = Checkpoints(output, fingerprint, len(chunk_list), spec.chunk_size)
+    ckpt = Checkpoints(output, fingerprint, len(chunk_list), spec.chunk_size, (schema.table, schema.timing_table))
     output.parent.mkdir(parents=True, exist_ok=True)
     with OutputLock(output):
         for stale in output.parent.glob(f".{output.name}.*.tmp"):
@@ -340,31 +365,42 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
                         bar.update(result["cases"][1] - result["cases"][0] + 1)
             finally:
                 eng.close()
-        rows, timings = ckpt.collect(chunk_list)
-        frame = schema.frame(rows)
-        write_csv(frame, output, columns=schema.columns, precision=precision)
-        tpath = _write_timings(spec, schema, cases, timings, output, payload)
+        statuses = _write_outputs(ckpt, chunk_list, schema, output, precision)
+        tpath = timing_path(output)
         ckpt.remove()
-    statuses = frame["status"].value_counts().sort_index().to_dict()
-    run = SweepRun(output, tpath, len(cases), len(frame), {str(k): int(v) for k, v in statuses.items()},
+    run = SweepRun(output, tpath, len(cases), sum(statuses.values()), dict(sorted(statuses.items())),
                    len(todo), len(done), time.perf_counter() - t0, description)
     log.info("sweep %s: wrote %d rows to %s in %.1f s (%s)", spec.name, run.n_rows, output, run.elapsed_s,
              description)
     return run
 
 
-def _write_timings(spec, schema, cases, timings, output, payload) -> Path:
-    rows = []
-    for (index, timing), case in zip(timings, cases):
-        if index != case.index:
-            raise EomoptError("timing records are out of order")
-        base = payload["models"][case.problem]
-        try:
-            magnitude = simulate_magnitude(spec, base) if spec.task == "simulate" else target_of(spec, case, base)[1]
-        except EomoptError:
-            magnitude = math.nan
-        row = case_keys(spec, case, magnitude_Nm=magnitude)
-        row.update({c: float(timing.get(c, math.nan)) for c in schema.timing if c not in row})
-        rows.append(row)
-    frame = pd.DataFrame(rows, columns=list(schema.timing))
-    return write_csv(frame, timing_path(output))
+def _write_outputs(ckpt, chunk_list, schema, output, precision) -> dict:
+    """Stream the checkpoints, chunk by chunk, into the CSV and its timing sidecar (both atomic);
+    return the number of rows per status. Only one chunk's columns are in memory at a time."""
+    from eomopt.files import _PRECISION, _check_precision, write_parts_atomic
+
+    row_digits = _check_precision(_PRECISION.get() if precision is None else precision)
+    timing_digits = _PRECISION.get()
+    statuses: dict = {}
+    timing_parts: list = []
+    keys = list(schema.keys)
+
+    def body():
+        yield ",".join(schema.columns) + "\n"
+        for rows, timings in ckpt.chunks(chunk_list):
+            if keys and len(rows):
+                frame = pd.DataFrame({k: rows.data[k] for k in keys})
+                dup = frame.duplicated(keep=False)
+                if dup.any():
+                    raise EomoptError(f"{schema.table.name} table: duplicate key rows, e.g. "
+                                      f"{frame[dup].iloc[0].to_dict()}")
+            for status in rows.data["status"]:
+                statuses[status] = statuses.get(status, 0) + 1
+            timing_parts.append(timings.csv_text(timing_digits).encode("utf-8"))
+            yield rows.csv_text(row_digits)
+
+    write_parts_atomic(output, body())
+    write_parts_atomic(timing_path(output),
+                       [(",".join(schema.timing_table.names) + "\n").encode("utf-8"), *timing_parts])
+    return statuses

@@ -219,6 +219,11 @@ class Task:
                     out[it.case.index] = self.run_safely(payload, it)
         return out
 
+    def run_columns(self, payload, items: list[Resolved]):
+        """The rows of every case as :class:`~eomopt.analysis.sweep.columns.Columns` of the sweep's
+        table (``sigma_mm`` filled in), in case order, and the timings by case index."""
+        return columns_of(payload, items, self.run(payload, items))
+
     def run_safely(self, payload, it: Resolved) -> Outcome:
         """One case; an exception becomes an ``error`` row."""
         try:
@@ -248,6 +253,32 @@ class Task:
                     out.update({it.case.index: self.run_safely(payload, it) for it in group})
                     continue
             yield group, model, geo
+
+
+def sigma_of(spec, sample: int) -> float:
+    """The ``sigma_mm`` of a case: the perturbation's σ, 0 for the nominal anatomy (sample 0) or none."""
+    return 0.0 if spec.perturbation is None or sample == 0 else float(spec.perturbation.sigma_mm)
+
+
+def columns_of(payload, items: list[Resolved], outcomes: dict):
+    """:meth:`Task.run_columns` of row outcomes: the rows of ``items`` found in ``outcomes``, checked
+    against the table column by column, and their timings."""
+    from eomopt.analysis.sweep.columns import Columns
+
+    spec, table = payload["spec"], payload["schema"].table
+    cases, rows, timings = [], [], {}
+    for it in items:
+        got = outcomes.get(it.case.index)
+        if got is None:
+            continue
+        case_rows, timing = got
+        sigma = sigma_of(spec, it.case.sample)
+        for r in case_rows:
+            r["sigma_mm"] = sigma
+            rows.append(r)
+            cases.append(it.case.index)
+        timings[it.case.index] = timing
+    return Columns.from_rows(table, cases, rows, "sweep"), timings
 
 
 # --- geometry of a group of cases -------------------------------------------------------------
@@ -607,17 +638,48 @@ class SearchTask(Task):
             rows.append(row)
         return rows, {}
 
-    def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
-        from eomopt.analysis.search import batch_rows, search_many
+    def run_columns(self, payload, items: list[Resolved]):
+        """Summary rows straight from the search's arrays into columns (no dict per row); subset rows
+        as :class:`Task` does."""
+        from eomopt.analysis.sweep.columns import Columns
 
-        spec, schema = payload["spec"], payload["schema"]
-        max_size = spec.options["max_size"]
-        tested = _SIZES <= max_size
-        summary = spec.options["rows"] == "summary"
+        if payload["spec"].options["rows"] != "summary":
+            return super().run_columns(payload, items)
+        schema = payload["schema"]
         out: dict[int, Outcome] = {}
+        valid = []
+        for it in items:
+            if it.valid:
+                valid.append(it)
+            else:
+                out[it.case.index] = ([failed_row(schema, it.keys, INVALID_MODEL, it.model, payload)], {})
+        blocks, timings = [], {}
+        if valid:
+            try:
+                for todo, batch, timing in self._searches(payload, valid, out):
+                    block = summary_columns(payload, todo, batch)
+                    blocks.append(block)
+                    timings.update(dict.fromkeys(block.cases.tolist(), timing))
+            except Exception as exc:  # noqa: BLE001 - a failing batch is re-run case by case
+                log.info("batch of %d cases failed (%s: %s); running them one by one", len(valid),
+                         type(exc).__name__, exc)
+                blocks, timings = [], {}
+                out.update({it.case.index: self.run_safely(payload, it) for it in valid})
+        rest, rest_timings = columns_of(payload, items, out)
+        timings.update(rest_timings)
+        return Columns.concat(schema.table, [rest, *blocks]), timings
+
+    def _searches(self, payload, items: list[Resolved], out: dict):
+        """(todo, batch, timing) per bound kind: the checked search of the targets of every anatomy of
+        the batch in one call; cases whose geometry fails go case by case into ``out``."""
+        from eomopt.analysis.search import search_many
+
+        spec = payload["spec"]
+        max_size = spec.options["max_size"]
         # the targets of every anatomy of the batch, then one checked search per bound kind over all
         # of them (a search call per perturbed anatomy cost more than its six targets' search)
         parts = {False: [], True: []}
+        torques: dict = {}
         for group, model, geo in self.geometries(payload, items, out):
             for hill in (False, True):
                 members = [it for it in group if bool(it.keys["hill"]) is hill]
@@ -625,11 +687,12 @@ class SearchTask(Task):
                     continue
                 js = [geo.index[it.case.orientation] for it in members]
                 # the inertial load adds nothing: no Orientation per case for it (they cost more than the search)
-                loads = np.stack([np.zeros(3) if it.keys["load"] == "inertial"
-                                  else load_torque_of(model, it.keys["load"], geo.orientation(j))
-                                  for it, j in zip(members, js)])
-                T = np.stack([_target_torque(model, target_of(spec, it.case, payload["models"][it.case.problem])[0])
-                              for it in members]) + loads
+                loads = np.zeros((len(members), 3))
+                for m, (it, j) in enumerate(zip(members, js)):
+                    if it.keys["load"] != "inertial":
+                        loads[m] = load_torque_of(model, it.keys["load"], geo.orientation(j))
+                # the target depends on the model through its inertia only (target_torque): once per value
+                T = np.stack([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
                 parts[hill].append((group, model, geo, members, js, T, loads))
         for hill, todo in parts.items():
             if not todo:
@@ -644,10 +707,20 @@ class SearchTask(Task):
             # Checked arrays; a target the engine cannot settle was searched again by the LP path.
             batch = search_many(G, T, lower=lower, upper=upper, rtol=spec.options["rtol"], inertia=inertia,
                                 max_size=max_size)
-            timing = {"solve_time_s": (time.perf_counter() - start) / len(T)}
+            yield todo, batch, {"solve_time_s": (time.perf_counter() - start) / len(T)}
+
+    def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
+        from eomopt.analysis.search import batch_rows
+
+        spec, schema = payload["spec"], payload["schema"]
+        max_size = spec.options["max_size"]
+        tested = _SIZES <= max_size
+        summary = spec.options["rows"] == "summary"
+        out: dict[int, Outcome] = {}
+        for todo, batch, timing in self._searches(payload, items, out):
             k = 0
             summaries = batch_summaries(batch, tested) if summary else None
-            for group, model, geo, members, _, _, loads in todo:
+            for group, model, geo, members, _, T, loads in todo:
                 source = None if summary else source_row(payload, group[0].case.problem)
                 for m, it in enumerate(members):
                     if summary:
@@ -661,7 +734,7 @@ class SearchTask(Task):
                     keys = it.keys
                     base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
                             "pitch_deg": keys["pitch_deg"], "roll_deg": keys["roll_deg"], "hill": keys["hill"],
-                            **{f"target_{a}_Nm": float(v) for a, v in zip("xyz", T[k])}, **source,
+                            **{f"target_{a}_Nm": float(v) for a, v in zip("xyz", T[m])}, **source,
                             "load": keys["load"], **{f"load_{a}_Nm": float(v) for a, v in zip("xyz", loads[m])}}
                     rows = []
                     for r in batch_rows(batch, k, base=base, max_size=max_size):
@@ -672,6 +745,95 @@ class SearchTask(Task):
                     out[it.case.index] = rows, timing
                     k += 1
         return out
+
+
+def _cached_target(cache: dict, spec, payload, case, model) -> np.ndarray:
+    """_target_torque of a case, computed once per (problem, target, magnitude, inertia) of a batch."""
+    key = (case.problem, case.target, case.magnitude, float(model.inertia))
+    t = cache.get(key)
+    if t is None:
+        t = cache[key] = _target_torque(model, target_of(spec, case, payload["models"][case.problem])[0])
+    return t
+
+
+def _pattern_strings(patterns: np.ndarray, label) -> list:
+    """``label(row)`` of every row of a 2-d array, computed once per distinct row."""
+    if len(patterns) == 0:
+        return []
+    uniq, inverse = np.unique(patterns, axis=0, return_inverse=True)
+    texts = np.array([label(u) for u in uniq] + [""], dtype=object)[:-1]
+    return texts[np.asarray(inverse).reshape(-1)].tolist()
+
+
+def summary_columns(payload, todo, batch):
+    """The summary rows of a searched batch as Columns of the sweep's table: the same values as
+    :func:`batch_summaries` and :func:`add_tensions` (bit for bit), from whole-array operations.
+
+    Args:
+        payload: the sweep's payload.
+        todo: the batch's (group, model, geo, members, js, T, loads) records, in row order.
+        batch: their :class:`eomopt.analysis.search.SearchMany`.
+    """
+    from eomopt.analysis.sweep.columns import Columns
+    from eomopt.exact.search import ROW_STATUSES
+
+    spec, table = payload["spec"], payload["schema"].table
+    members = [it for *_, mem, _, _, _ in todo for it in mem]
+    scale = np.concatenate([np.broadcast_to(np.asarray(model.tension_scale, dtype=float), (len(mem), N_MUSCLES))
+                            for _, model, _, mem, _, _, _ in todo])
+    n = len(members)
+    tested = _SIZES <= spec.options["max_size"]
+    bal = batch.balanced[:n] & tested
+    mini = batch.minimal[:n] & tested
+    codes = np.where(tested, batch.status_code[:n], 0)
+    counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
+    n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
+    # minimal sets first, by increasing l2 cost, ties by label (batch_summaries' order)
+    order_labels = np.argsort(np.array(_LABELS))
+    rank = np.empty(len(_LABELS), dtype=np.int64)
+    rank[order_labels] = np.arange(len(_LABELS))
+    cost = np.asarray(batch.cost_l2[:n], dtype=float)
+    order = np.lexsort((np.broadcast_to(rank, cost.shape), cost, ~mini), axis=-1)
+    ordered = np.where(np.arange(len(_LABELS))[None, :] < n_min[:, None], order, len(_LABELS))
+
+    def status_of(count):
+        bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(count) if c != 0 and k))
+        return ("error" if "error" in bad else ("unproven" if bad else "ok")) + "\0" + \
+            ", ".join(f"{v} subsets {k}" for k, v in bad.items())
+
+    status_msg = [t.split("\0", 1) for t in _pattern_strings(counts, status_of)]
+    has = n_min > 0
+    rows = np.arange(n)
+    best = np.where(has, order[:, 0], 0)
+    nan = np.full(n, np.nan)
+    forces = np.where(has[:, None], batch.forces[rows, best], np.nan)
+    with np.errstate(invalid="ignore", over="ignore"):
+        tensions = np.where(np.isfinite(forces), forces * scale, np.nan)
+    labels = np.array(_LABELS + [""], dtype=object)
+    data = {name: [it.keys[name] for it in members] for name in table.keys}
+    data.update({
+        "sigma_mm": [sigma_of(spec, it.case.sample) for it in members],
+        "status": [sm[0] for sm in status_msg],
+        "message": [sm[1] for sm in status_msg],
+        "n_balanced": n_bal.astype(np.int64), "n_minimal": n_min.astype(np.int64),
+        "minimal_sets": _pattern_strings(ordered, lambda u: ";".join(_LABELS[t] for t in u if t < len(_LABELS))),
+        "balanced_sets": _pattern_strings(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
+        "best_set": labels[np.where(has, best, len(_LABELS))].tolist(),
+        "best_size": np.where(has, _SIZES[best], 0).astype(np.int64),
+        "best_cost_l2": np.where(has, batch.cost_l2[rows, best], nan),
+        "best_cost_l1": np.where(has, batch.cost_l1[rows, best], nan),
+        "best_margin": np.where(has, batch.margin[rows, best], nan),
+    })
+    for j, m in enumerate(MUSCLES):
+        data[f"force_{m}_N"] = forces[:, j]
+        data[f"tension_{m}_N"] = tensions[:, j]
+    for c in table.columns:
+        if c.dtype != "str":
+            data[c.name] = np.asarray(data[c.name], dtype={"float": np.float64, "int": np.int64,
+                                                            "bool": np.bool_}[c.dtype])
+        elif not all(type(v) is str for v in data[c.name]):
+            raise EomoptError(f"sweep: column {c.name} expects str")
+    return Columns(table, [it.case.index for it in members], data)
 
 
 # --- simulate ---------------------------------------------------------------------------------
@@ -724,4 +886,5 @@ def simulate_magnitude(spec, model) -> float:
 
 
 __all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
-           "batch_solver", "batch_summaries", "batch_summary", "force_solver", "models_of", "search_summary"]
+           "batch_solver", "batch_summaries", "batch_summary", "columns_of", "force_solver", "models_of",
+           "search_summary", "sigma_of", "summary_columns"]
