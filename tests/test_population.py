@@ -81,3 +81,16 @@ def test_population_report_has_the_table_4_probabilities_and_figure(tiny, tmp_pa
     assert "P(Table 4 set balances) [95% CI]" in body and "3 perturbed anatomies" in body
     assert {f.name for f in files} == {"population-probabilities.csv", "population.png"}
     assert all(f.stat().st_size > 0 for f in files)
+
+
+def test_population_table4_probabilities_from_the_sweep(tiny, tmp_path):
+    """P(Table 4's set balances) per motion from the population's own summary rows: six motions, n = 3 samples."""
+    from eomopt.report.studies import paper_set, population_table
+
+    _, data = tiny
+    path = tmp_path / "population.csv"
+    path.write_bytes(data)
+    table = population_table(path)
+    assert len(table) == 6 and (table["n"] + table["excluded"] == 3).all()
+    for _, r in table.iterrows():
+        assert r["table4_set"] == paper_set(r["motion"]) and 0 <= r["balanced"] <= r["n"]

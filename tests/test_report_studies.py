@@ -201,3 +201,53 @@ def test_search_summary_rows_carry_tensions(kim):
     row = add_tensions({f"force_{m}_N": f for m, f in zip(MUSCLES, forces)}, kim)
     expected = forces * np.asarray(kim.tension_scale)
     assert [row[f"tension_{m}_N"] for m in MUSCLES] == pytest.approx(expected.tolist(), rel=1e-15)
+
+
+# --- population: P(Table 4's set balances) ------------------------------------------------------
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval from its closed form (independent of scipy's binomtest)."""
+    centre = (k + z * z / 2) / (n + z * z)
+    half = z / (n + z * z) * (k * (n - k) / n + z * z / 4) ** 0.5
+    return centre - half, centre + half
+
+
+def _population_csv(tmp_path):
+    """A small population table: adduction's Table 4 set (MR+SR+IR) balances 7 of 10 valid samples, one more
+    sample is invalid; elevation's (LR+SR+IO) 0 of 10, though a superset and a near-name balance."""
+    rows = [{"problem": "kim2020", "sample": 0, "motion": m, "status": "ok", "sigma_mm": 0.0,
+             "balanced_sets": "MR+SR+IR;LR+MR+SR+IR" if m == "adduction" else "LR+SR"} for m in ("adduction", "elevation")]
+    for s in range(1, 12):
+        rows.append({"problem": "kim2020", "sample": s, "motion": "adduction", "sigma_mm": 0.5,
+                     "status": "invalid_model" if s == 11 else "ok",
+                     "balanced_sets": "MR+SR+IR" if s <= 7 or s == 11 else "LR+MR+SR+IR"})
+        if s <= 10:
+            rows.append({"problem": "kim2020", "sample": s, "motion": "elevation", "status": "ok", "sigma_mm": 0.5,
+                         "balanced_sets": "LR+SR+IO+SO;LR+SR+I"})
+    path = tmp_path / "population.csv"
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+def test_population_table_counts_table4_sets_with_wilson_intervals(tmp_path):
+    """P(Table 4's set balances) counts exact set names over valid perturbed samples; intervals are Wilson's."""
+    from eomopt.report.studies import population_table
+
+    table = population_table(_population_csv(tmp_path)).set_index("motion")
+    add, ele = table.loc["adduction"], table.loc["elevation"]
+    assert (add["table4_set"], add["n"], add["balanced"], add["excluded"]) == ("MR+SR+IR", 10, 7, 1)
+    assert (ele["n"], ele["balanced"], ele["excluded"]) == (10, 0, 0)  # LR+SR+IO+SO is not LR+SR+IO
+    assert add["nominal_balances"] and not ele["nominal_balances"]
+    for r, k in ((add, 7), (ele, 0)):
+        assert r["p_balanced"] == k / 10
+        assert np.allclose((r["ci_low"], r["ci_high"]), _wilson(k, 10), rtol=0, atol=1e-12)
+
+
+def test_population_report_writes_table_and_figure_or_nothing(tmp_path):
+    """The report writes its table and figure for a population CSV, and returns None when there is none."""
+    from eomopt.report.studies import population_report
+
+    assert population_report(tmp_path / "absent.csv", tmp_path / "figures") is None
+    body, files = population_report(_population_csv(tmp_path), tmp_path / "figures")
+    assert {f.name for f in files} == {"population-table4.csv", "population-table4.png"}
+    assert all(f.stat().st_size > 0 for f in files)
+    assert "| kim2020 | adduction | MR+SR+IR | 0.70 [" in body and "population-table4.png" in body

@@ -9,7 +9,9 @@
   and minimal set, the probability that the set balances the motion over the perturbed
   samples, with a 95 % Wilson interval (:func:`scipy.stats.binomtest`); a short table of
   the paper's set and the most robust set per motion, the full table as CSV, and a plot
-  that marks the paper's set. :func:`robustness_report`.
+  that marks the paper's set. :func:`robustness_report`. For the population sweep (10⁵
+  anatomies, summary rows read in pieces): P(the paper's Table 4 set balances) per motion
+  with its interval, a small table and a figure. :func:`population_report`.
 * Formulation comparison (solve task, every formulation × installed solver): success
   rate, median and worst solve time, worst recomputed residual and bound violation,
   deviation from the reference solver's forces, support size; a short table per
@@ -479,6 +481,147 @@ def robustness_findings(table: pd.DataFrame) -> list[str]:
         out.append(f"{problem}: " + "; ".join(f"{r['motion']} {r['Table 4 set']} {r['P(Table 4 set balances) [95% CI]']}"
                                               for _, r in sub.iterrows()))
     return out
+
+
+# --- population (the 10^5-anatomy robustness sweep) --------------------------------------------
+#: Columns of a population sweep its report reads (the summary rows are read in pieces of this many).
+_POPULATION_COLUMNS = ["problem", "sample", "motion", "status", "balanced_sets", "sigma_mm"]
+_POPULATION_PIECE = 200_000
+
+
+def population_table(csv) -> pd.DataFrame:
+    """P(the paper's Table 4 set balances the motion) per (problem, motion) of a population sweep.
+
+    Reads only the columns it needs, in pieces of ``_POPULATION_PIECE`` rows (a 10^5-anatomy
+    sweep is 600 006 rows): n = perturbed samples whose search is ``ok`` (sample > 0),
+    ``balanced`` = how many of them list Table 4's set in ``balanced_sets``, with its
+    Wilson interval; ``excluded`` = perturbed samples not ``ok`` (an invalid perturbed
+    anatomy, a failed subset); ``nominal_balances``: Table 4's set balances the nominal
+    anatomy (sample 0).
+
+    Returns:
+        One row per (problem, motion) with a Table 4 set, motions in their usual order:
+        ``problem, motion, table4_set, n, balanced, p_balanced, ci_low, ci_high, excluded,
+        nominal_balances, sigma_mm``.
+    """
+    acc: dict = {}
+    for piece in pd.read_csv(csv, usecols=_POPULATION_COLUMNS, keep_default_na=False, na_values=[""],
+                             dtype={"balanced_sets": str, "status": str, "motion": str, "problem": str},
+                             chunksize=_POPULATION_PIECE):
+        piece["balanced_sets"] = piece["balanced_sets"].fillna("")
+        for (problem, motion), sub in piece.groupby(["problem", "motion"], sort=False):
+            target = paper_set(motion)
+            if not target:
+                continue
+            has = (";" + sub["balanced_sets"] + ";").str.contains(f";{target};", regex=False)
+            perturbed = (sub["sample"] > 0).to_numpy()
+            ok = (sub["status"] == "ok").to_numpy()
+            a = acc.setdefault((problem, motion), {"n": 0, "balanced": 0, "excluded": 0, "nominal_balances": None,
+                                                   "sigma_mm": float("nan")})
+            a["n"] += int((perturbed & ok).sum())
+            a["balanced"] += int((perturbed & ok & has.to_numpy()).sum())
+            a["excluded"] += int((perturbed & ~ok).sum())
+            nominal = (~perturbed) & ok
+            if nominal.any():
+                a["nominal_balances"] = bool(has.to_numpy()[nominal][0])
+            if perturbed.any():
+                a["sigma_mm"] = float(sub["sigma_mm"].to_numpy()[perturbed][0])
+    rows = []
+    order = {m: i for i, m in enumerate(MOTIONS)}
+    for (problem, motion), a in sorted(acc.items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 99))):
+        lo, hi = wilson_interval(a["balanced"], a["n"])
+        rows.append({"problem": problem, "motion": motion, "table4_set": paper_set(motion), "n": a["n"],
+                     "balanced": a["balanced"], "p_balanced": a["balanced"] / a["n"] if a["n"] else float("nan"),
+                     "ci_low": lo, "ci_high": hi, "excluded": a["excluded"],
+                     "nominal_balances": a["nominal_balances"], "sigma_mm": a["sigma_mm"]})
+    return pd.DataFrame(rows, columns=["problem", "motion", "table4_set", "n", "balanced", "p_balanced", "ci_low",
+                                       "ci_high", "excluded", "nominal_balances", "sigma_mm"])
+
+
+def population_figure(table: pd.DataFrame, path) -> Path:
+    """P(Table 4's set balances) per motion with its Wilson interval, one colour per problem."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    motions = list(dict.fromkeys(table["motion"]))
+    problems = list(dict.fromkeys(table["problem"]))
+    fig = Figure(figsize=(9, 4.8), layout="constrained")
+    ax = fig.subplots()
+    x = np.arange(len(motions))
+    w = 0.8 / max(len(problems), 1)
+    for j, problem in enumerate(problems):
+        sub = table[table["problem"] == problem].set_index("motion").reindex(motions)
+        p = sub["p_balanced"].to_numpy(dtype=float)
+        err = np.vstack([p - sub["ci_low"].to_numpy(dtype=float), sub["ci_high"].to_numpy(dtype=float) - p])
+        xx = x + (j - (len(problems) - 1) / 2) * w
+        ax.bar(xx, p, width=w, yerr=err, capsize=3, color=matplotlib.colormaps["tab10"](j), label=problem)
+        for xk, (_, r) in zip(xx, sub.iterrows()):
+            if np.isfinite(r["p_balanced"]):
+                ax.text(xk, min(r["ci_high"] + 0.02, 1.04), f"{int(r['balanced'])}/{int(r['n'])}", ha="center",
+                        fontsize=7, rotation=90 if len(problems) > 1 else 0, va="bottom")
+    ax.set_xticks(x, [f"{m}\n{paper_set(m)}" for m in motions], fontsize=8)
+    ax.set_ylim(0, 1.12)
+    ax.set_ylabel(f"P(Table 4's set balances), {CONFIDENCE:.0%} Wilson interval")
+    n = int(table["n"].max()) if len(table) else 0
+    sigma = table["sigma_mm"].dropna()
+    ax.set_title(f"Population: Table 4's sets under anatomical noise (σ = "
+                 f"{float(sigma.iloc[0]) if len(sigma) else float('nan'):g} mm, n = {n} valid samples per motion)",
+                 fontsize=10)
+    if len(problems) > 1:
+        ax.legend(title="anatomy", frameon=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, path, dpi=100)
+    return path
+
+
+def population_report(csv, folder, *, stem: str = "population", link=lambda p: p.name):
+    """Markdown paragraph, table CSV and figure of P(Table 4's set balances) in a population sweep,
+    or None when ``csv`` does not exist (the population is run by ``eomopt reproduce --full`` and
+    ``benchmarks/bench_studies.py --population`` only).
+
+    Returns:
+        (markdown, [table_csv, figure]) or None.
+    """
+    csv = Path(csv)
+    if not csv.exists():
+        return None
+    from eomopt.files import write_csv
+
+    table = population_table(csv)
+    folder = Path(folder)
+    table_csv = write_csv(table, folder / f"{stem}-table4.csv")
+    figure = population_figure(table, folder / f"{stem}-table4.png")
+    shown = table.assign(**{
+        "P(Table 4 set balances) [95% CI]": [proportion_text(int(k), int(n)) for k, n in zip(table["balanced"],
+                                                                                         table["n"])],
+        "balances the nominal anatomy": ["yes" if v else ("no" if v is not None and v == v else "—")
+                                         for v in table["nominal_balances"]]})
+    shown = shown[["problem", "motion", "table4_set", "P(Table 4 set balances) [95% CI]", "n", "excluded",
+                   "balances the nominal anatomy"]].rename(columns={"table4_set": "Table 4 set"})
+    n = int(table["n"].max()) if len(table) else 0
+    lines = [
+        f"Population ([{csv.name}]({link(csv)})): the probability that the paper's Table 4 set still balances each "
+        f"motion over {n} valid perturbed anatomies, with its {CONFIDENCE:.0%} Wilson interval; the counts: "
+        f"[{table_csv.name}]({link(table_csv)}).",
+        "",
+        _md_table(shown),
+        "",
+        f"![{figure.stem}]({link(figure)})",
+        "",
+        f"*P(Table 4's set balances the motion) over the population, {CONFIDENCE:.0%} Wilson intervals; above each "
+        "bar the count k/n of valid perturbed samples where it balances.*",
+    ]
+    return "\n".join(lines), [table_csv, figure]
+
+
+def population_findings(table: pd.DataFrame) -> list[str]:
+    """One sentence per problem: P(Table 4's set balances) per motion over the population."""
+    def one(r) -> str:
+        return f"{r['motion']} {r['table4_set']} {proportion_text(int(r['balanced']), int(r['n']))}"
+
+    return [f"{problem}: " + "; ".join(one(r) for _, r in sub.iterrows())
+            for problem, sub in table.groupby("problem", sort=False)]
 
 
 # --- formulation comparison ---------------------------------------------------------------

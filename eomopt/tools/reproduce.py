@@ -14,7 +14,8 @@
    ``opensim-agreement.md``, its CSV and figure (:mod:`eomopt.report.opensim_agreement`);
 4. ``studies``: the gaze-field, anatomical-robustness and formulation-comparison sweeps of
    ``problems/sweeps/`` at their quick sizes (``full=True``: 1000 anatomies per problem,
-   the 5° gaze field for every formulation × solver, 20–30 minutes each on two cores);
+   the 5° gaze field for every formulation × solver, 20–30 minutes each on two cores, and
+   the 10⁵-anatomy ``population`` sweep with its P(Table 4's set balances) figure);
 5. ``REPORT.md``: a one-page summary of the findings, the provenance (eomopt version and
    commit, date, CPU, Python, solver versions, problem-file hashes), one section per step
    with a caption for every figure, and a list linking every file written.
@@ -246,6 +247,15 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
         table = studies.robustness_table(studies.read_sweep(csv))
         findings = [f"Anatomical noise ({spec.description.split('(')[0].strip()}): P(Table 4's set balances) "
                     "[95 % CI] on " + studies.robustness_findings(table)[0] + " (the other anatomies in the section)"]
+        if full:  # the 10^5-anatomy population (issue 18.4): --full only
+            pop_csv = out / "population.csv"
+            pop = run_sweep(load_spec(PROBLEMS_DIR / "sweeps" / "population.toml"), pop_csv, resume=resume,
+                            engine=engine, workers=workers, scheduler=scheduler)
+            pop_body, pop_files = studies.population_report(pop_csv, figures_dir, link=link)
+            body += "\n\n" + pop_body
+            files += [pop_csv, pop.timing, *pop_files]
+            findings.append("Population: P(Table 4's set balances) [95 % CI] on "
+                            + studies.population_findings(studies.population_table(pop_csv))[0])
     elif study.kind == "formulations":
         body, table = studies.formulation_report(csv, timing_csv=run.timing, rtol=spec.options["rtol"],
                                                  table_csv=out / f"{spec.name}-by-solver.csv")
