@@ -205,11 +205,14 @@ def main(argv=None) -> int:
     parser.add_argument("--cold", action="store_true",
                         help="also time the cold start of a fresh install (empty numba cache directory)")
     parser.add_argument("--population", action="store_true", help="also run the bundled 10^5-anatomy sweep")
+    parser.add_argument("--population-spec", default="population",
+                        help="the spec --population runs (default: the bundled one; a smaller copy to try the script)")
     args = parser.parse_args(argv)
     load = LoadRecord()
     wargs = [] if args.workers is None else ["--workers", str(args.workers)]
     rows = []
     peak_mb = None
+    population_md: list[str] = []
     names = QUICK if args.quick else WORKLOADS
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -253,13 +256,24 @@ def main(argv=None) -> int:
         if args.population:
             print(f"{datetime.now():%H:%M:%S} population", file=sys.stderr, flush=True)
             before = _load1()
-            seconds, peak_mb = _process_peak(CLI + ["sweep", "population", "--output",
+            seconds, peak_mb = _process_peak(CLI + ["sweep", args.population_spec, "--output",
                                                     str(tmp / "population" / "population.csv"),
                                                     *wargs, "--no-progress"],
                                              env if args.cold else None)
-            rows.append(("population", "600,006", f"{seconds:.1f}", "", "", "",
+            from eomopt.analysis.sweep import load_spec
+
+            n_pop = load_spec(args.population_spec).n_cases
+            rows.append(("population" if n_pop == 600_006 else f"population ({args.population_spec})", f"{n_pop:,}",
+                         f"{seconds:.1f}", "", "", "",
                          f"whole process; peak resident memory of its process tree {peak_mb:.0f} MB "
                          f"({before} → {_load1()})"))
+            # its result: P(Table 4's set balances) per motion, table and figure next to this report
+            from eomopt.report.studies import population_report
+
+            section = population_report(tmp / "population" / "population.csv", args.output.parent / "figures",
+                                        link=lambda p: os.path.relpath(p, args.output.parent), link_csv=False)
+            if section is not None:
+                population_md = ["", "## The population's result", "", section[0]]
     load.finish()
     from eomopt import __version__
 
@@ -275,7 +289,7 @@ def main(argv=None) -> int:
         "| workload | cases | first (s) | second (s) | per-case LP search (s, projected) | speed-up | per case |",
         "|---|---|---|---|---|---|---|",
     ]
-    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows, load, peak_mb)
+    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows, load, peak_mb) + population_md
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text("\n".join(head + body) + "\n")
     print(args.output)

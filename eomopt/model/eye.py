@@ -479,6 +479,11 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
     ok &= np.all((sine > COLLINEAR_SINE * hi) | (dot > _CLEAR_MARGIN * d_pulley * r), axis=1)
     base = [{k: v for k, v in m.__dict__.items() if not k.startswith("_cached_")} for m in model.muscles]
     state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
+    # EyeModel.fixed_lengths of every copy in one pass: Muscle.fixed_length's reductions along the same
+    # (last) axes, so the same bits; a population's geometry reads them for every copy
+    fixed = np.stack([np.sum(np.linalg.norm(np.diff(np.concatenate(
+        [full[:, i, 0, None], np.broadcast_to(m.via_points, (n, *np.shape(m.via_points))), full[:, i, 1, None]],
+        axis=1), axis=1), axis=2), axis=1) for i, m in enumerate(model.muscles)], axis=1)
     out = []
     for s in range(n):
         if not ok[s]:
@@ -494,5 +499,6 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
         copy = object.__new__(EyeModel)
         copy.__dict__.update(state)
         copy.__dict__["muscles"] = tuple(muscles)
+        copy.__dict__["_cached_fixed_lengths"] = fixed[s].copy()
         out.append(copy)
     return out

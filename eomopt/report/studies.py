@@ -575,10 +575,17 @@ def population_figure(table: pd.DataFrame, path) -> Path:
     return path
 
 
-def population_report(csv, folder, *, stem: str = "population", link=lambda p: p.name):
+def population_report(csv, folder, *, stem: str = "population", link=lambda p: p.name, link_csv: bool = True):
     """Markdown paragraph, table CSV and figure of P(Table 4's set balances) in a population sweep,
     or None when ``csv`` does not exist (the population is run by ``eomopt reproduce --full`` and
     ``benchmarks/bench_studies.py --population`` only).
+
+    Args:
+        csv: the population sweep's CSV.
+        folder: where the table and the figure go.
+        stem: their file names' stem.
+        link: path -> link text of the Markdown.
+        link_csv: link the sweep's CSV (False: name it only, e.g. a temporary file).
 
     Returns:
         (markdown, [table_csv, figure]) or None.
@@ -601,7 +608,7 @@ def population_report(csv, folder, *, stem: str = "population", link=lambda p: p
                    "balances the nominal anatomy"]].rename(columns={"table4_set": "Table 4 set"})
     n = int(table["n"].max()) if len(table) else 0
     lines = [
-        f"Population ([{csv.name}]({link(csv)})): the probability that the paper's Table 4 set still balances each "
+        f"Population ({f'[{csv.name}]({link(csv)})' if link_csv else f'`{csv.name}`'}): the probability that the paper's Table 4 set still balances each "
         f"motion over {n} valid perturbed anatomies, with its {CONFIDENCE:.0%} Wilson interval; the counts: "
         f"[{table_csv.name}]({link(table_csv)}).",
         "",

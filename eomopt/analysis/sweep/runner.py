@@ -226,10 +226,10 @@ def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
     per_case = (time.perf_counter() - start) / len(cases)
     timing = schema.timing_table
     data = {c.name: [it.keys[c.name] for it in items] for c in timing.columns if c.name in timing.keys}
-    data["case_time_s"] = np.full(len(items), per_case)
+    data["case_time_s"] = [per_case] * len(items)
     for c in TIMING_COLUMNS:
         if c in timing:
-            data[c] = np.array([float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items])
+            data[c] = [float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items]
     timings = Columns.from_rows(timing, [it.case.index for it in items],
                                 [dict(zip(data, values)) for values in zip(*data.values())], "sweep timing")
     first, last = cases[0].index, cases[-1].index

@@ -367,9 +367,10 @@ def _batched_geometry(spec, groups: list[list[Resolved]]) -> list:
         else fick_rotations(angles)
     models = [groups[k][0].model for k in same]
     rot = rotations.as_matrix()  # (N, 3, 3)
-    # per anatomy exactly the arrays of eomopt.mechanics.paths._geometry_arrays
-    insertions = np.stack([np.einsum("nij,mj->nmi", rot, m.wrap_insertions) for m in models])
-    centres = np.stack([np.einsum("nij,mj->nmi", rot, m.wrap_centres) for m in models])
+    # per anatomy exactly the arrays of eomopt.mechanics.paths._geometry_arrays (one einsum over the
+    # anatomies: the same sums of three products, tested bit for bit)
+    insertions = np.einsum("nij,amj->anmi", rot, np.stack([m.wrap_insertions for m in models]))
+    centres = np.einsum("nij,amj->anmi", rot, np.stack([m.wrap_centres for m in models]))
     paths = wrap_paths(np.stack([m.points("pulley") for m in models])[:, None], insertions,
                        np.stack([m.wrap_radii for m in models])[:, None], centres,
                        np.stack([m.fixed_lengths for m in models])[:, None])
@@ -757,11 +758,14 @@ def _cached_target(cache: dict, spec, payload, case, model) -> np.ndarray:
 
 
 def _pattern_strings(patterns: np.ndarray, label) -> list:
-    """``label(row)`` of every row of a 2-d array, computed once per distinct row."""
+    """``label(row)`` of every row of a 2-d array of small non-negative integers (< 256) or bools,
+    computed once per distinct row (rows compared as bytes)."""
     if len(patterns) == 0:
         return []
-    uniq, inverse = np.unique(patterns, axis=0, return_inverse=True)
-    texts = np.array([label(u) for u in uniq] + [""], dtype=object)[:-1]
+    rows = np.ascontiguousarray(patterns, dtype=np.uint8)
+    keys = rows.view(np.dtype((np.void, rows.shape[1]))).reshape(-1)
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    texts = np.array([label(patterns[i]) for i in first] + [""], dtype=object)[:-1]
     return texts[np.asarray(inverse).reshape(-1)].tolist()
 
 
