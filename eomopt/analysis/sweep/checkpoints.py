@@ -216,18 +216,22 @@ class Checkpoints:
             log.warning("ignoring unreadable checkpoint %s: %s", path, exc)
             return None
 
+    def load(self, i: int, cases) -> tuple[Columns, Columns]:
+        """(rows, timings) of chunk ``i`` (its ``cases``); raise if it is missing or corrupt."""
+        data = self.read(self.path(i))
+        problem, rows, timings = ("it is missing or unreadable", None, None) if data is None else \
+            self._decode(data, i, cases)
+        if problem is None and rows is None:
+            problem = "the checkpoints were opened without the sweep's tables"
+        if problem is not None:
+            raise EomoptError(f"checkpoint of chunk {i} in {self.dir} is corrupt ({problem}); run the same "
+                              "command again with --resume to recompute it, or without --resume to start over")
+        return rows, timings
+
     def chunks(self, chunk_list):
         """Yield (rows, timings) of every chunk, in case order; raise if one is missing or corrupt."""
         for i, cases in enumerate(chunk_list):
-            data = self.read(self.path(i))
-            problem, rows, timings = ("it is missing or unreadable", None, None) if data is None else \
-                self._decode(data, i, cases)
-            if problem is None and rows is None:
-                problem = "the checkpoints were opened without the sweep's tables"
-            if problem is not None:
-                raise EomoptError(f"checkpoint of chunk {i} in {self.dir} is corrupt ({problem}); run the same "
-                                  "command again with --resume to recompute it, or without --resume to start over")
-            yield rows, timings
+            yield self.load(i, cases)
 
     def collect(self, chunk_list) -> tuple[Columns, Columns]:
         """Rows and timings of every chunk together (in memory: :meth:`chunks` streams them)."""

@@ -89,6 +89,7 @@ from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
     target_of,
 )
 from eomopt.errors import EomoptError, InputError
+from eomopt.files import write_parts_atomic
 from eomopt.tables import (
     CASE_KEYS,
     CASE_TIME,
@@ -350,23 +351,36 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
         payload = {"spec": spec, "fingerprint": fingerprint, "schema": schema,
                    "models": [load_problem(p) for p in spec.problems]}
         done_cases = sum(len(chunk_list[i]) for i in done)
-        description = "in-process"
         log.info("sweep %s: %d cases in %d chunks, %d already done", spec.name, len(cases), len(chunk_list),
                  len(done))
-        if todo:
-            n_workers = min(workers or workers_for(spec, sum(len(chunk_list[i]) for i in todo)), len(todo))
-            eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
-            description = eng.describe()
-            try:
-                with Progress(len(cases), initial=done_cases, unit="cases", desc=spec.name,
-                              enabled=progress) as bar:
-                    for result in eng.map_unordered(run_chunk, payload, [(i, chunk_list[i]) for i in todo]):
-                        ckpt.write(result)
-                        bar.update(result["cases"][1] - result["cases"][0] + 1)
-            finally:
-                eng.close()
-        statuses = _write_outputs(ckpt, chunk_list, schema, output, precision)
-        tpath = timing_path(output)
+        writer = _Writer(ckpt, chunk_list, schema, precision)
+        engine_used = ["in-process"]
+
+        def body():
+            """The CSV, chunk by chunk in case order, read back from each checkpoint as soon as it and every
+            chunk before it are written (while the workers go on with the next ones)."""
+            yield writer.header()
+            yield from writer.ready(done)
+            if todo:
+                n_workers = min(workers or workers_for(spec, sum(len(chunk_list[i]) for i in todo)), len(todo))
+                eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
+                engine_used[0] = eng.describe()
+                try:
+                    with Progress(len(cases), initial=done_cases, unit="cases", desc=spec.name,
+                                  enabled=progress) as bar:
+                        for result in eng.map_unordered(run_chunk, payload, [(i, chunk_list[i]) for i in todo]):
+                            ckpt.write(result)
+                            bar.update(result["cases"][1] - result["cases"][0] + 1)
+                            yield from writer.ready({result["chunk"]})
+                finally:
+                    eng.close()
+            if writer.next != len(chunk_list):
+                raise EomoptError(f"sweep {spec.name}: chunk {writer.next} was never computed")
+
+        write_parts_atomic(output, body())
+        tpath = writer.write_timings(timing_path(output))
+        statuses = writer.statuses
+        description = engine_used[0]
         ckpt.remove()
     run = SweepRun(output, tpath, len(cases), sum(statuses.values()), dict(sorted(statuses.items())),
                    len(todo), len(done), time.perf_counter() - t0, description)
@@ -375,32 +389,47 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
     return run
 
 
-def _write_outputs(ckpt, chunk_list, schema, output, precision) -> dict:
-    """Stream the checkpoints, chunk by chunk, into the CSV and its timing sidecar (both atomic);
-    return the number of rows per status. Only one chunk's columns are in memory at a time."""
-    from eomopt.files import _PRECISION, _check_precision, write_parts_atomic
+class _Writer:
+    """The CSV text of the chunks, in case order, read from their checkpoints (see :func:`run_sweep`);
+    counts the rows per status and keeps the timing sidecar's text (one short line per case).
+    Only one chunk's columns are in memory at a time."""
 
-    row_digits = _check_precision(_PRECISION.get() if precision is None else precision)
-    timing_digits = _PRECISION.get()
-    statuses: dict = {}
-    timing_parts: list = []
-    keys = list(schema.keys)
+    def __init__(self, ckpt, chunk_list, schema, precision):
+        from eomopt.files import _PRECISION, _check_precision
 
-    def body():
-        yield ",".join(schema.columns) + "\n"
-        for rows, timings in ckpt.chunks(chunk_list):
+        self.ckpt, self.chunk_list, self.schema = ckpt, chunk_list, schema
+        self.row_digits = _check_precision(_PRECISION.get() if precision is None else precision)
+        self.timing_digits = _PRECISION.get()
+        self.statuses: dict = {}
+        self.timing_parts: list = []
+        self.next = 0
+        self._written: set = set()
+
+    def header(self) -> str:
+        return ",".join(self.schema.columns) + "\n"
+
+    def ready(self, chunks):
+        """Note ``chunks`` as checkpointed; yield the text of every chunk now next in case order."""
+        self._written.update(chunks)
+        while self.next in self._written:
+            i = self.next
+            rows, timings = self.ckpt.load(i, self.chunk_list[i])
+            keys = list(self.schema.keys)
             if keys and len(rows):
                 frame = pd.DataFrame({k: rows.data[k] for k in keys})
                 dup = frame.duplicated(keep=False)
                 if dup.any():
-                    raise EomoptError(f"{schema.table.name} table: duplicate key rows, e.g. "
+                    raise EomoptError(f"{self.schema.table.name} table: duplicate key rows, e.g. "
                                       f"{frame[dup].iloc[0].to_dict()}")
             for status in rows.data["status"]:
-                statuses[status] = statuses.get(status, 0) + 1
-            timing_parts.append(timings.csv_text(timing_digits).encode("utf-8"))
-            yield rows.csv_text(row_digits)
+                self.statuses[status] = self.statuses.get(status, 0) + 1
+            self.timing_parts.append(timings.csv_text(self.timing_digits).encode("utf-8"))
+            self._written.discard(i)
+            self.next += 1
+            yield rows.csv_text(self.row_digits)
 
-    write_parts_atomic(output, body())
-    write_parts_atomic(timing_path(output),
-                       [(",".join(schema.timing_table.names) + "\n").encode("utf-8"), *timing_parts])
-    return statuses
+    def write_timings(self, path) -> Path:
+        from eomopt.files import write_parts_atomic
+
+        return write_parts_atomic(path, [(",".join(self.schema.timing_table.names) + "\n").encode("utf-8"),
+                                         *self.timing_parts])
