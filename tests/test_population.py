@@ -94,3 +94,27 @@ def test_population_table4_probabilities_from_the_sweep(tiny, tmp_path):
     assert len(table) == 6 and (table["n"] + table["excluded"] == 3).all()
     for _, r in table.iterrows():
         assert r["table4_set"] == paper_set(r["motion"]) and 0 <= r["balanced"] <= r["n"]
+
+
+def test_interrupted_population_resumes_to_the_same_bytes(tiny, tmp_path, monkeypatch):
+    """Stopped after its first chunk (like Ctrl-C), the population resumes from its columnar checkpoint
+    into the uninterrupted run's bytes, recomputing only the missing chunk."""
+    from eomopt.analysis.sweep import runner
+
+    spec, data = tiny
+    out = tmp_path / "p.csv"
+    real, calls = runner.run_chunk, []
+
+    def stop_after_one(payload, chunk, cases):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(chunk)
+        return real(payload, chunk, cases)
+
+    monkeypatch.setattr(runner, "run_chunk", stop_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, workers=1, progress=False)
+    assert not out.exists() and len(list(out.with_name("p.csv.ckpt").glob("chunk-*.npz"))) == 1
+    monkeypatch.setattr(runner, "run_chunk", real)
+    run = run_sweep(spec, out, resume=True, workers=1, progress=False)
+    assert (run.chunks_resumed, run.chunks_run) == (1, 1) and out.read_bytes() == data

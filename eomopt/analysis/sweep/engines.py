@@ -6,7 +6,8 @@ order, so the engine never changes the output.
 
 * ``local``: ``workers == 1`` runs the chunks one after the other in this process;
   ``workers > 1`` uses a pool of spawned processes, one chunk at a time each, fed through
-  pipes (no semaphores, so a SIGKILL leaves nothing for the resource tracker to clean up).
+  pipes (no semaphores, so a SIGKILL leaves nothing for the resource tracker to clean up),
+  each with one BLAS / OpenMP thread (:data:`WORKER_THREAD_ENV`, as dask's workers).
 * ``dask``: a :class:`distributed.Client`. Without a scheduler address a
   :class:`distributed.LocalCluster` with ``workers`` single-threaded worker processes is
   started (and stopped at the end); with ``scheduler="tcp://host:8786"`` the chunks go to
@@ -91,12 +92,28 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+#: Thread counts of the BLAS / OpenMP libraries in a local worker process (as dask's workers have them):
+#: the workers already use every CPU, and OpenBLAS threads that wait by spinning cost a third more
+#: CPU time in the population sweep on 2 cores.
+WORKER_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _single_threaded_libraries() -> None:
+    """In a fresh worker process, before numpy is imported: one BLAS / OpenMP thread (unless the user set one)."""
+    if "numpy" in sys.modules:  # too late: the libraries read these at load time
+        return
+    for name, value in WORKER_THREAD_ENV.items():
+        os.environ.setdefault(name, value)
+
+
 def _pool_worker(conn, parent_pid: int, interval: float) -> None:
     """A local worker process: run ``(fn, payload, task)`` messages from ``conn`` until ``None``.
 
     Each reply is ``(True, result)`` or ``(False, exception)``.
     """
     import signal
+
+    _single_threaded_libraries()
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
     worker_initializer(parent_pid, interval)
