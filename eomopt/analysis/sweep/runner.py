@@ -67,7 +67,6 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
