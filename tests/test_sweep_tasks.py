@@ -188,3 +188,26 @@ def test_batch_summaries_equal_batch_summary(max_size):
         assert got.keys() == want.keys()
         for k, v in want.items():
             assert got[k] == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got[k])), k
+
+
+def test_summary_columns_equal_the_summary_rows_bit_for_bit():
+    """The columnar summary rows of a perturbed search batch (invalid anatomies included) equal the dict
+    rows of batch_summaries + add_tensions value for value, bit for bit."""
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary", "max_size": 6},
+                           "axes": {"problems": ["kim2020"], "motions": "all", "hill": [False]},
+                           "perturbation": {"samples": 12, "sigma_mm": 2.0, "seed": 5}})
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
+    block, _ = tasks.TASKS["search"].run_columns(payload, items)
+    rows = tasks.TASKS["search"].run(payload, items)
+    assert block.cases.tolist() == [it.case.index for it in items]
+    assert any(not it.valid for it in items)  # σ = 2 mm: some invalid anatomies, as rows too
+    for k, it in enumerate(items):
+        (want,), _ = rows[it.case.index]
+        want["sigma_mm"] = tasks.sigma_of(spec, it.case.sample)
+        for c in payload["schema"].table.columns:
+            got = block.data[c.name][k]
+            if c.dtype == "float":
+                assert np.float64(want[c.name]).tobytes() == np.float64(got).tobytes(), (c.name, it.case)
+            else:
+                assert want[c.name] == got, (c.name, it.case)
