@@ -154,12 +154,10 @@ class Columns:
         for c in self.table.columns:
             v = self.data[c.name]
             if c.dtype == "float":
-                a = np.asarray(v, dtype=np.float64)
-                text = list(map(fmt.__mod__, a.tolist()))
-                for k in np.flatnonzero(np.isnan(a)).tolist():
-                    text[k] = ""
+                text = _float_text(np.asarray(v, dtype=np.float64), fmt)
             elif c.dtype == "int":
-                text = list(map(str, np.asarray(v).tolist()))
+                a = np.asarray(v, dtype=np.int64)
+                text = [str(a[0])] * len(a) if len(a) and (a == a[0]).all() else list(map(str, a.tolist()))
             elif c.dtype == "bool":
                 text = np.where(np.asarray(v, dtype=bool), "True", "False").tolist()
             else:
@@ -170,6 +168,22 @@ class Columns:
         if header:
             lines = ",".join(_quote(n, False) for n in self.table.names) + "\n" + lines
         return lines
+
+
+def _float_text(a: np.ndarray, fmt: str) -> list:
+    """``fmt % x`` of every float, NaN as ''; a column of one value (same bits) is formatted once, and
+    +0.0 (most forces of a set) is '0' without formatting."""
+    n = len(a)
+    if n == 0:
+        return []
+    bits = a.view(np.int64)
+    if (bits == bits[0]).all():
+        return ["" if np.isnan(a[0]) else fmt % float(a[0])] * n
+    out = np.full(n, "0", dtype=object)  # fmt % +0.0 == "0" for every %.{p}g
+    rest = np.flatnonzero(bits != 0)
+    out[rest] = list(map(fmt.__mod__, a[rest].tolist()))
+    out[np.isnan(a)] = ""
+    return out.tolist()
 
 
 def _quote(s: str, alone: bool) -> str:
