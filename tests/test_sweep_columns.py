@@ -117,3 +117,15 @@ def test_digest_of_encoded_columns_changes_with_one_character():
     one = Columns(table, [0, 1], {"s": ["MR+SR", "LR"]}).encode()
     two = Columns(table, [0, 1], {"s": ["MR+SO", "LR"]}).encode()
     assert chunk_digest(one) != chunk_digest(two)
+
+
+def test_csv_text_of_constant_columns_equals_pandas():
+    """Columns of one value (-0.0, +0.0, NaN, inf, an int) are written as pandas writes them."""
+    table = Table("t", (Column("a", "float"), Column("b", "float"), Column("c", "float"), Column("d", "float"),
+                        Column("e", "int"), Column("f", "float")))
+    n = 5
+    block = Columns(table, np.arange(n), {"a": np.full(n, -0.0), "b": np.zeros(n), "c": np.full(n, np.nan),
+                                          "d": np.full(n, np.inf), "e": np.full(n, 7),
+                                          "f": np.array([0.0, -0.0, 0.0, 1.5, np.nan])})
+    want = _frame(block).to_csv(index=False, float_format="%.17g", lineterminator="\n")
+    assert block.csv_text(17, header=True) == want
