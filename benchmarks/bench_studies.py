@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_studies.py OUTPUT.md [--quick] [--workers N] [--cold] [--population]
+                                       [--population-spec FILE]
 
 Workloads (each a sweep of ``problems/sweeps/`` or one derived from it, run by
 :func:`eomopt.analysis.sweep.run_sweep` in a fresh output folder, so geometry, solves,
@@ -17,7 +18,10 @@ checkpoints and the CSV are all included):
 * ``reproduce``: ``eomopt reproduce`` as a whole process (``--skip`` nothing), into a
   temporary folder;
 * ``population`` (``--population``): the bundled 10⁵-anatomy sweep as a whole process, with
-  its peak memory (the children's maximum resident set size).
+  the peak resident memory of its process tree; its result, P(the paper's Table 4 set
+  balances) per motion with its Wilson interval, is added to the report (table and figure
+  in ``figures/`` next to OUTPUT.md). ``--population-spec FILE`` runs a smaller copy instead,
+  to try the script.
 
 ``--cold`` adds the cold start of a fresh install: ``eomopt solve --motion adduction
 --solver exact``, ``eomopt search --motion adduction`` and ``eomopt reproduce``, each a
