@@ -81,3 +81,40 @@ def test_population_report_has_the_table_4_probabilities_and_figure(tiny, tmp_pa
     assert "P(Table 4 set balances) [95% CI]" in body and "3 perturbed anatomies" in body
     assert {f.name for f in files} == {"population-probabilities.csv", "population.png"}
     assert all(f.stat().st_size > 0 for f in files)
+
+
+def test_population_table4_probabilities_from_the_sweep(tiny, tmp_path):
+    """P(Table 4's set balances) per motion from the population's own summary rows: six motions, n = 3 samples."""
+    from eomopt.report.studies import paper_set, population_table
+
+    _, data = tiny
+    path = tmp_path / "population.csv"
+    path.write_bytes(data)
+    table = population_table(path)
+    assert len(table) == 6 and (table["n"] + table["excluded"] == 3).all()
+    for _, r in table.iterrows():
+        assert r["table4_set"] == paper_set(r["motion"]) and 0 <= r["balanced"] <= r["n"]
+
+
+def test_interrupted_population_resumes_to_the_same_bytes(tiny, tmp_path, monkeypatch):
+    """Stopped after its first chunk (like Ctrl-C), the population resumes from its columnar checkpoint
+    into the uninterrupted run's bytes, recomputing only the missing chunk."""
+    from eomopt.analysis.sweep import runner
+
+    spec, data = tiny
+    out = tmp_path / "p.csv"
+    real, calls = runner.run_chunk, []
+
+    def stop_after_one(payload, chunk, cases):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(chunk)
+        return real(payload, chunk, cases)
+
+    monkeypatch.setattr(runner, "run_chunk", stop_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, workers=1, progress=False)
+    assert not out.exists() and len(list(out.with_name("p.csv.ckpt").glob("chunk-*.npz"))) == 1
+    monkeypatch.setattr(runner, "run_chunk", real)
+    run = run_sweep(spec, out, resume=True, workers=1, progress=False)
+    assert (run.chunks_resumed, run.chunks_run) == (1, 1) and out.read_bytes() == data
