@@ -60,6 +60,23 @@ solvers = ["clarabel", "qpsolvers:daqp"]
 [solve]
 rtol = 1e-6
 """
+FORMS_EXACT = """\
+[sweep]
+name = "tiny-forms-exact"
+task = "solve"
+description = "l2 by the exact engine on two gazes."
+[axes]
+problems = ["kim2020"]
+motions = ["adduction"]
+formulations = ["l2"]
+solvers = ["exact"]
+[axes.orientation]
+mode = "listing"
+yaw_deg = [0, 10]
+pitch_deg = [0]
+[solve]
+rtol = 1e-6
+"""
 
 
 @pytest.fixture(scope="module")
@@ -67,12 +84,12 @@ def run(tmp_path_factory):
     """reproduce() on kim2020 with three claims and three tiny studies, counting the case simulations."""
     folder = tmp_path_factory.mktemp("repro")
     specs = {}
-    for name, text in (("gaze", GAZE), ("robust", ROBUST), ("forms", FORMS)):
+    for name, text in (("gaze", GAZE), ("robust", ROBUST), ("forms", FORMS), ("exact", FORMS_EXACT)):
         specs[name] = folder / f"{name}.toml"
         specs[name].write_text(textwrap.dedent(text), encoding="utf-8")
     studies = (rep.Study("Gaze field", specs["gaze"], specs["gaze"], "gaze"),
                rep.Study("Robustness", specs["robust"], specs["robust"], "robustness"),
-               rep.Study("Formulations", specs["forms"], specs["forms"], "formulations"))
+               rep.Study("Formulations", specs["forms"], specs["forms"], "formulations", specs["exact"]))
     mp = pytest.MonkeyPatch()
     real = evaluation.evaluate_paper
     mp.setattr(rep, "evaluate_paper", lambda problems: real(
@@ -131,6 +148,19 @@ def test_each_case_is_simulated_once(run):
     _, calls = run
     for case in PAPER_CASES:
         assert calls.count((case.key, "nnls", 10.0)) == 1, case.key
+
+
+def test_formulation_study_joins_the_exact_engines_sweep(run):
+    """The quick formulation study also runs its exact-engine spec: its table is linked and every solver is
+    compared with the exact engine on the cases both ran."""
+    import pandas as pd
+
+    result, _ = run
+    step = result.step("formulations")
+    assert {p.name for p in step.files} >= {"tiny-forms-exact.csv", "tiny-forms-exact.timing.csv"}
+    table = pd.read_csv(result.output_dir / "tiny-forms-by-solver.csv").set_index("solver")
+    assert table.loc["exact", "cases"] == 2 and table.loc["clarabel", "cases"] == 1
+    assert table.loc["qpsolvers:daqp", "max deviation vs reference"].endswith("(exact)")
 
 
 def test_unknown_step_is_an_input_error(tmp_path):

@@ -201,3 +201,41 @@ def test_search_summary_rows_carry_tensions(kim):
     row = add_tensions({f"force_{m}_N": f for m, f in zip(MUSCLES, forces)}, kim)
     expected = forces * np.asarray(kim.tension_scale)
     assert [row[f"tension_{m}_N"] for m in MUSCLES] == pytest.approx(expected.tolist(), rel=1e-15)
+
+
+def _solve_rows(solver: str, statuses, forces) -> list[dict]:
+    """Rows of a synthetic l2 solve sweep: one per case (adduction at yaw 0, 10, ...), forces in N."""
+    from eomopt.tables import FORCE_COLUMNS
+
+    rows = []
+    for k, (status, f) in enumerate(zip(statuses, forces)):
+        row = {"problem": "kim2020", "sample": 0, "motion": "adduction", "magnitude_Nm": 1e-5, "yaw_deg": 10.0 * k,
+               "pitch_deg": 0.0, "roll_deg": 0.0, "hill": False, "muscles": "all", "formulation": "l2",
+               "solver": solver, "status": status, "residual_rel": 0.0, "bound_violation_N": 0.0,
+               "support_size": 3}
+        row.update(dict(zip(FORCE_COLUMNS, f)))
+        rows.append(row)
+    return rows
+
+
+def test_formulation_table_compares_each_solver_with_the_exact_engine_case_by_case():
+    """Reference = the exact engine where it ran; status agreement and force deviation over the shared cases."""
+    nan6 = [float("nan")] * 6
+    one, other = [1.0, 2.0, 0, 0, 0, 0], [1.0, 2.5, 0, 0, 0, 0]
+    exact = _solve_rows("exact", ["optimal", "infeasible", "optimal", "optimal"], [one, nan6, one, one])
+    osqp = _solve_rows("osqp", ["optimal", "not_converged", "optimal"], [one, nan6, other])
+    table = studies.formulation_table(pd.DataFrame(exact + osqp)).set_index("solver")
+    assert (table["reference"] == "exact").all()
+    assert table.loc["exact", "success_rate"] == 1.0  # optimal or infeasible (a proof) settle a case
+    assert table.loc["osqp", "success_rate"] == pytest.approx(2 / 3)
+    assert table.loc["osqp", "compared"] == 3 and table.loc["osqp", "status_agreement"] == pytest.approx(2 / 3)
+    assert table.loc["osqp", "max_deviation"] == pytest.approx(0.5 / 2.0)  # max |ΔF| / max |F_ref|
+
+
+def test_formulation_table_falls_back_to_the_kinds_reference_without_the_exact_engine():
+    """Without exact-engine rows an l2 answer is compared with Clarabel's."""
+    one = [1.0, 2.0, 0, 0, 0, 0]
+    rows = _solve_rows("clarabel", ["optimal"], [one]) + _solve_rows("daqp", ["optimal"], [[1.0, 2.0, 1e-3, 0, 0, 0]])
+    table = studies.formulation_table(pd.DataFrame(rows)).set_index("solver")
+    assert (table["reference"] == "clarabel").all()
+    assert table.loc["daqp", "max_deviation"] == pytest.approx(1e-3 / 2.0)

@@ -482,21 +482,37 @@ def robustness_findings(table: pd.DataFrame) -> list[str]:
 
 
 # --- formulation comparison ---------------------------------------------------------------
+#: Case key of a solve-sweep row (one torque target with its bounds and muscle set).
+CASE_KEYS = ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"]
+#: Statuses that settle a case with eomopt's own proof: optimal (recomputed residual, bounds and duality
+#: gap) or infeasible (a Farkas certificate).
+SETTLED = ("optimal", "infeasible")
+
+
+def reference_solver(frame: pd.DataFrame, formulation: str, kind: str) -> str:
+    """The reference of a formulation in the comparison: the exact engine where it ran on the formulation,
+    else the kind's solver (:data:`REFERENCE_SOLVER`)."""
+    ran = frame.loc[frame["formulation"] == formulation, "solver"]
+    return "exact" if (ran == "exact").any() else REFERENCE_SOLVER[kind]
+
+
 def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -> pd.DataFrame:
     """Benchmark-style summary per (formulation, solver) (numbers, not text).
 
-    Columns: ``cases``, ``success_rate`` (status optimal: eomopt's recomputed residual
-    and bound checks pass within the sweep's rtol), ``median_time_ms`` / ``worst_time_ms``
-    (solver call, from the timing sidecar, over the cases where the solver did not raise),
-    ``worst_residual_rel`` (|G F − T| / |T| over
-    the successful cases), ``worst_bound_violation_N``, ``max_deviation`` (max over the
-    cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|, against the same
-    formulation solved by its reference solver, :data:`REFERENCE_SOLVER`),
-    ``median_support``.
+    Columns: ``cases``, ``success_rate`` (the case settled by eomopt's own checks within the
+    sweep's rtol: status ``optimal``, recomputed residual, bounds and duality gap, or
+    ``infeasible``, a Farkas certificate; a solver's word is never taken),
+    ``median_time_ms`` / ``worst_time_ms`` (solver call, from the timing sidecar, over the
+    cases where the solver did not raise), ``worst_residual_rel`` (|G F − T| / |T| over the
+    optimal cases), ``worst_bound_violation_N``, ``reference`` (the exact engine where it
+    ran on the formulation, else :data:`REFERENCE_SOLVER`, see :func:`reference_solver`),
+    ``compared`` (cases the reference also ran), ``status_agreement`` (share of those where
+    the status is the reference's), ``max_deviation`` (max over the cases both solved of
+    max_i |F_i − F_ref,i| / max_i |F_ref,i|), ``median_support``, ``failures``.
     """
     from eomopt.formulations import get_formulation
 
-    keys = ["problem", "sample", "motion", "magnitude_Nm", "yaw_deg", "pitch_deg", "roll_deg", "hill", "muscles"]
+    keys = CASE_KEYS
     frame = frame.copy()
     if timing is not None:
         frame = frame.merge(timing[keys + ["formulation", "solver", "solve_time_s"]],
@@ -505,32 +521,39 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
     for (formulation, solver), sub in frame.groupby(["formulation", "solver"], sort=False):
         kind = get_formulation(formulation).kind
         ok = sub[sub["status"] == "optimal"]
-        ref_solver = REFERENCE_SOLVER[kind]
-        ref = frame[(frame["formulation"] == formulation) & (frame["solver"] == ref_solver)
-                    & (frame["status"] == "optimal")]
-        deviation = float("nan")
-        if solver != ref_solver and len(ref) and len(ok):
-            both = ok.merge(ref[keys + FORCE_COLUMNS], on=keys, suffixes=("", "_ref"))
-            if len(both):
-                f = both[FORCE_COLUMNS].to_numpy()
-                fr = both[[c + "_ref" for c in FORCE_COLUMNS]].to_numpy()
-                scale = np.max(np.abs(fr), axis=1)
-                deviation = float(np.max(np.max(np.abs(f - fr), axis=1) / np.where(scale > 0, scale, 1.0)))
-        elif solver == ref_solver:
-            deviation = 0.0
+        settled = sub[sub["status"].isin(SETTLED)]
+        ref_solver = reference_solver(frame, formulation, kind)
+        ref_all = frame[(frame["formulation"] == formulation) & (frame["solver"] == ref_solver)]
+        ref = ref_all[ref_all["status"] == "optimal"]
+        deviation, agreement, compared = float("nan"), float("nan"), 0
+        if solver == ref_solver:
+            deviation, agreement, compared = 0.0, 1.0, len(sub)
+        elif len(ref_all):
+            paired = sub[keys + ["status"]].merge(ref_all[keys + ["status"]], on=keys, suffixes=("", "_ref"))
+            compared = len(paired)
+            if compared:
+                agreement = float((paired["status"] == paired["status_ref"]).mean())
+            if len(ref) and len(ok):
+                both = ok.merge(ref[keys + FORCE_COLUMNS], on=keys, suffixes=("", "_ref"))
+                if len(both):
+                    f = both[FORCE_COLUMNS].to_numpy()
+                    fr = both[[c + "_ref" for c in FORCE_COLUMNS]].to_numpy()
+                    scale = np.max(np.abs(fr), axis=1)
+                    deviation = float(np.max(np.max(np.abs(f - fr), axis=1) / np.where(scale > 0, scale, 1.0)))
         # a solver that raised never ran: its zero time would flatter it
         ran = sub[sub["status"] != "error"]
         times = ran["solve_time_s"] if "solve_time_s" in ran else pd.Series(dtype=float)
         rows.append({
             "formulation": formulation, "kind": kind, "solver": solver, "cases": len(sub),
-            "success_rate": len(ok) / len(sub) if len(sub) else float("nan"),
+            "success_rate": len(settled) / len(sub) if len(sub) else float("nan"),
             "median_time_ms": float(times.median() * 1e3) if times.notna().any() else float("nan"),
             "worst_time_ms": float(times.max() * 1e3) if times.notna().any() else float("nan"),
             "worst_residual_rel": float(ok["residual_rel"].max()) if len(ok) else float("nan"),
             "worst_bound_violation_N": float(ok["bound_violation_N"].max()) if len(ok) else float("nan"),
-            "max_deviation": deviation, "reference": ref_solver,
+            "reference": ref_solver, "compared": compared, "status_agreement": agreement,
+            "max_deviation": deviation,
             "median_support": float(ok["support_size"].median()) if len(ok) else float("nan"),
-            "failures": ", ".join(f"{k} {v}" for k, v in sub.loc[sub["status"] != "optimal", "status"]
+            "failures": ", ".join(f"{k} {v}" for k, v in sub.loc[~sub["status"].isin(SETTLED), "status"]
                                   .value_counts().sort_index().items()),
         })
     return pd.DataFrame(rows)
@@ -547,68 +570,126 @@ def formulation_summary(table: pd.DataFrame) -> pd.DataFrame:
         full = sub[sub["success_rate"] == 1.0]
         fastest = full.sort_values("median_time_ms").iloc[0] if len(full) else None
         failing = sub[sub["success_rate"] < 1.0]
+        others = sub[sub["solver"] != sub["reference"]]
+        disagree = others[others["status_agreement"] < 1.0]
         rows.append({
             "formulation": formulation, "kind": sub["kind"].iloc[0], "solvers": len(sub),
             "solvers with 100 % success": len(full),
             "fastest of those (median ms)": (f"{fastest['solver']} ({_g(fastest['median_time_ms'], '.3g')})"
                                              if fastest is not None else "—"),
             "worst ‖GF−T‖/‖T‖ of those": _g(full["worst_residual_rel"].max()) if len(full) else "—",
+            "max deviation vs the reference": (f"{_g(others['max_deviation'].max())} ({sub['reference'].iloc[0]})"
+                                               if len(others) else "—"),
+            "status differs from the reference": ", ".join(
+                f"{r['solver']} {100 * (1 - r['status_agreement']):.0f} %" for _, r in disagree.iterrows()) or "none",
             "below 100 %": ", ".join(f"{r['solver']} {100 * r['success_rate']:.1f} % ({r['failures']})"
                                      for _, r in failing.iterrows()) or "none"})
     return pd.DataFrame(rows)
 
 
-def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=None) -> tuple[str, pd.DataFrame]:
+def _values(frame: pd.DataFrame, column: str) -> str:
+    values = list(dict.fromkeys(frame[column]))
+    return ", ".join(f"{v:g}" if isinstance(v, (float, np.floating)) else str(v) for v in values)
+
+
+def _describe_cases(frame: pd.DataFrame) -> str:
+    """The cases of a solve sweep in words: motions × gazes × hill × muscle sets."""
+    gazes = frame[["yaw_deg", "pitch_deg"]].drop_duplicates()
+    yaws, pitches = np.sort(gazes["yaw_deg"].unique()), np.sort(gazes["pitch_deg"].unique())
+    if len(gazes) == 1:
+        where = f"gaze ({yaws[0]:g}°, {pitches[0]:g}°)"
+    else:
+        where = f"{len(yaws)}×{len(pitches)} gazes from {yaws[0]:g}° to {yaws[-1]:g}°"
+    motions = _motions_in(frame)
+    hill = sorted({bool(h) for h in frame["hill"]})
+    n = frame.groupby(CASE_KEYS).ngroups
+    return (f"{n} cases: {len(motions)} motion{'s' if len(motions) > 1 else ''} ({', '.join(motions)}) × {where} "
+            f"(Listing's law, problem {_values(frame, 'problem')}) × Hill bounds "
+            f"{' / '.join('on' if h else 'off' for h in hill)} × muscles {' / '.join(dict.fromkeys(frame['muscles']))}")
+
+
+def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=None,
+                       exact_csv=None, exact_timing_csv=None) -> tuple[str, pd.DataFrame]:
     """Markdown of the formulation comparison: settings, a short table per formulation, the full table as CSV.
 
     Args:
-        csv: the sweep's table; timing_csv: its timing sidecar.
+        csv: the sweep's table (every formulation × solver); timing_csv: its timing sidecar.
         rtol: the sweep's tolerance (stated in the text).
         table_csv: where to write the full benchmark table (CSV); None: not written, the full
             table is then shown in the Markdown.
+        exact_csv, exact_timing_csv: a second sweep, of the exact engine (and the closed forms) on
+            more cases (the quick study, ``formulation-comparison-exact-quick.toml``); its rows join
+            the first's (a case both ran is counted once, from the first).
     """
     from eomopt.files import write_csv
     from eomopt.solvers.registry import solver_versions
     from eomopt.solvers.settings import settings_table
 
+    def timing_of(path):
+        return pd.read_csv(path) if path is not None and Path(path).exists() else None
+
     frame = read_sweep(csv)
-    timing = pd.read_csv(timing_csv) if timing_csv is not None and Path(timing_csv).exists() else None
+    timing = timing_of(timing_csv)
+    exact = read_sweep(exact_csv) if exact_csv is not None else None
+    parts = [frame]
+    if exact is not None:
+        ident = CASE_KEYS + ["formulation", "solver"]
+        seen = pd.MultiIndex.from_frame(frame[ident])
+        extra = exact[~pd.MultiIndex.from_frame(exact[ident]).isin(seen)]
+        frame = pd.concat([frame, extra], ignore_index=True)
+        extra_timing = timing_of(exact_timing_csv)
+        if timing is not None and extra_timing is not None:
+            keep = ~pd.MultiIndex.from_frame(extra_timing[ident]).isin(seen)
+            timing = pd.concat([timing, extra_timing[keep]], ignore_index=True)
+        elif timing is not None:
+            timing = None  # times of only some rows would mislead
     table = formulation_table(frame, timing)
     versions = solver_versions()
     view = pd.DataFrame({
         "formulation": table["formulation"], "solver": table["solver"],
         "version": [versions.get(s, "") for s in table["solver"]],
+        "cases": table["cases"],
         "success (%)": (table["success_rate"] * 100).map(lambda v: f"{v:.1f}"),
         "median time (ms)": table["median_time_ms"].map(lambda v: _g(v, ".3g")),
         "worst time (ms)": table["worst_time_ms"].map(lambda v: _g(v, ".3g")),
         "worst ‖GF−T‖/‖T‖": table["worst_residual_rel"].map(_g),
         "worst bound violation (N)": table["worst_bound_violation_N"].map(_g),
+        "status as the reference (%)": [f"{100 * a:.1f}" if s != r and np.isfinite(a) else ("reference" if s == r
+                                                                                            else "—")
+                                        for a, r, s in zip(table["status_agreement"], table["reference"],
+                                                           table["solver"])],
         "max deviation vs reference": [f"{_g(d)} ({r})" if s != r else "reference"
                                        for d, r, s in zip(table["max_deviation"], table["reference"], table["solver"])],
         "median support": table["median_support"].map(lambda v: _g(v, ".0f")),
         "failures": table["failures"],
     })
-    yaws, pitches = np.sort(frame["yaw_deg"].unique()), np.sort(frame["pitch_deg"].unique())
-    n_targets = frame.groupby(["motion", "yaw_deg", "pitch_deg"]).ngroups
     settings = "; ".join(f"{k}: {v}" for k, v in settings_table())
     if table_csv is not None:
         table_csv = write_csv(view, table_csv)
-    lines = [
-        f"{n_targets} torque targets (six motions × {len(yaws)}×{len(pitches)} gazes from {yaws[0]:g}° to "
-        f"{yaws[-1]:g}°, Listing's law, problem {', '.join(frame['problem'].unique())}) × every formulation × "
-        "every installed solver that accepts it.",
+    lines = [f"Every formulation × every installed solver that accepts it on {_describe_cases(parts[0])}."]
+    if exact is not None:
+        forms = ", ".join(f"`{f}`" for f in dict.fromkeys(exact["formulation"]))
+        lines[0] += (f" The exact engine (with the closed forms) also on every case of the quick field, "
+                     f"{_describe_cases(exact)}, formulations {forms}. The general solvers run on the cases that "
+                     "discriminate them (feasible, at the Hill bounds, infeasible), not on the whole field: their "
+                     "agreement with the exact engine is measured there, case by case.")
+    lines += [
         "",
-        f"* **Success** = status `optimal`: eomopt recomputes G F from the returned forces and requires "
-        f"‖G F − T‖ ≤ {rtol:g}·‖T‖ (exact-torque formulations) and a bound violation ≤ {rtol:g} × the force "
-        "scale; a solver's own claim is not trusted. Closed forms (`pinv`, `pinv-augmented`) ignore F ≥ 0, so "
-        "their failures are `bounds_violated` by design. `error` rows are solvers that raised (e.g. a "
-        "solver that cannot take the problem class).",
+        f"* **Success** = the case settled by eomopt's own checks: status `optimal` (eomopt recomputes G F from "
+        f"the returned forces and requires ‖G F − T‖ ≤ {rtol:g}·‖T‖ for the exact-torque formulations, a bound "
+        f"violation ≤ {rtol:g} × the force scale and a certified duality gap) or `infeasible` (a Farkas "
+        "certificate: no admissible forces reach T); a solver's own claim is not trusted. Closed forms (`pinv`, "
+        "`pinv-augmented`) ignore F ≥ 0 and have no infeasibility, so their failures are `bounds_violated` or "
+        "`torque_not_met` by design. `error` rows are solvers that raised (e.g. a solver that cannot take the "
+        "problem class).",
         "* **Time**: the solver call only (`solve_time_s` of the timing sidecar; cvxpy parameter update "
         "included, problem build excluded: each (formulation, solver) is built once per worker).",
-        "* **Worst residual / bound violation** over the successful cases; **max deviation** = max over the "
-        "cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i| against the same formulation by its "
-        "reference solver (Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP). `l1` and `nnls` "
-        "can have several optimal F, so a deviation there is not necessarily an error.",
+        "* **Worst residual / bound violation** over the optimal cases. **Reference** = the exact engine where "
+        "it takes the formulation, else Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP. **Status as "
+        "the reference** = share of the cases where the solver's status is the reference's on the same case "
+        "(e.g. `not_converged` where the engine proves `infeasible` differs); **max deviation** = max over the "
+        "cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|. `l1` and `nnls` can have several optimal "
+        "F, so a deviation there is not necessarily an error.",
         f"* **Solver settings** (one table for cvxpy and qpsolvers alike): {settings}. Others: solver defaults.",
         "* **Reproducibility**: every solver here returns the same bits run after run except ProxQP, whose "
         "forces differ in the last digits between runs for about 1 % of its cases (the table's numbers do "

@@ -13,7 +13,9 @@
    OpenSim's own (live when ``opensim`` imports, else its stored reference):
    ``opensim-agreement.md``, its CSV and figure (:mod:`eomopt.report.opensim_agreement`);
 4. ``studies``: the gaze-field, anatomical-robustness and formulation-comparison sweeps of
-   ``problems/sweeps/`` at their quick sizes (``full=True``: 1000 anatomies per problem,
+   ``problems/sweeps/`` at their quick sizes (the formulation comparison: every solver on the
+   8 cases that discriminate them, feasible, at the Hill bounds, infeasible, and the exact
+   engine on every case of the quick field; ``full=True``: 1000 anatomies per problem,
    the 5° gaze field for every formulation × solver, 20–30 minutes each on two cores);
 5. ``REPORT.md``: a one-page summary of the findings, the provenance (eomopt version and
    commit, date, CPU, Python, solver versions, problem-file hashes), one section per step
@@ -57,24 +59,36 @@ class Study:
         quick: spec run by default (a file of ``problems/sweeps/`` or a path).
         full: spec run with ``full=True``.
         kind: ``gaze``, ``robustness`` or ``formulations`` (which report it gets).
+        quick_extra: a second spec run with the quick one (not with ``full``), whose rows join the
+            report: the formulation comparison's exact engine on every case of the quick field,
+            while the quick spec runs every solver on the cases that discriminate them.
     """
 
     title: str
     quick: str | os.PathLike
     full: str | os.PathLike
     kind: str
+    quick_extra: str | os.PathLike | None = None
+
+    @staticmethod
+    def _path(name) -> Path:
+        name = Path(name)
+        return name if name.is_absolute() or name.exists() else PROBLEMS_DIR / "sweeps" / name
 
     def spec(self, full: bool) -> Path:
         """The spec file to run."""
-        name = Path(self.full if full else self.quick)
-        return name if name.is_absolute() or name.exists() else PROBLEMS_DIR / "sweeps" / name
+        return self._path(self.full if full else self.quick)
+
+    def extra(self, full: bool) -> Path | None:
+        """The second spec to run with the quick one (None with ``full`` or when there is none)."""
+        return None if full or self.quick_extra is None else self._path(self.quick_extra)
 
 
 STUDIES = (
     Study("Gaze field", "gaze-field.toml", "gaze-field.toml", "gaze"),
     Study("Anatomical robustness", "robustness-quick.toml", "robustness.toml", "robustness"),
     Study("Formulation comparison", "formulation-comparison-quick.toml", "formulation-comparison.toml",
-          "formulations"),
+          "formulations", "formulation-comparison-exact-quick.toml"),
 )
 
 
@@ -234,6 +248,11 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
     csv = out / f"{spec.name}.csv"
     start = time.perf_counter()
     run = run_sweep(spec, csv, resume=resume, engine=engine, workers=workers, scheduler=scheduler)
+    extra_path, extra = study.extra(full), None
+    if extra_path is not None:
+        extra_spec = load_spec(extra_path)
+        extra = run_sweep(extra_spec, out / f"{extra_spec.name}.csv", resume=resume, engine=engine, workers=workers,
+                          scheduler=scheduler)
     elapsed = time.perf_counter() - start
     figures_dir = out / "figures"
     link = lambda p: os.path.relpath(p, out)  # noqa: E731
@@ -247,22 +266,33 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
         findings = [f"Anatomical noise ({spec.description.split('(')[0].strip()}): P(Table 4's set balances) "
                     "[95 % CI] on " + studies.robustness_findings(table)[0] + " (the other anatomies in the section)"]
     elif study.kind == "formulations":
-        body, table = studies.formulation_report(csv, timing_csv=run.timing, rtol=spec.options["rtol"],
-                                                 table_csv=out / f"{spec.name}-by-solver.csv")
+        body, table = studies.formulation_report(
+            csv, timing_csv=run.timing, rtol=spec.options["rtol"], table_csv=out / f"{spec.name}-by-solver.csv",
+            exact_csv=None if extra is None else extra.output, exact_timing_csv=None if extra is None else extra.timing)
         files = [out / f"{spec.name}-by-solver.csv"]
         findings = ["Formulations: " + " ".join(studies.formulation_findings(table))]
     else:
         raise InputError(f"unknown study kind {study.kind!r}; expected gaze, robustness or formulations")
+    head = _run_text(spec_path, spec, run)
+    outputs = [csv, run.timing]
+    if extra is not None:
+        head += " " + _run_text(extra_path, extra_spec, extra)
+        outputs += [extra.output, extra.timing]
+    head += f" In {elapsed:.0f} s ({run.engine})."
+    return Step(study.kind, study.title, elapsed, (*outputs, *files), head + "\n\n" + body, tuple(findings))
+
+
+def _run_text(spec_path: Path, spec, run) -> str:
+    """``Spec <link>: <description> N cases, M rows (statuses). Table: ...; timings: ...`` of one sweep."""
     try:
         shown = spec_path.resolve().relative_to(PROBLEMS_DIR.parent.resolve()).as_posix()
         spec_link = f"[`{shown}`](../{shown})"
     except ValueError:
         spec_link = f"`{spec_path}`"
     counts = ", ".join(f"{k} {v}" for k, v in run.statuses.items())
-    head = (f"Spec {spec_link}: {spec.description} {run.n_cases} cases, {run.n_rows} rows ({counts}) in "
-            f"{elapsed:.0f} s ({run.engine}). Table: [{csv.name}]({csv.name}); timings: "
-            f"[{run.timing.name}]({run.timing.name}).")
-    return Step(study.kind, study.title, elapsed, (csv, run.timing, *files), head + "\n\n" + body, tuple(findings))
+    csv, timing = Path(run.output), Path(run.timing)
+    return (f"Spec {spec_link}: {spec.description} {run.n_cases} cases, {run.n_rows} rows ({counts}). Table: "
+            f"[{csv.name}]({csv.name}); timings: [{timing.name}]({timing.name}).")
 
 
 def _report_text(out: Path, steps: Sequence[Step], paper: PaperResults | None, full: bool, total: float) -> tuple[str,
