@@ -278,3 +278,70 @@ def test_history_of_a_model_changed_in_memory_has_no_source(model):
     heavier = model.replace(mass=model.mass * 1.01)
     res = simulate(heavier, motion="adduction", muscles="SR,MR,IR", output_points=2)
     assert set(res.history["problem_path"]) == {""}
+
+
+# --- warm start (issue 18) ----------------------------------------------------------------
+@pytest.mark.parametrize("formulation, motion, muscles", [
+    ("nnls", "depression", "SO,IR"), ("nnls", "adduction", "SR,MR,IR"), ("l2", "adduction", None),
+    ("pinv-augmented", "depression", "SO,IR")])
+def test_warm_stages_follow_the_trajectory_of_a_solve_at_every_stage(model, monkeypatch, formulation, motion, muscles):
+    """Stages that re-use the previous step give the trajectory of a ForceSolver solve at every stage and the
+    same history statuses; most stages are warm. Tolerance 1e-7 of the angle: the engine's nnls forces are
+    KKT-certified within its rtol and leave up to ~4e-8 of |T| as torque error (measured), the warm ones
+    round-off."""
+    from eomopt.analysis import simulate as sim
+
+    warm = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
+    monkeypatch.setattr(sim._Dynamics, "_warm", lambda self, G, target: None)
+    cold = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
+    assert cold.summary["warm_solves"] == 0 and warm.summary["warm_solves"] > warm.summary["rhs_evaluations"] / 2
+    assert list(warm.history["status"]) == list(cold.history["status"])
+    assert np.abs(_final_rotvec(warm) - _final_rotvec(cold)).max() <= 1e-7 * HALF_ALPHA_T2
+
+
+def test_warm_balanced_set_stays_on_its_axis_to_round_off(model):
+    """SR+MR+IR adduction with warm nnls stages: no rotation off the axis beyond round-off (1e-12 rad)."""
+    res = simulate(model, motion="adduction", muscles="SR,MR,IR", formulation="nnls", output_points=3)
+    assert np.abs(_off_axis_rad(res)).max() < 1e-12
+
+
+def _dynamics(model, formulation, motion="depression"):
+    from eomopt.analysis import simulate as sim
+    from eomopt.mechanics.motions import motion_axis
+    from eomopt.mechanics.orientation import as_orientation
+    from eomopt.mechanics.saccade import constant_profile
+
+    return sim._Dynamics(model, axis=motion_axis(motion), profile=constant_profile(ALPHA, 0.1),
+                         active=np.ones(6, dtype=bool), motion=motion, formulation=formulation, solver=None,
+                         hill=False, tissue=None, start=as_orientation(None), freeze_geometry=False, fallback="nnls")
+
+
+@pytest.mark.parametrize("formulation", ["nnls", "l2"])
+def test_warm_start_refuses_a_support_that_is_not_optimal(model, formulation):
+    """The KKT check accepts the solver's own support (same delivered torque) and refuses a smaller one."""
+    dyn = _dynamics(model, formulation)
+    problem = force_problem(model, motion="depression")
+    sol = ForceSolver(formulation).solve(problem)
+    dyn.support = sol.forces > 0
+    forces = dyn._warm(problem.G, problem.torque)
+    assert forces is not None
+    assert np.linalg.norm(problem.G @ forces - problem.G @ sol.forces) <= 1e-7 * np.linalg.norm(problem.torque)
+    smaller = dyn.support.copy()
+    smaller[np.argmax(np.where(smaller, sol.forces, -np.inf))] = False  # drop the strongest muscle
+    dyn.support = smaller
+    assert dyn._warm(problem.G, problem.torque) is None
+
+
+def test_warm_closed_form_is_the_formulas_forces(model):
+    """pinv's warm stage forces are those of its ForceSolver (numpy) to round-off, at an eccentric gaze."""
+    dyn = _dynamics(model, "pinv")
+    problem = force_problem(model, motion="depression", orientation=(20.0, -10.0, 0.0))
+    expected = ForceSolver("pinv").solve(problem).forces
+    got = dyn._warm(problem.G, problem.torque)
+    assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_no_warm_start_with_hill_bounds(model):
+    """With Hill bounds every stage is a ForceSolver solve (the warm start knows no bounds)."""
+    res = simulate(model, motion="adduction", muscles="SR,MR,IR", formulation="nnls", hill=True, output_points=3)
+    assert res.summary["warm_solves"] == 0

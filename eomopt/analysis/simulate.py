@@ -25,7 +25,15 @@ file's ``[orbit]`` or an OpenSim model's orbital force) or UPAT's defaults.
 
 At every evaluation of the right-hand side the forces F come from one
 :class:`~eomopt.solvers.engine.ForceSolver`, built once per simulation and re-solved with
-the step's G, T_target, Hill bounds and muscle set. The torque that moves the eye is the
+the step's G, T_target, Hill bounds and muscle set. Without Hill bounds the integrator's
+stages re-use the previous step instead (``_Dynamics._warm``): the exact engine's ``nnls``
+and ``l2`` start from the support of the last forces and keep it when the KKT conditions
+hold to round-off (else the ForceSolver runs and gives the next support); the closed forms
+evaluate their formula. Every history row is a ForceSolver solve, checked, its status
+recorded; ``summary["warm_solves"]`` counts the warm stages. The warm stages are exact least
+squares on the support, so they are more accurate than the engine's answers (certified
+within its rtol, up to ~4e-8 of |T| off for nnls): a balanced set now stays on its axis to
+~1e-11° (was ~4e-7°). The torque that moves the eye is the
 delivered torque G F of the formulation's *own* forces, not T_target:
 
 * a set that balances T_target (e.g. SR+MR+IR for adduction) delivers it exactly, so the
@@ -80,7 +88,7 @@ from eomopt.mechanics.loading import InternalLoading, pull_directions, tensions,
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG, DEFAULT_DURATION_S, motion_axis
 from eomopt.mechanics.orbit import OrbitalTissue, parse_load
 from eomopt.mechanics.orientation import Orientation, as_orientation
-from eomopt.mechanics.paths import muscle_geometry
+from eomopt.mechanics.paths import batch_geometry, muscle_geometry
 from eomopt.mechanics.saccade import PROFILES, MotionProfile, constant_profile, saccade_profile
 from eomopt.model.eye import EyeModel
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
@@ -120,6 +128,11 @@ ANGLE_RANGE_DEG = (1e-6, 360.0)
 DURATION_RANGE_S = (1e-6, 10.0)
 #: Seconds before a simulation shows progress (shorter runs stay silent).
 PROGRESS_DELAY_S = 2.0
+
+#: Formulations whose integrator stages re-use the previous step's support (exact engine, no Hill bounds).
+WARM_FORMULATIONS = ("nnls", "l2")
+#: Round-off allowed in the warm start's KKT check, relative to max |G| · |T| (and |T| for l2's torque).
+WARM_RTOL = 1e-12
 
 #: Columns of :attr:`SimulationResult.history`, declared in :data:`eomopt.tables.HISTORY`.
 HISTORY_COLUMNS: list[str] = HISTORY.names
@@ -271,7 +284,17 @@ class _Dynamics:
             self.frozen = (geom.G, self._bounds(geom.lengths))
         self.n_solves = 0
         self.n_fallback = 0
+        self.n_warm = 0
         self.statuses: dict[str, int] = {}
+        # the integrator's stages re-use the previous step (see _warm): the support of the last forces for
+        # the exact engine's nnls and l2, the closed forms' formula itself; without Hill bounds only
+        self.warm = None
+        if not hill:
+            if self.formulation.kind == "closed-form" and self.solver.solver_name == "numpy":
+                self.warm = "closed-form"
+            elif self.formulation.name in WARM_FORMULATIONS and self.solver.solver_name == "exact":
+                self.warm = self.formulation.name
+        self.support: np.ndarray | None = None
 
     def _bounds(self, lengths) -> ForceBounds:
         if not self.hill:
@@ -287,17 +310,90 @@ class _Dynamics:
         accel = self.accel if self.profile.kind == "constant" else float(self.profile.acceleration(t))
         return self.inertia * accel * self.axis + load, load
 
-    def evaluate(self, t: float, y: np.ndarray, *, record: bool = False) -> _Step:
-        """Forces and torques at state y = (q, ω)."""
+    def _warm(self, G: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+        """The forces of an integrator stage from the previous step, verified, or None (then the ForceSolver runs).
+
+        * ``nnls`` (exact engine): least squares on the previous support S, accepted when every
+          F_S > 0 and no other muscle of the set could lower the residual (G_jᵀ (T − G F) ≤ 0 to
+          round-off): the KKT conditions, so these are the optimal forces and G F is the unique
+          optimal delivered torque;
+        * ``l2`` (exact engine): the minimum-norm forces on S, F_S = G_Sᵀ ν with G_S G_Sᵀ ν = T,
+          accepted when F_S > 0 and G_jᵀ ν ≤ 0 for the other muscles of the set (KKT again);
+        * closed forms (numpy): the formulation's own formula, x = A⁺ b on the free variables.
+
+        Only stages use it: every history row is solved by the ForceSolver (checked, its status
+        recorded), and a stage the check refuses is too.
+        """
+        if self.warm == "closed-form":
+            problem = ForceProblem(G=G, torque=target, active=self.active, f0=self.f0, motion=self.motion)
+            program = self.formulation.program(problem)
+            fixed = program.lower == program.upper
+            free = ~fixed
+            if program.n != N_MUSCLES or program.A.shape[0] == 0 or not np.all(np.isinf(program.lower[free])) \
+                    or not np.all(np.isinf(program.upper[free])):
+                return None
+            c = np.diag(program.R)
+            if program.R.shape != (N_MUSCLES, N_MUSCLES) or np.count_nonzero(program.R - np.diag(c)) \
+                    or np.any(c[free] != c[free][0]) or not free.any():
+                return None
+            x = np.where(fixed, program.lower, 0.0)
+            A = program.A[:, free]
+            b = program.b - program.A[:, fixed] @ x[fixed]
+            e = program.r[free] / c[free]
+            A_pinv = np.linalg.pinv(A)
+            x[free] = A_pinv @ b + e - A_pinv @ (A @ e)
+            forces = self.formulation.forces(problem, x)
+            return forces if np.all(np.isfinite(forces)) else None
+        S = self.support
+        if S is None or not S.any():
+            return None
+        GS = G[:, S]
+        others = self.active & ~S
+        scale = np.max(np.abs(G[:, self.active])) * float(np.linalg.norm(target))
+        if not scale > 0:
+            return None
+        if self.warm == "nnls":
+            FS, _, rank, _ = np.linalg.lstsq(GS, target, rcond=None)
+            if rank < GS.shape[1] or not np.all(FS > 0):
+                return None
+            gradient = G[:, others].T @ (target - GS @ FS)
+        else:  # l2: minimum-norm forces on S that meet T exactly
+            if GS.shape[1] < 3:
+                return None
+            try:
+                nu = np.linalg.solve(GS @ GS.T, target)
+            except np.linalg.LinAlgError:
+                return None
+            FS = GS.T @ nu
+            if not np.all(FS > 0) or np.linalg.norm(GS @ FS - target) > WARM_RTOL * float(np.linalg.norm(target)):
+                return None
+            if np.any(G[:, others].T @ nu > WARM_RTOL * float(np.max(FS))):  # a muscle off S would pull
+                return None
+            gradient = np.zeros(0)
+        if np.any(gradient > WARM_RTOL * scale):
+            return None
+        forces = np.zeros(N_MUSCLES)
+        forces[S] = FS
+        return forces
+
+    def evaluate(self, t: float, y: np.ndarray, *, record: bool = False, geom=None) -> _Step:
+        """Forces and torques at state y = (q, ω) (``geom``: its muscle geometry when already computed)."""
         q = y[:4] / np.linalg.norm(y[:4])
         omega = y[4:]
         rot = Rotation.from_quat(q)
-        geom = muscle_geometry(self.model, rot)
+        geom = muscle_geometry(self.model, rot) if geom is None else geom
         if self.freeze:
             G, bounds = self.frozen
         else:
             G, bounds = geom.G, self._bounds(geom.lengths)
         target, load = self.target(t, rot.as_rotvec(), omega)
+        if self.warm is not None and not record:
+            forces = self._warm(G, target)
+            if forces is not None:
+                self.n_solves += 1
+                self.n_warm += 1
+                return _Step(G, geom.lengths, geom.tangent_points, forces, target, G @ forces, load, "optimal",
+                             self.formulation.name)
         problem = ForceProblem(
             G=G, torque=target, lower=bounds.lower, upper=bounds.upper, active=self.active,
             f0=self.f0, motion=self.motion, orientation=Orientation(rot),
@@ -328,6 +424,8 @@ class _Dynamics:
             forces, source = fb.forces, self.fallback_name
         if record:
             self.statuses[status] = self.statuses.get(status, 0) + 1
+        if source == self.formulation.name and sol.ok:
+            self.support = (forces > 0) & self.active  # the next stages start from it
         delivered = G @ forces
         return _Step(G, geom.lengths, geom.tangent_points, forces, target, delivered, load, status, source)
 
@@ -401,8 +499,25 @@ def _adaptive(dyn: _Dynamics, y0, duration, *, method, rtol, atol, max_step, out
         raise EomoptError(f"integration failed: {sol.message}")
     ys = sol.y.T.copy()
     ys[:, :4] /= np.linalg.norm(ys[:, :4], axis=1)[:, None]
-    records = [dyn.evaluate(t, y, record=True) for t, y in zip(ts, ys)]
+    records = _records(dyn, ts, ys)
     return ts, ys, records, int(sol.nfev)
+
+
+def _records(dyn: _Dynamics, ts, ys) -> list[_Step]:
+    """The history rows: each state solved by the ForceSolver, the geometry of all of them in one call."""
+    quats = np.stack([y[:4] / np.linalg.norm(y[:4]) for y in ys])  # as evaluate() normalises them
+    geo = batch_geometry(dyn.model, Rotation.from_quat(quats))
+    return [dyn.evaluate(t, y, record=True, geom=_RowGeometry(geo.G[k], geo.lengths[k], geo.tangent_points[k]))
+            for k, (t, y) in enumerate(zip(ts, ys))]
+
+
+@dataclass(frozen=True)
+class _RowGeometry:
+    """One orientation's part of a BatchGeometry, what evaluate() reads of a MuscleGeometry."""
+
+    G: np.ndarray
+    lengths: np.ndarray
+    tangent_points: np.ndarray
 
 
 # --------------------------------------------------------------------------------------
@@ -694,6 +809,7 @@ def simulate(
         "statuses": dict(dyn.statuses),
         "fallback_solves": dyn.n_fallback,
         "solves": dyn.n_solves,
+        "warm_solves": dyn.n_warm,
         "rhs_evaluations": n_rhs,
         "integrator": integrator,
         "wall_time_s": time.perf_counter() - t_wall,
