@@ -394,8 +394,45 @@ def write_csv(frame, path, *, columns=None, precision: int | None = None) -> Pat
 
 
 def save_figure(fig, path, **kwargs) -> Path:
-    """Save a matplotlib figure atomically (format from the suffix); ``kwargs`` go to ``savefig``."""
+    """Save a matplotlib figure atomically (format from the suffix); ``kwargs`` go to ``savefig``.
+
+    A PNG with at most ``dpi`` given is drawn once (:func:`_png_drawn_once`): ``savefig`` draws a
+    figure with a layout engine twice, once to lay it out and once to render it; the bytes are
+    the same.
+    """
     path = Path(path)
+    fmt = kwargs.pop("format", None) or (path.suffix.lstrip(".") or "png")
+    if fmt == "png" and set(kwargs) <= {"dpi"}:
+        data = _png_drawn_once(fig, kwargs.get("dpi"))
+        if data is not None:
+            return write_bytes_atomic(path, data)
     buf = io.BytesIO()
-    fig.savefig(buf, format=kwargs.pop("format", None) or (path.suffix.lstrip(".") or "png"), **kwargs)
+    fig.savefig(buf, format=fmt, **kwargs)
     return write_bytes_atomic(path, buf.getvalue())
+
+
+def _png_drawn_once(fig, dpi) -> bytes | None:
+    """The PNG ``fig.savefig(format="png", dpi=dpi)`` writes, from one Agg draw (layout and rendering in the
+    same pass), as matplotlib's own ``print_png`` encodes it; None when the savefig settings are not the
+    defaults this reproduces (then savefig runs)."""
+    import matplotlib as mpl
+    from matplotlib import image
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    rc = mpl.rcParams
+    if rc["savefig.facecolor"] != "auto" or rc["savefig.edgecolor"] != "auto" or rc["savefig.transparent"] \
+            or rc["savefig.bbox"] is not None or rc["savefig.pad_inches"] != 0.1:
+        return None
+    dpi = fig.dpi if dpi is None or dpi == "figure" else float(dpi)
+    old_canvas, old_dpi = fig.canvas, fig.dpi
+    try:
+        fig.set_dpi(dpi)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        buf = io.BytesIO()
+        image.imsave(buf, canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi,
+                     metadata={"Software": f"Matplotlib version{mpl.__version__}, https://matplotlib.org/"})
+        return buf.getvalue()
+    finally:
+        fig.set_dpi(old_dpi)
+        fig.set_canvas(old_canvas)

@@ -144,3 +144,32 @@ def test_write_csv_precision_round_trips_at_17_digits(tmp_path):
     assert (tmp_path / "ten.csv").read_text().splitlines()[1] == "0.3333333333"
     with pytest.raises(ValueError, match="precision"):
         write_csv(pd.DataFrame({"x": values}), tmp_path / "bad.csv", precision=0)
+
+
+def _constrained_figure():
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4, 3), layout="constrained")
+    ax = fig.subplots(1, 2)[0]
+    ax.plot([0, 1, 2], [1, 0, 2], label="a line")
+    ax.set(title="title", xlabel="x (s)", ylabel="y (N)")
+    ax.legend()
+    return fig
+
+
+def test_png_is_drawn_once_with_the_bytes_of_savefig(tmp_path, monkeypatch):
+    """save_figure draws a constrained-layout PNG once and writes the bytes savefig writes (savefig draws twice)."""
+    import io
+
+    from matplotlib.figure import Figure
+
+    from eomopt.files import save_figure
+
+    fig = _constrained_figure()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=80)
+    draws = []
+    original = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda self, renderer: (draws.append(1), original(self, renderer))[1])
+    path = save_figure(_constrained_figure(), tmp_path / "f.png", dpi=80)
+    assert path.read_bytes() == buf.getvalue() and len(draws) == 1
