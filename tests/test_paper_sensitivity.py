@@ -50,3 +50,21 @@ def test_consequences_find_decided_and_exclusive_claims():
     assert cq.decided == {"a": ["v0", "v1"], "b": ["v2", "v3"]}
     assert cq.exclusive == [("a", "b")]
     assert cq.holds == {"v0": 2, "v1": 2, "v2": 2, "v3": 2}
+
+
+def test_variants_integrate_a_case_once_per_set_of_pulling_muscles(kim):
+    """SO+IR (neither LR nor MR) is integrated once for the four variants, SO+IR+MR once per MR sign; each
+    variant's history is that of its own integration."""
+    import pandas as pd
+
+    from eomopt.paper.simulation import simulate_case
+
+    variants = sign_variants(kim)
+    how = {case: [v.simulation(case).summary["trajectory"] for v in variants]
+           for case in ("depression-SO+IR", "depression-SO+IR+MR")}
+    assert sum(t == "integrated" for t in how["depression-SO+IR"]) == 1
+    assert sum(t == "integrated" for t in how["depression-SO+IR+MR"]) == 2
+    last = variants[-1]  # LR and MR flipped: SO+IR+MR taken from the MR-flipped variant
+    assert how["depression-SO+IR+MR"][-1].startswith("taken from")
+    fresh = simulate_case(last.model, "depression-SO+IR+MR")
+    pd.testing.assert_frame_equal(last.simulation("depression-SO+IR+MR").history, fresh.history, check_exact=True)

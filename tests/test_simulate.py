@@ -345,3 +345,42 @@ def test_no_warm_start_with_hill_bounds(model):
     """With Hill bounds every stage is a ForceSolver solve (the warm start knows no bounds)."""
     res = simulate(model, motion="adduction", muscles="SR,MR,IR", formulation="nnls", hill=True, output_points=3)
     assert res.summary["warm_solves"] == 0
+
+
+# --- a trajectory taken from a model that differs only outside the set (issue 18) ----------
+def _moved_pulley(model, name, dz):
+    muscles = tuple(m.moved(pulley=m.pulley + np.array([0.0, 0.0, dz])) if m.name == name else m
+                    for m in model.muscles)
+    return model.replace(muscles=muscles)
+
+
+def test_trajectory_of_a_model_changed_outside_the_set_gives_its_own_history(model):
+    """SO+IR depression on a model whose LR pulley moved: the taken trajectory's history is the integrated one."""
+    other = _moved_pulley(model, "LR", 3e-4)
+    source = simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", output_points=6)
+    taken = simulate(other, motion="depression", muscles="SO,IR", formulation="nnls", output_points=6,
+                     trajectory_of=source)
+    fresh = simulate(other, motion="depression", muscles="SO,IR", formulation="nnls", output_points=6)
+    assert taken.summary["trajectory"].startswith("taken from") and fresh.summary["trajectory"] == "integrated"
+    pd.testing.assert_frame_equal(taken.history, fresh.history, check_exact=True)
+    assert not np.array_equal(taken.history["length_LR_m"], source.history["length_LR_m"])
+
+
+def test_trajectory_of_a_model_changed_inside_the_set_is_integrated_anew(model):
+    """A moved IR pulley changes the forces of the rows: the motion is integrated on the model itself."""
+    other = _moved_pulley(model, "IR", 3e-4)
+    source = simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", output_points=4)
+    taken = simulate(other, motion="depression", muscles="SO,IR", formulation="nnls", output_points=4,
+                     trajectory_of=source)
+    fresh = simulate(other, motion="depression", muscles="SO,IR", formulation="nnls", output_points=4)
+    assert taken.summary["trajectory"] == "integrated"
+    pd.testing.assert_frame_equal(taken.history, fresh.history, check_exact=True)
+
+
+def test_trajectory_of_other_settings_is_not_taken(model):
+    """A source simulated to another angle is not taken (the settings differ)."""
+    source = simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", output_points=3,
+                      angle_deg=5.0)
+    res = simulate(model, motion="depression", muscles="SO,IR", formulation="nnls", output_points=3,
+                   trajectory_of=source)
+    assert res.summary["trajectory"] == "integrated" and res.summary["final_angle_deg"] > 9.9

@@ -179,6 +179,10 @@ class SimulationResult:
     history: pd.DataFrame
     summary: dict
     active: np.ndarray = field(default_factory=lambda: np.ones(N_MUSCLES, dtype=bool))
+    #: the integrator's states at the history's times, (rows, 7): q (x, y, z, w) and ω (rad/s)
+    states: np.ndarray | None = field(default=None, repr=False, compare=False)
+    #: what the trajectory depends on besides the model (see ``trajectory_of`` of :func:`simulate`)
+    settings: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -624,6 +628,7 @@ def simulate(
     fallback: str | None = "nnls",
     force_solver: ForceSolver | None = None,
     progress: bool | None = False,
+    trajectory_of: SimulationResult | None = None,
 ) -> SimulationResult:
     """Simulate an eye motion from rest: constant acceleration or a saccade (see the module docstring).
 
@@ -667,6 +672,12 @@ def simulate(
         progress: ``False`` (default): none; ``True`` or ``None``: after 2 s, a bar on a
             terminal or in a notebook, log lines otherwise (:class:`eomopt.progress.Progress`),
             in steps (``n_steps``) or in simulated milliseconds, with an estimate of the time left.
+        trajectory_of: the result of the same simulation (same settings) on a model that differs from
+            this one only in muscles outside the set, which do not pull and so cannot change the motion
+            (e.g. a pulley-sign variant of the paper's anatomy, :mod:`eomopt.paper.sensitivity`): its
+            states are taken and only the history is evaluated on this model (geometry, forces,
+            loading). Checked: the settings must be the same and every history row's forces the same
+            bits, else the motion is integrated anew. The caller vouches for the models.
 
     Returns:
         SimulationResult. ``summary`` keys include ``final_angle_deg`` (about the motion
@@ -735,31 +746,45 @@ def simulate(
     get_formulation(formulation)  # unknown names fail here, before any work
     if fallback is not None:
         get_formulation(fallback)
-    dyn = _Dynamics(
-        model, axis=axis, profile=prof, active=active, motion=motion, formulation=formulation, solver=solver,
-        hill=hill, tissue=tissue, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
-        force_solver=force_solver,
-    )
+    def dynamics():
+        return _Dynamics(
+            model, axis=axis, profile=prof, active=active, motion=motion, formulation=formulation, solver=solver,
+            hill=hill, tissue=tissue, start=start_o, freeze_geometry=freeze_geometry, fallback=fallback,
+            force_solver=force_solver,
+        )
+
+    dyn = dynamics()
     motion_label = motion or f"torque axis ({axis[0]:.3g}, {axis[1]:.3g}, {axis[2]:.3g})"
     _check_can_move(model, dyn, start_o, motion_label)
-
-    y0 = np.concatenate([start_o.rotation.as_quat(), np.zeros(3)])
-    from eomopt.progress import Progress
-
-    total, unit = (int(n_steps), "steps") if n_steps is not None else (1e3 * duration, "simulated ms")
-    with Progress(total, desc=f"simulate {motion or 'torque'}", unit=unit, enabled=progress is not False,
-                  delay_s=PROGRESS_DELAY_S) as bar:
-        if n_steps is not None:
-            ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps), progress=bar)
-        else:
-            ts, ys, records, n_rhs = _adaptive(dyn, y0, duration, method=method, rtol=rtol, atol=atol,
-                                               max_step=np.inf if max_step is None else max_step,
-                                               output_points=int(output_points), progress=bar)
     if n_steps is not None:
         integrator = f"RK4, {int(n_steps)} fixed steps"
     else:
         integrator = f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}" + (
             f", max_step={max_step:g} s" if max_step is not None else "")
+    settings = (motion, tuple(axis.tolist()), tuple(active.tolist()), dyn.formulation.name, dyn.solver.solver_name,
+                bool(hill), load, gains, (prof.kind, prof.accel, prof.duration), duration,
+                tuple(start_o.rotation.as_quat().tolist()), bool(freeze_geometry), integrator, int(output_points),
+                fallback)
+
+    replayed = _replay(dyn, trajectory_of, settings) if trajectory_of is not None else None
+    if replayed is not None:
+        ts, ys, records = replayed
+        n_rhs = int(trajectory_of.summary["rhs_evaluations"])
+    else:
+        if trajectory_of is not None:  # its rows' forces differ here: integrate (fresh counters)
+            dyn = dynamics()
+        y0 = np.concatenate([start_o.rotation.as_quat(), np.zeros(3)])
+        from eomopt.progress import Progress
+
+        total, unit = (int(n_steps), "steps") if n_steps is not None else (1e3 * duration, "simulated ms")
+        with Progress(total, desc=f"simulate {motion or 'torque'}", unit=unit, enabled=progress is not False,
+                      delay_s=PROGRESS_DELAY_S) as bar:
+            if n_steps is not None:
+                ts, ys, records, n_rhs = _rk4(dyn, y0, duration, int(n_steps), progress=bar)
+            else:
+                ts, ys, records, n_rhs = _adaptive(dyn, y0, duration, method=method, rtol=rtol, atol=atol,
+                                                   max_step=np.inf if max_step is None else max_step,
+                                                   output_points=int(output_points), progress=bar)
 
     history = _history(ts, ys, records, axis, start_o, model, load)
     if history["exceeds_f0"].any():
@@ -812,12 +837,31 @@ def simulate(
         "warm_solves": dyn.n_warm,
         "rhs_evaluations": n_rhs,
         "integrator": integrator,
+        "trajectory": "integrated" if replayed is None else
+        f"taken from {trajectory_of.summary['problem']} (the same muscles pull)",
         "wall_time_s": time.perf_counter() - t_wall,
     }
     log.info("simulated %s with %s (%s): %.4f deg about the axis, off-axis %s, %d solves in %.2f s",
              summary["motion"], summary["muscles"], summary["formulation"], summary["final_angle_deg"],
              summary["off_axis_words"], dyn.n_solves, summary["wall_time_s"])
-    return SimulationResult(history=history, summary=summary, active=active)
+    return SimulationResult(history=history, summary=summary, active=active, states=ys, settings=settings)
+
+
+def _replay(dyn: _Dynamics, source: SimulationResult, settings: tuple):
+    """(times, states, records) of ``source``'s trajectory with this model's history rows, or None when the
+    settings differ or a row's forces are not the same bits as the source's (see ``trajectory_of``)."""
+    if source.states is None or source.settings != settings or not isinstance(source.states, np.ndarray):
+        return None
+    ts = source.history["t_s"].to_numpy()
+    ys = source.states
+    records = _records(dyn, ts, ys)
+    forces = source.history[[f"force_{m}_N" for m in MUSCLES]].to_numpy()
+    same = all(np.array_equal(r.forces, f) and r.status == st and r.forces_from == fr for r, f, st, fr in
+               zip(records, forces, source.history["status"], source.history["forces_from"]))
+    if not same:
+        log.info("the trajectory of %s does not apply (its forces differ); integrating", source.summary["problem"])
+        return None
+    return ts, ys, records
 
 
 def _loading(model, record: _Step) -> InternalLoading:

@@ -18,7 +18,7 @@ from eomopt.errors import InputError
 from eomopt.formulations.problem import force_problem
 from eomopt.mechanics.motions import DEFAULT_ANGLE_DEG
 from eomopt.model.eye import EyeModel
-from eomopt.model.muscles import MUSCLES
+from eomopt.model.muscles import MUSCLES, parse_muscles
 from eomopt.paper.amplitude import CASE, AmplitudeStudy, amplitude_study
 from eomopt.paper.rules import TwoAxes
 from eomopt.paper.simulation import as_case, simulate_case
@@ -44,6 +44,12 @@ class Anatomy:
             simulations only.
         amplitude_from: another Anatomy whose amplitude study this one shares (the sign
             variants share their base's: the SO+IR case involves neither LR nor MR).
+        shared: simulations shared by anatomies that differ in some muscles only (the four sign
+            variants of one problem, :func:`eomopt.paper.sensitivity.sign_variants`): a case whose
+            set pulls with the same muscles on another anatomy of the group takes that simulation's
+            trajectory, and only its history is evaluated on this anatomy (checked: the forces of
+            every history row must be the same bits, see ``trajectory_of`` of
+            :func:`eomopt.analysis.simulate.simulate`). ``None``: every case is integrated.
     """
 
     label: str
@@ -53,6 +59,7 @@ class Anatomy:
     hill: bool = False
     load: str = "inertial"
     amplitude_from: "Anatomy | None" = field(default=None, repr=False)
+    shared: dict | None = field(default=None, repr=False)
     _amplitude: dict = field(default_factory=dict, repr=False)
     _searches: dict = field(default_factory=dict, repr=False)
     _eq9: dict = field(default_factory=dict, repr=False)
@@ -109,8 +116,25 @@ class Anatomy:
         key = (as_case(case).key, formulation, float(angle_deg))
         if key not in self._sims:
             form = TwoAxes() if formulation == TwoAxes.name else formulation
-            self._sims[key] = simulate_case(self.model, case, form, angle_deg=angle_deg, load=self.load)
+            source = self._same_motion(key, as_case(case).muscles)
+            result = simulate_case(self.model, case, form, angle_deg=angle_deg, load=self.load, trajectory_of=source)
+            self._sims[key] = result
+            if self.shared is not None and result.summary.get("trajectory") == "integrated":
+                self.shared.setdefault((key, self.load), []).append((self.model, result))
         return self._sims[key]
+
+    def _same_motion(self, key, muscles) -> SimulationResult | None:
+        """A simulation of the group (``shared``) on a model equal to this one in every field but the muscles
+        outside the case's set, or None."""
+        if self.shared is None:
+            return None
+        on = set(parse_muscles(muscles))
+        for model, result in self.shared.get((key, self.load), ()):
+            mixed = tuple(mine if i not in on else theirs
+                          for i, (mine, theirs) in enumerate(zip(self.model.muscles, model.muscles)))
+            if model.replace(muscles=mixed) == self.model:
+                return result
+        return None
 
     def amplitude(self, formulation: str = "nnls") -> AmplitudeStudy:
         """The SO+IR depression residual as a function of the amplitude under one force rule (``nnls`` or

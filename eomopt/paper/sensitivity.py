@@ -42,13 +42,16 @@ def sign_variants(model: EyeModel, *, hill: bool = False, load: str = "inertial"
     """The model under the four sign combinations of the LR and MR pulley heights, as given first.
 
     The variants share the as-given anatomy's amplitude study: its case (SO+IR) involves
-    neither LR nor MR.
+    neither LR nor MR; and each simulated case whose set does not contain a flipped muscle is
+    integrated once for the variants that agree on the set (``Anatomy.shared``).
     """
-    base = Anatomy(model.name, model, hill=hill, load=load)
+    shared: dict = {}  # the simulated cases whose set pulls with the same muscles (see Anatomy.shared)
+    base = Anatomy(model.name, model, hill=hill, load=load, shared=shared)
     out = [base]
     for name, muscles in VARIANTS[1:]:
         flipped = flip_pulley_z(model, muscles)
-        anat = Anatomy("", flipped, base=model.name, variant=name, hill=hill, load=load, amplitude_from=base)
+        anat = Anatomy("", flipped, base=model.name, variant=name, hill=hill, load=load, amplitude_from=base,
+                       shared=shared)
         anat.label = f"{model.name} ({anat.signs_label})"
         out.append(anat)
     return out
