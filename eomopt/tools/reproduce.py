@@ -14,7 +14,7 @@
    ``opensim-agreement.md``, its CSV and figure (:mod:`eomopt.report.opensim_agreement`);
 4. ``studies``: the gaze-field, anatomical-robustness and formulation-comparison sweeps of
    ``problems/sweeps/`` at their quick sizes (the formulation comparison: every solver on the
-   8 cases that discriminate them, feasible, at the Hill bounds, infeasible, and the exact
+   4 cases that discriminate them, feasible, at the Hill bounds, infeasible, and the exact
    engine on every case of the quick field; ``full=True``: 1000 anatomies per problem,
    the 5° gaze field for every formulation × solver, 20–30 minutes each on two cores);
 5. ``REPORT.md``: a one-page summary of the findings, the provenance (eomopt version and
