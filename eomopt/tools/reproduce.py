@@ -251,8 +251,10 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
     extra_path, extra = study.extra(full), None
     if extra_path is not None:
         extra_spec = load_spec(extra_path)
-        extra = run_sweep(extra_spec, out / f"{extra_spec.name}.csv", resume=resume, engine=engine, workers=workers,
-                          scheduler=scheduler)
+        # the exact engine's cases are cheap: worker processes would cost more to start than they save
+        extra_workers = 1 if workers is None and engine == "local" else workers
+        extra = run_sweep(extra_spec, out / f"{extra_spec.name}.csv", resume=resume, engine=engine,
+                          workers=extra_workers, scheduler=scheduler)
     elapsed = time.perf_counter() - start
     figures_dir = out / "figures"
     link = lambda p: os.path.relpath(p, out)  # noqa: E731
