@@ -232,6 +232,16 @@ def test_formulation_table_compares_each_solver_with_the_exact_engine_case_by_ca
     assert table.loc["osqp", "max_deviation"] == pytest.approx(0.5 / 2.0)  # max |ΔF| / max |F_ref|
 
 
+def test_status_agreement_skips_the_cases_the_reference_did_not_settle():
+    """A case where the exact engine raised is not counted against another solver's status."""
+    nan6 = [float("nan")] * 6
+    one = [1.0, 2.0, 0, 0, 0, 0]
+    exact = _solve_rows("exact", ["optimal", "error"], [one, nan6])
+    scip = _solve_rows("scip", ["optimal", "optimal"], [one, one])
+    table = studies.formulation_table(pd.DataFrame(exact + scip)).set_index("solver")
+    assert table.loc["scip", "compared"] == 1 and table.loc["scip", "status_agreement"] == 1.0
+
+
 def test_formulation_table_falls_back_to_the_kinds_reference_without_the_exact_engine():
     """Without exact-engine rows an l2 answer is compared with Clarabel's."""
     one = [1.0, 2.0, 0, 0, 0, 0]

@@ -506,8 +506,8 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
     cases where the solver did not raise), ``worst_residual_rel`` (|G F − T| / |T| over the
     optimal cases), ``worst_bound_violation_N``, ``reference`` (the exact engine where it
     ran on the formulation, else :data:`REFERENCE_SOLVER`, see :func:`reference_solver`),
-    ``compared`` (cases the reference also ran), ``status_agreement`` (share of those where
-    the status is the reference's), ``max_deviation`` (max over the cases both solved of
+    ``compared`` (cases the reference also ran and settled), ``status_agreement`` (share of those
+    where the status is the reference's), ``max_deviation`` (max over the cases both solved of
     max_i |F_i − F_ref,i| / max_i |F_ref,i|), ``median_support``, ``failures``.
     """
     from eomopt.formulations import get_formulation
@@ -530,6 +530,7 @@ def formulation_table(frame: pd.DataFrame, timing: pd.DataFrame | None = None) -
             deviation, agreement, compared = 0.0, 1.0, len(sub)
         elif len(ref_all):
             paired = sub[keys + ["status"]].merge(ref_all[keys + ["status"]], on=keys, suffixes=("", "_ref"))
+            paired = paired[paired["status_ref"].isin(SETTLED)]  # where the reference settled the case
             compared = len(paired)
             if compared:
                 agreement = float((paired["status"] == paired["status_ref"]).mean())
@@ -686,10 +687,10 @@ def formulation_report(csv, *, timing_csv=None, rtol: float = 1e-6, table_csv=No
         "included, problem build excluded: each (formulation, solver) is built once per worker).",
         "* **Worst residual / bound violation** over the optimal cases. **Reference** = the exact engine where "
         "it takes the formulation, else Clarabel for QP/LP, SCIP for the MIQP, HiGHS for the MILP. **Status as "
-        "the reference** = share of the cases where the solver's status is the reference's on the same case "
-        "(e.g. `not_converged` where the engine proves `infeasible` differs); **max deviation** = max over the "
-        "cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|. `l1` and `nnls` can have several optimal "
-        "F, so a deviation there is not necessarily an error.",
+        "the reference** = share of the cases the reference settled where the solver's status is the "
+        "reference's (e.g. `not_converged` where the engine proves `infeasible` differs); **max deviation** = max "
+        "over the cases both solved of max_i |F_i − F_ref,i| / max_i |F_ref,i|. `l1`, `nnls`, `cardinality` and "
+        "`fewest-muscles` can have several optimal F, so a deviation there is not necessarily an error.",
         f"* **Solver settings** (one table for cvxpy and qpsolvers alike): {settings}. Others: solver defaults.",
         "* **Reproducibility**: every solver here returns the same bits run after run except ProxQP, whose "
         "forces differ in the last digits between runs for about 1 % of its cases (the table's numbers do "
