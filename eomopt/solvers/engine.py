@@ -44,6 +44,7 @@ from eomopt.solvers.raw import RawResult
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
 from eomopt.solvers.registry import DEFAULT_SOLVER, solver_for
 from eomopt.solvers.result import DEFAULT_RTOL, Solution, support_of
+from eomopt.solvers import stacked
 from eomopt.solvers.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -155,7 +156,41 @@ class ForceSolver:
         return sols
 
     def _solve_programs(self, problems) -> list[Solution]:
-        """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline)."""
+        """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline).
+
+        ``l2`` on the exact engine takes the same pipeline as array passes over all cases
+        (:mod:`eomopt.solvers.stacked`: the same numbers, bit for bit); the cases outside its
+        closed forms take the per-case pipeline."""
+        form, n = self.formulation, len(problems)
+        if n and stacked.applies(self):  # l2 on the exact engine (checked per call: backends can be swapped)
+            G = np.array([p.G for p in problems])
+            T = np.array([p.torque for p in problems])
+            fast = stacked.solve_l2(self.backend, G, T, np.array([p.effective_lower for p in problems]),
+                                    np.array([p.effective_upper for p in problems]))
+            forces, gaps = fast["forces"], fast["gap"]
+            claims, messages, raw_status = fast["claim"], fast["message"], fast["raw_status"]
+            times, builds = fast["time_s"].tolist(), [0.0] * n
+            shortcut, off = np.zeros(n, dtype=bool), np.zeros(n)
+            slow = np.flatnonzero(fast["slow"]).tolist()
+            if slow:
+                part = self._raw_figures([problems[i] for i in slow])
+                forces[slow], gaps[slow], shortcut[slow] = part[0], part[1], part[3]
+                for lists, values in zip((claims, messages, raw_status, times, builds), part[4:]):
+                    for i, v in zip(slow, values):
+                        lists[i] = v
+            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
+                      for b, t, s in zip(builds, times, raw_status)]
+        else:
+            forces, gaps, off, shortcut, claims, messages, raw_status, times, builds = self._raw_figures(problems)
+            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
+                      for b, t, s in zip(builds, times, raw_status)]
+        return assess(problems, forces, formulation=form, rtol=self.rtol, claims=claims, messages=messages,
+                      common=common, solver_name=self.spec.name, gaps=gaps, shortcut=shortcut, integrality_off=off,
+                      prove=lambda i: self._infeasibility_proof(problems[i]))
+
+    def _raw_figures(self, problems):
+        """The per-case pipeline up to the checks: forces (N, 6), gaps, integrality offsets, shortcut (N,),
+        and the claims, messages, solver statuses, solve and build times of the N answers."""
         form, n = self.formulation, len(problems)
         programs, reduced, inverses = [], [], []
         raws: list[RawResult | None] = [None] * n
@@ -184,11 +219,8 @@ class ForceSolver:
                 off[i] = float(np.max(np.abs(z - np.round(z)))) if z.size else 0.0
             if not mixed or shortcut[i]:
                 gaps[i] = dual_bound(reduced[i], raw.x, raw.duals).gap
-        common = [self._common(build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
-                  for raw in raws]
-        return assess(problems, forces, formulation=form, rtol=self.rtol, claims=[raw.status for raw in raws],
-                      messages=[raw.message for raw in raws], common=common, solver_name=self.spec.name, gaps=gaps,
-                      shortcut=shortcut, integrality_off=off, prove=lambda i: self._infeasibility_proof(problems[i]))
+        return (forces, gaps, off, shortcut, [raw.status for raw in raws], [raw.message for raw in raws],
+                [raw.raw_status for raw in raws], [raw.time_s for raw in raws], [raw.build_time_s for raw in raws])
 
     def _call_backend(self, programs) -> list[RawResult]:
         """The backend's RawResult of each reduced program: its batch method once, program by program if it raises."""
