@@ -34,7 +34,7 @@ from dataclasses import replace
 import numpy as np
 
 from eomopt.checks import check_rtol
-from eomopt.errors import EomoptError
+from eomopt.errors import EomoptError, InputError
 from eomopt.formulations import get_formulation
 from eomopt.model.muscles import N_MUSCLES
 from eomopt.solvers.assess import INTEGRALITY_TOL, assess  # noqa: F401 - INTEGRALITY_TOL: re-exported
@@ -117,7 +117,8 @@ class ForceSolver:
         """
         return self.solve_many([problem])[0]
 
-    def solve_many(self, problems) -> list[Solution]:
+    def solve_many(self, problems=None, *, G=None, torque=None, lower=None, upper=None, active=None,
+                   f0=None) -> list[Solution]:
         """One checked Solution per ForceProblem, in order: the one way to solve many.
 
         Each problem takes the path of :meth:`solve`, with the backend called once for all of
@@ -125,10 +126,29 @@ class ForceSolver:
         every answer checked by :func:`eomopt.solvers.assess.assess`; then the fallback rule
         (class docstring). The records equal those of :meth:`solve` one by one.
 
+        The problems are given either as ForceProblems or as stacked arrays (keywords only,
+        :func:`eomopt.solvers.stacked.problems_from_arrays`): ``G`` (N, 3, 6) N·m per unit
+        force, ``torque`` (N, 3) N·m, and optionally ``lower``, ``upper`` (N), ``active`` and
+        ``f0``, each (N, 6) or (6,) for every case::
+
+            ForceSolver("l2", "exact").solve_many(G=G, torque=T, lower=lower)
+
         Raises:
             FormulationError: the formulation cannot apply to one of the problems.
-            InputError: one of the problems has magnitudes that double precision cannot hold.
+            InputError: one of the problems has magnitudes that double precision cannot hold;
+                problems and arrays both given, or neither; an array of the wrong shape, not
+                finite or out of its range (the message names it, its expected shape and the case).
         """
+        arrays = dict(G=G, torque=torque, lower=lower, upper=upper, active=active, f0=f0)
+        given = [k for k, v in arrays.items() if v is not None]
+        if problems is not None and given:
+            raise InputError(f"solve_many: give ForceProblems or stacked arrays, not both (got problems and "
+                             f"{', '.join(given)})")
+        if problems is None:
+            if G is None or torque is None:
+                raise InputError("solve_many: give ForceProblems, or the stacked arrays G (N, 3, 6) and "
+                                 f"torque (N, 3){' (got ' + ', '.join(given) + ')' if given else ''}")
+            problems = stacked.problems_from_arrays(**arrays)
         problems = list(problems)
         sols = self._solve_many(problems)
         if self.fallback is None:

@@ -37,7 +37,7 @@ import time
 
 import numpy as np
 
-from eomopt.errors import EomoptError
+from eomopt.errors import EomoptError, InputError
 from eomopt.solvers.backends.exact_ import ExactBackend
 
 log = logging.getLogger(__name__)
@@ -190,3 +190,88 @@ def solve_l2(backend, G, T, lower, upper):
 def _dot(a, b):
     """Row-wise a_i · b_i by stacked matmul (numpy's dot of each row, bit for bit)."""
     return (a[:, None, :] @ b[:, :, None])[:, 0, 0]
+
+
+# --- stacked input --------------------------------------------------------------------------
+def _stacked(name, value, n, width, *, default=None, kinds="fiu", dtype=float):
+    """``value`` as an (n, width) array (a (width,) row is repeated); InputError naming the argument otherwise."""
+    from eomopt.arrays import real_array
+
+    if value is None:
+        return np.broadcast_to(default, (n, width))
+    arr = real_array(value, name, kinds=kinds, dtype=dtype)
+    if arr.shape == (width,):
+        return np.broadcast_to(arr, (n, width))
+    if arr.shape != (n, width):
+        raise InputError(f"solve_many: {name} must have shape (N, {width}) with N = {n} (the cases of G), "
+                         f"or ({width},) for every case; got {arr.shape}")
+    return arr
+
+
+def _first_bad(mask):
+    """Index of the first case flagged in an (N,) mask."""
+    return int(np.flatnonzero(mask)[0])
+
+
+def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None) -> list:
+    """N ForceProblems from stacked arrays, validated in one pass (the checks of ForceProblem, for all cases).
+
+    Args:
+        G: moment matrices (N·m per unit force), (N, 3, 6), columns LR, MR, SR, IR, SO, IO.
+        torque: target torques T (N·m), (N, 3).
+        lower, upper: force bounds (N), (N, 6) or (6,) for every case; default 0 and +inf.
+        active: muscles allowed to pull, bool (N, 6) or (6,); default all.
+        f0: maximal isometric forces (units of F), (N, 6) or (6,); default 1 (``activation`` only).
+
+    Raises:
+        InputError: naming the argument, the expected shape and the first bad case: a wrong
+            shape, a non-numeric array, NaN or inf (G, torque, lower, f0), NaN in upper,
+            lower < 0 or upper < lower, a case without an active muscle, f0 <= 0.
+    """
+    from eomopt.arrays import real_array
+    from eomopt.formulations.problem import ForceProblem
+    from eomopt.mechanics.orientation import Orientation
+
+    G = real_array(G, "G")
+    if G.ndim != 3 or G.shape[1:] != (3, 6):
+        raise InputError(f"solve_many: G must have shape (N, 3, 6) (N moment matrices), got {G.shape}")
+    n = G.shape[0]
+    T = real_array(torque, "torque")
+    if T.shape != (n, 3):
+        raise InputError(f"solve_many: torque must have shape (N, 3) with N = {n} (the cases of G), got {T.shape}")
+    lo = _stacked("lower", lower, n, 6, default=np.zeros(6))
+    up = _stacked("upper", upper, n, 6, default=np.full(6, np.inf))
+    act = _stacked("active", active, n, 6, default=np.ones(6, dtype=bool), kinds="biu", dtype=bool)
+    f0 = _stacked("f0", f0, n, 6, default=np.ones(6))
+    checks = (
+        ("G", ~np.isfinite(G).all(axis=(1, 2)), "must be finite (no NaN or inf)"),
+        ("torque", ~np.isfinite(T).all(axis=1), "must be finite (no NaN or inf)"),
+        ("lower", ~(np.isfinite(lo) & (lo >= 0)).all(axis=1), "must be finite and >= 0 (N)"),
+        ("upper", (np.isnan(up) | (up < lo)).any(axis=1), "must be >= lower (N; +inf for no bound, never NaN)"),
+        ("active", ~act.any(axis=1), "must have at least one active muscle"),
+        ("f0", ~(np.isfinite(f0) & (f0 > 0)).all(axis=1), "must be positive and finite"),
+    )
+    values = dict(G=G, torque=T, lower=lo, upper=up, active=act, f0=f0)
+    for name, bad, what in checks:
+        if bad.any():
+            i = _first_bad(bad)
+            raise InputError(f"solve_many: {name}[{i}] {what}, got {np.asarray(values[name][i]).tolist()}")
+    # validated above for every case: the problems are made without ForceProblem's per-case checks
+    G, T = np.array(G, dtype=float), np.array(T, dtype=float)
+    lo, up, f0 = np.array(lo, dtype=float), np.array(up, dtype=float), np.array(f0, dtype=float)
+    act = np.array(act, dtype=bool)
+    # ForceProblem's cached figures, for all cases at once (the same numbers: np.where and maxima)
+    eff_lo, eff_up = np.where(act, lo, 0.0), np.where(act, up, 0.0)
+    g = np.where(act[:, None, :], np.abs(G), 0.0).max(axis=(1, 2))
+    t = np.abs(T).max(axis=1)
+    scale = np.maximum(np.where(g > 0, t / np.where(g > 0, g, 1.0), 0.0), eff_lo.max(axis=1)).tolist()
+    primary, zero = Orientation.primary(), np.zeros(3)
+    zero.setflags(write=False)
+    out = []
+    for i in range(n):
+        p = object.__new__(ForceProblem)
+        p.__dict__.update(G=G[i], torque=T[i], lower=lo[i], upper=up[i], active=act[i], f0=f0[i], motion=None,
+                          orientation=primary, load="inertial", load_torque=zero, effective_lower=eff_lo[i],
+                          effective_upper=eff_up[i], force_scale=scale[i])
+        out.append(p)
+    return out
