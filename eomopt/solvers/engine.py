@@ -15,6 +15,9 @@ One solve is a pipeline, the same for every backend and for one problem or many:
 once (the exact engine solves them all in one kernel call, :meth:`ExactBackend.solve_many
 <eomopt.solvers.backends.exact_.ExactBackend.solve_many>`; other backends one program after
 the other) and every answer goes through the one checker, :func:`eomopt.solvers.assess.assess`.
+For ``l2`` on the exact engine the steps before the checker are array passes over all cases
+(:mod:`eomopt.solvers.stacked`, the same numbers bit for bit). ``solve_many`` also takes the
+problems as stacked arrays (``G``, ``torque``, ``lower``, ``upper``, ``active``, ``f0``).
 
 A homogeneous program (zero torque without passive forces) whose x = 0 is certified
 optimal by the dual bound is answered by x = 0 exactly, without a solver call, so that

@@ -37,7 +37,11 @@ import time
 
 import numpy as np
 
+from eomopt.arrays import real_array
 from eomopt.errors import EomoptError, InputError
+from eomopt.formulations.convex import L2
+from eomopt.formulations.problem import ForceProblem
+from eomopt.mechanics.orientation import Orientation
 from eomopt.solvers.backends.exact_ import ExactBackend
 
 log = logging.getLogger(__name__)
@@ -53,8 +57,8 @@ _CLOSE = 1e-12
 def applies(solver) -> bool:
     """Whether a ForceSolver's solves can take this path: ``l2`` on the exact engine without options."""
     form = solver.formulation
-    return (isinstance(solver.backend, ExactBackend) and solver.backend.kernel == "l2" and form.kernel == "l2"
-            and form.name == "l2" and form.polish is None and not solver.settings.options)
+    return (type(form) is L2 and type(solver.backend) is ExactBackend and solver.backend.kernel == "l2"
+            and not solver.settings.options)
 
 
 def _in_range(v):
@@ -154,7 +158,7 @@ def solve_l2(backend, G, T, lower, upper):
         out["time_s"][idx] = elapsed
         good = certified[rows]
         for j in np.flatnonzero(~good).tolist():  # the engine's word on the cases it did not certify
-            raw = backend._raw(None, None, res, int(rows[j]), elapsed)
+            raw = backend._raw(None, None, res, int(rows[j]), elapsed)  # (the program is read for optimal rows only)
             i = int(idx[j])
             out["claim"][i], out["raw_status"][i], out["message"][i] = raw.status, raw.raw_status, raw.message
         x = res.forces[rows, :nf]
@@ -195,8 +199,6 @@ def _dot(a, b):
 # --- stacked input --------------------------------------------------------------------------
 def _stacked(name, value, n, width, *, default=None, kinds="fiu", dtype=float):
     """``value`` as an (n, width) array (a (width,) row is repeated); InputError naming the argument otherwise."""
-    from eomopt.arrays import real_array
-
     if value is None:
         return np.broadcast_to(default, (n, width))
     arr = real_array(value, name, kinds=kinds, dtype=dtype)
@@ -228,10 +230,6 @@ def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None
             shape, a non-numeric array, NaN or inf (G, torque, lower, f0), NaN in upper,
             lower < 0 or upper < lower, a case without an active muscle, f0 <= 0.
     """
-    from eomopt.arrays import real_array
-    from eomopt.formulations.problem import ForceProblem
-    from eomopt.mechanics.orientation import Orientation
-
     G = real_array(G, "G")
     if G.ndim != 3 or G.shape[1:] != (3, 6):
         raise InputError(f"solve_many: G must have shape (N, 3, 6) (N moment matrices), got {G.shape}")
