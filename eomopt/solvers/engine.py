@@ -15,6 +15,9 @@ One solve is a pipeline, the same for every backend and for one problem or many:
 once (the exact engine solves them all in one kernel call, :meth:`ExactBackend.solve_many
 <eomopt.solvers.backends.exact_.ExactBackend.solve_many>`; other backends one program after
 the other) and every answer goes through the one checker, :func:`eomopt.solvers.assess.assess`.
+For ``l2`` on the exact engine the steps before the checker are array passes over all cases
+(:mod:`eomopt.solvers.stacked`, the same numbers bit for bit). ``solve_many`` also takes the
+problems as stacked arrays (``G``, ``torque``, ``lower``, ``upper``, ``active``, ``f0``).
 
 A homogeneous program (zero torque without passive forces) whose x = 0 is certified
 optimal by the dual bound is answered by x = 0 exactly, without a solver call, so that
@@ -34,7 +37,7 @@ from dataclasses import replace
 import numpy as np
 
 from eomopt.checks import check_rtol
-from eomopt.errors import EomoptError
+from eomopt.errors import EomoptError, InputError
 from eomopt.formulations import get_formulation
 from eomopt.model.muscles import N_MUSCLES
 from eomopt.solvers.assess import INTEGRALITY_TOL, assess  # noqa: F401 - INTEGRALITY_TOL: re-exported
@@ -44,6 +47,7 @@ from eomopt.solvers.raw import RawResult
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
 from eomopt.solvers.registry import DEFAULT_SOLVER, solver_for
 from eomopt.solvers.result import DEFAULT_RTOL, Solution, support_of
+from eomopt.solvers import stacked
 from eomopt.solvers.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -116,7 +120,8 @@ class ForceSolver:
         """
         return self.solve_many([problem])[0]
 
-    def solve_many(self, problems) -> list[Solution]:
+    def solve_many(self, problems=None, *, G=None, torque=None, lower=None, upper=None, active=None,
+                   f0=None) -> list[Solution]:
         """One checked Solution per ForceProblem, in order: the one way to solve many.
 
         Each problem takes the path of :meth:`solve`, with the backend called once for all of
@@ -124,10 +129,29 @@ class ForceSolver:
         every answer checked by :func:`eomopt.solvers.assess.assess`; then the fallback rule
         (class docstring). The records equal those of :meth:`solve` one by one.
 
+        The problems are given either as ForceProblems or as stacked arrays (keywords only,
+        :func:`eomopt.solvers.stacked.problems_from_arrays`): ``G`` (N, 3, 6) N·m per unit
+        force, ``torque`` (N, 3) N·m, and optionally ``lower``, ``upper`` (N), ``active`` and
+        ``f0``, each (N, 6) or (6,) for every case::
+
+            ForceSolver("l2", "exact").solve_many(G=G, torque=T, lower=lower)
+
         Raises:
             FormulationError: the formulation cannot apply to one of the problems.
-            InputError: one of the problems has magnitudes that double precision cannot hold.
+            InputError: one of the problems has magnitudes that double precision cannot hold;
+                problems and arrays both given, or neither; an array of the wrong shape, not
+                finite or out of its range (the message names it, its expected shape and the case).
         """
+        arrays = dict(G=G, torque=torque, lower=lower, upper=upper, active=active, f0=f0)
+        given = [k for k, v in arrays.items() if v is not None]
+        if problems is not None and given:
+            raise InputError(f"solve_many: give ForceProblems or stacked arrays, not both (got problems and "
+                             f"{', '.join(given)})")
+        if problems is None:
+            if G is None or torque is None:
+                raise InputError("solve_many: give ForceProblems, or the stacked arrays G (N, 3, 6) and "
+                                 f"torque (N, 3){' (got ' + ', '.join(given) + ')' if given else ''}")
+            problems = stacked.problems_from_arrays(**arrays)
         problems = list(problems)
         sols = self._solve_many(problems)
         if self.fallback is None:
@@ -155,7 +179,41 @@ class ForceSolver:
         return sols
 
     def _solve_programs(self, problems) -> list[Solution]:
-        """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline)."""
+        """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline).
+
+        ``l2`` on the exact engine takes the same pipeline as array passes over all cases
+        (:mod:`eomopt.solvers.stacked`: the same numbers, bit for bit); the cases outside its
+        closed forms take the per-case pipeline."""
+        form, n = self.formulation, len(problems)
+        if n and stacked.applies(self):  # l2 on the exact engine (checked per call: backends can be swapped)
+            G = np.array([p.G for p in problems])
+            T = np.array([p.torque for p in problems])
+            fast = stacked.solve_l2(self.backend, G, T, np.array([p.effective_lower for p in problems]),
+                                    np.array([p.effective_upper for p in problems]))
+            forces, gaps = fast["forces"], fast["gap"]
+            claims, messages, raw_status = fast["claim"], fast["message"], fast["raw_status"]
+            times, builds = fast["time_s"].tolist(), [0.0] * n
+            shortcut, off = np.zeros(n, dtype=bool), np.zeros(n)
+            slow = np.flatnonzero(fast["slow"]).tolist()
+            if slow:
+                part = self._raw_figures([problems[i] for i in slow])
+                forces[slow], gaps[slow], shortcut[slow] = part[0], part[1], part[3]
+                for lists, values in zip((claims, messages, raw_status, times, builds), part[4:]):
+                    for i, v in zip(slow, values):
+                        lists[i] = v
+            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
+                      for b, t, s in zip(builds, times, raw_status)]
+        else:
+            forces, gaps, off, shortcut, claims, messages, raw_status, times, builds = self._raw_figures(problems)
+            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
+                      for b, t, s in zip(builds, times, raw_status)]
+        return assess(problems, forces, formulation=form, rtol=self.rtol, claims=claims, messages=messages,
+                      common=common, solver_name=self.spec.name, gaps=gaps, shortcut=shortcut, integrality_off=off,
+                      prove=lambda i: self._infeasibility_proof(problems[i]))
+
+    def _raw_figures(self, problems):
+        """The per-case pipeline up to the checks: forces (N, 6), gaps, integrality offsets, shortcut (N,),
+        and the claims, messages, solver statuses, solve and build times of the N answers."""
         form, n = self.formulation, len(problems)
         programs, reduced, inverses = [], [], []
         raws: list[RawResult | None] = [None] * n
@@ -184,11 +242,8 @@ class ForceSolver:
                 off[i] = float(np.max(np.abs(z - np.round(z)))) if z.size else 0.0
             if not mixed or shortcut[i]:
                 gaps[i] = dual_bound(reduced[i], raw.x, raw.duals).gap
-        common = [self._common(build_time_s=raw.build_time_s, solve_time_s=raw.time_s, solver_status=raw.raw_status)
-                  for raw in raws]
-        return assess(problems, forces, formulation=form, rtol=self.rtol, claims=[raw.status for raw in raws],
-                      messages=[raw.message for raw in raws], common=common, solver_name=self.spec.name, gaps=gaps,
-                      shortcut=shortcut, integrality_off=off, prove=lambda i: self._infeasibility_proof(problems[i]))
+        return (forces, gaps, off, shortcut, [raw.status for raw in raws], [raw.message for raw in raws],
+                [raw.raw_status for raw in raws], [raw.time_s for raw in raws], [raw.build_time_s for raw in raws])
 
     def _call_backend(self, programs) -> list[RawResult]:
         """The backend's RawResult of each reduced program: its batch method once, program by program if it raises."""
