@@ -258,13 +258,17 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     tnorm = np.hypot.reduce(Tn, axis=1)  # (N,)
     lon, upn = lo / s[:, None], up / s[:, None]
     off = ~MEMBERS[None, :, :]
+    # the contractions are batched matmuls (a BLAS call per case of a (63, 6) x (6, 3) product),
+    # several times faster than the equivalent np.einsum; the sums differ at rounding level only
+    Gt = G.transpose(0, 2, 1)  # (N, 6, 3)
+    gcol = gn[:, :, None]  # (N, 6, 1)
 
     def force_checks(F, rows):
         """(N, 63) bool: the forces F (N, 63, 6) pass; only where ``rows``."""
         Fn = F / s[:, None, None]
         with np.errstate(invalid="ignore", over="ignore"):
-            rr = np.einsum("nij,nsj->nsi", G, Fn) - Tn[:, None, :]
-            made = np.einsum("nj,nsj->ns", gn, np.abs(Fn)) + tnorm[:, None]
+            rr = np.matmul(Fn, Gt) - Tn[:, None, :]  # (G Fn − Tn) per subset, (N, 63, 3)
+            made = np.matmul(np.abs(Fn), gcol)[..., 0] + tnorm[:, None]
             top = np.abs(Fn).max(axis=2)
             tol = BOUND_RTOL * top
             inside = ((Fn >= lon[:, None, :] - tol[..., None]) & (Fn <= upn[:, None, :] + tol[..., None])) | off
@@ -295,11 +299,11 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     cert_rows = (status != ROW_ERROR) & ~bal & arrays["certificate_ok"]
     y = arrays["certificate"]
     with np.errstate(invalid="ignore", over="ignore"):
-        c = np.einsum("nsi,nij->nsj", y, G)  # y·g_j (N, 63, 6)
+        c = np.matmul(y, G)  # y·g_j (N, 63, 6)
         pos = np.where(c > 0, np.where(np.isinf(upn[:, None, :]), np.inf, c * upn[:, None, :]), 0.0)
         neg = np.where(c < 0, c * lon[:, None, :], 0.0)
         h = np.where(MEMBERS[None], pos + neg, 0.0).sum(axis=2)
-        gap = np.einsum("nsi,ni->ns", y, Tn) - h
+        gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
     bad_cert = cert_rows & ~(gap > 0)
     arrays["certificate_ok"][bad_cert] = False
     status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
