@@ -428,8 +428,8 @@ def _first_balanced(G, T, c):
 
 
 def test_unsettled_case_falls_back_to_the_lp_path(monkeypatch):
-    """A case with an engine error row is searched again by the LP path: flagged in every row's message, with
-    the LP engine's sets, rows equal to the searcher's; the other cases are untouched."""
+    """A case with an engine error row has that row settled again by the LP path: every row's message says which
+    path settled it, the case has the LP engine's sets, rows equal to the searcher's; the other cases are untouched."""
     problems, G, T, _ = _cases(False)
     G, T = G[:3], T[:3]
     s = _first_balanced(G, T, 1)
@@ -440,8 +440,12 @@ def test_unsettled_case_falls_back_to_the_lp_path(monkeypatch):
     _tampered(monkeypatch, err)
     batch = search_many(G, T, inertia=_model("kim2020").inertia)
     assert batch.fallback.tolist() == [False, True, False]
-    assert all("settled by the LP path" in m and f"error: {subset_label(SUBSETS[s])}" in m for m in batch.message[1])
-    assert list(batch.lp_solver) == ["exact", "highs", "exact"]
+    label = subset_label(SUBSETS[s])
+    assert "settled by the LP path" in batch.message[1, s] and f"error: {label}" in batch.message[1, s]
+    assert all(m == f"settled by the exact engine (the LP path settled {label})"
+               for k, m in enumerate(batch.message[1]) if k != s)
+    assert list(batch.lp_solver[:, s]) == ["exact", "highs", "exact"]
+    assert (np.delete(batch.lp_solver, s, axis=1) == "exact").all()
     np.testing.assert_array_equal(batch.balanced[[0, 2]], untouched.balanced[[0, 2]])
     lp = search_subsets(_model("kim2020"), motion=problems[1].motion, orientation=problems[1].orientation, engine="lp")
     assert {SUBSETS[k] for k in np.flatnonzero(batch.balanced[1])} == {r.subset for r in lp.balanced_sets()}
@@ -456,6 +460,59 @@ def test_unsettled_case_falls_back_to_the_lp_path(monkeypatch):
         bad = {k: (g[k], w[k]) for k in SEARCH_COLUMNS if not _same(g[k], w[k])
                and not (isinstance(g[k], float) and isinstance(w[k], float) and _close(g[k], w[k], rtol=1e-12))}
         assert not bad, (w["muscles"], bad)
+
+
+def test_fallback_settles_only_the_failed_subsets(monkeypatch):
+    """Of a case with one engine error row, only that subset goes to the LP path (its row the LP engine's);
+    every other row keeps the engine's answer, and minimality is judged again over all 63 subsets."""
+    problems, G, T, _ = _cases(False)
+    G, T = G[:1], T[:1]
+    untouched = search_many(G, T)
+    s = _first_balanced(G, T, 0)
+    asked = []
+    real_settle = LPSearch.settle
+
+    def spy(self, base, cands, **kw):
+        asked.append(tuple(cands))
+        return real_settle(self, base, cands, **kw)
+    monkeypatch.setattr(LPSearch, "settle", spy)
+    _tampered(monkeypatch, lambda out, g: out.status_code.__setitem__((0, s), 2))
+    batch = search_many(G, T)
+    assert asked == [(SUBSETS[s],)] and batch.fallback.tolist() == [True]
+    assert (batch.status_code[0] == 0).all()
+    others = np.arange(63) != s
+    for name in ("forces", "forces_l1", "distance", "certificate", "balanced", "minimal"):
+        np.testing.assert_array_equal(getattr(batch, name)[0, others], getattr(untouched, name)[0, others], name)
+    lp = search_subsets(_model("kim2020"), motion=problems[0].motion, orientation=problems[0].orientation, engine="lp")
+    want = lp.get(SUBSETS[s])
+    assert batch.balanced[0, s] == want.balanced and batch.minimal[0, s] == want.minimal
+    np.testing.assert_allclose(batch.forces[0, s], want.forces, rtol=1e-6, atol=1e-9 * np.abs(want.forces).max())
+    assert batch.qp_solver[0, s] == want.solver and batch.lp_solver[0, s] == "highs"
+
+
+def test_fallback_row_left_unsettled_qualifies_its_supersets_minimality(monkeypatch):
+    """When the LP path cannot settle a failed row either, it is neither balanced nor minimal, and a balanced
+    superset with no other balanced proper subset is minimal 'unless' that row balances, as the LP engine says."""
+    problems, G, T, _ = _cases(False)
+    G, T = G[:1], T[:1]
+    s = _first_balanced(G, T, 0)
+    sub = SUBSETS[s]
+
+    def unsettled(self, base, cands, **kw):
+        return {c: search_exact.SubsetResult(c, "error", False, message="injected") for c in cands}
+    monkeypatch.setattr(LPSearch, "settle", unsettled)
+    _tampered(monkeypatch, lambda out, g: out.status_code.__setitem__((0, s), 2))
+    batch = search_many(G, T)
+    assert not batch.balanced[0, s] and not batch.minimal[0, s] and batch.status_code[0, s] == 2
+    assert "injected" in batch.message[0, s]
+    bal, qualified = batch.balanced[0], 0
+    for k, other in enumerate(SUBSETS):
+        if set(sub) < set(other) and bal[k]:
+            alone = not any(bal[search_exact.INDEX[o]] for o in SUBSETS if set(o) < set(other))
+            assert batch.minimal[0, k] == alone
+            assert (f"minimal unless {subset_label(sub)} (not settled) balances" in batch.message[0, k]) == alone
+            qualified += alone
+    assert qualified  # the case has such a superset (else the test shows nothing)
 
 
 def test_engine_failure_sends_every_case_to_the_lp_path(monkeypatch):
@@ -490,5 +547,5 @@ def test_recomputed_checks_catch_a_wrong_engine_answer(monkeypatch, fault, statu
     _tampered(monkeypatch, change)
     batch = search_many(G, T)
     s = s_unb if fault == "certificate" else s_bal
-    assert batch.fallback[0] and f"{status}: {subset_label(SUBSETS[s])}" in batch.message[0, 0]
+    assert batch.fallback[0] and f"{status}: {subset_label(SUBSETS[s])}" in batch.message[0, s]
     assert (batch.status_code[0] == 0).all()  # the LP path settled every row

@@ -15,11 +15,12 @@ that torques of 1e160 or 1e-200 N·m neither overflow nor underflow):
 * the costs ‖F‖² and Σ F_i (to 1e-12 relative, or both beyond double precision);
 * each certificate y of an unbalanced set: y·T > h_S(y) = Σ_{i∈S} max(l_i y·g_i, u_i y·g_i).
 
-A row that fails becomes ``error`` (forces) or ``unproven`` (certificate). A target with
-any row that is not ``ok`` among the subsets asked for and their proper subsets (on which
-their minimality depends), or whose engine call failed, is searched again by the LP path
-(:mod:`eomopt.analysis.search_lp`, all 63 subsets), and its rows say so in ``message``.
-Finally no ``error`` row is balanced (nor minimal).
+A row that fails becomes ``error`` (forces) or ``unproven`` (certificate). The rows that are
+not ``ok`` among the subsets asked for and their proper subsets (on which their minimality
+depends) are settled again by the LP path (:mod:`eomopt.analysis.search_lp`), those rows
+only (all 63 when the engine call failed); the target's minimality is then judged again
+over all 63 subsets, and each row of such a target says in ``message`` which path settled
+it. Finally no ``error`` row is balanced (nor minimal).
 
 :func:`batch_rows` turns one case of the result into SEARCH table rows, cheaply (plain
 Python values, one dict per row), and :func:`subset_results` into the records of
@@ -68,6 +69,8 @@ LABELS = tuple(subset_label(s) for s in SUBSETS)
 SIZES = tuple(len(s) for s in SUBSETS)
 #: (63, 6) membership of the muscles in each subset.
 MEMBERS = np.array([[i in s for i in range(N_MUSCLES)] for s in SUBSETS])
+#: (63, 63): PROPER[s, o], subset o is a proper subset of subset s.
+PROPER = np.array([[set(o) < set(s) for o in SUBSETS] for s in SUBSETS])
 #: Tolerances of the recomputed checks (module docstring).
 RESIDUAL_AGREE_RTOL = 1e-10
 BALANCE_FORCE_RTOL = 1e-10
@@ -80,11 +83,11 @@ _TINY = 1e-300  # below it (or beyond double precision) a recomputed cost cannot
 class SearchMany(SearchBatch):
     """A :class:`~eomopt.exact.search.SearchBatch` checked by :func:`search_many`.
 
-    Extra attributes: fallback (N,) bool, the case was settled by the LP path;
-    message (N, 63) str, why each row is what it is; lp_solver (N,) str, the solver of each
-    case's balance test (``exact``, or the LP's); qp_solver (N, 63) str, the solver of each
-    row's forces; lp_results {case: [SubsetResult] * 63}, the LP path's records of the cases
-    it settled.
+    Extra attributes: fallback (N,) bool, some rows of the case were settled by the LP path;
+    message (N, 63) str, why each row is what it is; lp_solver (N, 63) str, the solver of each
+    row's balance test (``exact``, or the LP's); qp_solver (N, 63) str, the solver of each
+    row's forces; lp_results {case: {subset: SubsetResult}}, the LP path's records of the
+    rows it settled.
     """
 
     fallback: np.ndarray | None = None
@@ -181,25 +184,37 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
         bad = np.flatnonzero((arrays["status_code"][:, need] != ROW_OK).any(axis=1))
         reasons = {int(c): _why(arrays["status_code"][c], need) for c in bad}
     message = np.full((n, 63), "", dtype=object)
-    lp_solver = np.full(n, EXACT_SOLVER, dtype=object)
+    lp_solver = np.full((n, 63), EXACT_SOLVER, dtype=object)
     qp_solver = np.full((n, 63), EXACT_SOLVER, dtype=object)
     fallback = np.zeros(n, dtype=bool)
     lp_results = {}
     lp = lp or _default_lp()
     for c, why in reasons.items():
-        logger.info("case %d: %s; searching it by the LP path", c, why)
+        # only the rows the engine left unsettled (all 63 when its call failed) go to the LP path
+        todo = SUBSETS if raw is None else tuple(SUBSETS[k] for k in need if arrays["status_code"][c, k] != ROW_OK)
+        logger.info("case %d: %s; settling %d subset(s) by the LP path", c, why, len(todo))
         problem = ForceProblem(G[c], torque[c], lower=lo[c], upper=up[c])
-        results = lp.search(problem, SUBSETS, bounded=bounded, rtol=rtol,
+        results = lp.settle(problem, todo, bounded=bounded, rtol=rtol,
                             inertia=None if inertia is None else float(inertia[c]))
         flag = f"{why}; settled by the LP path ({lp.lp_solver.lower()} + {lp.qp_solver})"
-        results = [replace(r, message=flag + ("; " + r.message if r.message else "")) for r in results]
         _patch(arrays, c, results)
-        for s, r in enumerate(results):
-            message[c, s] = r.message
-            qp_solver[c, s] = r.solver
-        lp_solver[c] = lp.lp_solver.lower()
+        minimal = _minimal(arrays["balanced"][c], arrays["status_code"][c])
+        arrays["minimal"][c] = minimal
+        unsettled = arrays["status_code"][c] == ROW_ERROR
+        exact_msg = f"settled by the exact engine (the LP path settled {_shown([LABELS[INDEX[t]] for t in todo])})"
+        for k in range(63):
+            sub = SUBSETS[k]
+            parts = [flag, results[sub].message] if sub in results else [exact_msg]
+            failed = [LABELS[o] for o in np.flatnonzero(PROPER[k] & unsettled)] if minimal[k] else []
+            if failed:
+                parts.append("minimal unless " + ", ".join(failed) + " (not settled) balances")
+            message[c, k] = "; ".join(p for p in parts if p)
+            if sub in results:
+                qp_solver[c, k] = results[sub].solver
+                lp_solver[c, k] = results[sub].balance_solver or lp.lp_solver.lower()
+        lp_results[c] = {sub: replace(r, minimal=bool(minimal[INDEX[sub]]), message=message[c, INDEX[sub]])
+                         for sub, r in results.items()}
         fallback[c] = True
-        lp_results[c] = results
     # no error row is balanced or minimal (the LP path's rows already are so)
     err = arrays["status_code"] == ROW_ERROR
     arrays["balanced"] &= ~err
@@ -230,13 +245,16 @@ def _bounds_arrays(lower, upper, n):
     return lo, up
 
 
+def _shown(labels) -> str:
+    return ", ".join(labels[:4]) + (f" and {len(labels) - 4} more" if len(labels) > 4 else "")
+
+
 def _why(status_row, need) -> str:
     parts = []
     for code, name in ((ROW_ERROR, "error"), (ROW_UNPROVEN, "unproven")):
         subs = [LABELS[s] for s in need if status_row[s] == code]
         if subs:
-            shown = ", ".join(subs[:4]) + (f" and {len(subs) - 4} more" if len(subs) > 4 else "")
-            parts.append(f"{name}: {shown}")
+            parts.append(f"{name}: {_shown(subs)}")
     return "the exact engine left rows unsettled (" + "; ".join(parts) + ")"
 
 
@@ -311,9 +329,16 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
 
 
+def _minimal(balanced, status) -> np.ndarray:
+    """(63,) bool: balanced (and not an error row) with no balanced proper subset."""
+    bal = balanced & (status != ROW_ERROR)
+    return bal & ~(PROPER & bal[None, :]).any(axis=1)
+
+
 def _patch(arrays, c, results) -> None:
-    """Write the LP path's records of case c into the arrays."""
-    for s, r in enumerate(results):
+    """Write the LP path's records {subset: SubsetResult} of case c into the arrays."""
+    for sub, r in results.items():
+        s = INDEX[sub]
         arrays["balanced"][c, s] = r.balanced
         arrays["minimal"][c, s] = r.minimal
         arrays["status_code"][c, s] = ROW_STATUSES.index(r.status)
@@ -383,12 +408,12 @@ def batch_rows(batch: SearchBatch, i: int, *, base: dict, max_size: int = 6, sub
     many = isinstance(batch, SearchMany) and batch.message is not None
     msg = batch.message[i].tolist() if many else [""] * 63
     qp = batch.qp_solver[i].tolist() if many else [EXACT_SOLVER] * 63
-    lps = batch.lp_solver[i] if many else EXACT_SOLVER
+    lps = batch.lp_solver[i].tolist() if many else [EXACT_SOLVER] * 63
     out = []
     for s in idx:
         values = (*head, LABELS[s], SIZES[s], status[s], bal[s], mini[s], cost2[s], cost1[s], margin[s], marms[s],
                   dist[s], res_n[s], *res_l[s], off_n[s], *off_l[s], *forces[s], *forces1[s], *cert[s], gap[s],
-                  cok[s], lps, qp[s], *tail, msg[s])
+                  cok[s], lps[s], qp[s], *tail, msg[s])
         out.append(dict(zip(SEARCH_COLUMNS, values)))
     return out
 
@@ -402,9 +427,9 @@ def subset_results(batch: SearchMany, i: int, problem: ForceProblem, cands) -> l
     forces and costs, checked by :func:`search_many`; ``certified`` is the engine's KKT
     certificate (its gap is not reported by the search: NaN).
     """
-    if i in batch.lp_results:
-        by_subset = {r.subset: r for r in batch.lp_results[i]}
-        return [by_subset[c] for c in cands]
+    by_lp = batch.lp_results.get(i, {})
+    if all(c in by_lp for c in cands):
+        return [by_lp[c] for c in cands]
     T = problem.torque
     tn = safe_norm(T)
     sc = float(np.abs(T).max())
@@ -421,6 +446,9 @@ def subset_results(batch: SearchMany, i: int, problem: ForceProblem, cands) -> l
     off = batch.offaxis_deg[i] if batch.offaxis_deg is not None else np.full((63, 3), np.nan)
     out = []
     for c in cands:
+        if c in by_lp:  # a row the LP path settled: its record
+            out.append(by_lp[c])
+            continue
         s = INDEX[c]
         status = ROW_STATUSES[int(batch.status_code[i, s])]
         bal = bool(batch.balanced[i, s])

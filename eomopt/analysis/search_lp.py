@@ -134,14 +134,7 @@ class LPSearch:
         proper subset was not tested, or was not settled). ``inertia`` None: no off-axis
         rotation (NaN).
         """
-        lower = base.lower if bounded else None
-        upper = base.upper if bounded else None
-        try:
-            lp = self._block(bounded).solve(base.G, base.torque, base.lower, base.upper)
-        except Exception as exc:  # fall back to one LP per subset
-            logger.warning("block balance LP failed (%s); solving one LP per subset", exc)
-            lp = {}
-        results = {sub: self._one(base, sub, bounded, lower, upper, rtol, inertia, lp.get(sub)) for sub in cands}
+        results = self.settle(base, cands, bounded=bounded, rtol=rtol, inertia=inertia)
         balanced = {s for s, r in results.items() if r.balanced}
         unsettled = {s for s, r in results.items() if r.status == "error"}
         final = []
@@ -161,6 +154,22 @@ class LPSearch:
                 r = replace(r, minimal=minimal, message="; ".join(msgs))
             final.append(r)
         return final
+
+    def settle(self, base, cands, *, bounded: bool, rtol: float, inertia) -> dict:
+        """{subset: SubsetResult} of every subset of ``cands``, minimality not judged (all ``minimal`` False).
+
+        :meth:`search` judges it among ``cands``; the exact engine's fallback
+        (:func:`eomopt.analysis.search_exact.search_many`) among all 63 subsets, most of
+        them settled by the engine.
+        """
+        lower = base.lower if bounded else None
+        upper = base.upper if bounded else None
+        try:
+            lp = self._block(bounded).solve(base.G, base.torque, base.lower, base.upper)
+        except Exception as exc:  # fall back to one LP per subset
+            logger.warning("block balance LP failed (%s); solving one LP per subset", exc)
+            lp = {}
+        return {sub: self._one(base, sub, bounded, lower, upper, rtol, inertia, lp.get(sub)) for sub in cands}
 
     def _one(self, base, sub, bounded, lower, upper, rtol, inertia, lp=None) -> SubsetResult:
         """Settle one subset (``lp`` = its (d_S, y) from the block LP, if solved there).
