@@ -176,7 +176,8 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
         arrays = _empty_arrays(n)
         reasons = {c: failure for c in range(n)}
     else:
-        arrays = {k: np.array(getattr(raw, k)) for k in _ARRAY_FIELDS}
+        # the engine's own arrays (fresh, writeable, not used again): checked and patched in place
+        arrays = {k: _writeable(getattr(raw, k)) for k in _ARRAY_FIELDS}
         if arrays["offaxis_deg"] is None or arrays["offaxis_deg"].ndim == 0:
             arrays["offaxis_deg"] = np.full((n, 63, 3), np.nan)
         _recheck(arrays, G, torque, lo, up, bounded, rtol)
@@ -227,6 +228,10 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
 _ARRAY_FIELDS = ("balanced", "minimal", "status_code", "distance", "forces", "forces_l1", "cost_l2", "cost_l1",
                  "margin", "margin_arms", "residual", "certificate", "certificate_gap", "certificate_ok",
                  "offaxis_deg")
+
+
+def _writeable(a):
+    return a if isinstance(a, np.ndarray) and a.flags.writeable else np.array(a)
 
 
 def _empty_arrays(n) -> dict:
@@ -286,30 +291,34 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
         Fn = F / s[:, None, None]
         with np.errstate(invalid="ignore", over="ignore"):
             rr = np.matmul(Fn, Gt) - Tn[:, None, :]  # (G Fn − Tn) per subset, (N, 63, 3)
-            made = np.matmul(np.abs(Fn), gcol)[..., 0] + tnorm[:, None]
-            top = np.abs(Fn).max(axis=2)
-            tol = BOUND_RTOL * top
-            inside = ((Fn >= lon[:, None, :] - tol[..., None]) & (Fn <= upn[:, None, :] + tol[..., None])) | off
-            zero_off = ((Fn == 0) | ~off).all(axis=2)
-            finite = np.isfinite(Fn).all(axis=2)
-        return rows & ~(finite & zero_off & inside.all(axis=2)), rr, made
-
+            aF = np.abs(Fn)
+            made = np.matmul(aF, gcol)[..., 0] + tnorm[:, None]
+            tol = BOUND_RTOL * _max_last(aF)
+            # per muscle on (N, 63) slices: finite, zero off S, inside the box on S (a numpy
+            # reduction over a last axis of 6 costs several times these elementwise passes)
+            good = np.ones(Fn.shape[:2], dtype=bool)
+            for j in range(N_MUSCLES):
+                f = Fn[..., j]
+                on = MEMBERS[None, :, j]
+                box = (f >= lon[:, None, j] - tol) & (f <= upn[:, None, j] + tol)
+                good &= np.isfinite(f) & np.where(on, box, f == 0)
+        return rows & ~good, rr, made
     ok_rows = status != ROW_ERROR
     # the row's forces (l2 of balanced sets, nnls of the others) and the engine's residual
     fail, rr, made = force_checks(arrays["forces"], ok_rows)
     with np.errstate(invalid="ignore", over="ignore"):
         rn = arrays["residual"] / s[:, None, None]
-        agree = np.hypot.reduce(rr - rn, axis=2) <= RESIDUAL_AGREE_RTOL * made
-        reach = np.hypot.reduce(rr, axis=2) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made
+        agree = _norm3(rr - rn) <= RESIDUAL_AGREE_RTOL * made
+        reach = _norm3(rr) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made
     fail |= ok_rows & ~agree
     fail |= ok_rows & bal & ~reach
     # l1 forces and both costs of balanced sets
     fail1, rr1, made1 = force_checks(arrays["forces_l1"], ok_rows & bal)
     with np.errstate(invalid="ignore", over="ignore"):
-        reach1 = np.hypot.reduce(rr1, axis=2) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made1
+        reach1 = _norm3(rr1) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made1
         F2 = arrays["forces"] / s[:, None, None]
         c2 = np.einsum("nsj,nsj->ns", F2, F2) * s[:, None] * s[:, None]
-        c1 = arrays["forces_l1"].sum(axis=2)
+        c1 = _sum_last(arrays["forces_l1"])
     fail |= fail1 | (ok_rows & bal & ~reach1)
     fail |= ok_rows & bal & ~(_close(c2, arrays["cost_l2"]) & _close(c1, arrays["cost_l1"]))
     status[fail] = ROW_ERROR
@@ -318,15 +327,46 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     y = arrays["certificate"]
     with np.errstate(invalid="ignore", over="ignore"):
         c = np.matmul(y, G)  # y·g_j (N, 63, 6)
-        pos = np.where(c > 0, np.where(np.isinf(upn[:, None, :]), np.inf, c * upn[:, None, :]), 0.0)
-        neg = np.where(c < 0, c * lon[:, None, :], 0.0)
-        h = np.where(MEMBERS[None], pos + neg, 0.0).sum(axis=2)
+        # h_S(y) = Σ_{j∈S} max(l_j y·g_j, u_j y·g_j), muscle by muscle on (N, 63) slices
+        # (c > 0 with u_j = inf gives inf, as it must)
+        h = np.zeros(c.shape[:2])
+        for j in range(N_MUSCLES):
+            cj = c[..., j]
+            term = np.where(cj > 0, cj * upn[:, None, j], 0.0) + np.where(cj < 0, cj * lon[:, None, j], 0.0)
+            h += np.where(MEMBERS[None, :, j], term, 0.0)
         gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
     bad_cert = cert_rows & ~(gap > 0)
     arrays["certificate_ok"][bad_cert] = False
     status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
     # an unbalanced row without a passing certificate is not settled
     status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
+
+
+def _max_last(a) -> np.ndarray:
+    """a.max(axis=-1) (NaN propagates), by elementwise passes over the short last axis."""
+    m = a[..., 0].copy()
+    for j in range(1, a.shape[-1]):
+        np.maximum(m, a[..., j], out=m)
+    return m
+
+
+def _sum_last(a) -> np.ndarray:
+    """a.sum(axis=-1) in order, by elementwise passes over the short last axis."""
+    m = a[..., 0].copy()
+    for j in range(1, a.shape[-1]):
+        m += a[..., j]
+    return m
+
+
+def _norm3(v) -> np.ndarray:
+    """‖v‖ over the last axis (3): sqrt of the sum of squares, and np.hypot where that could
+    overflow or underflow (a result that is inf or below 1e-150)."""
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        n = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+    redo = np.isinf(n) | (n < 1e-150)
+    if redo.any():
+        n[redo] = np.hypot.reduce(v[redo], axis=-1)
+    return n
 
 
 def _minimal(balanced, status) -> np.ndarray:
