@@ -7,7 +7,8 @@ Two engines compute what follows. ``exact`` (the default,
 :mod:`eomopt.analysis.search_exact`) runs the exact batched engine
 (:func:`eomopt.exact.search.search_batch`: all 63 subsets of many targets at once, about
 microseconds per target), recomputes its residuals, bounds, costs and certificates, and
-hands a target it cannot settle to the LP path (its rows say so). ``lp``
+hands the rows it cannot settle to the LP path (every row of such a target says which path
+settled it). ``lp``
 (:mod:`eomopt.analysis.search_lp`) is the general path described below: a HiGHS balance
 LP and ForceSolvers per subset, about 80 ms per target. They differ in one definition:
 the exact engine's d_S is the 2-norm nnls residual over ‖T‖ instead of the ∞-norm LP

@@ -171,8 +171,8 @@ class SearchResult:
             solver of the l2/l1/nnls chain (``exact`` for the exact engine).
         source: the problem file and its SHA-256 (empty for a model changed in memory).
         engine: ``exact`` or ``lp``: the engine asked for (rows record the solver that
-            settled them: a target the exact engine left unsettled is searched again by the
-            LP path, and its rows say so).
+            settled them: the rows the exact engine left unsettled are settled again by the
+            LP path, and the rows of such a target say which path settled them).
     """
 
     problem: str
