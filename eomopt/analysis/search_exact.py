@@ -15,11 +15,12 @@ that torques of 1e160 or 1e-200 N·m neither overflow nor underflow):
 * the costs ‖F‖² and Σ F_i (to 1e-12 relative, or both beyond double precision);
 * each certificate y of an unbalanced set: y·T > h_S(y) = Σ_{i∈S} max(l_i y·g_i, u_i y·g_i).
 
-A row that fails becomes ``error`` (forces) or ``unproven`` (certificate). A target with
-any row that is not ``ok`` among the subsets asked for and their proper subsets (on which
-their minimality depends), or whose engine call failed, is searched again by the LP path
-(:mod:`eomopt.analysis.search_lp`, all 63 subsets), and its rows say so in ``message``.
-Finally no ``error`` row is balanced (nor minimal).
+A row that fails becomes ``error`` (forces) or ``unproven`` (certificate). The rows that are
+not ``ok`` among the subsets asked for and their proper subsets (on which their minimality
+depends) are settled again by the LP path (:mod:`eomopt.analysis.search_lp`), those rows
+only (all 63 when the engine call failed); the target's minimality is then judged again
+over all 63 subsets, and each row of such a target says in ``message`` which path settled
+it. Finally no ``error`` row is balanced (nor minimal).
 
 :func:`batch_rows` turns one case of the result into SEARCH table rows, cheaply (plain
 Python values, one dict per row), and :func:`subset_results` into the records of
@@ -68,6 +69,8 @@ LABELS = tuple(subset_label(s) for s in SUBSETS)
 SIZES = tuple(len(s) for s in SUBSETS)
 #: (63, 6) membership of the muscles in each subset.
 MEMBERS = np.array([[i in s for i in range(N_MUSCLES)] for s in SUBSETS])
+#: (63, 63): PROPER[s, o], subset o is a proper subset of subset s.
+PROPER = np.array([[set(o) < set(s) for o in SUBSETS] for s in SUBSETS])
 #: Tolerances of the recomputed checks (module docstring).
 RESIDUAL_AGREE_RTOL = 1e-10
 BALANCE_FORCE_RTOL = 1e-10
@@ -80,11 +83,11 @@ _TINY = 1e-300  # below it (or beyond double precision) a recomputed cost cannot
 class SearchMany(SearchBatch):
     """A :class:`~eomopt.exact.search.SearchBatch` checked by :func:`search_many`.
 
-    Extra attributes: fallback (N,) bool, the case was settled by the LP path;
-    message (N, 63) str, why each row is what it is; lp_solver (N,) str, the solver of each
-    case's balance test (``exact``, or the LP's); qp_solver (N, 63) str, the solver of each
-    row's forces; lp_results {case: [SubsetResult] * 63}, the LP path's records of the cases
-    it settled.
+    Extra attributes: fallback (N,) bool, some rows of the case were settled by the LP path;
+    message (N, 63) str, why each row is what it is; lp_solver (N, 63) str, the solver of each
+    row's balance test (``exact``, or the LP's); qp_solver (N, 63) str, the solver of each
+    row's forces; lp_results {case: {subset: SubsetResult}}, the LP path's records of the
+    rows it settled.
     """
 
     fallback: np.ndarray | None = None
@@ -173,7 +176,8 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
         arrays = _empty_arrays(n)
         reasons = {c: failure for c in range(n)}
     else:
-        arrays = {k: np.array(getattr(raw, k)) for k in _ARRAY_FIELDS}
+        # the engine's own arrays (fresh, writeable, not used again): checked and patched in place
+        arrays = {k: _writeable(getattr(raw, k)) for k in _ARRAY_FIELDS}
         if arrays["offaxis_deg"] is None or arrays["offaxis_deg"].ndim == 0:
             arrays["offaxis_deg"] = np.full((n, 63, 3), np.nan)
         _recheck(arrays, G, torque, lo, up, bounded, rtol)
@@ -181,25 +185,37 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
         bad = np.flatnonzero((arrays["status_code"][:, need] != ROW_OK).any(axis=1))
         reasons = {int(c): _why(arrays["status_code"][c], need) for c in bad}
     message = np.full((n, 63), "", dtype=object)
-    lp_solver = np.full(n, EXACT_SOLVER, dtype=object)
+    lp_solver = np.full((n, 63), EXACT_SOLVER, dtype=object)
     qp_solver = np.full((n, 63), EXACT_SOLVER, dtype=object)
     fallback = np.zeros(n, dtype=bool)
     lp_results = {}
     lp = lp or _default_lp()
     for c, why in reasons.items():
-        logger.info("case %d: %s; searching it by the LP path", c, why)
+        # only the rows the engine left unsettled (all 63 when its call failed) go to the LP path
+        todo = SUBSETS if raw is None else tuple(SUBSETS[k] for k in need if arrays["status_code"][c, k] != ROW_OK)
+        logger.info("case %d: %s; settling %d subset(s) by the LP path", c, why, len(todo))
         problem = ForceProblem(G[c], torque[c], lower=lo[c], upper=up[c])
-        results = lp.search(problem, SUBSETS, bounded=bounded, rtol=rtol,
+        results = lp.settle(problem, todo, bounded=bounded, rtol=rtol,
                             inertia=None if inertia is None else float(inertia[c]))
         flag = f"{why}; settled by the LP path ({lp.lp_solver.lower()} + {lp.qp_solver})"
-        results = [replace(r, message=flag + ("; " + r.message if r.message else "")) for r in results]
         _patch(arrays, c, results)
-        for s, r in enumerate(results):
-            message[c, s] = r.message
-            qp_solver[c, s] = r.solver
-        lp_solver[c] = lp.lp_solver.lower()
+        minimal = _minimal(arrays["balanced"][c], arrays["status_code"][c])
+        arrays["minimal"][c] = minimal
+        unsettled = arrays["status_code"][c] == ROW_ERROR
+        exact_msg = f"settled by the exact engine (the LP path settled {_shown([LABELS[INDEX[t]] for t in todo])})"
+        for k in range(63):
+            sub = SUBSETS[k]
+            parts = [flag, results[sub].message] if sub in results else [exact_msg]
+            failed = [LABELS[o] for o in np.flatnonzero(PROPER[k] & unsettled)] if minimal[k] else []
+            if failed:
+                parts.append("minimal unless " + ", ".join(failed) + " (not settled) balances")
+            message[c, k] = "; ".join(p for p in parts if p)
+            if sub in results:
+                qp_solver[c, k] = results[sub].solver
+                lp_solver[c, k] = results[sub].balance_solver or lp.lp_solver.lower()
+        lp_results[c] = {sub: replace(r, minimal=bool(minimal[INDEX[sub]]), message=message[c, INDEX[sub]])
+                         for sub, r in results.items()}
         fallback[c] = True
-        lp_results[c] = results
     # no error row is balanced or minimal (the LP path's rows already are so)
     err = arrays["status_code"] == ROW_ERROR
     arrays["balanced"] &= ~err
@@ -212,6 +228,10 @@ def search_many(G, torque, *, lower=None, upper=None, rtol: float = DEFAULT_RTOL
 _ARRAY_FIELDS = ("balanced", "minimal", "status_code", "distance", "forces", "forces_l1", "cost_l2", "cost_l1",
                  "margin", "margin_arms", "residual", "certificate", "certificate_gap", "certificate_ok",
                  "offaxis_deg")
+
+
+def _writeable(a):
+    return a if isinstance(a, np.ndarray) and a.flags.writeable else np.array(a)
 
 
 def _empty_arrays(n) -> dict:
@@ -230,13 +250,16 @@ def _bounds_arrays(lower, upper, n):
     return lo, up
 
 
+def _shown(labels) -> str:
+    return ", ".join(labels[:4]) + (f" and {len(labels) - 4} more" if len(labels) > 4 else "")
+
+
 def _why(status_row, need) -> str:
     parts = []
     for code, name in ((ROW_ERROR, "error"), (ROW_UNPROVEN, "unproven")):
         subs = [LABELS[s] for s in need if status_row[s] == code]
         if subs:
-            shown = ", ".join(subs[:4]) + (f" and {len(subs) - 4} more" if len(subs) > 4 else "")
-            parts.append(f"{name}: {shown}")
+            parts.append(f"{name}: {_shown(subs)}")
     return "the exact engine left rows unsettled (" + "; ".join(parts) + ")"
 
 
@@ -258,36 +281,44 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     tnorm = np.hypot.reduce(Tn, axis=1)  # (N,)
     lon, upn = lo / s[:, None], up / s[:, None]
     off = ~MEMBERS[None, :, :]
+    # the contractions are batched matmuls (a BLAS call per case of a (63, 6) x (6, 3) product),
+    # several times faster than the equivalent np.einsum; the sums differ at rounding level only
+    Gt = G.transpose(0, 2, 1)  # (N, 6, 3)
+    gcol = gn[:, :, None]  # (N, 6, 1)
 
     def force_checks(F, rows):
         """(N, 63) bool: the forces F (N, 63, 6) pass; only where ``rows``."""
         Fn = F / s[:, None, None]
         with np.errstate(invalid="ignore", over="ignore"):
-            rr = np.einsum("nij,nsj->nsi", G, Fn) - Tn[:, None, :]
-            made = np.einsum("nj,nsj->ns", gn, np.abs(Fn)) + tnorm[:, None]
-            top = np.abs(Fn).max(axis=2)
-            tol = BOUND_RTOL * top
-            inside = ((Fn >= lon[:, None, :] - tol[..., None]) & (Fn <= upn[:, None, :] + tol[..., None])) | off
-            zero_off = ((Fn == 0) | ~off).all(axis=2)
-            finite = np.isfinite(Fn).all(axis=2)
-        return rows & ~(finite & zero_off & inside.all(axis=2)), rr, made
-
+            rr = np.matmul(Fn, Gt) - Tn[:, None, :]  # (G Fn − Tn) per subset, (N, 63, 3)
+            aF = np.abs(Fn)
+            made = np.matmul(aF, gcol)[..., 0] + tnorm[:, None]
+            tol = BOUND_RTOL * _max_last(aF)
+            # per muscle on (N, 63) slices: finite, zero off S, inside the box on S (a numpy
+            # reduction over a last axis of 6 costs several times these elementwise passes)
+            good = np.ones(Fn.shape[:2], dtype=bool)
+            for j in range(N_MUSCLES):
+                f = Fn[..., j]
+                on = MEMBERS[None, :, j]
+                box = (f >= lon[:, None, j] - tol) & (f <= upn[:, None, j] + tol)
+                good &= np.isfinite(f) & np.where(on, box, f == 0)
+        return rows & ~good, rr, made
     ok_rows = status != ROW_ERROR
     # the row's forces (l2 of balanced sets, nnls of the others) and the engine's residual
     fail, rr, made = force_checks(arrays["forces"], ok_rows)
     with np.errstate(invalid="ignore", over="ignore"):
         rn = arrays["residual"] / s[:, None, None]
-        agree = np.hypot.reduce(rr - rn, axis=2) <= RESIDUAL_AGREE_RTOL * made
-        reach = np.hypot.reduce(rr, axis=2) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made
+        agree = _norm3(rr - rn) <= RESIDUAL_AGREE_RTOL * made
+        reach = _norm3(rr) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made
     fail |= ok_rows & ~agree
     fail |= ok_rows & bal & ~reach
     # l1 forces and both costs of balanced sets
     fail1, rr1, made1 = force_checks(arrays["forces_l1"], ok_rows & bal)
     with np.errstate(invalid="ignore", over="ignore"):
-        reach1 = np.hypot.reduce(rr1, axis=2) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made1
+        reach1 = _norm3(rr1) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made1
         F2 = arrays["forces"] / s[:, None, None]
         c2 = np.einsum("nsj,nsj->ns", F2, F2) * s[:, None] * s[:, None]
-        c1 = arrays["forces_l1"].sum(axis=2)
+        c1 = _sum_last(arrays["forces_l1"])
     fail |= fail1 | (ok_rows & bal & ~reach1)
     fail |= ok_rows & bal & ~(_close(c2, arrays["cost_l2"]) & _close(c1, arrays["cost_l1"]))
     status[fail] = ROW_ERROR
@@ -295,11 +326,15 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     cert_rows = (status != ROW_ERROR) & ~bal & arrays["certificate_ok"]
     y = arrays["certificate"]
     with np.errstate(invalid="ignore", over="ignore"):
-        c = np.einsum("nsi,nij->nsj", y, G)  # y·g_j (N, 63, 6)
-        pos = np.where(c > 0, np.where(np.isinf(upn[:, None, :]), np.inf, c * upn[:, None, :]), 0.0)
-        neg = np.where(c < 0, c * lon[:, None, :], 0.0)
-        h = np.where(MEMBERS[None], pos + neg, 0.0).sum(axis=2)
-        gap = np.einsum("nsi,ni->ns", y, Tn) - h
+        c = np.matmul(y, G)  # y·g_j (N, 63, 6)
+        # h_S(y) = Σ_{j∈S} max(l_j y·g_j, u_j y·g_j), muscle by muscle on (N, 63) slices
+        # (c > 0 with u_j = inf gives inf, as it must)
+        h = np.zeros(c.shape[:2])
+        for j in range(N_MUSCLES):
+            cj = c[..., j]
+            term = np.where(cj > 0, cj * upn[:, None, j], 0.0) + np.where(cj < 0, cj * lon[:, None, j], 0.0)
+            h += np.where(MEMBERS[None, :, j], term, 0.0)
+        gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
     bad_cert = cert_rows & ~(gap > 0)
     arrays["certificate_ok"][bad_cert] = False
     status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
@@ -307,9 +342,43 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
 
 
+def _max_last(a) -> np.ndarray:
+    """a.max(axis=-1) (NaN propagates), by elementwise passes over the short last axis."""
+    m = a[..., 0].copy()
+    for j in range(1, a.shape[-1]):
+        np.maximum(m, a[..., j], out=m)
+    return m
+
+
+def _sum_last(a) -> np.ndarray:
+    """a.sum(axis=-1) in order, by elementwise passes over the short last axis."""
+    m = a[..., 0].copy()
+    for j in range(1, a.shape[-1]):
+        m += a[..., j]
+    return m
+
+
+def _norm3(v) -> np.ndarray:
+    """‖v‖ over the last axis (3): sqrt of the sum of squares, and np.hypot where that could
+    overflow or underflow (a result that is inf or below 1e-150)."""
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        n = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+    redo = np.isinf(n) | (n < 1e-150)
+    if redo.any():
+        n[redo] = np.hypot.reduce(v[redo], axis=-1)
+    return n
+
+
+def _minimal(balanced, status) -> np.ndarray:
+    """(63,) bool: balanced (and not an error row) with no balanced proper subset."""
+    bal = balanced & (status != ROW_ERROR)
+    return bal & ~(PROPER & bal[None, :]).any(axis=1)
+
+
 def _patch(arrays, c, results) -> None:
-    """Write the LP path's records of case c into the arrays."""
-    for s, r in enumerate(results):
+    """Write the LP path's records {subset: SubsetResult} of case c into the arrays."""
+    for sub, r in results.items():
+        s = INDEX[sub]
         arrays["balanced"][c, s] = r.balanced
         arrays["minimal"][c, s] = r.minimal
         arrays["status_code"][c, s] = ROW_STATUSES.index(r.status)
@@ -379,12 +448,12 @@ def batch_rows(batch: SearchBatch, i: int, *, base: dict, max_size: int = 6, sub
     many = isinstance(batch, SearchMany) and batch.message is not None
     msg = batch.message[i].tolist() if many else [""] * 63
     qp = batch.qp_solver[i].tolist() if many else [EXACT_SOLVER] * 63
-    lps = batch.lp_solver[i] if many else EXACT_SOLVER
+    lps = batch.lp_solver[i].tolist() if many else [EXACT_SOLVER] * 63
     out = []
     for s in idx:
         values = (*head, LABELS[s], SIZES[s], status[s], bal[s], mini[s], cost2[s], cost1[s], margin[s], marms[s],
                   dist[s], res_n[s], *res_l[s], off_n[s], *off_l[s], *forces[s], *forces1[s], *cert[s], gap[s],
-                  cok[s], lps, qp[s], *tail, msg[s])
+                  cok[s], lps[s], qp[s], *tail, msg[s])
         out.append(dict(zip(SEARCH_COLUMNS, values)))
     return out
 
@@ -398,9 +467,9 @@ def subset_results(batch: SearchMany, i: int, problem: ForceProblem, cands) -> l
     forces and costs, checked by :func:`search_many`; ``certified`` is the engine's KKT
     certificate (its gap is not reported by the search: NaN).
     """
-    if i in batch.lp_results:
-        by_subset = {r.subset: r for r in batch.lp_results[i]}
-        return [by_subset[c] for c in cands]
+    by_lp = batch.lp_results.get(i, {})
+    if all(c in by_lp for c in cands):
+        return [by_lp[c] for c in cands]
     T = problem.torque
     tn = safe_norm(T)
     sc = float(np.abs(T).max())
@@ -417,6 +486,9 @@ def subset_results(batch: SearchMany, i: int, problem: ForceProblem, cands) -> l
     off = batch.offaxis_deg[i] if batch.offaxis_deg is not None else np.full((63, 3), np.nan)
     out = []
     for c in cands:
+        if c in by_lp:  # a row the LP path settled: its record
+            out.append(by_lp[c])
+            continue
         s = INDEX[c]
         status = ROW_STATUSES[int(batch.status_code[i, s])]
         bal = bool(batch.balanced[i, s])
