@@ -29,8 +29,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--rtol", type=float, default=None,
                    help=f"relative tolerance of the balance test (default {DEFAULT_RTOL_TEXT})")
     p.add_argument("--method", choices=("exact", "lp"), default="exact",
-                   help="exact: the exact engine, batched, every answer checked, a target it cannot settle "
-                        "searched again by the LP path (default); lp: a HiGHS balance LP and QP solvers per subset")
+                   help="exact: the exact engine, batched, every answer checked, a subset it cannot settle "
+                        "settled by the LP path (default); lp: a HiGHS balance LP and QP solvers per subset")
     p.add_argument("--load", choices=("inertial", "orbital", "hold"), default="inertial",
                    help="what the torque answers: inertial (the motion alone, default), orbital (the motion plus the "
                         "orbit's elastic torque at --orientation) or hold (static fixation at --orientation, no --motion)")
