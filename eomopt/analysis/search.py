@@ -196,7 +196,7 @@ class SubsetSearcher:
 
     Args:
         engine: ``exact`` (default: the exact batched engine, checked, with the LP path as
-            fallback for a target it cannot settle) or ``lp`` (the balance LP and the
+            fallback for the subsets it cannot settle) or ``lp`` (the balance LP and the
             ForceSolver chain for every subset).
         lp_solver: cvxpy name of the balance-LP solver of the LP path (default HiGHS).
         qp_solver: ForceSolver solver (or solvers, tried in turn until one succeeds) of the

@@ -42,7 +42,7 @@ Tasks (:mod:`~eomopt.analysis.sweep.tasks`, each runs a whole chunk as a batch):
   worker thread, built once and re-solved for every case.
 * ``search``: the checked, vectorised 63-subset search of
   :func:`eomopt.analysis.search.search_many` on the whole chunk (exact engine, LP path for
-  a target it cannot settle); ``rows = "summary"``: one row per case
+  the subsets it cannot settle); ``rows = "summary"``: one row per case
   (:data:`SEARCH_SUMMARY_COLUMNS`), ``rows = "subsets"``: one row per tested subset
   (:data:`eomopt.tables.SEARCH`).
 * ``simulate``: :func:`eomopt.analysis.simulate.simulate` per case, one summary row

@@ -708,7 +708,7 @@ class SearchTask(Task):
             inertia = np.concatenate([np.full(len(members), float(model.inertia))
                                       for _, model, _, members, _, _, _ in todo])
             start = time.perf_counter()
-            # Checked arrays; a target the engine cannot settle was searched again by the LP path.
+            # Checked arrays; a subset the engine cannot settle was settled by the LP path.
             batch = search_many(G, T, lower=lower, upper=upper, rtol=spec.options["rtol"], inertia=inertia,
                                 max_size=max_size)
             yield todo, batch, {"solve_time_s": (time.perf_counter() - start) / len(T)}
