@@ -95,6 +95,13 @@ def test_a_path_shorter_than_its_tendon_carries_no_force(kim):
     assert (bounds.lower == 0).all() and (bounds.upper == 0).all()
 
 
+def test_a_path_exactly_as_long_as_its_tendon_carries_no_force(kim):
+    """l = l_s: no fibre length is left, the tendon is just slack and both bounds are zero (not f_L(0) F0)."""
+    muscles = tuple(dataclasses.replace(m, tendon_slack_length=0.03) for m in kim.muscles)
+    bounds = hill_bounds(kim.replace(muscles=muscles), lengths=[0.03] * 6, l_opt=[0.01] * 6)
+    assert (bounds.lower == 0).all() and (bounds.upper == 0).all()
+
+
 def test_overstretched_fibre_in_a_batch_names_the_muscle(kim):
     """hill_bounds of (N, 6) lengths (the sweep's batched geometry) names the muscle of a fibre stretched beyond the limit."""
     import dataclasses
@@ -109,6 +116,15 @@ def test_overstretched_fibre_in_a_batch_names_the_muscle(kim):
     assert lengths[:, 5].min() / 1e-6 > MAX_NORMALISED_LENGTH  # the oracle: IO is overstretched everywhere
     with pytest.raises(ProblemError, match="muscle IO, field 'optimal_length'"):
         hill_bounds(model, lengths=lengths)
+
+
+def test_a_fibre_just_beyond_the_stretch_limit_is_refused(kim):
+    """l~ = 11 (> MAX_NORMALISED_LENGTH = 10) raises a ProblemError; l~ = 9.5 still has finite bounds."""
+    from eomopt.errors import ProblemError
+
+    assert np.isfinite(hill_bounds(kim, lengths=[0.095] * 6, l_opt=[0.01] * 6).upper).all()
+    with pytest.raises(ProblemError, match="11 times its optimal length"):
+        hill_bounds(kim, lengths=[0.11] * 6, l_opt=[0.01] * 6)
 
 
 def test_passive_curve_has_thelens_published_shape():

@@ -9,7 +9,7 @@ import pytest
 
 from eomopt.analysis.simulate import simulate
 from eomopt.errors import InputError
-from eomopt.mechanics.saccade import peak_to_mean, peak_velocity_deg_s, saccade_profile
+from eomopt.mechanics.saccade import constant_profile, peak_to_mean, peak_velocity_deg_s, saccade_profile
 from eomopt.model import load_problem
 
 
@@ -18,6 +18,30 @@ from eomopt.model import load_problem
 def test_peak_velocity_is_the_main_sequence(amplitude, peak):
     """Hopf et al.'s 213, 352, 455 °/s at 5°, 15°, 30°, linear between, saturating at 502 °/s from 40°."""
     assert peak_velocity_deg_s(amplitude) == pytest.approx(peak, rel=1e-12)
+
+
+def test_peak_velocity_below_five_degrees_rises_linearly_from_rest():
+    """Below 5° the main sequence is the line from (0°, 0 °/s) to (5°, 213 °/s): 2° peaks at 85.2 °/s."""
+    assert peak_velocity_deg_s(2.0) == pytest.approx(213.0 * 2.0 / 5.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("amplitude", [0.0, -3.0, float("nan")])
+def test_peak_velocity_refuses_an_amplitude_that_is_not_positive(amplitude):
+    """A saccade of 0°, a negative or a NaN amplitude is refused with an InputError."""
+    with pytest.raises(InputError, match="positive"):
+        peak_velocity_deg_s(amplitude)
+
+
+def test_constant_profile_is_the_papers_uniform_acceleration():
+    """φ = ½ α t², φ' = α t, φ'' = α: 10° in 0.1 s from rest (α = 2 · 10° / (0.1 s)²)."""
+    alpha = 2 * math.radians(10.0) / 0.1**2
+    p = constant_profile(alpha, 0.1)
+    t = np.array([0.0, 0.025, 0.05, 0.1])
+    np.testing.assert_allclose(p.angle(t), 0.5 * alpha * t**2, rtol=1e-15)
+    np.testing.assert_allclose(p.velocity(t), alpha * t, rtol=1e-15)
+    np.testing.assert_allclose(p.acceleration(t), alpha, rtol=1e-15)
+    assert p.amplitude == pytest.approx(math.radians(10.0), rel=1e-14)
+    assert p.peak_velocity == pytest.approx(math.radians(200.0), rel=1e-14)  # the paper's 200 °/s at the end
 
 
 def test_ten_degree_saccade_lasts_45_to_60_ms():
