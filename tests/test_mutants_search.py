@@ -1,0 +1,50 @@
+"""The balance tolerance of the subset search: a set whose distance from T is a few rtol is unbalanced, one
+within a fraction of rtol balances, on both engines. The oracle is geometric: one muscle reaches only the ray
+along its moment arm g, so T = g + δ n (n ⊥ g, |n| = 1) lies δ / |T| from its reach (2-norm; the engines'
+∞-norm figure differs by at most √3 either way)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eomopt.analysis.search import SubsetSearcher
+from eomopt.formulations.problem import force_problem
+
+ENGINES = ("exact", "lp")
+RTOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def searchers():
+    """One SubsetSearcher per engine, built once for the module."""
+    return {engine: SubsetSearcher(engine=engine) for engine in ENGINES}
+
+
+def _one_muscle_result(kim, searcher, distance_rel):
+    """The search's record of the set {LR} for T = g_LR + δ n with δ / |T| = ``distance_rel``."""
+    g = force_problem(kim, motion="adduction").G[:, 0]
+    n = np.cross(g, [0.0, 0.0, 1.0])
+    n /= np.linalg.norm(n)
+    delta = distance_rel * np.linalg.norm(g) / np.sqrt(1 - distance_rel**2)  # δ / |g + δ n| = distance_rel
+    T = g + delta * n
+    assert np.linalg.norm(T - (T @ g / (g @ g)) * g) / np.linalg.norm(T) == pytest.approx(distance_rel, rel=1e-6)
+    problem = force_problem(kim, torque=T)
+    res = searcher.search_problem(problem, rtol=RTOL, subsets=[(0,)])
+    (row,) = [s for s in res.subsets if s.subset == (0,)]
+    return row
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_set_three_rtol_from_the_torque_is_unbalanced(kim, engine, searchers):
+    """{LR} at a distance of 3 rtol (2-norm; at least √3 rtol in any norm the engines use) does not balance T."""
+    row = _one_muscle_result(kim, searchers[engine], 3 * RTOL)
+    assert not row.balanced and row.status in ("ok", "unproven")
+    assert row.distance_rel > RTOL
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_set_a_third_of_rtol_from_the_torque_balances(kim, engine, searchers):
+    """{LR} at a distance of 0.3 rtol balances T (within the tolerance)."""
+    row = _one_muscle_result(kim, searchers[engine], 0.3 * RTOL)
+    assert row.balanced and row.distance_rel <= RTOL
