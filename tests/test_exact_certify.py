@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 from exact_cases import TORQUE_NM, farkas_holds, geometry, packed, support_h
 
@@ -133,3 +135,34 @@ def test_each_figure_alone_withdraws_the_certificate():
     W[1, :5] = 0.5 * np.array(tols)
     W[1, 4] = -10 * certify.GAP_RTOL  # a negative gap as large is as wrong
     assert not certify.within_tolerances(W, 1)
+
+
+def test_a_primal_residual_three_times_the_tolerance_fails():
+    """Forces missing T by 3e-12 of max(Σ‖g_i‖|F_i|, ‖T‖) (numpy) fail the primal check of PRIMAL_RTOL = 1e-12."""
+    G = geometry("kim2020", (0, 0, 0))[0]
+    T = np.array([1e-5, 0.0, 1e-5])
+    res = solve_batch(G[None], T[None], fallback=None)
+    F = res.forces[0]
+    made = max(np.linalg.norm(G, axis=0) @ np.abs(F), np.linalg.norm(T))
+    e = 3e-12 * made / np.linalg.norm(T)  # T (1 + e) is 3e-12 of the torque made away from G F
+    T2 = T * (1 + e)
+    assert 2e-12 < np.linalg.norm(G @ F - T2) / max(made, np.linalg.norm(T2)) < 4e-12
+    D, W, IW, am, k, etau, E = packed(G, T2)
+    W[W_X, :6] = np.ldexp(F, -k)
+    W[W_LAM, :3] = np.ldexp(res.multipliers[0], etau - E)
+    ok = certify.kkt_figures(D, W, am, W_X, W_LAM, 0, W_FIG)
+    assert not ok and 2e-12 < W[W_FIG, 0] < 4e-12
+
+
+def test_a_direction_whose_product_only_rounds_to_zero_is_refused():
+    """y·g = 2⁻¹⁰⁴ > 0 exactly (fractions) but 0 in floats, on a column without upper bound: h(y) = +inf, no proof."""
+    g = np.array([1 + 2.0**-52, 1.0, 0.0])
+    y = np.array([1 + 2.0**-52, -(1 + 2.0**-51), 1.0])
+    exact = sum(Fraction(a) * Fraction(b) for a, b in zip(g, y))
+    assert exact == Fraction(1, 2**104) and float(g[0] * y[0] + g[1] * y[1] + g[2] * y[2]) == 0.0
+    G = np.zeros((3, 6))
+    G[:, 0] = g
+    active = np.array([1, 0, 0, 0, 0, 0], bool)
+    D, W, IW, am, *_ = packed(G, np.array([0.0, 0.0, 1.0]), active=active)
+    valid, _ = certify.farkas_check(D, am, *y)
+    assert not valid

@@ -48,3 +48,9 @@ def test_a_set_a_third_of_rtol_from_the_torque_balances(kim, engine, searchers):
     """{LR} at a distance of 0.3 rtol balances T (within the tolerance)."""
     row = _one_muscle_result(kim, searchers[engine], 0.3 * RTOL)
     assert row.balanced and row.distance_rel <= RTOL
+
+
+def test_the_exact_engine_itself_finds_a_set_three_rtol_away_unbalanced(kim, searchers):
+    """The exact kernel's own balance test (not the LP path it falls back to) settles {LR} at 3 rtol as unbalanced."""
+    row = _one_muscle_result(kim, searchers["exact"], 3 * RTOL)
+    assert not row.balanced and row.balance_solver == "exact" and "LP path" not in row.message
