@@ -95,3 +95,11 @@ def test_a_duality_gap_between_rtol_and_ten_rtol_is_inaccurate(problem):
     assert sol.status == "inaccurate" and not sol.certified
     ok = ForceSolver("l2", "clarabel", rtol=gap * 3, options=LOOSE_CLARABEL, fallback=None).solve(problem)
     assert ok.status == "optimal" and ok.certified
+
+
+@pytest.mark.skipif("scip" not in available_solvers(), reason="scip not installed")
+def test_zero_torque_is_certified_even_for_a_mixed_integer_formulation(kim):
+    """T = 0: F = 0 attains the least value (0) of the nonnegative objective, so cardinality by scip is certified."""
+    sol = ForceSolver("cardinality", "scip", fallback=None).solve(force_problem(kim, torque=[0.0, 0.0, 0.0]))
+    assert sol.status == "optimal" and sol.certified
+    assert (sol.forces == 0).all() and sol.support == ()
