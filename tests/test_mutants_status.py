@@ -8,6 +8,8 @@ where the answer must pass), the other figures being asserted far below it, so e
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.optimize import minimize
@@ -103,3 +105,20 @@ def test_zero_torque_is_certified_even_for_a_mixed_integer_formulation(kim):
     sol = ForceSolver("cardinality", "scip", fallback=None).solve(force_problem(kim, torque=[0.0, 0.0, 0.0]))
     assert sol.status == "optimal" and sol.certified
     assert (sol.forces == 0).all() and sol.support == ()
+
+
+def _three_muscle_problem(kim, upper_N):
+    """LR, SR, SO alone, T = G F with F = (1, 2, 3) mN on them (so pinv's answer is F itself), F <= upper_N."""
+    p = force_problem(kim, motion="adduction", muscles=("LR", "SR", "SO"))
+    F = np.zeros(6)
+    F[[0, 2, 4]] = [1e-3, 2e-3, 3e-3]
+    return replace(p, torque=p.G @ F, upper=np.full(6, upper_N)), F
+
+
+def test_a_force_above_its_upper_bound_is_reported_bounds_violated(kim):
+    """pinv on three muscles returns F = (1, 2, 3) mN (G_S⁻¹ T): with F <= 2.5 mN, SO's 3 mN is bounds_violated by 0.5 mN."""
+    problem, F = _three_muscle_problem(kim, 2.5e-3)
+    sol = ForceSolver("pinv").solve(problem)
+    np.testing.assert_allclose(sol.forces, F, rtol=1e-12, atol=1e-18)
+    assert sol.status == "bounds_violated" and sol.bound_violation_N == pytest.approx(0.5e-3, rel=1e-9)
+    assert ForceSolver("pinv").solve(_three_muscle_problem(kim, 3.5e-3)[0]).status == "optimal"
