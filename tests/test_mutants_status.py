@@ -122,3 +122,16 @@ def test_a_force_above_its_upper_bound_is_reported_bounds_violated(kim):
     np.testing.assert_allclose(sol.forces, F, rtol=1e-12, atol=1e-18)
     assert sol.status == "bounds_violated" and sol.bound_violation_N == pytest.approx(0.5e-3, rel=1e-9)
     assert ForceSolver("pinv").solve(_three_muscle_problem(kim, 3.5e-3)[0]).status == "optimal"
+
+
+@pytest.mark.parametrize("distance_rel", [3e-7, 1e-3])
+def test_a_torque_just_out_of_one_muscles_reach_is_proven_infeasible(kim, distance_rel):
+    """LR alone reaches only the ray along g_LR: T = g_LR + δ n (n ⊥ g_LR) is proven infeasible, gap in [0.99 δ, δ]."""
+    p = force_problem(kim, motion="adduction", muscles=("LR",))
+    g = p.G[:, 0]
+    n = np.cross(g, [0.0, 0.0, 1.0])
+    n /= np.linalg.norm(n)
+    delta = distance_rel * np.linalg.norm(g)
+    sol = ForceSolver("l2", "clarabel", fallback=None).solve(replace(p, torque=g + delta * n))
+    assert sol.status == "infeasible" and not sol.certified
+    assert 0.99 * delta <= sol.certificate_gap_Nm <= delta  # a lower bound on |G F - T| = δ, the distance to the ray
