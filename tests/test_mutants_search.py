@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from eomopt.analysis.search import SubsetSearcher
+from eomopt.exact.search import SUBSETS
 from eomopt.formulations.problem import force_problem
 
 ENGINES = ("exact", "lp")
@@ -54,3 +55,19 @@ def test_the_exact_engine_itself_finds_a_set_three_rtol_away_unbalanced(kim, sea
     """The exact kernel's own balance test (not the LP path it falls back to) settles {LR} at 3 rtol as unbalanced."""
     row = _one_muscle_result(kim, searchers["exact"], 3 * RTOL)
     assert not row.balanced and row.balance_solver == "exact" and "LP path" not in row.message
+
+
+def test_the_recheck_overrules_a_kernel_that_balances_a_set_five_rtol_away(kim, searchers, monkeypatch):
+    """A kernel run at 10 × rtol calls {LR} balanced at 5 rtol; the recheck at rtol refuses it: the row ends unbalanced."""
+    from eomopt.analysis import search_exact
+
+    real = search_exact.search_batch
+
+    def lenient(G, torque, *, rtol, **kw):
+        out = real(G, torque, rtol=10 * rtol, **kw)
+        assert out.balanced[0, SUBSETS.index((0,))]  # the lie the recheck has to catch
+        return out
+
+    monkeypatch.setattr(search_exact, "search_batch", lenient)
+    row = _one_muscle_result(kim, searchers["exact"], 5 * RTOL)
+    assert not row.balanced
