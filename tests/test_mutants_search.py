@@ -71,3 +71,27 @@ def test_the_recheck_overrules_a_kernel_that_balances_a_set_five_rtol_away(kim, 
     monkeypatch.setattr(search_exact, "search_batch", lenient)
     row = _one_muscle_result(kim, searchers["exact"], 5 * RTOL)
     assert not row.balanced
+
+
+def test_the_recheck_refuses_a_kernels_certificate_that_does_not_separate(kim, searchers, monkeypatch):
+    """A kernel whose {LR} certificate is y = −n − 10⁻⁶ ĝ (y·g < 0, but y·T < 0 too) is overruled: the final y separates."""
+    from eomopt.analysis import search_exact
+
+    real = search_exact.search_batch
+
+    def wrong(G, torque, **kw):
+        out = real(G, torque, **kw)
+        g, T = G[0][:, 0], torque[0]
+        gh = g / np.linalg.norm(g)
+        n = T - (T @ gh) * gh
+        y = -n / np.linalg.norm(n) - 1e-6 * gh
+        assert y @ g < 0 and y @ T < 0  # h(y) = 0 > y·T: it proves nothing
+        out.certificate[0, SUBSETS.index((0,))] = y / np.linalg.norm(y)
+        return out
+
+    monkeypatch.setattr(search_exact, "search_batch", wrong)
+    row = _one_muscle_result(kim, searchers["exact"], 3 * RTOL)
+    g = force_problem(kim, motion="adduction").G[:, 0]
+    T = row.nnls.torque_target
+    assert not row.balanced and row.certificate is not None
+    assert row.certificate @ T > 0 and row.certificate @ g <= 0  # h(y) = 0 on the ray: a real Farkas proof
