@@ -199,19 +199,24 @@ class Resolved:
 Outcome = tuple[list, dict]
 
 
+def _split_invalid(payload, items: list[Resolved]) -> tuple[dict[int, Outcome], list[Resolved]]:
+    """({case index: the failed row of an invalid perturbed model}, the valid items, in order)."""
+    out: dict[int, Outcome] = {}
+    valid = []
+    for it in items:
+        if it.valid:
+            valid.append(it)
+        else:
+            out[it.case.index] = ([failed_row(payload["schema"], it.keys, INVALID_MODEL, it.model, payload)], {})
+    return out, valid
+
+
 class Task:
     """Base class: run a batch, falling back to one case at a time when the batch raises."""
 
     def run(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
         """Rows and timings of every case, by case index (never raises for a failing case)."""
-        schema = payload["schema"]
-        out: dict[int, Outcome] = {}
-        valid = []
-        for it in items:
-            if it.valid:
-                valid.append(it)
-            else:
-                out[it.case.index] = ([failed_row(schema, it.keys, INVALID_MODEL, it.model, payload)], {})
+        out, valid = _split_invalid(payload, items)
         if valid:
             try:
                 out.update(self.run_batch(payload, valid))
@@ -650,13 +655,7 @@ class SearchTask(Task):
         if payload["spec"].options["rows"] != "summary":
             return super().run_columns(payload, items)
         schema = payload["schema"]
-        out: dict[int, Outcome] = {}
-        valid = []
-        for it in items:
-            if it.valid:
-                valid.append(it)
-            else:
-                out[it.case.index] = ([failed_row(schema, it.keys, INVALID_MODEL, it.model, payload)], {})
+        out, valid = _split_invalid(payload, items)
         blocks, timings = [], {}
         if valid:
             try:
