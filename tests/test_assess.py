@@ -114,6 +114,14 @@ def test_a_case_without_forces(kim, claim, message, status, says):
     assert sol.status == status and says in sol.message and np.isnan(sol.forces).all()
 
 
+def test_an_unproven_infeasibility_claim_says_so_beside_the_solvers_words(kim):
+    """A backend's own message on an unproven infeasibility claim is kept, and the record says no proof was found."""
+    sol = _one(_problem(kim), np.full(6, np.nan), claim="infeasible", messages=["primal infeasible (Clarabel)"],
+               prove=lambda i: None)
+    assert sol.status == "not_converged"
+    assert "no Farkas certificate was found" in sol.message and "primal infeasible (Clarabel)" in sol.message
+
+
 def test_a_case_without_forces_and_a_proof_is_infeasible(kim):
     """No forces, and prove gives a certificate: infeasible, the solver's claim quoted."""
     cert = FarkasCertificate(np.array([1.0, 0.0, 0.0]), 1e-5)

@@ -253,3 +253,46 @@ def test_lock_is_exclusive_between_processes(tmp_path):
         holder.communicate("\n", timeout=30)
     with OutputLock(out):
         pass
+
+
+class _Chunks:
+    """A stand-in for Checkpoints.load: chunk i's rows are ``rows[i]``, no timings."""
+
+    def __init__(self, table, timing_table, rows):
+        self.parts = [Columns.from_rows(table, [i] * len(r), r) for i, r in enumerate(rows)]
+        self.empty = Columns.from_rows(timing_table, [], [])
+
+    def load(self, i, chunk):
+        return self.parts[i], self.empty
+
+
+def _writer_rows(spec_text, tmp_path):
+    """The writer of a two-case sweep and its two rows as row dicts (one per chunk)."""
+    from conftest import sweep_items, sweep_payload
+    from eomopt.analysis.sweep.tasks import TASKS
+
+    spec = load_spec(write_spec(tmp_path, spec_text))
+    payload = sweep_payload(spec)
+    outcome = TASKS[spec.task].run(payload, sweep_items(payload))
+    return payload["schema"], [outcome[i][0] for i in sorted(outcome)]
+
+
+def test_writer_refuses_a_key_row_repeated_in_another_chunk(tmp_path):
+    """Two chunks whose rows carry the same keys are refused (the whole table's check, chunk by chunk)."""
+    from eomopt.analysis.sweep.runner import _Writer
+
+    schema, rows = _writer_rows("""
+        [sweep]
+        name = "dup"
+        task = "solve"
+        [axes]
+        problems = ["kim2020"]
+        motions = ["adduction", "abduction"]
+        formulations = ["l2"]
+        """, tmp_path)
+    fine = _Writer(_Chunks(schema.table, schema.timing_table, rows), [[0], [1]], schema, None)
+    assert len(list(fine.ready({0, 1}))) == 2
+    twice = _Writer(_Chunks(schema.table, schema.timing_table, [rows[0], rows[0]]), [[0], [1]], schema, None)
+    with pytest.raises(EomoptError, match="duplicate key rows"):
+        list(twice.ready({0, 1}))
+

@@ -124,9 +124,10 @@ def _failed(problem, claim: str, message: str, common: dict, prove, i) -> Soluti
         return failed_solution(problem, status="infeasible", certificate=cert, message=_infeasible_message(
             cert, f"solver: {claim}{': ' + message if message else ''}"), **common)
     status = "error" if claim == "error" else "not_converged"
-    message = message or (
-        "the solver said infeasible, but no Farkas certificate was found" if claim == "infeasible"
-        else f"solver returned {common.get('solver_status') or claim}")
+    if claim == "infeasible":  # the claim stays unproven: say so, whatever the solver's own words
+        message = "the solver said infeasible, but no Farkas certificate was found" + (f" ({message})" if message else "")
+    else:
+        message = message or f"solver returned {common.get('solver_status') or claim}"
     return failed_solution(problem, status=status, message=message, **common)
 
 

@@ -275,6 +275,7 @@ def _study(study: Study, out: Path, *, full, engine, workers, scheduler, resume)
             pop_body, pop_files = studies.population_report(pop_csv, figures_dir, link=link)
             body += "\n\n" + pop_body
             files += [pop_csv, pop.timing, *pop_files]
+            elapsed = time.perf_counter() - start  # the step's wall time includes the population's sweep
             findings.append("Population: P(Table 4's set balances) [95 % CI] on "
                             + studies.population_findings(studies.population_table(pop_csv))[0])
     elif study.kind == "formulations":

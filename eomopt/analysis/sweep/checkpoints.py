@@ -240,10 +240,12 @@ class Checkpoints:
                 Columns.concat(self.tables[1], [t for _, t in parts]))
 
     def remove(self):
-        """Delete the checkpoint files this runner writes, then the folder."""
+        """Delete the checkpoint files this runner writes (and the JSON chunks of eomopt's earlier checkpoint
+        format), then the folder."""
         if not self.dir.exists():
             return
-        for p in [*self.dir.glob("chunk-*.npz"), *self.dir.glob(".*.tmp"), self.dir / self.MANIFEST]:
+        for p in [*self.dir.glob("chunk-*.npz"), *self.dir.glob("chunk-*.json"), *self.dir.glob(".*.tmp"),
+                  self.dir / self.MANIFEST]:
             p.unlink(missing_ok=True)
         try:
             self.dir.rmdir()

@@ -376,7 +376,11 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
             if writer.next != len(chunk_list):
                 raise EomoptError(f"sweep {spec.name}: chunk {writer.next} was never computed")
 
-        write_parts_atomic(output, body())
+        parts = body()
+        try:
+            write_parts_atomic(output, parts)
+        finally:
+            parts.close()  # a failed write stops the workers now (the generator's finally), not at garbage collection
         tpath = writer.write_timings(timing_path(output))
         statuses = writer.statuses
         description = engine_used[0]
@@ -403,6 +407,7 @@ class _Writer:
         self.timing_parts: list = []
         self.next = 0
         self._written: set = set()
+        self._key_hashes: set = set()  # 64-bit hashes of the key rows already written (duplicates across chunks)
 
     def header(self) -> str:
         return ",".join(self.schema.columns) + "\n"
@@ -413,19 +418,31 @@ class _Writer:
         while self.next in self._written:
             i = self.next
             rows, timings = self.ckpt.load(i, self.chunk_list[i])
-            keys = list(self.schema.keys)
-            if keys and len(rows):
-                frame = pd.DataFrame({k: rows.data[k] for k in keys})
-                dup = frame.duplicated(keep=False)
-                if dup.any():
-                    raise EomoptError(f"{self.schema.table.name} table: duplicate key rows, e.g. "
-                                      f"{frame[dup].iloc[0].to_dict()}")
+            self._check_keys(rows)
             for status in rows.data["status"]:
                 self.statuses[status] = self.statuses.get(status, 0) + 1
             self.timing_parts.append(timings.csv_text(self.timing_digits).encode("utf-8"))
             self._written.discard(i)
             self.next += 1
             yield rows.csv_text(self.row_digits)
+
+    def _check_keys(self, rows) -> None:
+        """Refuse key rows that repeat, within this chunk (exactly) or across chunks (by a 64-bit hash of the
+        key row: a false alarm needs a hash collision, odds about n² / 2⁶⁵, 1e-8 for 10⁶ rows), as the whole
+        table's check did when it was held in memory (:meth:`eomopt.tables.Table.frame`)."""
+        keys = list(self.schema.keys)
+        if not keys or not len(rows):
+            return
+        frame = pd.DataFrame({k: rows.data[k] for k in keys})
+        dup = frame.duplicated(keep=False)
+        hashes = pd.util.hash_pandas_object(frame, index=False).to_numpy().tolist()
+        if not dup.any():
+            seen = [h in self._key_hashes for h in hashes]
+            dup = pd.Series(seen)
+        if dup.any():
+            raise EomoptError(f"{self.schema.table.name} table: duplicate key rows, e.g. "
+                              f"{frame[dup.to_numpy()].iloc[0].to_dict()}")
+        self._key_hashes.update(hashes)
 
     def write_timings(self, path) -> Path:
         from eomopt.files import write_parts_atomic
