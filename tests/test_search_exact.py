@@ -17,6 +17,7 @@ from scipy.optimize import linprog
 from eomopt.analysis import search_exact
 from eomopt.analysis.search import (
     SEARCH_COLUMNS,
+    SearchResult,
     SubsetResult,
     SubsetSearcher,
     batch_rows,
@@ -28,7 +29,7 @@ from eomopt.analysis.search import (
 from eomopt.analysis.search_lp import LPSearch
 from eomopt.cli.main import main
 from eomopt.errors import InputError
-from eomopt.exact.search import SUBSETS, SearchBatch
+from eomopt.exact.search import SUBSETS
 from eomopt.formulations.problem import ForceProblem, force_problem
 from eomopt.mechanics.motions import MOTIONS
 from eomopt.model import load_problem
@@ -357,7 +358,7 @@ def test_batch_rows_equal_the_searchers_rows(hill):
     problems, G, T, kw = _cases(hill)
     model = _model("kim2020")
     batch = search_many(G, T, inertia=model.inertia, **kw)
-    assert isinstance(batch, SearchBatch) and not batch.fallback.any()
+    assert isinstance(batch, SearchResult) and not batch.fallback.any()
     searcher = SubsetSearcher()
     for i, p in enumerate(problems):
         res = searcher.search(model, motion=p.motion, orientation=p.orientation, hill=hill)
@@ -407,7 +408,7 @@ def test_batch_rows_refuses_bad_input():
     for i in (2, -1, True, 0.5):
         with pytest.raises(InputError, match="case index"):
             batch_rows(batch, i, base=base)
-    with pytest.raises(InputError, match="SearchBatch"):
+    with pytest.raises(InputError, match="SearchResult"):
         batch_rows({"balanced": None}, 0, base=base)
 
 
@@ -499,7 +500,7 @@ def test_fallback_row_left_unsettled_qualifies_its_supersets_minimality(monkeypa
     sub = SUBSETS[s]
 
     def unsettled(self, base, cands, **kw):
-        return {c: search_exact.SubsetResult(c, "error", False, message="injected") for c in cands}
+        return {c: SubsetResult(c, "error", False, message="injected") for c in cands}
     monkeypatch.setattr(LPSearch, "settle", unsettled)
     _tampered(monkeypatch, lambda out, g: out.status_code.__setitem__((0, s), 2))
     batch = search_many(G, T)

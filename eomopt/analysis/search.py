@@ -108,10 +108,12 @@ the target axis turns the eye off-axis by
 reported in degrees, with the signed components about x, y and z (counter-clockwise
 about +x/+y/+z positive; −z is clockwise, the abduction direction).
 
-Every row of :meth:`SearchResult.rows` and of :func:`batch_rows` follows
-:data:`SEARCH_COLUMNS`. A row whose status is ``error`` (a solver failed) is never
-balanced. For many targets at once, :func:`search_many` and :func:`batch_rows` give the
-exact engine's arrays and the rows of each case without building a SearchResult.
+Both engines return a :class:`SearchResult`: (N, 63, …) arrays over targets and subsets,
+``result[i]`` the one-target view. Every row of :meth:`SearchResult.rows` and of
+:func:`batch_rows` follows :data:`SEARCH_COLUMNS`. A row whose status is ``error`` (a
+solver failed) is never balanced. For many targets at once, :func:`search_many` searches
+stacked arrays (the exact engine, checked) and :func:`batch_rows` gives the rows of one
+target with the case columns the caller supplies.
 """
 
 from __future__ import annotations
@@ -137,6 +139,7 @@ from eomopt.analysis.balance import (  # noqa: F401 - part of this module's publ
     support_value,
     verify_certificate,
 )
+from eomopt.analysis.search_exact import search_many  # noqa: F401 - part of this module's public API
 from eomopt.analysis.search_lp import LPSearch
 from eomopt.analysis.search_results import (  # noqa: F401 - part of this module's public API
     DEFAULT_ENGINE,
@@ -149,6 +152,7 @@ from eomopt.analysis.search_results import (  # noqa: F401 - part of this module
     SEARCH_COLUMNS,
     SearchResult,
     SubsetResult,
+    batch_rows,
     candidates,
     check_engine,
     check_max_size,
@@ -164,30 +168,6 @@ from eomopt.model.muscles import N_MUSCLES
 from eomopt.model.source import ProblemSource, problem_source
 
 logger = logging.getLogger(__name__)
-
-
-def search_many(G, torque, *, lower=None, upper=None, rtol=DEFAULT_RTOL, inertia=None, max_size=N_MUSCLES,
-                subsets=None, lp=None):
-    """All 63 subsets of N targets by the exact engine, checked, with the LP path as fallback.
-
-    See :func:`eomopt.analysis.search_exact.search_many` (G (N, 3, 6) N·m per unit F,
-    torque (N, 3) N·m, bounds (N, 6) N); returns a SearchBatch of (N, 63, …) arrays.
-    """
-    from eomopt.analysis.search_exact import search_many as run
-
-    return run(G, torque, lower=lower, upper=upper, rtol=rtol, inertia=inertia, max_size=max_size,
-               subsets=subsets, lp=lp)
-
-
-def batch_rows(batch, i, *, base: dict, max_size=N_MUSCLES, subsets=None) -> list[dict]:
-    """The SEARCH rows of case ``i`` of :func:`search_many`'s result (keys exactly SEARCH_COLUMNS).
-
-    See :func:`eomopt.analysis.search_exact.batch_rows`; ``base`` gives problem, motion,
-    yaw_deg, pitch_deg, roll_deg, hill, target_*_Nm, problem_path, problem_sha256.
-    """
-    from eomopt.analysis.search_exact import batch_rows as rows
-
-    return rows(batch, i, base=base, max_size=max_size, subsets=subsets)
 
 
 # --- the search ---------------------------------------------------------------------
@@ -261,24 +241,16 @@ class SubsetSearcher:
             raise InputError(f"inertia must be positive and finite (kg·m²), got {inertia!r}")
         bounded = bool(hill)
         if self.engine == "exact":
-            from eomopt.analysis.search_exact import search_many as run
-            from eomopt.analysis.search_exact import subset_results
-
             kw = dict(lower=problem.lower[None], upper=problem.upper[None]) if bounded else {}
-            batch = run(problem.G[None], problem.torque[None], rtol=rtol, inertia=inertia, max_size=max_size,
-                        subsets=subsets, lp=self._lp_path, **kw)
-            final = subset_results(batch, 0, problem, cands)
-            lp_solver = qp_solver = EXACT_SOLVER
+            result = search_many(problem.G[None], problem.torque[None], rtol=rtol, inertia=inertia,
+                                 max_size=max_size, subsets=subsets, lp=self._lp_path, **kw)
         else:
-            final = self._lp_path.search(problem, cands, bounded=bounded, rtol=rtol, inertia=inertia)
-            lp_solver, qp_solver = self.lp_solver, self.qp_solver
+            result = self._lp_path.search(problem, cands, bounded=bounded, rtol=rtol, inertia=inertia)
         elapsed = time.perf_counter() - start
-        logger.info("searched %d subsets of %s (%s, engine %s) in %.3f s", len(final), name or "a problem",
+        logger.info("searched %d subsets of %s (%s, engine %s) in %.3f s", len(cands), name or "a problem",
                     problem.motion or "torque", self.engine, elapsed)
-        return SearchResult(problem=name, motion=problem.motion, problem_data=problem, hill=bounded,
-                            inertia=float("nan") if inertia is None else float(inertia), rtol=rtol,
-                            subsets=tuple(final), elapsed_s=elapsed, lp_solver=lp_solver, qp_solver=qp_solver,
-                            source=source or ProblemSource(), engine=self.engine)
+        return replace(result, problems=(problem,), names=(name,), sources=(source or ProblemSource(),),
+                       inertia=np.array([np.nan if inertia is None else float(inertia)]), elapsed_s=elapsed)
 
 
 _LOCAL = threading.local()

@@ -30,7 +30,17 @@ from eomopt.analysis.balance import (
     offaxis_rotation,
     verify_certificate,
 )
-from eomopt.analysis.search_results import DEFAULT_QP_SOLVERS, SubsetResult, proper_subsets, safe_norm
+from eomopt.analysis.search_results import (
+    DEFAULT_QP_SOLVERS,
+    INDEX,
+    SearchResult,
+    SubsetResult,
+    empty_arrays,
+    patch,
+    proper_subsets,
+    safe_norm,
+    tested_mask,
+)
 from eomopt.errors import InputError
 from eomopt.formulations import get_formulation
 from eomopt.model.muscles import subset_label, subset_mask
@@ -127,8 +137,10 @@ class LPSearch:
             self._lps[bounded] = BalanceLP(bounded, self.lp_solver)
         return self._lps[bounded]
 
-    def search(self, base, cands, *, bounded: bool, rtol: float, inertia) -> list[SubsetResult]:
-        """Settle every subset of ``cands`` for the ForceProblem ``base`` (all muscles active).
+    def search(self, base, cands, *, bounded: bool, rtol: float, inertia) -> SearchResult:
+        """Settle every subset of ``cands`` for the ForceProblem ``base`` (all muscles active): a
+        SearchResult of one target (without its ForceProblem: the caller adds it), the other
+        subsets' rows unsettled and not ``tested``.
 
         Minimality is judged among the tested subsets (the message says so when some
         proper subset was not tested, or was not settled). ``inertia`` None: no off-axis
@@ -137,13 +149,18 @@ class LPSearch:
         results = self.settle(base, cands, bounded=bounded, rtol=rtol, inertia=inertia)
         balanced = {s for s, r in results.items() if r.balanced}
         unsettled = {s for s, r in results.items() if r.status == "error"}
-        final = []
+        arrays = empty_arrays(1)
+        patch(arrays, 0, results)
+        message = np.full((1, 63), "", dtype=object)
+        lp_solver = np.full((1, 63), self.lp_solver.lower(), dtype=object)
+        qp_solver = np.full((1, 63), "", dtype=object)
         for sub in cands:
-            r = results[sub]
+            r, k = results[sub], INDEX[sub]
+            msgs = [r.message] if r.message else []
             if r.balanced:
                 proper = proper_subsets(sub)
                 minimal = not any(o in balanced for o in proper)
-                msgs = [r.message] if r.message else []
+                arrays["minimal"][0, k] = minimal
                 if minimal:
                     if any(o not in results for o in proper):
                         msgs.append("minimality judged among tested subsets only")
@@ -151,9 +168,13 @@ class LPSearch:
                     if failed:
                         msgs.append("minimal unless " + ", ".join(map(subset_label, failed))
                                     + " (not settled) balances")
-                r = replace(r, minimal=minimal, message="; ".join(msgs))
-            final.append(r)
-        return final
+            message[0, k] = "; ".join(msgs)
+            lp_solver[0, k] = r.balance_solver or self.lp_solver.lower()
+            qp_solver[0, k] = r.solver
+        return SearchResult(**arrays, message=message, lp_solver=lp_solver, qp_solver=qp_solver,
+                            fallback=np.zeros(1, dtype=bool), tested=tested_mask(cands), bounded=bounded, rtol=rtol,
+                            engine="lp", solutions={(0, INDEX[sub]): (r.l2, r.l1, r.nnls) for sub, r in results.items()},
+                            inertia=np.array([np.nan if inertia is None else float(inertia)]))
 
     def settle(self, base, cands, *, bounded: bool, rtol: float, inertia) -> dict:
         """{subset: SubsetResult} of every subset of ``cands``, minimality not judged (all ``minimal`` False).
