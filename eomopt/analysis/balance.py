@@ -13,7 +13,7 @@ from itertools import combinations
 import cvxpy as cp
 import numpy as np
 
-from eomopt.checks import column_norms, farkas_gap, safe_norm, support_from_c, support_function, tilt
+from eomopt.checks import column_norms, farkas_gap, safe_norm, support_from_c
 from eomopt.mechanics.motions import DEFAULT_DURATION_S
 from eomopt.model.muscles import N_MUSCLES
 from eomopt.solvers.quiet import quiet_fd1
@@ -30,26 +30,7 @@ LP_OPTIONS = {
 RANK_RTOL = 1e-10
 
 
-_norm = safe_norm
-_column_norms = column_norms
-
-
 # --- certificates -------------------------------------------------------------------
-def support_value(G: np.ndarray, y: np.ndarray, subset, lower=None, upper=None) -> float:
-    """h_S(y) = max over the force box B_S of y·(G F) (N·m per unit |y|).
-
-    Args:
-        G: moment matrix (N·m per unit F), shape (3, 6).
-        y: direction, shape (3,).
-        subset: canonical indices of S.
-        lower, upper: force bounds (N), shape (6,); default 0 and +inf.
-
-    Returns:
-        Σ_{i∈S} max(l_i c_i, u_i c_i) with c = Gᵀ y; +inf when some c_i > 0 has u_i = inf.
-    """
-    return support_function(G, y, lower, upper, _members(G, subset))
-
-
 def _members(G, subset) -> np.ndarray:
     mask = np.zeros(np.shape(G)[1], dtype=bool)
     mask[list(subset)] = True
@@ -67,21 +48,10 @@ def verify_certificate(G, torque, y, subset, lower=None, upper=None) -> tuple[bo
         over B_S when valid.
     """
     y = np.asarray(y, dtype=float)
-    if not (_norm(y) > 0 and np.all(np.isfinite(y))):
+    if not (safe_norm(y) > 0 and np.all(np.isfinite(y))):
         return False, float("nan")
     gap = farkas_gap(G, torque, y, lower, upper, _members(G, subset))
     return bool(gap > 0), gap
-
-
-def _tilt(G_S: np.ndarray, y: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """Make a Farkas direction strict: y·g_i < 0 for the columns of G_S it touches (to rounding).
-
-    A dual vertex has y·g_i = 0 (to rounding, either sign) for the muscles K of the
-    nearest point; :func:`eomopt.checks.tilt` (the cone: no upper bounds) adds η w with
-    w·ĝ_k = −1 on K, η small enough to keep the others negative and y·T > 0. Returns y
-    unchanged when K is empty or its columns are dependent.
-    """
-    return tilt(G_S, y, torque)
 
 
 # --- margin -------------------------------------------------------------------------
@@ -104,11 +74,11 @@ def balance_margin(G: np.ndarray, torque: np.ndarray, subset, lower=None, upper=
     hi = np.full(len(idx), np.inf) if upper is None else np.asarray(upper, dtype=float)[idx]
     # Unit columns (zero columns left out: they reach nothing): the margin is invariant to a
     # positive scaling of a column (a muscle's strength), and the rank test is too.
-    n = _column_norms(G_S)
+    n = column_norms(G_S)
     keep = n > 0
     U = G_S[:, keep] / n[keep]
     lo, hi = lo[keep] * n[keep], hi[keep] * n[keep]
-    tn = _norm(torque)
+    tn = safe_norm(torque)
     t = np.asarray(torque, dtype=float) / tn
     s = np.linalg.svd(U, compute_uv=False) if U.size else np.zeros(1)
     if len(s) < 3 or s[-1] <= RANK_RTOL * s[0]:
@@ -124,13 +94,11 @@ def balance_margin(G: np.ndarray, torque: np.ndarray, subset, lower=None, upper=
         c = nv @ U
         c[np.abs(c) <= 1e-12] = 0.0
         for sign in (1.0, -1.0):
-            h = _support_from_c(sign * c, lo, hi)
+            h = support_from_c(sign * c, lo, hi)
             if math.isfinite(h):
                 best = min(best, h / tn - sign * float(nv @ t))
     return float(best)
 
-
-_support_from_c = support_from_c
 
 
 def arm_margin(G: np.ndarray, torque: np.ndarray, subset) -> float:
@@ -151,11 +119,11 @@ def arm_margin(G: np.ndarray, torque: np.ndarray, subset) -> float:
         does not balance T (then it is minus how far T is from being balanced).
     """
     U = np.asarray(G, dtype=float)[:, list(subset)]
-    n = _column_norms(U)
+    n = column_norms(U)
     U = U[:, n > 0] / n[n > 0]  # zero columns reach nothing (as the exact engine)
     if not U.shape[1]:
         return float("nan")
-    t = np.asarray(torque, dtype=float) / _norm(torque)
+    t = np.asarray(torque, dtype=float) / safe_norm(torque)
     k = U.shape[1]
     cands = []
     for i in range(k):
@@ -184,7 +152,7 @@ def offaxis_rotation(residual: np.ndarray, torque: np.ndarray, inertia: float,
     I in kg·m², t in s.
     """
     r = np.asarray(residual, dtype=float)
-    that = np.asarray(torque, dtype=float) / _norm(torque)
+    that = np.asarray(torque, dtype=float) / safe_norm(torque)
     r_perp = r - (r @ that) * that
     return np.degrees(r_perp * duration_s**2 / (2.0 * inertia))
 
@@ -197,9 +165,9 @@ def _unit_scaling(G, torque) -> tuple[np.ndarray, float]:
     1e-12) cannot change which sets balance; norms by hypot, so that |T| of 1e160 or 1e-200
     N·m neither overflows nor underflows.
     """
-    gs = _column_norms(G)
+    gs = column_norms(G)
     gs = np.where(gs > 0, gs, 1.0)
-    return gs, _norm(torque)
+    return gs, safe_norm(torque)
 
 
 class BalanceLP:

@@ -91,7 +91,7 @@ Certificates of unbalanced sets. The dual of the LP gives a direction y with
 
 Either way, with |y| = 1 the gap y·T − h_S(y) (N·m; h_S = 0 for a Farkas certificate)
 is a proven lower bound on |G F − T| over B_S. The dual vertex has y·g_i = 0 (to
-rounding) for the muscles of the nearest point; :func:`_tilt` turns those into strict
+rounding) for the muscles of the nearest point; :func:`eomopt.checks.tilt` turns those into strict
 inequalities (y·g_i <= −1e-6 |g_i| or so) so that the check needs no tolerance.
 :func:`verify_certificate` re-checks each one with plain numpy.
 
@@ -128,22 +128,17 @@ import numpy as np
 
 from eomopt.analysis.balance import (  # noqa: F401 - part of this module's public API
     DEFAULT_LP_SOLVER,
-    LP_OPTIONS,
-    RANK_RTOL,
     BalanceLP,
     BlockBalanceLP,
-    _tilt,
     arm_margin,
     balance_margin,
     offaxis_rotation,
-    support_value,
     verify_certificate,
 )
 from eomopt.analysis.search_exact import search_many  # noqa: F401 - part of this module's public API
 from eomopt.analysis.search_lp import LPSearch
 from eomopt.analysis.search_results import (  # noqa: F401 - part of this module's public API
     DEFAULT_ENGINE,
-    DEFAULT_QP_SOLVER,
     DEFAULT_QP_SOLVERS,
     DEFAULT_RTOL,
     ENGINES,

@@ -24,7 +24,6 @@ from eomopt.analysis.balance import (
     DEFAULT_LP_SOLVER,
     BalanceLP,
     BlockBalanceLP,
-    _tilt,
     arm_margin,
     balance_margin,
     offaxis_rotation,
@@ -41,10 +40,12 @@ from eomopt.analysis.search_results import (
     safe_norm,
     tested_mask,
 )
+from eomopt.checks import tilt
 from eomopt.errors import InputError
 from eomopt.formulations import get_formulation
 from eomopt.model.muscles import subset_label, subset_mask
-from eomopt.solvers.result import feasibility, support_of
+from eomopt.solvers.assess import assess
+from eomopt.solvers.result import feasibility
 
 logger = logging.getLogger(__name__)
 
@@ -264,7 +265,7 @@ class LPSearch:
     def _unbalanced(self, problem, sub, dist, y, bounded, lower, upper, inertia) -> SubsetResult:
         msgs = []
         if not bounded:
-            y = _tilt(problem.G[:, list(sub)], y, problem.torque)
+            y = tilt(problem.G[:, list(sub)], y, problem.torque)
         ny = safe_norm(y)
         y = y / ny if ny > 0 else y
         ok, gap = verify_certificate(problem.G, problem.torque, y, sub, lower, upper)
@@ -303,28 +304,22 @@ def normalised(problem):
 
 def unscaled(sol, problem, norms, formulation: str, rtol: float):
     """The Solution of the normalised problem as one of ``problem`` (formulation ``formulation``),
-    with the forces F = x / ‖g_i‖ checked again in the original units.
-
-    The torque residual (for the formulations that require G F = T) and the bounds are
-    recomputed from F (:func:`eomopt.solvers.result.feasibility`, to ``rtol``), and the
-    objective from F; an answer that fails becomes ``inaccurate``. A Farkas certificate y
+    with the forces F = x / ‖g_i‖ checked again in the original units by the solvers' one checker
+    (:func:`eomopt.solvers.assess.assess`: the torque residual for the formulations that require
+    G F = T, the bounds, the objective from F, the optimality gap of the normalised solve, which
+    a positive scaling of the objective leaves unchanged). An answer that fails becomes
+    ``inaccurate``; one that was not optimal keeps its status and message. A Farkas certificate y
     of an infeasible answer is one of the original problem too (y·Ĝx = y·G F).
     """
     form = get_formulation(formulation)
     if not np.isfinite(sol.forces).all():  # no forces: nothing to unscale
         return replace(sol, formulation=form.name)
-    forces = sol.forces / norms
-    feas = feasibility(problem, forces)
-    status, message = sol.status, sol.message
-    why = []
-    if form.exact_torque and not feas.torque_ok(rtol):
-        why.append(f"|G F - T| / |T| = {feas.residual_rel:.2e} > {rtol:.0e} in the original units")
-    if not feas.bounds_ok(rtol):
-        why.append(f"bound violation {feas.violation_N:.3e} N > {rtol:.0e} x force scale in the original units")
-    if why and status == "optimal":
-        status, message = "inaccurate", "; ".join(why)
-    return replace(sol, formulation=form.name, status=status, forces=forces, torque_achieved=feas.achieved,
-                   residual_Nm=feas.residual_Nm, residual_rel=feas.residual_rel,
-                   bound_violation_N=feas.violation_N, objective=float(form.objective(problem, forces)),
-                   support=support_of(forces), certified=bool(sol.certified and status == "optimal"),
-                   message=message)
+    common = dict(formulation=form.name, solver=sol.solver, solver_version=sol.solver_version,
+                  solver_status=sol.solver_status, build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s)
+    (checked,) = assess([problem], (sol.forces / norms)[None], formulation=form, rtol=rtol, claims=["optimal"],
+                        common=[common], solver_name=sol.solver, gaps=[sol.optimality_gap])
+    if sol.status != "optimal":
+        return replace(checked, status=sol.status, message=sol.message, certified=False)
+    if checked.status != "optimal":
+        return replace(checked, message=f"{checked.message} in the original units")
+    return checked
