@@ -6,7 +6,7 @@ Each takes the command line's options as keyword arguments of the same names
 =====================================  ==============================================
 ``eomopt.sweep(spec)``                 the sweep's table: a DataFrame with exactly the
                                        CSV's columns and dtypes (``eomopt sweep``)
-``eomopt.search(motion=...)``          a :class:`SearchResults`; ``.to_frame()`` is
+``eomopt.search(motion=...)``          a :class:`SearchResult`; ``.to_frame()`` is
                                        the ``--output`` CSV of ``eomopt search``
 ``eomopt.simulate(motion=...)``        a SimulationResult; ``.to_frame()`` is the
                                        history CSV of ``eomopt simulate --output``
@@ -92,19 +92,9 @@ def _read_table(path, schema):
     return frame.astype({c: pd_types[t] for c, t in types.items()})
 
 
-class SearchResults(tuple):
-    """The SearchResult of each target of one :func:`search` call, in order."""
-
-    def to_frame(self):
-        """One row per (target, subset): the table ``eomopt search --output`` writes (:data:`eomopt.tables.SEARCH`)."""
-        from eomopt.tables import SEARCH
-
-        return SEARCH.frame([row for result in self for row in result.rows()])
-
-
 def search(*, problem=None, motion=None, torque=None, magnitude: float | None = None, orientation=None,
            hill: bool = False, max_size: int = 6, rtol: float | None = None,
-           method: str = "exact") -> SearchResults:
+           method: str = "exact"):
     """Test every muscle subset against each target (``eomopt search``).
 
     Args:
@@ -121,11 +111,12 @@ def search(*, problem=None, motion=None, torque=None, magnitude: float | None = 
             balance LP and QP solvers per subset).
 
     Returns:
-        SearchResults, one SearchResult per target; ``.to_frame()`` gives the CSV's table.
+        A :class:`~eomopt.analysis.search.SearchResult` of the targets in turn (``[i]``: target i
+        alone); ``.to_frame()`` gives the CSV's table.
     """
     import numpy as np
 
-    from eomopt.analysis.search import DEFAULT_RTOL, search_subsets
+    from eomopt.analysis.search import DEFAULT_RTOL, SearchResult, search_subsets
     from eomopt.mechanics.motions import parse_motions, parse_torque
     from eomopt.mechanics.orientation import parse_orientation
 
@@ -141,7 +132,7 @@ def search(*, problem=None, motion=None, torque=None, magnitude: float | None = 
         names = parse_motions(",".join(motion) if isinstance(motion, (list, tuple)) else (motion or "all"))
         targets = [dict(motion=m) for m in names]
     rtol = DEFAULT_RTOL if rtol is None else rtol
-    return SearchResults(
+    return SearchResult.concat(
         search_subsets(model, orientation=orientation, hill=hill, max_size=max_size, rtol=rtol, magnitude=magnitude,
                        engine=method, **t) for t in targets)
 

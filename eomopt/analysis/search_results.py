@@ -38,7 +38,6 @@ DEFAULT_RTOL = 1e-9
 #: succeeds: DAQP first (an active-set solver, about 10x faster than cvxpy + Clarabel on
 #: these 6-variable problems, see reports/benchmarks.md), then PIQP and Clarabel.
 DEFAULT_QP_SOLVERS = ("qpsolvers:daqp", "qpsolvers:piqp", "clarabel")
-DEFAULT_QP_SOLVER = DEFAULT_QP_SOLVERS[0]
 #: The engines of the search: the exact batched engine (default) and the LP + ForceSolver path.
 ENGINES = ("exact", "lp")
 DEFAULT_ENGINE = "exact"
@@ -278,6 +277,32 @@ class SearchResult:
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
+
+    @classmethod
+    def concat(cls, results) -> SearchResult:
+        """One SearchResult of the targets of ``results`` in turn (same bounds, rtol, engine and tested
+        subsets; with ForceProblems in all or in none); its ``elapsed_s`` is their sum."""
+        results = list(results)
+        if not results:
+            raise InputError("no SearchResult to concatenate")
+        first = results[0]
+        keys = ("bounded", "rtol", "engine")
+        for r in results:
+            if not isinstance(r, SearchResult):
+                raise InputError(f"can only concatenate SearchResults, got {type(r).__name__}")
+            if any(getattr(r, k) != getattr(first, k) for k in keys) or not np.array_equal(r.tested, first.tested):
+                raise InputError("SearchResults to concatenate must share bounds, rtol, engine and tested subsets")
+            if bool(r.problems) != bool(first.problems) or (r.inertia is None) != (first.inertia is None):
+                raise InputError("SearchResults to concatenate must all carry their ForceProblems and inertia, or none")
+        offsets = np.cumsum([0] + [len(r) for r in results])
+        return cls(
+            **{k: np.concatenate([getattr(r, k) for r in results]) for k in _ROW_FIELDS + ("fallback",)},
+            tested=first.tested, bounded=first.bounded, rtol=first.rtol, engine=first.engine,
+            elapsed_s=float(sum(r.elapsed_s for r in results)),
+            solutions={(int(o) + c, s): v for o, r in zip(offsets, results) for (c, s), v in r.solutions.items()},
+            problems=sum((r.problems for r in results), ()), names=sum((r.names for r in results), ()),
+            sources=sum((r.sources for r in results), ()),
+            inertia=None if first.inertia is None else np.concatenate([r.inertia for r in results]))
 
     @property
     def status(self) -> np.ndarray:
