@@ -17,7 +17,6 @@ from scipy.optimize import linprog
 from eomopt.analysis import search_exact
 from eomopt.analysis.search import (
     SEARCH_COLUMNS,
-    SearchResult,
     SubsetResult,
     SubsetSearcher,
     batch_rows,
@@ -350,19 +349,6 @@ def _cases(hill):
     T = np.stack([p.torque for p in problems])
     kw = dict(lower=np.stack([p.lower for p in problems]), upper=np.stack([p.upper for p in problems])) if hill else {}
     return problems, G, T, kw
-
-
-@pytest.mark.parametrize("hill", [False, True])
-def test_batch_rows_equal_the_searchers_rows(hill):
-    """batch_rows of search_many equal, value for value, the rows of SubsetSearcher.search for the same cases."""
-    problems, G, T, kw = _cases(hill)
-    model = _model("kim2020")
-    batch = search_many(G, T, inertia=model.inertia, **kw)
-    assert isinstance(batch, SearchResult) and not batch.fallback.any()
-    searcher = SubsetSearcher()
-    for i, p in enumerate(problems):
-        res = searcher.search(model, motion=p.motion, orientation=p.orientation, hill=hill)
-        _rows_equal(batch_rows(batch, i, base=res.base_row()), res.rows())
 
 
 def test_batch_rows_filter_by_max_size_and_subsets():

@@ -8,9 +8,17 @@ then l2 and l1 forces of balanced sets and nnls forces of unbalanced ones throug
 (:func:`normalised`: the same objective of the same forces, on data that do not depend
 on a muscle's strength, so that a column scaled by 1e9 or 1e-12 is solved as well as the
 others; l1 there only when its SI solve fails, see :meth:`LPSearch._force`); their forces
-are unscaled and checked again in the original units (:func:`unscaled`). The exact
-engine (:mod:`eomopt.analysis.search_exact`) is the default;
+are unscaled and checked again in the original units by the solvers' one checker
+(:func:`unscaled`). The exact engine (:mod:`eomopt.analysis.search_exact`) is the default;
 this path is the explicit alternative and its fallback for targets it cannot settle.
+
+Its answers are judged by ForceSolver's checks (to ForceSolver's rtol) and
+:func:`~eomopt.analysis.balance.verify_certificate`, not by the exact engine's re-check
+(:func:`eomopt.analysis.search_exact.search_many`): that one's tolerances are the kernel's
+(bounds to 1e-9 of the row's largest force, l1 forces within rtol of T), which the QP
+solvers' answers do not meet although ForceSolver certifies them (DAQP's nnls F_SO =
+−2e-19 where the answer is F = 0; l1 forces 9.4e-9 |T| from T with rtol 1e-9): run on the
+LP path's rows it turned 33 of the 378 rows of ``eomopt search --method lp`` into errors.
 """
 
 from __future__ import annotations
