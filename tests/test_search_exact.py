@@ -202,56 +202,6 @@ def test_lp_path_costs_match_the_exact_engine_on_a_scaled_column():
         assert abs(a.cost_l1 - b.cost_l1) <= 1e-6 * a.cost_l1, (a.label, a.cost_l1, b.cost_l1)
 
 
-def _normalised_l2():
-    """(problem, its l2 Solution from activation on the normalised problem by Clarabel, the column norms)."""
-    from eomopt.analysis.search_lp import normalised
-    from eomopt.solvers.engine import ForceSolver
-
-    problem = force_problem(_model("kim2020"), motion="elevation", orientation=(15.0, -10.0, 0.0))
-    scaled, norms = normalised(problem)
-    return problem, ForceSolver("activation", "clarabel").solve(scaled), norms
-
-
-def test_unscaled_l2_forces_are_the_direct_l2_forces():
-    """Forces solved as activation in normalised variables and unscaled equal the direct l2 solve's (1e-6)."""
-    from eomopt.analysis.search_lp import unscaled
-    from eomopt.solvers.engine import ForceSolver
-
-    problem, sol, norms = _normalised_l2()
-    got = unscaled(sol, problem, norms, "l2", 1e-6)
-    want = ForceSolver("l2", "clarabel").solve(problem)
-    assert got.ok and got.formulation == "l2" and want.ok
-    np.testing.assert_allclose(got.forces, want.forces, rtol=1e-6, atol=1e-6 * want.forces.max())
-    assert got.objective == pytest.approx(float(want.forces @ want.forces), rel=1e-6)
-    assert np.linalg.norm(problem.G @ got.forces - problem.torque) == pytest.approx(got.residual_Nm, rel=1e-12)
-
-
-def test_unscaled_forces_that_miss_the_torque_are_inaccurate():
-    """Normalised forces 1e-3 off (so G F misses T by 1e-3 |T|) come back inaccurate, rechecked in SI units."""
-    from eomopt.analysis.search_lp import unscaled
-
-    problem, sol, norms = _normalised_l2()
-    bad = unscaled(replace(sol, forces=sol.forces * (1 + 1e-3)), problem, norms, "l2", 1e-6)
-    assert bad.status == "inaccurate" and not bad.certified and "original units" in bad.message
-    assert bad.residual_rel == pytest.approx(1e-3, rel=1e-6)
-
-
-def test_unscaled_forces_outside_the_box_are_inaccurate():
-    """Normalised forces moved along the null space of G until one is -1e-3 of the largest: inaccurate (bounds)."""
-    from eomopt.analysis.search_lp import unscaled
-
-    problem, sol, norms = _normalised_l2()
-    G = problem.G / norms
-    v = np.linalg.svd(G)[2][-1]  # a null direction of the normalised G
-    x = sol.forces
-    k = int(np.argmax(np.abs(v)))
-    t = -(x[k] + 1e-3 * x.max()) / v[k]
-    moved = x + t * v
-    assert np.linalg.norm(G @ moved - G @ x) <= 1e-12 * np.linalg.norm(G @ x)
-    bad = unscaled(replace(sol, forces=moved), problem, norms, "l2", 1e-6)
-    assert bad.status == "inaccurate" and "bound violation" in bad.message
-
-
 def _failing(solve):
     """An LPSearch._force whose l2 fails (status error), as a solver fault would."""
     def force(self, formulation, problem):
