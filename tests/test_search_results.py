@@ -156,8 +156,8 @@ def test_an_untested_subset_is_refused_by_get():
 
 
 def test_constructor_refuses_bad_shapes_and_balanced_error_rows():
-    """A SearchResult with a (N, 62) field, a balanced row of status error, or ForceProblems for some targets only
-    raises ValueError."""
+    """A SearchResult with a (N, 62) field, a balanced row of status error, a minimal row not balanced, or
+    ForceProblems for some targets only raises ValueError."""
     batch = _batch(False)
     with pytest.raises(ValueError, match="cost_l2 must have shape"):
         replace(batch, cost_l2=batch.cost_l2[:, :62])
@@ -166,6 +166,11 @@ def test_constructor_refuses_bad_shapes_and_balanced_error_rows():
     codes[0, k] = 2
     with pytest.raises(ValueError, match="cannot be balanced"):
         replace(batch, status_code=codes)
+    unbalanced = int(np.flatnonzero(~batch.balanced[0])[0])
+    minimal = batch.minimal.copy()
+    minimal[0, unbalanced] = True
+    with pytest.raises(ValueError, match="minimal row must be balanced"):
+        replace(batch, minimal=minimal)
     with pytest.raises(ValueError, match="one entry per target"):
         replace(batch, problems=_problems(False)[:1])
 

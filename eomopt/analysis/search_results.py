@@ -184,7 +184,8 @@ class SearchResult:
     :attr:`subsets` work; :meth:`rows` and :meth:`to_frame` give every target's rows.
 
     Attributes:
-        balanced, minimal, certificate_ok: (N, 63) bool; no ``error`` row is balanced.
+        balanced, minimal, certificate_ok: (N, 63) bool; no ``error`` row is balanced, every minimal
+            row is.
         status_code: (N, 63) int, index into :data:`ROW_STATUSES` (``status``: the names).
         distance, margin, margin_arms: (N, 63) dimensionless (definitions in eomopt.analysis.search).
         forces: (N, 63, 6) N, the l2 forces of balanced sets, the nnls forces of the others.
@@ -254,6 +255,8 @@ class SearchResult:
                 raise ValueError(f"SearchResult.{name} must give one entry per target ({n}) or none")
         if (self.balanced & (self.status_code == ROW_ERROR)).any():
             raise ValueError("a row with status 'error' cannot be balanced")
+        if (self.minimal & ~self.balanced).any():
+            raise ValueError("a minimal row must be balanced")
 
     # --- many targets ---
     def __len__(self) -> int:
