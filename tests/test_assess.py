@@ -10,14 +10,19 @@ from eomopt.formulations.problem import force_problem
 from eomopt.solvers.assess import INTEGRALITY_TOL, assess
 from eomopt.solvers.certificates import FarkasCertificate
 from eomopt.checks import relative_residual
-from eomopt.solvers.result import bound_violation, feasibility_many
+from eomopt.solvers.result import ProblemArrays, Solution, feasibility_many
 
 RTOL = 1e-6
 F0 = np.array([0.02, 0.01, 0.005, 0.004, 0.003, 0.002])  # N, all positive
 
 
-def _common(name="l2", status="raw"):
-    return dict(formulation=name, solver="test", solver_version="0", solver_status=status)
+def _common(n=1, status="raw"):
+    return dict(solver="test", solver_version="0", solver_status=[status] * n)
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Rows equal value for value, NaN equal to NaN."""
+    return a.keys() == b.keys() and all(a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]) for k in a)
 
 
 def _problem(kim, forces=F0):
@@ -29,7 +34,7 @@ def _problem(kim, forces=F0):
 def _one(problem, forces, name="l2", claim="optimal", gap=0.0, **kw):
     form = get_formulation(name)
     return assess([problem], np.asarray(forces, dtype=float)[None], formulation=form, rtol=RTOL, claims=[claim],
-                  common=[_common(form.name)], solver_name="test", gaps=[gap], **kw)[0]
+                  gaps=[gap], **_common(), **kw)[0]
 
 
 def test_forces_that_meet_everything_are_optimal_and_certified(kim):
@@ -134,26 +139,28 @@ def test_many_cases_give_the_records_of_each_alone(kim):
     problems = [_problem(kim), _problem(kim, F0 * [1, 1, 1, 1, 1, -1]), _problem(kim)]
     forces = np.stack([F0, F0 * [1, 1, 1, 1, 1, -1], 1.01 * F0])
     form = get_formulation("l2")
-    many = assess(problems, forces, formulation=form, rtol=RTOL, claims=["optimal"] * 3, common=[_common()] * 3,
-                  solver_name="test", gaps=[0.0, 0.0, 0.0])
+    many = assess(problems, forces, formulation=form, rtol=RTOL, claims=["optimal"] * 3, gaps=[0.0, 0.0, 0.0],
+                  **_common(3))
     alone = [_one(p, f) for p, f in zip(problems, forces)]
-    assert [s.row() for s in many] == [s.row() for s in alone]
-    assert [s.status for s in many] == ["optimal", "inaccurate", "inaccurate"]
+    assert isinstance(many, Solution) and many.shape == (3,)
+    assert all(_same(a, b) for a, b in zip(many.rows(), [s.row() for s in alone]))
+    assert many.status.tolist() == ["optimal", "inaccurate", "inaccurate"]
 
 
 def test_feasibility_many_keeps_the_scalar_numbers(kim):
-    """The array pass gives, bit for bit, the scalar checks' numbers (checks.relative_residual, bound_violation),
-    a zero torque included, and |G F − T| / |T| as numpy's norm does."""
+    """The array pass gives, bit for bit, the scalar checks' numbers (checks.relative_residual, the largest bound
+    violation computed here), a zero torque included, and |G F − T| / |T| as numpy's norm does."""
     rng = np.random.default_rng(3)
     problems = [force_problem(kim, motion=m, orientation=(yaw, 0, 0), hill=h)
                 for m in ("adduction", "elevation") for yaw in (-20, 15) for h in (False, True)]
     problems.append(force_problem(kim, torque=[0.0, 0.0, 0.0]))
     F = rng.random((len(problems), 6)) * 0.01
     many = feasibility_many(problems, F)
+    assert np.array_equal(feasibility_many(ProblemArrays.of(problems), F).violation_N, many.violation_N)
     for i, (p, f) in enumerate(zip(problems, F)):
         achieved, residual, rel = relative_residual(p.G, f, p.torque)
-        assert (residual, rel, bound_violation(p, f)) == (many.residual_Nm[i], many.residual_rel[i],
-                                                          many.violation_N[i])
+        violation = max(float(np.max(p.effective_lower - f)), float(np.max(f - p.effective_upper)), 0.0)
+        assert (residual, rel, violation) == (many.residual_Nm[i], many.residual_rel[i], many.violation_N[i])
         assert np.array_equal(achieved, many.achieved[i])
         if i < len(problems) - 1:
             assert rel == pytest.approx(np.linalg.norm(p.G @ f - p.torque) / np.linalg.norm(p.torque), rel=1e-14)

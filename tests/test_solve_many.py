@@ -28,9 +28,9 @@ def _problems(model, hill=False):
 
 
 def _record(sol) -> dict:
-    """A Solution's row without its timings, with the certificate direction (for equality of records)."""
+    """A Solution's row without its timings, with the certificate direction (for equality of records; NaN: none)."""
     row = {k: v for k, v in sol.row().items() if not k.endswith("time_s")}
-    row["certificate"] = None if sol.certificate is None else tuple(sol.certificate.tolist())
+    row["certificate"] = None if np.isnan(sol.certificate).all() else tuple(sol.certificate.tolist())
     return row
 
 
@@ -192,8 +192,9 @@ def test_exact_refuses_formulations_without_a_kernel():
 
 
 def test_empty_list_is_empty():
-    """No problems, no solutions."""
-    assert ForceSolver("l2", "exact").solve_many([]) == []
+    """No problems, no solutions: a Solution of no case."""
+    sols = ForceSolver("l2", "exact").solve_many([])
+    assert len(sols) == 0 and sols.forces.shape == (0, 6) and list(sols) == []
 
 
 def test_a_problem_the_formulation_cannot_take_raises(kim):

@@ -119,7 +119,7 @@ def test_stacked_arrays_give_the_problems_records(mixed, name):
 def test_arrays_make_the_problems_the_constructor_makes(mixed):
     """Each problem made from stacked arrays has the constructor's fields and cached figures."""
     problems = [replace(p, motion=None, orientation=None) for p in mixed]
-    made = stacked.problems_from_arrays(**_arrays(problems))
+    made, _ = stacked.problems_from_arrays(**_arrays(problems))
     for a, b in zip(made, problems):
         for key in ("G", "torque", "lower", "upper", "active", "f0", "load_torque", "effective_lower",
                     "effective_upper"):

@@ -4,6 +4,7 @@
 >>> sol = solver.solve(force_problem(model, motion="adduction"))   # doctest: +SKIP
 >>> sol.status, sol.certified, sol.forces                          # doctest: +SKIP
 >>> sols = ForceSolver("l2", "exact").solve_many(problems)         # doctest: +SKIP
+>>> sols.status, sols.forces, sols[0], sols.to_frame()             # doctest: +SKIP
 
 One solve is a pipeline, the same for every backend and for one problem or many::
 
@@ -11,7 +12,8 @@ One solve is a pipeline, the same for every backend and for one problem or many:
         ──backend.solve_many──▶ RawResult ──sanitized, inverted──▶ x (SI) ──formulation.forces──▶ F
         ──dual bound; checks and Farkas proof (solvers.assess)──▶ Solution
 
-``solve(problem)`` is ``solve_many([problem])[0]``. For many problems the backend is called
+``solve_many`` returns one batch :class:`~eomopt.solvers.result.Solution` (array fields, batch
+shape (N,)); ``solve(problem)`` is ``solve_many([problem])[0]``, a one-case Solution. For many problems the backend is called
 once (the exact engine solves them all in one kernel call, :meth:`ExactBackend.solve_many
 <eomopt.solvers.backends.exact_.ExactBackend.solve_many>`; other backends one program after
 the other) and every answer goes through the one checker, :func:`eomopt.solvers.assess.assess`.
@@ -46,7 +48,7 @@ from eomopt.solvers.enumeration import ENUMERATED, solve_by_enumeration
 from eomopt.solvers.raw import RawResult
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
 from eomopt.solvers.registry import DEFAULT_SOLVER, solver_for
-from eomopt.solvers.result import DEFAULT_RTOL, Solution, support_of
+from eomopt.solvers.result import DEFAULT_RTOL, ProblemArrays, Solution, support_of
 from eomopt.solvers import stacked
 from eomopt.solvers.settings import Settings
 
@@ -121,13 +123,13 @@ class ForceSolver:
         return self.solve_many([problem])[0]
 
     def solve_many(self, problems=None, *, G=None, torque=None, lower=None, upper=None, active=None,
-                   f0=None) -> list[Solution]:
-        """One checked Solution per ForceProblem, in order: the one way to solve many.
+                   f0=None) -> Solution:
+        """The checked Solution of N ForceProblems, batch shape (N,), in order: the one way to solve many.
 
         Each problem takes the path of :meth:`solve`, with the backend called once for all of
         them (the exact engine solves them in one kernel call; other backends one by one), and
         every answer checked by :func:`eomopt.solvers.assess.assess`; then the fallback rule
-        (class docstring). The records equal those of :meth:`solve` one by one.
+        (class docstring). ``solve_many(problems)[i]`` equals ``solve(problems[i])`` field for field.
 
         The problems are given either as ForceProblems or as stacked arrays (keywords only,
         :func:`eomopt.solvers.stacked.problems_from_arrays`): ``G`` (N, 3, 6) N·m per unit
@@ -142,43 +144,55 @@ class ForceSolver:
                 problems and arrays both given, or neither; an array of the wrong shape, not
                 finite or out of its range (the message names it, its expected shape and the case).
         """
-        arrays = dict(G=G, torque=torque, lower=lower, upper=upper, active=active, f0=f0)
-        given = [k for k, v in arrays.items() if v is not None]
-        if problems is not None and given:
+        given = dict(G=G, torque=torque, lower=lower, upper=upper, active=active, f0=f0)
+        named = [k for k, v in given.items() if v is not None]
+        if problems is not None and named:
             raise InputError(f"solve_many: give ForceProblems or stacked arrays, not both (got problems and "
-                             f"{', '.join(given)})")
+                             f"{', '.join(named)})")
         if problems is None:
             if G is None or torque is None:
                 raise InputError("solve_many: give ForceProblems, or the stacked arrays G (N, 3, 6) and "
-                                 f"torque (N, 3){' (got ' + ', '.join(given) + ')' if given else ''}")
-            problems = stacked.problems_from_arrays(**arrays)
-        problems = list(problems)
-        sols = self._solve_many(problems)
-        if self.fallback is None:
-            return sols
-        redo = [i for i, sol in enumerate(sols) if sol.status in FALLBACK_STATUSES]
-        if redo:
-            if self._fallback_solver is None:
-                self._fallback_solver = ForceSolver(self.formulation, self.fallback, rtol=self.rtol, fallback=None)
-            for i, fb in zip(redo, self._fallback_solver.solve_many([problems[i] for i in redo])):
-                sol = sols[i]
-                sols[i] = replace(fb, solver_status=f"fallback:{fb.solver}:{fb.solver_status}", message=(
-                    f"{self.spec.name}: {sol.status} ({sol.message[:120]}); {fb.solver}: {fb.message}")[:300])
-        return sols
+                                 f"torque (N, 3){' (got ' + ', '.join(named) + ')' if named else ''}")
+            problems, arrays = stacked.problems_from_arrays(**given)
+        else:
+            problems = list(problems)
+            arrays = ProblemArrays.of(problems)  # the one stacking of the problems' arrays
+        return self._solve_with_fallback(problems, arrays)
 
-    def _solve_many(self, problems) -> list[Solution]:
+    def _solve_with_fallback(self, problems, arrays: ProblemArrays) -> Solution:
+        sols = self._solve_many(problems, arrays)
+        if self.fallback is None or not len(sols):
+            return sols
+        redo = np.flatnonzero(np.isin(sols.status.astype(str), FALLBACK_STATUSES))
+        if not redo.size:
+            return sols
+        if self._fallback_solver is None:
+            self._fallback_solver = ForceSolver(self.formulation, self.fallback, rtol=self.rtol, fallback=None)
+        fb = self._fallback_solver._solve_with_fallback([problems[i] for i in redo.tolist()], arrays.take(redo))
+        first = sols[redo]
+        fb = replace(fb, solver_status=[f"fallback:{s}:{st}" for s, st in zip(fb.solver.tolist(),
+                                                                            fb.solver_status.tolist())],
+                     message=[f"{self.spec.name}: {st} ({m[:120]}); {s}: {fm}"[:300] for st, m, s, fm in zip(
+                         first.status.tolist(), first.message.tolist(), fb.solver.tolist(), fb.message.tolist())])
+        return sols.updated(redo, fb)
+
+    def _solve_many(self, problems, arrays: ProblemArrays) -> Solution:
         form = self.formulation
         for problem in problems:
             form.check(problem)
-        if self._boxes is not None:
-            sols = [solve_by_enumeration(form, p, self._boxes, self.rtol, self._common()) for p in problems]
+        if self._boxes is not None:  # per case by nature: each problem's subsets in one l2 solve_many
+            sols = Solution.stack([solve_by_enumeration(form, p, self._boxes, self.rtol, self._common())
+                                   for p in problems])
         else:
-            sols = self._solve_programs(problems)
-        if form.polish is not None:
-            sols = [self._polished(p, sol) if sol.ok else sol for p, sol in zip(problems, sols)]
+            sols = self._solve_programs(problems, arrays)
+        if form.polish is not None and len(sols):
+            done = np.flatnonzero(sols.ok)
+            if done.size:
+                sols = sols.updated(done, Solution.stack([self._polished(problems[i], sols[i])
+                                                          for i in done.tolist()]))
         return sols
 
-    def _solve_programs(self, problems) -> list[Solution]:
+    def _solve_programs(self, problems, arrays: ProblemArrays) -> Solution:
         """Program, reductions, one backend call for all, inverse, checks (the module docstring's pipeline).
 
         ``l2`` on the exact engine takes the same pipeline as array passes over all cases
@@ -186,30 +200,25 @@ class ForceSolver:
         closed forms take the per-case pipeline."""
         form, n = self.formulation, len(problems)
         if n and stacked.applies(self):  # l2 on the exact engine (checked per call: backends can be swapped)
-            G = np.array([p.G for p in problems])
-            T = np.array([p.torque for p in problems])
-            fast = stacked.solve_l2(self.backend, G, T, np.array([p.effective_lower for p in problems]),
-                                    np.array([p.effective_upper for p in problems]))
+            fast = stacked.solve_l2(self.backend, arrays.G, arrays.torque, arrays.lower, arrays.upper)
             forces, gaps = fast["forces"], fast["gap"]
             claims, messages, raw_status = fast["claim"], fast["message"], fast["raw_status"]
-            times, builds = fast["time_s"].tolist(), [0.0] * n
+            times, builds = fast["time_s"], np.zeros(n)
             shortcut, off = np.zeros(n, dtype=bool), np.zeros(n)
             slow = np.flatnonzero(fast["slow"]).tolist()
             if slow:
                 part = self._raw_figures([problems[i] for i in slow])
                 forces[slow], gaps[slow], shortcut[slow] = part[0], part[1], part[3]
-                for lists, values in zip((claims, messages, raw_status, times, builds), part[4:]):
+                times[slow], builds[slow] = part[7], part[8]
+                for lists, values in zip((claims, messages, raw_status), part[4:7]):
                     for i, v in zip(slow, values):
                         lists[i] = v
-            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
-                      for b, t, s in zip(builds, times, raw_status)]
         else:
             forces, gaps, off, shortcut, claims, messages, raw_status, times, builds = self._raw_figures(problems)
-            common = [self._common(build_time_s=b, solve_time_s=t, solver_status=s)
-                      for b, t, s in zip(builds, times, raw_status)]
         return assess(problems, forces, formulation=form, rtol=self.rtol, claims=claims, messages=messages,
-                      common=common, solver_name=self.spec.name, gaps=gaps, shortcut=shortcut, integrality_off=off,
-                      prove=lambda i: self._infeasibility_proof(problems[i]))
+                      solver=self.spec.name, solver_version=self.spec.version, solver_status=raw_status,
+                      build_time_s=builds, solve_time_s=times, gaps=gaps, shortcut=shortcut, integrality_off=off,
+                      prove=lambda i: self._infeasibility_proof(problems[i]), arrays=arrays)
 
     def _raw_figures(self, problems):
         """The per-case pipeline up to the checks: forces (N, 6), gaps, integrality offsets, shortcut (N,),

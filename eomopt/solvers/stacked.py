@@ -43,6 +43,7 @@ from eomopt.formulations.convex import L2
 from eomopt.formulations.problem import ForceProblem
 from eomopt.mechanics.orientation import Orientation
 from eomopt.solvers.backends.exact_ import ExactBackend
+from eomopt.solvers.result import ProblemArrays
 
 log = logging.getLogger(__name__)
 
@@ -215,8 +216,9 @@ def _first_bad(mask):
     return int(np.flatnonzero(mask)[0])
 
 
-def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None) -> list:
-    """N ForceProblems from stacked arrays, validated in one pass (the checks of ForceProblem, for all cases).
+def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None) -> tuple[list, ProblemArrays]:
+    """N ForceProblems from stacked arrays, validated in one pass (the checks of ForceProblem, for all cases),
+    and their :class:`~eomopt.solvers.result.ProblemArrays` (the checks' arrays, made here once).
 
     Args:
         G: moment matrices (N·m per unit force), (N, 3, 6), columns LR, MR, SR, IR, SO, IO.
@@ -262,7 +264,8 @@ def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None
     eff_lo, eff_up = np.where(act, lo, 0.0), np.where(act, up, 0.0)
     g = np.where(act[:, None, :], np.abs(G), 0.0).max(axis=(1, 2))
     t = np.abs(T).max(axis=1)
-    scale = np.maximum(np.where(g > 0, t / np.where(g > 0, g, 1.0), 0.0), eff_lo.max(axis=1)).tolist()
+    scales = np.maximum(np.where(g > 0, t / np.where(g > 0, g, 1.0), 0.0), eff_lo.max(axis=1))
+    scale = scales.tolist()
     primary, zero = Orientation.primary(), np.zeros(3)
     zero.setflags(write=False)
     out = []
@@ -272,4 +275,4 @@ def problems_from_arrays(G, torque, lower=None, upper=None, active=None, f0=None
                           orientation=primary, load="inertial", load_torque=zero, effective_lower=eff_lo[i],
                           effective_upper=eff_up[i], force_scale=scale[i])
         out.append(p)
-    return out
+    return out, ProblemArrays(G, T, eff_lo, eff_up, scales)
