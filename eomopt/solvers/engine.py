@@ -42,7 +42,7 @@ from eomopt.checks import check_rtol
 from eomopt.errors import EomoptError, InputError
 from eomopt.formulations import get_formulation
 from eomopt.model.muscles import N_MUSCLES
-from eomopt.solvers.assess import INTEGRALITY_TOL, assess  # noqa: F401 - INTEGRALITY_TOL: re-exported
+from eomopt.solvers.assess import assess
 from eomopt.solvers.certificates import dual_bound, farkas_certificate
 from eomopt.solvers.enumeration import ENUMERATED, solve_by_enumeration
 from eomopt.solvers.raw import RawResult

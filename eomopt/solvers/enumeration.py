@@ -35,7 +35,7 @@ from itertools import combinations
 import numpy as np
 
 from eomopt.solvers.certificates import FarkasCertificate
-from eomopt.solvers.result import Solution, failed_solution, feasibility, safe_norm, support_of
+from eomopt.solvers.result import Solution, failed_solution, feasibility, support_of
 
 #: Formulations the exact engine solves by enumerating the subsets.
 ENUMERATED = ("cardinality", "fewest-muscles")
@@ -48,18 +48,13 @@ def _box(problem, subset):
     return replace(problem, upper=np.where(mask, problem.upper, problem.lower))
 
 
-def _settled(sol: Solution) -> bool:
-    """A box answer a certificate settles: certified optimal, or proven infeasible."""
-    return (sol.ok and sol.certified) or sol.status == "infeasible"
-
-
-def _weakest(sols) -> FarkasCertificate:
-    worst = min(sols, key=lambda s: s.certificate_gap_Nm)
-    return FarkasCertificate(np.asarray(worst.certificate, dtype=float), float(worst.certificate_gap_Nm))
+def _settled(level: Solution) -> np.ndarray:
+    """(N,) bool: the box answers a certificate settles: certified optimal, or proven infeasible."""
+    return (level.ok & level.certified) | (level.status == "infeasible")
 
 
 def solve_by_enumeration(formulation, problem, l2_solver, rtol: float, common: dict) -> Solution:
-    """The Solution of a ``cardinality`` or ``fewest-muscles`` problem (module docstring).
+    """The one-case Solution of a ``cardinality`` or ``fewest-muscles`` problem (module docstring).
 
     Args:
         formulation: the Cardinality or FewestMuscles formulation object.
@@ -78,27 +73,30 @@ def solve_by_enumeration(formulation, problem, l2_solver, rtol: float, common: d
     best, settled_before = None, True
     for size in sizes:
         if size == 0:  # the point F = ℓ: its residual decides, exactly
-            level = [_point(problem, rtol, common)]
+            level = Solution.stack([_point(problem, rtol, common)])
         else:  # every box of this size in one solve_many (one kernel call)
-            level = l2_solver.solve_many([_box(problem, subset) for subset in combinations(on, size)])
-        tried += level
-        feasible = [s for s in level if s.ok]
-        if feasible:
-            best = min(feasible, key=lambda s: safe_norm(s.forces))  # |F|, not ‖F‖², which underflows at 1e-200
+            level = Solution.stack(l2_solver.solve_many([_box(problem, subset) for subset in combinations(on, size)]))
+        tried.append(level)
+        settled = _settled(level)
+        feasible = np.flatnonzero(level.ok)
+        if feasible.size:  # the least |F| (not ‖F‖², which underflows at 1e-200), the first of equals
+            best = level[int(feasible[np.argmin(np.hypot.reduce(level.forces[feasible], axis=1))])]
             certified = settled_before and best.certified and (
-                formulation.name == "fewest-muscles" or all(_settled(s) for s in level))
+                formulation.name == "fewest-muscles" or bool(settled.all()))
             break
-        settled_before = settled_before and all(_settled(s) for s in level)
+        settled_before = settled_before and bool(settled.all())
     elapsed = time.perf_counter() - start
+    tried = Solution.stack(tried)
     n_boxes = len(tried)
     if best is None:
-        if all(s.status == "infeasible" for s in tried):
-            cert = _weakest(tried)
+        if (tried.status == "infeasible").all():
+            weakest = int(np.argmin(tried.certificate_gap_Nm))
+            cert = FarkasCertificate(tried.certificate[weakest].copy(), float(tried.certificate_gap_Nm[weakest]))
             return failed_solution(problem, status="infeasible", certificate=cert, solve_time_s=elapsed,
                                    solver_status=f"enumerated {n_boxes} subsets", message=(
                                        f"no admissible forces reach T: Farkas certificates for all {n_boxes} "
                                        f"subsets, |G F - T| >= {cert.gap_Nm:.3e} N·m"), **common)
-        open_ = sum(not _settled(s) for s in tried)
+        open_ = int((~_settled(tried)).sum())
         return failed_solution(problem, status="not_converged", solve_time_s=elapsed,
                                solver_status=f"enumerated {n_boxes} subsets", message=(
                                    f"no subset found feasible and {open_} of {n_boxes} not settled by a "

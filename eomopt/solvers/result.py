@@ -219,7 +219,10 @@ class Solution:
 
     @classmethod
     def stack(cls, solutions) -> "Solution":
-        """One batch Solution of the cases of ``solutions`` (one-case Solutions or batches), in order."""
+        """One batch Solution of the cases of ``solutions`` (one-case Solutions or batches), in order; a batch
+        Solution is returned as it is."""
+        if isinstance(solutions, Solution):
+            return solutions if solutions.shape else cls.stack([solutions])
         solutions = list(solutions)
         if not solutions:
             return _empty()
