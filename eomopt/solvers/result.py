@@ -196,8 +196,7 @@ class Solution:
             n = self.shape[0]
             if not -n <= index < n:
                 raise IndexError(f"case {index} of a Solution of {n} cases")
-            i = int(index)
-            return Solution(**{f.name: _item(getattr(self, f.name), i, f.name) for f in fields(self)})
+            return self._case(int(index))
         if isinstance(index, slice):
             return Solution(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
         index = np.asarray(index)
@@ -207,7 +206,18 @@ class Solution:
 
     def __iter__(self):
         for i in range(len(self)):
-            yield self[i]
+            yield self._case(i)
+
+    def _case(self, i: int) -> "Solution":
+        """The one-case Solution of case i (the batch's fields were validated: no second check)."""
+        d = self.__dict__
+        values = {name: d[name][i].copy() for name in _VECTOR}
+        values.update({name: d[name][i] for name in _TEXT})
+        values.update({name: float(d[name][i]) for name in _FLOAT})
+        values["certified"], values["support"] = bool(d["certified"][i]), d["support"][i]
+        case = object.__new__(Solution)
+        case.__dict__.update(values)
+        return case
 
     def __repr__(self) -> str:
         if not self.shape:
@@ -330,9 +340,15 @@ class Solution:
         return pd.DataFrame(data, columns=SOLVE.names)
 
 
+#: Types a one-case field takes as they are.
+_SCALARS = {object: (str,), float: (float,), bool: (bool,)}
+
+
 def _per_case(name, value, shape, kind):
     """One field as a Python scalar (one case) or an (N,) array (N cases; a scalar is repeated)."""
     if not shape:
+        if type(value) in _SCALARS[kind]:
+            return value
         if np.ndim(value) != 0:
             raise ValueError(f"Solution: {name} of one case must be a scalar, got shape {np.shape(value)}")
         if kind is object:
@@ -367,16 +383,6 @@ def _support(value, shape):
     if len(value) != shape[0]:
         raise ValueError(f"Solution: support must have one entry per case ({shape[0]}), got {len(value)}")
     return _objects([_support(s, ()) for s in value])
-
-
-def _item(value, i, name):
-    """Case i of a batch field, as a one-case Solution holds it."""
-    v = value[i]
-    if name in _VECTOR:
-        return v.copy()
-    if name in _TEXT or name == "support":
-        return v
-    return v.item()
 
 
 def _empty() -> Solution:
