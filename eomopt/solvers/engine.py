@@ -210,9 +210,8 @@ class ForceSolver:
                 part = self._raw_figures([problems[i] for i in slow])
                 forces[slow], gaps[slow], shortcut[slow] = part[0], part[1], part[3]
                 times[slow], builds[slow] = part[7], part[8]
-                for lists, values in zip((claims, messages, raw_status), part[4:7]):
-                    for i, v in zip(slow, values):
-                        lists[i] = v
+                for texts, values in zip((claims, messages, raw_status), part[4:7]):
+                    texts[slow] = values
         else:
             forces, gaps, off, shortcut, claims, messages, raw_status, times, builds = self._raw_figures(problems)
         return assess(problems, forces, formulation=form, rtol=self.rtol, claims=claims, messages=messages,

@@ -118,7 +118,7 @@ class Solution:
             NaN when no answer was checked.
         certificate_gap_Nm: for ``infeasible``, y·T − h(y) > 0 of the Farkas certificate
             (N·m), a proven lower bound on |G F − T|; NaN otherwise.
-        certificate: the certificate's unit direction y (N·m⁻¹ free), (…, 3); NaN where there is
+        certificate: the certificate's unit direction y (dimensionless), (…, 3); NaN where there is
             none (None is accepted for none).
         build_time_s: time to build the problem (s), 0 when it was re-used.
         solve_time_s: time inside the solver call (s).

@@ -71,7 +71,7 @@ def solve_l2(backend, G, T, lower, upper):
 
     Returns:
         dict of arrays: ``slow`` (N,) bool, the cases left to the per-case path; for the others
-        ``forces`` (N, 6), ``gap`` (N,), ``claim`` / ``raw_status`` / ``message`` (lists) and
+        ``forces`` (N, 6), ``gap`` (N,), ``claim`` / ``raw_status`` / ``message`` ((N,) object arrays) and
         ``time_s`` (N,), as the per-case path gives them.
     """
     from eomopt.exact import solve_batch, solve_one
@@ -80,7 +80,8 @@ def solve_l2(backend, G, T, lower, upper):
     fixed = lower == upper
     slow = (fixed & (lower != 0)).any(axis=1) | fixed.all(axis=1)
     out = dict(slow=slow, forces=np.full((n, 6), np.nan), gap=np.full(n, np.nan), time_s=np.zeros(n),
-               claim=[None] * n, raw_status=[""] * n, message=[""] * n)
+               claim=np.full(n, None, dtype=object), raw_status=np.full(n, "", dtype=object),
+               message=np.full(n, "", dtype=object))
     groups = {}
     for i in np.flatnonzero(~slow).tolist():
         groups.setdefault(fixed[i].tobytes(), []).append(i)
@@ -187,8 +188,7 @@ def solve_l2(backend, G, T, lower, upper):
         F[:, ~fx] = x[done] * f[done][:, None]
         out["forces"][di] = F
         out["gap"][di] = gap[done]
-        for i in di.tolist():
-            out["claim"][i], out["raw_status"][i] = "optimal", "optimal (KKT certified)"
+        out["claim"][di], out["raw_status"][di] = "optimal", "optimal (KKT certified)"
     return out
 
 
