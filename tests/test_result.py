@@ -176,6 +176,8 @@ def test_a_batch_field_of_the_wrong_length_is_refused():
         replace(batch, residual_Nm=np.zeros(2))
     with pytest.raises(ValueError, match="support must have one entry per case"):
         replace(batch, support=[(), ()])
+    with pytest.raises(ValueError, match="message must be a str for every case, got None in case 1"):
+        replace(batch, message=np.array(["", None, ""], dtype=object))
 
 
 def test_a_scalar_is_repeated_for_every_case():

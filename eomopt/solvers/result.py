@@ -358,11 +358,17 @@ def _per_case(name, value, shape, kind):
         return kind(value)
     arr = np.asarray(value, dtype=kind)
     if arr.ndim == 0:
+        if kind is object and not isinstance(value, str):
+            raise ValueError(f"Solution: {name} must be a str, got {value!r}")
         full = np.empty(shape, dtype=kind)
         full[...] = arr.item()
         return full
     if arr.shape != shape:
         raise ValueError(f"Solution: {name} must have shape {shape} (one per case of forces), got {arr.shape}")
+    if kind is object:
+        bad = [i for i, v in enumerate(arr.tolist()) if not isinstance(v, str)]
+        if bad:
+            raise ValueError(f"Solution: {name} must be a str for every case, got {arr[bad[0]]!r} in case {bad[0]}")
     return arr.copy()
 
 
