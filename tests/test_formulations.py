@@ -335,3 +335,16 @@ def test_no_registration_side_effects():
     import eomopt.formulations.base as base
 
     assert not hasattr(base, "_REGISTRY") and not hasattr(base, "_ensure_loaded")
+
+
+@pytest.mark.parametrize("name", ["l2", "l1", "nnls"])
+def test_objectives_of_a_batch_are_each_cases_objective_bit_for_bit(kim, name):
+    """Formulation.objectives (L2's stacked matmul, the others' default) equals objective case by case, bit for
+    bit, huge and tiny forces included (‖F‖² beyond double precision is inf, below it 0)."""
+    form = get_formulation(name)
+    problems = [force_problem(kim, motion=m) for m in ("adduction", "elevation", "extorsion", "abduction")]
+    F = np.random.default_rng(5).random((4, 6)) * np.array([[1e-3], [1e160], [1e-200], [1.0]])
+    want = np.array([form.objective(p, f) for p, f in zip(problems, F)])
+    assert form.objectives(problems, F).tobytes() == want.tobytes()
+    if name == "l2":
+        assert np.isinf(want[1]) and want[2] == 0.0

@@ -142,6 +142,11 @@ class Formulation:
         """The formulation's objective at F, in SI units."""
         raise NotImplementedError
 
+    def objectives(self, problems, forces) -> np.ndarray:
+        """:meth:`objective` of N problems at forces (N, 6), as an (N,) array (default: case by case)."""
+        return np.array([self.objective(p, f) for p, f in zip(problems, np.asarray(forces, dtype=float))],
+                        dtype=float).reshape(len(problems))
+
 
 def bounds_of(problem, *, free: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on F (N) for a program: the problem's box (inactive muscles fixed at 0).

@@ -60,6 +60,12 @@ class L2(Formulation):
         """‖F‖² (N²)."""
         return _sum_squares(forces)
 
+    def objectives(self, problems, forces):
+        """‖F‖² of each case, by stacked matmul (the numbers of np.dot case by case, bit for bit)."""
+        F = np.asarray(forces, dtype=float)
+        with np.errstate(over="ignore", under="ignore"):
+            return (F[:, None, :] @ F[:, :, None])[:, 0, 0]
+
 
 class Activation(Formulation):
     r"""OpenSim static optimisation: min Σ (F_i / F0_i)² s.t. G F = T, bounds.

@@ -16,9 +16,10 @@ produced it. The backend's claim is never taken alone (:data:`~eomopt.solvers.re
   (the backend failed) or ``not_converged`` (it stopped, or claimed an infeasibility that
   could not be proven).
 
-The statuses, figures and supports of all cases are array operations; per case are only the
-formulation's objective of each answer, the messages of the cases that fail a check, and
-the Farkas proofs of the cases without an answer or whose forces miss T.
+The statuses, figures and supports of all cases are array operations (the objectives too, for the
+formulations that give :meth:`~eomopt.formulations.base.Formulation.objectives` as one); per case are
+only the messages of the cases that fail a check and the Farkas proofs of the cases without an
+answer or whose forces miss T.
 
 The caller supplies the figures it owns: the forces, the optimality gap of each answer
 (eomopt's dual bound of the program, :func:`eomopt.solvers.certificates.dual_bound`), the
@@ -113,8 +114,9 @@ def assess(problems: Sequence, forces, *, formulation, rtol: float, claims: Sequ
         why[has & ~gapped & (status == "optimal")] = (f"feasible and integral; optimality by {solver}'s word "
                                                       "(mixed-integer, not certified)")
     objective = np.full(n, np.nan)
-    for i in np.flatnonzero(has).tolist():  # the formulation's objective, per answer
-        objective[i] = formulation.objective(problems[i], F[i].copy())
+    answered = np.flatnonzero(has)
+    if answered.size:  # the formulation's objective of each answer (an array pass where it has one)
+        objective[answered] = formulation.objectives([problems[i] for i in answered.tolist()], F[answered])
     huge = has & ~np.isfinite(objective)
     why[huge] = ["; ".join(filter(None, [w, "the objective's value is beyond double precision (the forces and "
                                             "checks are not)"])) for w in why[huge].tolist()]
