@@ -197,11 +197,10 @@ class Solution:
             if not -n <= index < n:
                 raise IndexError(f"case {index} of a Solution of {n} cases")
             return self._case(int(index))
-        if isinstance(index, slice):
-            return Solution(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
-        index = np.asarray(index)
-        if index.dtype != bool and index.dtype.kind not in "iu":
-            raise TypeError(f"Solution indices must be integers, slices or a bool mask, got {index.dtype}")
+        if not isinstance(index, slice):
+            index = np.asarray(index)
+            if index.dtype != bool and index.dtype.kind not in "iu":
+                raise TypeError(f"Solution indices must be integers, slices or a bool mask, got {index.dtype}")
         return Solution(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
 
     def __iter__(self):
@@ -393,11 +392,10 @@ def _support(value, shape):
 
 def _empty() -> Solution:
     """A Solution of no case."""
-    e = np.empty(0)
-    return Solution(formulation=np.empty(0, dtype=object), solver="", solver_version="",
-                    status=np.empty(0, dtype=object), forces=np.empty((0, N_MUSCLES)), torque_target=np.empty((0, 3)),
-                    torque_achieved=np.empty((0, 3)), residual_Nm=e, bound_violation_N=e, objective=e,
-                    support=np.empty(0, dtype=object))
+    none = np.empty((0, 3))
+    return Solution(formulation="", solver="", solver_version="", status="optimal", forces=np.empty((0, N_MUSCLES)),
+                    torque_target=none, torque_achieved=none, residual_Nm=0.0, bound_violation_N=0.0, objective=0.0,
+                    support=np.empty((0, N_MUSCLES), dtype=bool))
 
 
 # --- recomputed checks ----------------------------------------------------------------
