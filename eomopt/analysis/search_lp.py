@@ -322,10 +322,9 @@ def unscaled(sol, problem, norms, formulation: str, rtol: float):
     form = get_formulation(formulation)
     if not np.isfinite(sol.forces).all():  # no forces: nothing to unscale
         return replace(sol, formulation=form.name)
-    common = dict(formulation=form.name, solver=sol.solver, solver_version=sol.solver_version,
-                  solver_status=sol.solver_status, build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s)
-    (checked,) = assess([problem], (sol.forces / norms)[None], formulation=form, rtol=rtol, claims=["optimal"],
-                        common=[common], solver_name=sol.solver, gaps=[sol.optimality_gap])
+    checked = assess([problem], (sol.forces / norms)[None], formulation=form, rtol=rtol, claims=["optimal"],
+                     solver=sol.solver, solver_version=sol.solver_version, solver_status=[sol.solver_status],
+                     build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s, gaps=[sol.optimality_gap])[0]
     if sol.status != "optimal":
         return replace(checked, status=sol.status, message=sol.message, certified=False)
     if checked.status != "optimal":
