@@ -122,7 +122,12 @@ def support_h(G, y, lower, upper, active):
               for lo, up, a in zip(lower, upper, act)]
     if any(ci > 0 and a and not np.isfinite(up) for ci, up, a in zip(c, upper, act)):
         return float("inf")  # a direction of ascent without a bound (HiGHS might drop a tiny cost)
-    res = linprog(-c, bounds=bounds, method="highs")
+    scale = float(np.max(np.abs(c))) if c.size else 0.0
+    if not scale > 0:
+        return 0.0
+    # the argmax does not depend on the scale of c: HiGHS gets c / max |c_i| (it drops costs below its
+    # tolerance, e.g. c of 1e-177 for y of 1e-174, and would then return any feasible point)
+    res = linprog(-c / scale, bounds=bounds, method="highs")
     assert res.status == 0, res.message
     return float(c @ res.x)  # at the LP's vertex: every force at one of its bounds
 
