@@ -103,6 +103,21 @@ def solver_calls():
             setattr(target, name, original)
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """The tests that share a module-scoped fixture of their own module form one pytest-xdist group (mark
+    ``xdist_group``; pyproject's ``--dist loadgroup`` sends a group to one worker): the fixture is set up once,
+    not once on each worker (a quick benchmark run, the reproduce run, the wheel build)."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None or item.get_closest_marker("xdist_group") is not None:
+            continue
+        module = item.nodeid.split("::", 1)[0]
+        if any(defs and defs[-1].scope == "module" and defs[-1].baseid == module
+               for defs in (info.name2fixturedefs.get(name) for name in info.names_closure)):
+            item.add_marker(pytest.mark.xdist_group(module))
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_collection(session):
     """Record the solves run while the test modules are imported and collected (there should be none: work

@@ -1,7 +1,9 @@
-"""The test suite itself: collecting it runs no solver (work happens in tests, not at import)."""
+"""The test suite itself: collecting it runs no solver (work happens in tests, not at import); the tests that
+share a module fixture run on one pytest-xdist worker."""
 
 from __future__ import annotations
 
+import pytest
 from conftest import COLLECTION_SOLVES, solver_calls
 
 import eomopt
@@ -28,3 +30,22 @@ def test_the_collection_record_restores_the_entry_points():
     with solver_calls():
         assert eomopt.ForceSolver.solve is not before
     assert eomopt.ForceSolver.solve is before
+
+
+
+@pytest.fixture(scope="module")
+def shared():
+    """A module-scoped fixture of this module."""
+    return object()
+
+
+def test_a_test_using_a_module_fixture_is_in_its_modules_xdist_group(request, shared):
+    """A test that uses a module-scoped fixture of its module carries the module's xdist_group (under
+    --dist loadgroup one worker runs them all and sets the fixture up once)."""
+    mark = request.node.get_closest_marker("xdist_group")
+    assert mark is not None and mark.args == (request.node.nodeid.split("::")[0],)
+
+
+def test_a_test_without_a_module_fixture_has_no_xdist_group(request, kim):
+    """A test that uses none (a session fixture does not count) carries no group: it is shared out alone."""
+    assert request.node.get_closest_marker("xdist_group") is None
