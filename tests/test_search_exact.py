@@ -130,21 +130,22 @@ def _l1_reference(G, T, subset, lower, upper) -> float:
 def test_l1_costs_match_a_tight_independent_reference(problem, hill):
     """The exact engine's l1 cost of every balanced set equals a tight independent reference (scipy HiGHS on
     unit columns, its vertex re-solved on its basis) to 1e-9, and is never farther from it than the LP path's.
+    Every motion at the gazes of :data:`AGREE` (one per motion; all five with EOMOPT_SLOW=1), whose searches
+    the agreement tests share.
 
     The LP path's l1 (ForceSolver, optimality certified to a gap of 1e-6 in its scaled units) was off by up
     to 2.6e-6 relative (volkmann abduction): the exact engine is the right one there; 1e-5 bounds the LP."""
     worst_exact = worst_lp = 0.0
-    for motion in MOTIONS:
-        for gaze in GAZES:
-            ex, lp = _result(problem, motion, gaze, hill, "exact"), _result(problem, motion, gaze, hill, "lp")
-            lower, upper = _box(ex.problem_data, hill)
-            for a, b in zip(ex.subsets, lp.subsets):
-                if not a.balanced:
-                    continue
-                ref = _l1_reference(ex.G, ex.torque, a.subset, lower, upper)
-                err_exact, err_lp = abs(a.cost_l1 - ref) / ref, abs(b.cost_l1 - ref) / ref
-                assert err_exact <= max(err_lp, 1e-12), (motion, gaze, a.label, err_exact, err_lp)
-                worst_exact, worst_lp = max(worst_exact, err_exact), max(worst_lp, err_lp)
+    for motion, gaze in [(m, g) for p, m, g, h in AGREE if p == problem and h == hill]:
+        ex, lp = _result(problem, motion, gaze, hill, "exact"), _result(problem, motion, gaze, hill, "lp")
+        lower, upper = _box(ex.problem_data, hill)
+        for a, b in zip(ex.subsets, lp.subsets):
+            if not a.balanced:
+                continue
+            ref = _l1_reference(ex.G, ex.torque, a.subset, lower, upper)
+            err_exact, err_lp = abs(a.cost_l1 - ref) / ref, abs(b.cost_l1 - ref) / ref
+            assert err_exact <= max(err_lp, 1e-12), (motion, gaze, a.label, err_exact, err_lp)
+            worst_exact, worst_lp = max(worst_exact, err_exact), max(worst_lp, err_lp)
     assert worst_exact <= 1e-9, worst_exact
     assert worst_lp <= 1e-5, worst_lp
 
