@@ -282,13 +282,11 @@ def test_history_of_a_model_changed_in_memory_has_no_source(model):
 
 # --- warm start (issue 18) ----------------------------------------------------------------
 @pytest.mark.parametrize("formulation, motion, muscles", [
-    ("nnls", "depression", "SO,IR"), ("nnls", "adduction", "SR,MR,IR"), ("l2", "adduction", None),
-    ("pinv-augmented", "depression", "SO,IR")])
+    ("nnls", "depression", "SO,IR"), ("nnls", "adduction", "SR,MR,IR"), ("l2", "adduction", None)])
 def test_warm_stages_follow_the_trajectory_of_a_solve_at_every_stage(model, monkeypatch, formulation, motion, muscles):
     """Stages that re-use the previous step give the trajectory of a ForceSolver solve at every stage and the
-    same history statuses; most stages are warm. Tolerance 1e-7 of the angle: the engine's nnls forces are
-    KKT-certified within its rtol and leave up to ~4e-8 of |T| as torque error (measured), the warm ones
-    round-off."""
+    same history statuses; most stages are warm. Tolerance 1e-12 of the angle (measured: 5e-16; nnls stages
+    without the formulation's tie-break were 4e-8 off)."""
     from eomopt.analysis import simulate as sim
 
     warm = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
@@ -296,13 +294,7 @@ def test_warm_stages_follow_the_trajectory_of_a_solve_at_every_stage(model, monk
     cold = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
     assert cold.summary["warm_solves"] == 0 and warm.summary["warm_solves"] > warm.summary["rhs_evaluations"] / 2
     assert list(warm.history["status"]) == list(cold.history["status"])
-    assert np.abs(_final_rotvec(warm) - _final_rotvec(cold)).max() <= 1e-7 * HALF_ALPHA_T2
-
-
-def test_warm_balanced_set_stays_on_its_axis_to_round_off(model):
-    """SR+MR+IR adduction with warm nnls stages: no rotation off the axis beyond round-off (1e-12 rad)."""
-    res = simulate(model, motion="adduction", muscles="SR,MR,IR", formulation="nnls", output_points=3)
-    assert np.abs(_off_axis_rad(res)).max() < 1e-12
+    assert np.abs(_final_rotvec(warm) - _final_rotvec(cold)).max() <= 1e-12 * HALF_ALPHA_T2
 
 
 def _dynamics(model, formulation, motion="depression"):
@@ -332,13 +324,22 @@ def test_warm_start_refuses_a_support_that_is_not_optimal(model, formulation):
     assert dyn._warm(problem.G, problem.torque) is None
 
 
-def test_warm_closed_form_is_the_formulas_forces(model):
-    """pinv's warm stage forces are those of its ForceSolver (numpy) to round-off, at an eccentric gaze."""
-    dyn = _dynamics(model, "pinv")
-    problem = force_problem(model, motion="depression", orientation=(20.0, -10.0, 0.0))
-    expected = ForceSolver("pinv").solve(problem).forces
+def test_warm_nnls_on_more_than_three_muscles_is_the_tie_broken_minimiser(model):
+    """On a support of more than three muscles (the residual's minimiser is not unique there) the warm nnls stage
+    gives the formulation's own, tie-broken forces: the engine's to 1e-7 of the largest force."""
+    dyn = _dynamics(model, "nnls", motion="adduction")
+    problem = force_problem(model, motion="adduction", orientation=(20.0, -10.0, 0.0))
+    expected = ForceSolver("nnls", "exact").solve(problem).forces
+    dyn.support = expected > 0
+    assert dyn.support.sum() > 3
     got = dyn._warm(problem.G, problem.torque)
-    assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert got is not None and np.abs(got - expected).max() <= 1e-7 * np.abs(expected).max()
+
+
+def test_closed_forms_have_no_warm_stages(model):
+    """pinv-augmented: every stage is a ForceSolver (numpy) solve, none re-uses the previous step."""
+    res = simulate(model, motion="depression", muscles="SO,IR", formulation="pinv-augmented", output_points=3)
+    assert res.summary["warm_solves"] == 0 and res.summary["solves"] >= res.summary["rhs_evaluations"]
 
 
 def test_no_warm_start_with_hill_bounds(model):

@@ -28,12 +28,12 @@ At every evaluation of the right-hand side the forces F come from one
 the step's G, T_target, Hill bounds and muscle set. Without Hill bounds the integrator's
 stages re-use the previous step instead (``_Dynamics._warm``): the exact engine's ``nnls``
 and ``l2`` start from the support of the last forces and keep it when the KKT conditions
-hold to round-off (else the ForceSolver runs and gives the next support); the closed forms
-evaluate their formula. Every history row is a ForceSolver solve, checked, its status
-recorded; ``summary["warm_solves"]`` counts the warm stages. The warm stages are exact least
-squares on the support, so they are more accurate than the engine's answers (certified
-within its rtol, up to ~4e-8 of |T| off for nnls): a balanced set now stays on its axis to
-~1e-11° (was ~4e-7°). The torque that moves the eye is the
+hold to round-off (else the ForceSolver runs and gives the next support); every other
+stage is a ForceSolver solve. Every history row is a ForceSolver solve, checked, its status
+recorded; ``summary["warm_solves"]`` counts the warm stages. The warm stages solve the
+formulation's own program on the support (nnls with its tie-break), so the trajectory is that of
+a ForceSolver solve at every stage (measured: the final rotation vectors agree to 5e-16 of the
+angle). The torque that moves the eye is the
 delivered torque G F of the formulation's *own* forces, not T_target:
 
 * a set that balances T_target (e.g. SR+MR+IR for adduction) delivers it exactly, so the
@@ -290,14 +290,11 @@ class _Dynamics:
         self.n_fallback = 0
         self.n_warm = 0
         self.statuses: dict[str, int] = {}
-        # the integrator's stages re-use the previous step (see _warm): the support of the last forces for
-        # the exact engine's nnls and l2, the closed forms' formula itself; without Hill bounds only
+        # the integrator's stages re-use the support of the last forces (see _warm): the exact engine's nnls
+        # and l2, without Hill bounds only
         self.warm = None
-        if not hill:
-            if self.formulation.kind == "closed-form" and self.solver.solver_name == "numpy":
-                self.warm = "closed-form"
-            elif self.formulation.name in WARM_FORMULATIONS and self.solver.solver_name == "exact":
-                self.warm = self.formulation.name
+        if not hill and self.formulation.name in WARM_FORMULATIONS and self.solver.solver_name == "exact":
+            self.warm = self.formulation.name
         self.support: np.ndarray | None = None
 
     def _bounds(self, lengths) -> ForceBounds:
@@ -317,47 +314,29 @@ class _Dynamics:
     def _warm(self, G: np.ndarray, target: np.ndarray) -> np.ndarray | None:
         """The forces of an integrator stage from the previous step, verified, or None (then the ForceSolver runs).
 
-        * ``nnls`` (exact engine): least squares on the previous support S, accepted when every
-          F_S > 0 and no other muscle of the set could lower the residual (G_jᵀ (T − G F) ≤ 0 to
-          round-off): the KKT conditions, so these are the optimal forces and G F is the unique
-          optimal delivered torque;
+        * ``nnls`` (exact engine): min ‖G_S F_S − T‖² + ε g² ‖F_S‖² on the previous support S (the
+          formulation's tie-break ε, g = max |G_ij| over the set), accepted when every F_S > 0 and
+          no other muscle of the set could lower the objective (G_jᵀ (T − G F) ≤ 0 to round-off):
+          the KKT conditions of the formulation's own program, so these are its optimal forces;
         * ``l2`` (exact engine): the minimum-norm forces on S, F_S = G_Sᵀ ν with G_S G_Sᵀ ν = T,
-          accepted when F_S > 0 and G_jᵀ ν ≤ 0 for the other muscles of the set (KKT again);
-        * closed forms (numpy): the formulation's own formula, x = A⁺ b on the free variables.
+          accepted when F_S > 0 and G_jᵀ ν ≤ 0 for the other muscles of the set (KKT again).
 
         Only stages use it: every history row is solved by the ForceSolver (checked, its status
         recorded), and a stage the check refuses is too.
         """
-        if self.warm == "closed-form":
-            problem = ForceProblem(G=G, torque=target, active=self.active, f0=self.f0, motion=self.motion)
-            program = self.formulation.program(problem)
-            fixed = program.lower == program.upper
-            free = ~fixed
-            if program.n != N_MUSCLES or program.A.shape[0] == 0 or not np.all(np.isinf(program.lower[free])) \
-                    or not np.all(np.isinf(program.upper[free])):
-                return None
-            c = np.diag(program.R)
-            if program.R.shape != (N_MUSCLES, N_MUSCLES) or np.count_nonzero(program.R - np.diag(c)) \
-                    or np.any(c[free] != c[free][0]) or not free.any():
-                return None
-            x = np.where(fixed, program.lower, 0.0)
-            A = program.A[:, free]
-            b = program.b - program.A[:, fixed] @ x[fixed]
-            e = program.r[free] / c[free]
-            A_pinv = np.linalg.pinv(A)
-            x[free] = A_pinv @ b + e - A_pinv @ (A @ e)
-            forces = self.formulation.forces(problem, x)
-            return forces if np.all(np.isfinite(forces)) else None
         S = self.support
         if S is None or not S.any():
             return None
         GS = G[:, S]
         others = self.active & ~S
-        scale = np.max(np.abs(G[:, self.active])) * float(np.linalg.norm(target))
+        g = float(np.max(np.abs(G[:, self.active])))
+        scale = g * float(np.linalg.norm(target))
         if not scale > 0:
             return None
-        if self.warm == "nnls":
-            FS, _, rank, _ = np.linalg.lstsq(GS, target, rcond=None)
+        if self.warm == "nnls":  # the formulation's tie-break ε g² ‖F‖² included: a unique minimiser on any S
+            ridge = math.sqrt(self.formulation.tie_break) * g * np.eye(GS.shape[1])
+            FS, _, rank, _ = np.linalg.lstsq(np.vstack([GS, ridge]), np.concatenate([target, np.zeros(GS.shape[1])]),
+                                             rcond=None)
             if rank < GS.shape[1] or not np.all(FS > 0):
                 return None
             gradient = G[:, others].T @ (target - GS @ FS)
