@@ -193,22 +193,6 @@ def check_rtol(rtol, name: str = "rtol") -> float:
     return value
 
 
-def relative_residual(G, forces, torque) -> tuple[np.ndarray, float, float]:
-    """(G F, ‖G F − T‖, the residual relative to ‖T‖), scale-invariant.
-
-    For T = 0 the residual is relative to the torque the forces could make (Σ ‖g_i‖ |F_i|),
-    and 0 for F = 0 (inf for a non-zero residual with nothing made).
-    """
-    G = np.asarray(G, dtype=float)
-    achieved = G @ forces
-    residual = safe_norm(achieved - torque)
-    tnorm = safe_norm(torque)
-    if tnorm > 0:
-        return achieved, residual, residual / tnorm
-    made = float(column_norms(G) @ np.abs(forces))
-    return achieved, residual, residual / made if made > 0 else (0.0 if residual == 0 else math.inf)
-
-
 def within_rtol(value: float, rtol: float) -> bool:
     """The one comparison of a relative figure against its tolerance (NaN fails)."""
     return bool(value <= rtol)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,6 @@ from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import force_problem
 from eomopt.solvers.assess import INTEGRALITY_TOL, assess
 from eomopt.solvers.certificates import FarkasCertificate
-from eomopt.checks import relative_residual
 from eomopt.solvers.result import bound_violation, feasibility_many
 
 RTOL = 1e-6
@@ -141,19 +142,32 @@ def test_many_cases_give_the_records_of_each_alone(kim):
     assert [s.status for s in many] == ["optimal", "inaccurate", "inaccurate"]
 
 
+def _relative_residual(G, forces, torque):
+    """Scalar oracle: (G F, ‖G F − T‖, that relative to ‖T‖), norms by hypot; for T = 0 relative to the torque the
+    forces could make, Σ ‖g_i‖ |F_i| (0 for F = 0)."""
+    achieved = G @ forces
+    residual = float(np.hypot.reduce(achieved - torque))
+    tnorm = float(np.hypot.reduce(torque))
+    if tnorm > 0:
+        return achieved, residual, residual / tnorm
+    made = float(np.hypot.reduce(G, axis=0) @ np.abs(forces))
+    return achieved, residual, residual / made if made > 0 else (0.0 if residual == 0 else math.inf)
+
+
 def test_feasibility_many_keeps_the_scalar_numbers(kim):
-    """The array pass gives, bit for bit, the scalar checks' numbers (checks.relative_residual, bound_violation),
-    a zero torque included, and |G F − T| / |T| as numpy's norm does."""
+    """The array pass gives, bit for bit, the scalar numbers (a residual computed here, bound_violation),
+    a zero torque included (with forces, and with none: 0), and |G F − T| / |T| as numpy's norm does."""
     rng = np.random.default_rng(3)
     problems = [force_problem(kim, motion=m, orientation=(yaw, 0, 0), hill=h)
                 for m in ("adduction", "elevation") for yaw in (-20, 15) for h in (False, True)]
-    problems.append(force_problem(kim, torque=[0.0, 0.0, 0.0]))
+    problems += [force_problem(kim, torque=[0.0, 0.0, 0.0])] * 2
     F = rng.random((len(problems), 6)) * 0.01
+    F[-1] = 0.0  # T = 0 and F = 0: relative residual 0
     many = feasibility_many(problems, F)
     for i, (p, f) in enumerate(zip(problems, F)):
-        achieved, residual, rel = relative_residual(p.G, f, p.torque)
+        achieved, residual, rel = _relative_residual(p.G, f, p.torque)
         assert (residual, rel, bound_violation(p, f)) == (many.residual_Nm[i], many.residual_rel[i],
                                                           many.violation_N[i])
         assert np.array_equal(achieved, many.achieved[i])
-        if i < len(problems) - 1:
+        if i < len(problems) - 2:
             assert rel == pytest.approx(np.linalg.norm(p.G @ f - p.torque) / np.linalg.norm(p.torque), rel=1e-14)

@@ -48,15 +48,6 @@ def test_within_rtol_fails_for_nan():
     assert not checks.within_rtol(math.nan, 1e-6)
 
 
-def test_relative_residual_of_a_zero_torque_is_relative_to_the_torque_made():
-    """T = 0: the residual is relative to Σ ‖g_i‖ |F_i|; F = 0 gives 0."""
-    G = np.eye(3, 6)
-    F = np.array([1.0, -1.0, 0, 0, 0, 0])
-    _, res, rel = checks.relative_residual(G, F, np.zeros(3))
-    assert res == pytest.approx(math.sqrt(2)) and rel == pytest.approx(math.sqrt(2) / 2)
-    assert checks.relative_residual(G, np.zeros(6), np.zeros(3))[2] == 0.0
-
-
 # --- support function and Farkas gap ----------------------------------------------------------
 @DERANDOMISED
 @given(case=cases(), y=st.lists(st.floats(-1, 1), min_size=3, max_size=3),
