@@ -72,11 +72,6 @@ class InputFileError(ValueError):
     """
 
 
-def describe_kind(mode: int) -> str:
-    """What a non-regular file is, in words (``a directory``, ``a FIFO (named pipe)``, ...)."""
-    return _kind(mode)
-
-
 def input_file_problem(path) -> str | None:
     """Why ``path`` cannot be read as an input file, or None if it is a regular file.
 

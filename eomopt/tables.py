@@ -250,13 +250,11 @@ SOURCE = (
 )
 
 #: Names of the shared groups, for code that indexes frames.
-ORIENTATION_COLUMNS = [c.name for c in ORIENTATION]
 FORCE_COLUMNS = [c.name for c in FORCES]
 TENSION_COLUMNS = [c.name for c in TENSIONS]
 LOADING_COLUMNS = [c.name for c in LOADING]
 SOURCE_COLUMNS = [c.name for c in SOURCE]
 TARGET_COLUMNS = [c.name for c in TARGET]
-TORQUE_COLUMNS = [f"torque_{a}_Nm" for a in _AXES]
 
 # --- solve ----------------------------------------------------------------------------
 SOLVE = Table(

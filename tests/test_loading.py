@@ -91,18 +91,6 @@ def test_one_muscle_has_no_cocontraction(kim):
     assert load.cocontraction_force == pytest.approx(0.0, abs=1e-15)
 
 
-def test_axis_cancellation_of_two_opposed_pulls(kim):
-    """Two pulls of equal size and opposite x components cancel completely along x."""
-    geom = muscle_geometry(kim)
-    u = pull_directions(kim, geom.tangent_points)
-    i, j = 0, 4  # LR pulls laterally-back, SO medially-forward
-    forces = np.zeros(6)
-    forces[i] = abs(u[j, 0]) / kim.strengths[i]
-    forces[j] = abs(u[i, 0]) / kim.strengths[j]
-    assert np.sign(u[i, 0]) != np.sign(u[j, 0])
-    assert internal_loading(kim, forces, geom).axis_cancellation(0) == pytest.approx(1.0, abs=1e-12)
-
-
 def test_no_forces_give_nan_indices_and_no_flag(kim):
     """NaN forces (a failed solve) give NaN loading numbers and exceeds_f0 False."""
     row = internal_loading(kim, np.full(6, np.nan)).row()

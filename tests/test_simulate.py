@@ -8,12 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from eomopt.analysis.simulate import (
-    HISTORY_COLUMNS,
-    ORBITAL_STIFFNESS_NM_PER_RAD,
-    ORBITAL_VISCOSITY_NMS_PER_RAD,
-    simulate,
-)
+from eomopt.analysis.simulate import HISTORY_COLUMNS, simulate
 from eomopt.cli.main import main
 from eomopt.errors import InputError
 from eomopt.formulations.problem import force_problem
@@ -135,14 +130,18 @@ def test_no_fallback_raises_on_unbalanced_set(model):
 # --- orbital load ----------------------------------------------------------------------
 def test_orbital_load_end_forces_match_static_solve(model):
     """With the orbital load, final forces = static l2 solve for T = k_p θ + k_c |θ|² θ + I α + k_v ω."""
-    from eomopt.mechanics.orbit import DEFAULT_CUBIC_NM_PER_RAD3
+    from eomopt.mechanics.orbit import (
+        DEFAULT_CUBIC_NM_PER_RAD3,
+        DEFAULT_STIFFNESS_NM_PER_RAD,
+        DEFAULT_VISCOSITY_NMS_PER_RAD,
+    )
 
     res = simulate(model, motion="adduction", orbital_load=True, output_points=2)
     last = res.history.iloc[-1]
     theta = np.array([last[f"rotvec_{a}_rad"] for a in "xyz"])
     omega = np.array([last[f"omega_{a}_rad_s"] for a in "xyz"])
-    torque = ((ORBITAL_STIFFNESS_NM_PER_RAD + DEFAULT_CUBIC_NM_PER_RAD3 * theta @ theta) * theta
-              + model.inertia * ALPHA * np.array([0.0, 0.0, 1.0]) + ORBITAL_VISCOSITY_NMS_PER_RAD * omega)
+    torque = ((DEFAULT_STIFFNESS_NM_PER_RAD + DEFAULT_CUBIC_NM_PER_RAD3 * theta @ theta) * theta
+              + model.inertia * ALPHA * np.array([0.0, 0.0, 1.0]) + DEFAULT_VISCOSITY_NMS_PER_RAD * omega)
     static = ForceSolver("l2").solve(force_problem(model, torque=torque, orientation=Orientation.from_rotvec(theta)))
     forces = np.array([last[f"force_{m}_N"] for m in ("LR", "MR", "SR", "IR", "SO", "IO")])
     np.testing.assert_allclose(forces, static.forces, rtol=1e-6, atol=1e-9 * np.max(static.forces))

@@ -182,7 +182,7 @@ def verdicts(rows) -> list[Verdict]:
             v("where the minimum is (u < 0: off-direction)",
               f"u = {where:+.0f}°" + (f" ({flat} points within 0.05 g)" if flat > 1 else ""),
               "about 15° off-direction (u = −25…−5°)", verdict, miss)
-            for at, band in ((0.0, None), (15.0, None), (30.0, None), (45.0, None), (50.0, None)):
+            for at in (0.0, 15.0, 30.0, 45.0, 50.0):
                 j = int(np.flatnonzero(np.isclose(u, at))[0])
                 lo, hi = band_g(at)
                 fitted = (m == "LR" and at == 0.0 and form == "physiological-tonic" and problem == "upat-physiological")

@@ -24,7 +24,6 @@ import logging
 import tempfile
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from eomopt.model.muscles import MUSCLES

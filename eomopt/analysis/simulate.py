@@ -99,11 +99,6 @@ from eomopt.tables import HISTORY, LOADING_COLUMNS, TENSION_COLUMNS
 
 log = logging.getLogger(__name__)
 
-#: Orbital stiffness k_p (N·m/rad): 0.33 gf/deg at r = 12 mm (UPAT eye model, docs/conventions.md §5).
-ORBITAL_STIFFNESS_NM_PER_RAD = 2.225e-3
-#: Orbital viscosity k_v (N·m·s/rad) (UPAT eye model, docs/conventions.md §5).
-ORBITAL_VISCOSITY_NMS_PER_RAD = 2e-3
-
 #: Default integration tolerances of solve_ivp (relative, absolute on q and ω in rad/s).
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
@@ -628,9 +623,9 @@ def simulate(
             ``load="orbital"``).
         stiffness: k_p (N·m/rad), used with ``orbital_load``; default the model's
             ``orbital_stiffness`` (e.g. read from an OpenSim model), else
-            :data:`ORBITAL_STIFFNESS_NM_PER_RAD`.
+            UPAT's (:data:`eomopt.mechanics.orbit.DEFAULT_STIFFNESS_NM_PER_RAD`).
         viscosity: k_v (N·m·s/rad), used with ``orbital_load``; default the model's
-            ``orbital_damping``, else :data:`ORBITAL_VISCOSITY_NMS_PER_RAD`.
+            ``orbital_damping``, else UPAT's (:data:`eomopt.mechanics.orbit.DEFAULT_VISCOSITY_NMS_PER_RAD`).
         start: start orientation (Orientation, Rotation or Fick angles in deg), default primary.
         load: ``inertial`` (default: the motion alone) or ``orbital`` (the motion against the orbit's
             tissues, :mod:`eomopt.mechanics.orbit`); ``hold`` (static fixation) is not a motion and is refused.

@@ -131,12 +131,6 @@ class InternalLoading:
             return float("nan")
         return float(min(max(1.0 - np.linalg.norm(self.net_force_N) / total, 0.0), 1.0))
 
-    def axis_cancellation(self, axis: int) -> float:
-        """1 − |Σ t_i u_ik| / Σ |t_i u_ik| along one axis k: 0 = all pull one way, 1 = they cancel."""
-        comps = self.tensions_N * self.directions[:, axis]
-        total = float(np.sum(np.abs(comps)))
-        return float(1.0 - abs(np.sum(comps)) / total) if total > 0 else float("nan")
-
     @property
     def exceeds_f0(self) -> np.ndarray:
         """Muscles whose tension exceeds F0, bool (6,)."""

@@ -37,7 +37,7 @@ from scipy.special import beta, betainc
 
 from eomopt.errors import InputError
 
-#: Profiles :func:`motion_profile` knows.
+#: The motion profiles (:func:`constant_profile`, :func:`saccade_profile`).
 PROFILES = ("constant", "saccade")
 #: Main sequence of horizontal saccades: (amplitude deg, peak velocity deg/s). Hopf et al. 2018
 #: (5°, 15°, 30°; means of 100 subjects) and the saturation of Collewijn et al. 1988 (40° and more).
@@ -127,14 +127,3 @@ def saccade_profile(amplitude_deg: float, exponent: float = SHAPE_EXPONENT) -> M
     u = 4 * s_star * (1 - s_star)
     peak_acc = vp / duration * 4 * p * (1 - 2 * s_star) * u ** (p - 1) if p > 1 else vp / duration * 4 * p
     return MotionProfile("saccade", amp, duration, peak_acc, vp, exponent)
-
-
-def motion_profile(kind: str, *, accel: float | None = None, duration: float | None = None,
-                   amplitude_deg: float | None = None) -> MotionProfile:
-    """A profile by name: ``constant`` (needs ``accel`` and ``duration``) or ``saccade`` (``amplitude_deg``)."""
-    key = str(kind).strip().lower()
-    if key not in PROFILES:
-        raise InputError(f"motion profile: expected one of {', '.join(PROFILES)}, got {kind!r}")
-    if key == "constant":
-        return constant_profile(float(accel), float(duration))
-    return saccade_profile(amplitude_deg)

@@ -27,10 +27,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import eigh
 
-from eomopt.analysis.simulate import ORBITAL_STIFFNESS_NM_PER_RAD
 from eomopt.formulations.closed_form import table4_active
 from eomopt.mechanics.loading import internal_loading, tension_stiffness, torque_jacobian
 from eomopt.mechanics.motions import MOTIONS
+from eomopt.mechanics.orbit import DEFAULT_STIFFNESS_NM_PER_RAD as ORBITAL_STIFFNESS_NM_PER_RAD
 from eomopt.mechanics.paths import muscle_geometry
 from eomopt.model.muscles import MUSCLES, parse_muscles, subset_label
 from eomopt.paper.text import pct, signed, vector_mN
