@@ -1,9 +1,11 @@
-"""Shared fixtures (the bundled anatomies, the installed QP solvers, sweep-spec files) and two session hooks:
-the exact engine compiled once before pytest-xdist's workers start, and a record of any solve run while the
-tests are collected (tests/test_suite.py checks that it is empty)."""
+"""Shared fixtures (the bundled anatomies, the installed QP solvers, quiet solver logs, sweep-spec files) and three
+session hooks: the exact engine compiled once before pytest-xdist's workers start, the tests sharing a module
+fixture grouped on one worker, and a record of any solve run while the tests are collected (tests/test_suite.py
+checks the last two)."""
 
 import contextlib
 import importlib
+import logging
 import os
 import subprocess
 import sys
@@ -37,6 +39,14 @@ def kim():
 def anatomy(request):
     """Each bundled anatomy in turn."""
     return load_problem(request.param)
+
+
+@pytest.fixture
+def quiet_solvers():
+    """No log record below ERROR during the test (the solvers' warnings on the hard cases a test seeks out)."""
+    logging.disable(logging.WARNING)
+    yield
+    logging.disable(logging.NOTSET)
 
 
 def write_spec(folder, text: str, name: str = "spec.toml") -> Path:

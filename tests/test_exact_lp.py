@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import pytest
 from exact_cases import DERANDOMISED, TORQUE_NM, cases, farkas_holds, geometry
@@ -14,12 +12,7 @@ from eomopt.exact import solve_batch
 from eomopt.formulations.problem import ForceProblem
 from eomopt.solvers.engine import ForceSolver
 
-
-@pytest.fixture(autouse=True)
-def _quiet_solvers():
-    logging.disable(logging.WARNING)
-    yield
-    logging.disable(logging.NOTSET)
+pytestmark = pytest.mark.usefixtures("quiet_solvers")
 
 
 def _highs(G, T, lower, upper, weights, active):

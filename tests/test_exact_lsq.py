@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import pytest
 from exact_cases import DERANDOMISED, cases, geometry
@@ -31,11 +29,7 @@ def bvls_numpy(A, b, lower=None, upper=None, eps=None):
     return W[0, :6].copy(), int(code)
 
 
-@pytest.fixture(autouse=True)
-def _quiet_solvers():
-    logging.disable(logging.WARNING)
-    yield
-    logging.disable(logging.NOTSET)
+pytestmark = pytest.mark.usefixtures("quiet_solvers")
 
 
 @DERANDOMISED

@@ -4,7 +4,6 @@ exact rational arithmetic, and the degenerate cases."""
 from __future__ import annotations
 
 import dataclasses
-import logging
 
 import numpy as np
 import pytest
@@ -32,11 +31,7 @@ def _objective_terms(formulation, f0):
     return 2.0 * np.ones(6), (np.full(6, RHO) if formulation == "elastic" else np.zeros(6))
 
 
-@pytest.fixture(autouse=True)
-def _quiet_solvers():
-    logging.disable(logging.WARNING)
-    yield
-    logging.disable(logging.NOTSET)
+pytestmark = pytest.mark.usefixtures("quiet_solvers")
 
 
 @pytest.mark.parametrize("formulation", QP_FORMULATIONS)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import logging
 
 import numpy as np
 import pytest
@@ -20,11 +19,7 @@ from eomopt.formulations.problem import force_problem
 ORIENTATIONS = ((0.0, 0.0, 0.0), (20.0, 10.0, 0.0), (-25.0, -15.0, 2.0))
 
 
-@pytest.fixture(autouse=True)
-def _quiet_solvers():
-    logging.disable(logging.WARNING)
-    yield
-    logging.disable(logging.NOTSET)
+pytestmark = pytest.mark.usefixtures("quiet_solvers")
 
 
 @functools.cache

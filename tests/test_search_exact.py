@@ -4,7 +4,6 @@ the issue-11 items, search_many / batch_rows, the recomputed checks and the LP f
 from __future__ import annotations
 
 import functools
-import logging
 import math
 from dataclasses import replace
 
@@ -44,11 +43,7 @@ AGREE = ([(p, m, g, h) for p in BUNDLED for m in MOTIONS for g in GAZES for h in
 TORQUE = (1.5e-5, 0.0, 0.0)  # N·m, of the size of the primitive motions'
 
 
-@pytest.fixture(autouse=True)
-def _quiet_solvers():
-    logging.disable(logging.WARNING)
-    yield
-    logging.disable(logging.NOTSET)
+pytestmark = pytest.mark.usefixtures("quiet_solvers")
 
 
 @functools.cache

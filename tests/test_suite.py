@@ -49,3 +49,12 @@ def test_a_test_using_a_module_fixture_is_in_its_modules_xdist_group(request, sh
 def test_a_test_without_a_module_fixture_has_no_xdist_group(request, kim):
     """A test that uses none (a session fixture does not count) carries no group: it is shared out alone."""
     assert request.node.get_closest_marker("xdist_group") is None
+
+
+def test_quiet_solvers_drops_warnings_and_restores_logging(quiet_solvers, caplog):
+    """Under the shared quiet_solvers fixture a solver's warning is not recorded; errors still are."""
+    import logging
+
+    logging.getLogger("eomopt.solvers").warning("dropped")
+    logging.getLogger("eomopt.solvers").error("kept")
+    assert [r.getMessage() for r in caplog.records] == ["kept"]
