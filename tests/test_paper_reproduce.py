@@ -79,9 +79,30 @@ rtol = 1e-6
 """
 
 
+def _drawn_as(real, drawn: list):
+    """A stand-in for the figure function ``real``: binds its arguments to ``real``'s signature (a call the real one
+    would refuse fails here too), records the call in ``drawn`` and writes a PNG signature to ``path``.
+
+    The figures themselves are drawn by tests/test_figures.py; here they would take half of reproduce's time."""
+    import inspect
+    from pathlib import Path
+
+    signature = inspect.signature(real)
+
+    def draw(*args, **kwargs):
+        bound = signature.bind(*args, **kwargs)
+        path = Path(bound.arguments["path"])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"\x89PNG\r\n\x1a\n")
+        drawn.append(real.__name__)
+        return path
+    return draw
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """reproduce() on kim2020 with three claims and three tiny studies, counting the case simulations."""
+    """reproduce() on kim2020 with three claims and three tiny studies, counting the case simulations and the
+    simulation figures (not drawn, see :func:`_drawn_as`)."""
     folder = tmp_path_factory.mktemp("repro")
     specs = {}
     for name, text in (("gaze", GAZE), ("robust", ROBUST), ("forms", FORMS), ("exact", FORMS_EXACT)):
@@ -104,11 +125,17 @@ def run(tmp_path_factory):
         return original(model, case, formulation, **kw)
 
     mp.setattr(anatomy, "simulate_case", counting)
+    from eomopt.report import figures, globe
+
+    drawn = []
+    mp.setattr(figures, "simulation_figure", _drawn_as(figures.simulation_figure, drawn))
+    mp.setattr(globe, "globe_figure", _drawn_as(globe.globe_figure, drawn))
     out = folder / "reports"
     try:
         result = rep.reproduce(out, problems=("kim2020",), studies=studies, workers=1)
     finally:
         mp.undo()
+    calls.append(("figures", tuple(drawn)))
     return result, calls
 
 
@@ -148,6 +175,14 @@ def test_each_case_is_simulated_once(run):
     _, calls = run
     for case in PAPER_CASES:
         assert calls.count((case.key, "nnls", 10.0)) == 1, case.key
+
+
+def test_each_case_gets_its_time_series_and_globe_figures(run):
+    """The simulations step draws one time-series and one globe figure per paper case (the figure functions'
+    signatures accept the calls)."""
+    _, calls = run
+    drawn = dict(c for c in calls if c[0] == "figures")["figures"]
+    assert sorted(drawn) == sorted(["simulation_figure", "globe_figure"] * len(PAPER_CASES))
 
 
 def test_formulation_study_joins_the_exact_engines_sweep(run):
