@@ -2,11 +2,13 @@
 
 Each case runs a two-module toy engine (a kernel module and an entry-point module built with
 eomopt's own decorators) in fresh processes against a private NUMBA_CACHE_DIR, so what is
-tested is exactly what a later CLI process sees, in about a second per process.
+tested is exactly what a later CLI process sees, in about a second per process. The toy's cold
+run is made once per module and its folder restored before each case (:func:`toy`).
 """
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -49,23 +51,47 @@ RUN = textwrap.dedent('''
 ''')
 
 
-@pytest.fixture()
-def toy(tmp_path):
-    """Write the toy engine; return a function running it in a fresh process: (answer, stderr)."""
-    (tmp_path / "toy_kernel.py").write_text(KERNEL)
-    (tmp_path / "toy_entry.py").write_text(ENTRY)
-    cache = tmp_path / "cache"
+def _toy_runner(folder: Path):
+    """A function running the toy engine of ``folder`` in a fresh process: (answer, stderr)."""
+    cache = folder / "cache"
 
     def run():
-        env = {"NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin",
-               "EOMOPT_NUMBA_CACHE": "1", "HOME": str(tmp_path)}
+        env = {"NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(folder), "PATH": "/usr/bin:/bin",
+               "EOMOPT_NUMBA_CACHE": "1", "HOME": str(folder)}
         r = subprocess.run([sys.executable, "-c", RUN], capture_output=True, text=True, env=env,
                            cwd=str(Path(__file__).resolve().parents[1]), timeout=300)
         assert r.returncode == 0, r.stderr[-3000:]
         return float(r.stdout.split()[-1]), r.stderr
 
-    run.dir = tmp_path
+    run.dir = folder
     run.cache = cache
+    return run
+
+
+@pytest.fixture(scope="module")
+def cold_toy(tmp_path_factory):
+    """The toy engine's folder after its first (cold) run, a copy of it, and that run's (answer, stderr).
+
+    numba's cache names the source files by their full path, so every test runs the toy in this one folder,
+    restored from the copy first (:func:`toy`): the cold run is made once, not once per test."""
+    folder = tmp_path_factory.mktemp("toy")
+    (folder / "toy_kernel.py").write_text(KERNEL)
+    (folder / "toy_entry.py").write_text(ENTRY)
+    first = _toy_runner(folder)()
+    pristine = tmp_path_factory.mktemp("toy-pristine") / "toy"
+    shutil.copytree(folder, pristine, ignore=shutil.ignore_patterns("__pycache__"))
+    return folder, pristine, first
+
+
+@pytest.fixture()
+def toy(cold_toy):
+    """The toy engine with a warm cache (its cold run done, ``run.cold``): a function running it in a fresh
+    process, (answer, stderr)."""
+    folder, pristine, first = cold_toy
+    shutil.rmtree(folder)
+    shutil.copytree(pristine, folder)
+    run = _toy_runner(folder)
+    run.cold = first
     return run
 
 
@@ -75,7 +101,7 @@ def _compiles(stderr: str) -> int:
 
 def test_first_run_announces_the_compile_and_the_second_loads_the_cache(toy):
     """A cold run says it compiles (INFO on eomopt.progress, with the expected time); a warm one is silent."""
-    answer, err = toy()
+    answer, err = toy.cold
     assert answer == 7.0
     assert _compiles(err) == 1 and "INFO eomopt.progress" in err and "about 1 s" in err
     answer, err = toy()
@@ -84,7 +110,6 @@ def test_first_run_announces_the_compile_and_the_second_loads_the_cache(toy):
 
 def test_wrapper_docstring_edit_does_not_recompile(toy):
     """Editing a wrapper's docstring (lines shift above the entry point) keeps the cache."""
-    toy()
     path = toy.dir / "toy_entry.py"
     path.write_text(path.read_text().replace('"""The Python wrapper (v1)."""',
                                              '"""The Python wrapper (v2).\n\n    More text.\n    """'))
@@ -98,7 +123,6 @@ def test_wrapper_docstring_edit_does_not_recompile(toy):
 ])
 def test_changed_kernel_source_recompiles(toy, old, new, expected):
     """A change in a kernel the entry point reaches (in another module) recompiles: no stale machine code."""
-    toy()
     path = toy.dir / "toy_kernel.py"
     path.write_text(path.read_text().replace(old, new))
     answer, err = toy()
@@ -108,7 +132,6 @@ def test_changed_kernel_source_recompiles(toy, old, new, expected):
 @pytest.mark.parametrize("pattern", ["*.nbc", "*.nbi"])
 def test_damaged_cache_is_detected_recompiled_and_repaired(toy, pattern):
     """Truncated cache files give a warning and a recompile with the right answer, then a clean cache."""
-    toy()
     files = sorted(toy.cache.rglob(pattern))
     assert files, f"no {pattern} written"
     for f in files:
@@ -123,7 +146,6 @@ def test_damaged_cache_is_detected_recompiled_and_repaired(toy, pattern):
 
 def test_flipped_byte_in_cached_code_is_not_used(toy):
     """A cache file of the right length with one byte changed fails its digest (never loaded)."""
-    toy()
     (f,) = sorted(toy.cache.rglob("*.nbc"))
     data = bytearray(f.read_bytes())
     data[len(data) // 2] ^= 0xFF
@@ -183,18 +205,26 @@ def _run_twin(tmp_path):
     return r.stdout.splitlines(), r.stderr
 
 
-def test_small_work_before_the_compile_is_interpreted_then_the_budget_compiles(tmp_path):
+@pytest.fixture(scope="module")
+def twin(tmp_path_factory):
+    """The twin toy's folder and its first (cold) run's (stdout lines, stderr)."""
+    folder = tmp_path_factory.mktemp("twin")
+    return folder, _run_twin(folder)
+
+
+def test_small_work_before_the_compile_is_interpreted_then_the_budget_compiles(twin):
     """Cold: the first cases (within the budget) are answered without compiling; the next compiles, announced."""
-    out, err = _run_twin(tmp_path)
+    _, (out, err) = twin
     assert out[0].endswith(": 0")  # two interpreted calls compiled nothing
     assert out[1] == "[7.0, 7.0] 7.0 1"
     assert _compiles(err) == 1
 
 
-def test_cached_entry_point_is_used_even_for_small_work(tmp_path):
-    """Warm: the runner loads the cached machine code instead of interpreting, and nothing compiles."""
-    _run_twin(tmp_path)
-    out, err = _run_twin(tmp_path)
+def test_cached_entry_point_is_used_even_for_small_work(twin):
+    """Warm (after the cold run): the runner loads the cached machine code instead of interpreting, and nothing
+    compiles."""
+    folder, _ = twin
+    out, err = _run_twin(folder)
     assert out[0].endswith(": 1") and _compiles(err) == 0 and "WARNING" not in err
 
 
