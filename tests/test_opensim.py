@@ -13,6 +13,7 @@ import numpy as np
 import opensim
 import pandas as pd
 import pytest
+from conftest import SLOW
 
 from eomopt.analysis.simulate import simulate
 from eomopt.cli.main import main
@@ -85,12 +86,14 @@ def _perturbation(kind: str, seed: int = 7) -> dict:
 @pytest.mark.parametrize("kind", ["radius", "pulleys", "insertions"])
 @pytest.mark.parametrize("model", MODELS)
 def test_perturbed_sphere_geometry_equals_opensim(tmp_path, model, kind):
-    """Another radius, moved pulleys or moved insertions: still 1e-9 m from OpenSim (the test fits no one geometry)."""
+    """Another radius, moved pulleys or moved insertions: still 1e-9 m from OpenSim (the test fits no one geometry),
+    on the 147-orientation grid (the 845 of the unperturbed test with EOMOPT_SLOW=1)."""
+    grid = FINE if SLOW else COARSE
     path = prepare(model, "sphere", tmp_path, **_perturbation(kind))
     imported = read_osim(path)
-    wraps = batch_geometry(imported.model, FINE).wrapping
+    wraps = batch_geometry(imported.model, grid).wrapping
     assert wraps.any() and not wraps.all()  # the grid crosses wrap / no-wrap transitions
-    dl, da = _worst(path, path, FINE)
+    dl, da = _worst(path, path, grid)
     assert dl <= 1e-9 and da <= 1e-9, (dl, da)
 
 
