@@ -76,10 +76,12 @@ def test_l1_costs_are_the_exact_lp_optimum(name):
 
 @pytest.mark.parametrize("hill", [False, True])
 def test_every_certificate_checks_with_plain_numpy(hill):
-    """Each unbalanced set's certificate satisfies y·T > h_S(y), recomputed from G and the bounds here."""
+    """Each unbalanced set's certificate satisfies y·T > h_S(y), recomputed from G and the bounds here (by an LP),
+    on the cases of :data:`CASES` (all with EOMOPT_SLOW=1)."""
     for name in ANATOMIES:
         problems, res = _batch(name, hill)
-        for c, p in enumerate(problems):
+        for c in [c for n, h, c in CASES if n == name and h == hill]:
+            p = problems[c]
             lower = p.lower if hill else np.zeros(6)
             upper = p.upper if hill else np.full(6, np.inf)
             for s in np.flatnonzero(~res.balanced[c]):
