@@ -1,9 +1,11 @@
-"""Shared fixtures (the bundled anatomies, the installed QP solvers, sweep-spec files) and two session hooks:
-the exact engine compiled once before pytest-xdist's workers start, and a record of any solve run while the
-tests are collected (tests/test_suite.py checks that it is empty)."""
+"""Shared fixtures (the bundled anatomies, the installed QP solvers, quiet solver logs, sweep-spec files) and three
+session hooks: the exact engine compiled once before pytest-xdist's workers start, the tests sharing a module
+fixture grouped on one worker, and a record of any solve run while the tests are collected (tests/test_suite.py
+checks the last two)."""
 
 import contextlib
 import importlib
+import logging
 import os
 import subprocess
 import sys
@@ -37,6 +39,14 @@ def kim():
 def anatomy(request):
     """Each bundled anatomy in turn."""
     return load_problem(request.param)
+
+
+@pytest.fixture
+def quiet_solvers():
+    """No log record below ERROR during the test (the solvers' warnings on the hard cases a test seeks out)."""
+    logging.disable(logging.WARNING)
+    yield
+    logging.disable(logging.NOTSET)
 
 
 def write_spec(folder, text: str, name: str = "spec.toml") -> Path:
@@ -101,6 +111,21 @@ def solver_calls():
     finally:
         for target, name, original in saved:
             setattr(target, name, original)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """The tests that share a module-scoped fixture of their own module form one pytest-xdist group (mark
+    ``xdist_group``; pyproject's ``--dist loadgroup`` sends a group to one worker): the fixture is set up once,
+    not once on each worker (a quick benchmark run, the reproduce run, the wheel build)."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None or item.get_closest_marker("xdist_group") is not None:
+            continue
+        module = item.nodeid.split("::", 1)[0]
+        if any(defs and defs[-1].scope == "module" and defs[-1].baseid == module
+               for defs in (info.name2fixturedefs.get(name) for name in info.names_closure)):
+            item.add_marker(pytest.mark.xdist_group(module))
 
 
 @pytest.hookimpl(hookwrapper=True)

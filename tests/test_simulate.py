@@ -8,12 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from eomopt.analysis.simulate import (
-    HISTORY_COLUMNS,
-    ORBITAL_STIFFNESS_NM_PER_RAD,
-    ORBITAL_VISCOSITY_NMS_PER_RAD,
-    simulate,
-)
+from eomopt.analysis.simulate import HISTORY_COLUMNS, simulate
 from eomopt.cli.main import main
 from eomopt.errors import InputError
 from eomopt.formulations.problem import force_problem
@@ -135,14 +130,18 @@ def test_no_fallback_raises_on_unbalanced_set(model):
 # --- orbital load ----------------------------------------------------------------------
 def test_orbital_load_end_forces_match_static_solve(model):
     """With the orbital load, final forces = static l2 solve for T = k_p θ + k_c |θ|² θ + I α + k_v ω."""
-    from eomopt.mechanics.orbit import DEFAULT_CUBIC_NM_PER_RAD3
+    from eomopt.mechanics.orbit import (
+        DEFAULT_CUBIC_NM_PER_RAD3,
+        DEFAULT_STIFFNESS_NM_PER_RAD,
+        DEFAULT_VISCOSITY_NMS_PER_RAD,
+    )
 
     res = simulate(model, motion="adduction", orbital_load=True, output_points=2)
     last = res.history.iloc[-1]
     theta = np.array([last[f"rotvec_{a}_rad"] for a in "xyz"])
     omega = np.array([last[f"omega_{a}_rad_s"] for a in "xyz"])
-    torque = ((ORBITAL_STIFFNESS_NM_PER_RAD + DEFAULT_CUBIC_NM_PER_RAD3 * theta @ theta) * theta
-              + model.inertia * ALPHA * np.array([0.0, 0.0, 1.0]) + ORBITAL_VISCOSITY_NMS_PER_RAD * omega)
+    torque = ((DEFAULT_STIFFNESS_NM_PER_RAD + DEFAULT_CUBIC_NM_PER_RAD3 * theta @ theta) * theta
+              + model.inertia * ALPHA * np.array([0.0, 0.0, 1.0]) + DEFAULT_VISCOSITY_NMS_PER_RAD * omega)
     static = ForceSolver("l2").solve(force_problem(model, torque=torque, orientation=Orientation.from_rotvec(theta)))
     forces = np.array([last[f"force_{m}_N"] for m in ("LR", "MR", "SR", "IR", "SO", "IO")])
     np.testing.assert_allclose(forces, static.forces, rtol=1e-6, atol=1e-9 * np.max(static.forces))
@@ -282,13 +281,11 @@ def test_history_of_a_model_changed_in_memory_has_no_source(model):
 
 # --- warm start (issue 18) ----------------------------------------------------------------
 @pytest.mark.parametrize("formulation, motion, muscles", [
-    ("nnls", "depression", "SO,IR"), ("nnls", "adduction", "SR,MR,IR"), ("l2", "adduction", None),
-    ("pinv-augmented", "depression", "SO,IR")])
+    ("nnls", "depression", "SO,IR"), ("nnls", "adduction", "SR,MR,IR"), ("l2", "adduction", None)])
 def test_warm_stages_follow_the_trajectory_of_a_solve_at_every_stage(model, monkeypatch, formulation, motion, muscles):
     """Stages that re-use the previous step give the trajectory of a ForceSolver solve at every stage and the
-    same history statuses; most stages are warm. Tolerance 1e-7 of the angle: the engine's nnls forces are
-    KKT-certified within its rtol and leave up to ~4e-8 of |T| as torque error (measured), the warm ones
-    round-off."""
+    same history statuses; most stages are warm. Tolerance 1e-12 of the angle (measured: 5e-16; nnls stages
+    without the formulation's tie-break were 4e-8 off)."""
     from eomopt.analysis import simulate as sim
 
     warm = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
@@ -296,13 +293,7 @@ def test_warm_stages_follow_the_trajectory_of_a_solve_at_every_stage(model, monk
     cold = simulate(model, motion=motion, muscles=muscles, formulation=formulation, output_points=11)
     assert cold.summary["warm_solves"] == 0 and warm.summary["warm_solves"] > warm.summary["rhs_evaluations"] / 2
     assert list(warm.history["status"]) == list(cold.history["status"])
-    assert np.abs(_final_rotvec(warm) - _final_rotvec(cold)).max() <= 1e-7 * HALF_ALPHA_T2
-
-
-def test_warm_balanced_set_stays_on_its_axis_to_round_off(model):
-    """SR+MR+IR adduction with warm nnls stages: no rotation off the axis beyond round-off (1e-12 rad)."""
-    res = simulate(model, motion="adduction", muscles="SR,MR,IR", formulation="nnls", output_points=3)
-    assert np.abs(_off_axis_rad(res)).max() < 1e-12
+    assert np.abs(_final_rotvec(warm) - _final_rotvec(cold)).max() <= 1e-12 * HALF_ALPHA_T2
 
 
 def _dynamics(model, formulation, motion="depression"):
@@ -332,13 +323,22 @@ def test_warm_start_refuses_a_support_that_is_not_optimal(model, formulation):
     assert dyn._warm(problem.G, problem.torque) is None
 
 
-def test_warm_closed_form_is_the_formulas_forces(model):
-    """pinv's warm stage forces are those of its ForceSolver (numpy) to round-off, at an eccentric gaze."""
-    dyn = _dynamics(model, "pinv")
-    problem = force_problem(model, motion="depression", orientation=(20.0, -10.0, 0.0))
-    expected = ForceSolver("pinv").solve(problem).forces
+def test_warm_nnls_on_more_than_three_muscles_is_the_tie_broken_minimiser(model):
+    """On a support of more than three muscles (the residual's minimiser is not unique there) the warm nnls stage
+    gives the formulation's own, tie-broken forces: the engine's to 1e-7 of the largest force."""
+    dyn = _dynamics(model, "nnls", motion="adduction")
+    problem = force_problem(model, motion="adduction", orientation=(20.0, -10.0, 0.0))
+    expected = ForceSolver("nnls", "exact").solve(problem).forces
+    dyn.support = expected > 0
+    assert dyn.support.sum() > 3
     got = dyn._warm(problem.G, problem.torque)
-    assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert got is not None and np.abs(got - expected).max() <= 1e-7 * np.abs(expected).max()
+
+
+def test_closed_forms_have_no_warm_stages(model):
+    """pinv-augmented: every stage is a ForceSolver (numpy) solve, none re-uses the previous step."""
+    res = simulate(model, motion="depression", muscles="SO,IR", formulation="pinv-augmented", output_points=3)
+    assert res.summary["warm_solves"] == 0 and res.summary["solves"] >= res.summary["rhs_evaluations"]
 
 
 def test_no_warm_start_with_hill_bounds(model):

@@ -499,7 +499,7 @@ def feasibility_many(problems, forces) -> Feasibilities:
     tnorm = np.hypot.reduce(T, axis=1)
     zero = tnorm == 0
     rel = residual / np.where(zero, 1.0, tnorm)  # every denominator is non-zero: no warning to silence
-    if zero.any():  # T = 0: relative to the torque the forces could make (checks.relative_residual)
+    if zero.any():  # T = 0: relative to the torque the forces could make
         made = (column_norms(G[zero])[:, None, :] @ np.abs(F[zero])[:, :, None])[:, 0, 0]
         r = residual[zero]
         rel[zero] = np.where(made > 0, r / np.where(made > 0, made, 1.0), np.where(r == 0, 0.0, np.inf))
