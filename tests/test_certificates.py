@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 from eomopt.formulations import get_formulation
 from eomopt.formulations.problem import force_problem
 from eomopt.formulations.program import Program
-from eomopt.solvers.certificates import dual_bound, farkas_certificate, support_value, verify_farkas
+from eomopt.checks import farkas_gap, support_function
+from eomopt.solvers.certificates import dual_bound, farkas_certificate
 from eomopt.solvers.reductions import Chain, DropFixed, Scale
 
 
@@ -95,15 +96,15 @@ def test_farkas_gap_scales_with_the_torque(kim, exp):
     assert cert.gap_Nm == pytest.approx(ref.gap_Nm * 10.0**exp, rel=1e-9)
 
 
-def test_support_value_and_verify_farkas_agree_with_the_formula():
+def test_support_function_and_farkas_gap_agree_with_the_formula():
     """h(y) = Σ max(ℓ c, u c) with c = Gᵀy; +inf when a column with no upper bound has c > 0."""
     G = np.array([[1.0, -1.0], [0.0, 1.0], [0.0, 0.0]])
     lo, hi = np.array([0.0, 1.0]), np.array([2.0, 3.0])
     y = np.array([1.0, 0.0, 0.0])
-    assert support_value(G, y, lo, hi) == pytest.approx(2.0 - 1.0)
-    assert support_value(G, y, lo, np.array([np.inf, 3.0])) == np.inf
-    assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), y, lo, hi) == pytest.approx(4.0)
-    assert verify_farkas(G, np.array([5.0, 0.0, 0.0]), np.zeros(3), lo, hi) == -np.inf
+    assert support_function(G, y, lo, hi) == pytest.approx(2.0 - 1.0)
+    assert support_function(G, y, lo, np.array([np.inf, 3.0])) == np.inf
+    assert farkas_gap(G, np.array([5.0, 0.0, 0.0]), y, lo, hi) == pytest.approx(4.0)
+    assert farkas_gap(G, np.array([5.0, 0.0, 0.0]), np.zeros(3), lo, hi) == -np.inf
 
 
 def test_farkas_bound_of_a_ray_is_the_distance_to_it(kim):
@@ -118,7 +119,7 @@ def test_farkas_bound_of_a_ray_is_the_distance_to_it(kim):
     assert cert is not None and distance * (1 - 1e-4) <= cert.gap_Nm <= distance
 
 
-def test_verify_farkas_rejects_directions_that_do_not_separate(kim):
+def test_farkas_gap_rejects_directions_that_do_not_separate(kim):
     """A T inside the box's image: every y (random, ±T, ±a column) gets y·T − h(y) <= 0, h from the 64 corners."""
     prob = force_problem(kim, motion="elevation", hill=True)
     G, lower, upper = prob.G, prob.lower, prob.upper
@@ -130,11 +131,11 @@ def test_verify_farkas_rejects_directions_that_do_not_separate(kim):
     for y in directions:
         h = float(np.max(corners @ (G.T @ y)))  # support function of G·B at y, by enumeration
         expected = (y @ T - h) / np.linalg.norm(y)
-        got = verify_farkas(G, T, y, lower, upper)
+        got = farkas_gap(G, T, y, lower, upper)
         assert expected < 0 and got < 0
         assert got == pytest.approx(expected, rel=1e-9, abs=1e-12 * abs(h))
     far = G @ upper + G[:, 0]  # and a separating y is accepted by its gap
     y = far - G @ np.clip(np.linalg.lstsq(G, far, rcond=None)[0], lower, upper)
     h = float(np.max(corners @ (G.T @ y)))
     if y @ far > h:
-        assert verify_farkas(G, far, y, lower, upper) == pytest.approx((y @ far - h) / np.linalg.norm(y), rel=1e-9)
+        assert farkas_gap(G, far, y, lower, upper) == pytest.approx((y @ far - h) / np.linalg.norm(y), rel=1e-9)

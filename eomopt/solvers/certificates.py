@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eomopt.checks import certify_direction, farkas_gap, safe_norm, support_function
+from eomopt.checks import certify_direction, farkas_gap, safe_norm
 from eomopt.formulations.program import max_abs
 
 #: Coefficients within this fraction of the largest are rounding towards an infinite bound.
@@ -202,11 +202,6 @@ class FarkasCertificate:
     gap_Nm: float
 
 
-#: h_B(y) and the Farkas check, from the one module of the certificate arithmetic (:mod:`eomopt.checks`).
-support_value = support_function
-verify_farkas = farkas_gap
-
-
 def farkas_certificate(G, torque, lower, upper) -> FarkasCertificate | None:
     """A Farkas certificate that G F = T has no solution with lower <= F <= upper, or None.
 
@@ -245,7 +240,7 @@ def farkas_certificate(G, torque, lower, upper) -> FarkasCertificate | None:
 
 
 def _certify(G, T, lower, upper, y) -> FarkasCertificate | None:
-    gap = verify_farkas(G, T, y, lower, upper)
+    gap = farkas_gap(G, T, y, lower, upper)
     if not gap > 0:
         return None
     y = np.asarray(y, dtype=float)
