@@ -146,6 +146,35 @@ def test_unrepresentable_scale_is_an_error_not_a_wrong_answer():
     assert res.status[0] == "error" and 0 in res.messages and np.isnan(res.forces[0]).all()
 
 
+def test_kernel_magnitude_rule_is_that_of_validate():
+    """The kernel's per-case magnitude rule flags exactly the cases validate.out_of_range words, with its limits."""
+    from eomopt.exact import drivers, validate
+
+    assert drivers.TINY == validate.TINY and drivers.HUGE == validate.HUGE
+    rng = np.random.default_rng(5)
+    n = 400
+    G = _G(1)[0] * np.exp2(rng.integers(-1060, 960, (n, 1, 1))) * np.exp2(rng.integers(-40, 40, (n, 1, 6)))
+    T = rng.normal(size=(n, 3)) * np.exp2(rng.integers(-1100, 1000, (n, 1)))
+    T[::7] = 0.0
+    lower = np.where(rng.random((n, 6)) < 0.3, rng.uniform(0, 1, (n, 6)) * np.exp2(rng.integers(-1100, 1000, (n, 6))),
+                     0.0)
+    G[3, :, 2] = 0.0
+    G[4] = 0.0
+    expected = validate.out_of_range(G, T, lower)
+    with np.errstate(all="ignore"):
+        got = [c for c in range(n) if drivers.outside_range.py_func(c, G, T, lower)]
+    assert got == sorted(expected) and 0 < len(got) < n
+
+
+def test_solve_one_applies_the_magnitude_rule_as_solve_batch():
+    """A subnormal torque is status error with the same message in solve_one as in solve_batch."""
+    G = _G(1)
+    T = np.array([[0.0, 0.0, 5e-324]])
+    batch, one = solve_batch(G, T), solve_one(G[0], T[0])
+    assert list(one.status) == list(batch.status) == ["error"] and one.messages == batch.messages
+    assert "outside the range of double precision" in one.messages[0] and np.isnan(one.forces).all()
+
+
 @pytest.mark.parametrize("kwargs,match", [
     (dict(G=np.full((3, 6), np.nan)), "G must be finite"),
     (dict(torque=np.array([np.inf, 0, 0])), "torque must be finite"),

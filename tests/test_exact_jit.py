@@ -276,3 +276,25 @@ def test_interpreted_search_gives_the_compiled_bytes(hill):
     for name in ("balanced", "minimal", "status_code", "distance", "forces", "forces_l1", "cost_l2", "cost_l1",
                  "margin", "margin_arms", "residual", "certificate", "certificate_gap", "certificate_ok"):
         assert getattr(compiled, name).tobytes() == getattr(twin, name).tobytes(), name
+
+
+def test_internal_kernels_count_no_references_unless_they_allocate():
+    """Internal kernels compile without NRT (no atomic counts per call), the allocating ones and the entry points with it."""
+    from eomopt.exact.drivers import solve_cases
+    from eomopt.exact.layout import new_work
+    from eomopt.exact.qp import qp_case
+
+    assert qp_case.targetoptions["_nrt"] is False
+    assert new_work.targetoptions["_nrt"] is True
+    assert solve_cases.targetoptions.get("_nrt", True) is True
+
+
+def test_stamp_covers_the_compile_options(monkeypatch):
+    """A kernel compiled with other options (reference counting on) changes its entry point's stamp."""
+    from eomopt.exact import jit
+    from eomopt.exact.drivers import solve_cases
+    from eomopt.exact.qp import qp_case
+
+    before = jit.kernel_digest(solve_cases.py_func)
+    monkeypatch.setitem(qp_case.targetoptions, "_nrt", True)
+    assert jit.kernel_digest(solve_cases.py_func) != before

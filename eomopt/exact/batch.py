@@ -195,6 +195,16 @@ def _run(code, arrays, out, threads, tie_break):
     run_chunks(solve_cases, n, args, threads)
 
 
+def _error_messages(status, G, torque, lower) -> dict[int, str]:
+    """{case: why} for the cases with status error: outside double precision (the command line's
+    magnitude rule, applied by the kernel and worded by :func:`~eomopt.exact.validate.out_of_range`)
+    or outside the float range after scaling."""
+    bad = np.flatnonzero(status == ERROR)
+    outside = out_of_range(G[bad], torque[bad], lower[bad]) if len(bad) else {}
+    return {int(c): outside.get(k, "forces or objective weights outside the float range after scaling")
+            for k, c in enumerate(bad)}
+
+
 def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=None, f0=None, weights=None,
                 rho=None, tie_break=None, fallback=None, threads: int | None = None) -> BatchResult:
     """Solve N force-distribution problems exactly, each with its certificate.
@@ -235,15 +245,8 @@ def solve_batch(G, torque, *, formulation="l2", lower=None, upper=None, active=N
     out = _outputs(n)
     if n:
         _run(code, arrays, out, threads, tie_break)
-    outside = out_of_range(arrays[0], arrays[1], arrays[2])  # the command line's magnitude rule
-    for c in outside:
-        out["status"][c], out["certified"][c] = ERROR, False
-        for key in ("forces", "objective", "multipliers", "residual"):
-            out[key][c] = np.nan
     status = _STATUS[out["status"]] if n else np.empty(0, dtype=object)
-    messages: dict[int, str] = {}
-    for c in np.flatnonzero(out["status"] == ERROR):
-        messages[int(c)] = outside.get(int(c), "forces or objective weights outside the float range after scaling")
+    messages = _error_messages(out["status"], arrays[0], arrays[1], arrays[2])
     for c in np.flatnonzero(out["status"] == NOT_CONVERGED):
         messages[int(c)] = "the exact engine could not certify this case"
     fig = out["figures"]
@@ -268,7 +271,7 @@ def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=Non
     one-row :class:`BatchResult` (the same numbers, bit for bit), for the single-program
     adapter of the exact backend. The case is packed into one array and solved by one
     compiled call (a few µs). The magnitude rule of :func:`solve_batch` (status ``error``
-    outside double precision) is not applied: the adapter's programs are scaled.
+    outside double precision) applies here too: the kernel applies it to every case.
 
     Raises:
         InputError: as :func:`solve_batch`.
@@ -299,7 +302,8 @@ def solve_one(G, torque, *, formulation="l2", lower=None, upper=None, active=Non
         raise InputError(ONE_ERRORS[err])
     status = STATUS_NAMES[int(out[22])]
     messages = {0: "the exact engine could not certify this case"} if status == "not_converged" else \
-        {0: "forces or objective weights outside the float range after scaling"} if status == "error" else {}
+        _error_messages(np.array([ERROR]), inp[None, 0:18].reshape(1, 3, 6), inp[None, 18:21],
+                        inp[None, 21:27]) if status == "error" else {}
     return BatchResult(
         formulation=name, forces=out[None, 0:6], status=np.array([status], dtype=object),
         certified=np.array([out[23] == 1.0]), objective=out[6:7], multipliers=out[None, 7:10],

@@ -57,6 +57,36 @@ def _linear_term_dominates(D, am):
     return False
 
 
+#: The magnitudes a case may have (:data:`eomopt.exact.validate.TINY` and ``HUGE``, copied: numba
+#: compiles globals in, and the cache stamp covers the kernels' own constants).
+TINY = 2.2250738585072014e-308
+HUGE = 1.7976931348623157e308
+
+
+@jit
+def outside_range(c, G, T, lower):
+    """Whether case c's magnitudes leave double precision: the rule of
+    :func:`eomopt.exact.validate.out_of_range` (which words the message), the same float
+    operations for one case, in the compiled loop instead of a numpy pass over the batch."""
+    g = 0.0
+    for r in range(3):
+        for i in range(6):
+            g = max(g, abs(G[c, r, i]))
+    t = max(abs(T[c, 0]), max(abs(T[c, 1]), abs(T[c, 2])))
+    low = 0.0
+    for i in range(6):
+        v = lower[c, i]
+        if abs(v) < np.inf:
+            low = max(low, abs(v))
+    f = max(low, t / g if g > 0.0 else 0.0)
+    gf = g * f
+    if g > 0.0 and not (g >= TINY and g <= HUGE):
+        return True
+    if f > 0.0 and not (f >= TINY and f <= HUGE):
+        return True
+    return g > 0.0 and f > 0.0 and not (gf >= TINY and gf <= HUGE)
+
+
 @jit
 def _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap, residual):
     for i in range(forces.shape[1]):
@@ -171,6 +201,15 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
             certified[c] = True
         else:
             status[c] = NOT_CONVERGED
+            certified[c] = False
+        if outside_range(c, G, T, lower):  # the command line's magnitude rule: no answer
+            for i in range(n):
+                forces[c, i] = np.nan
+            for a in range(3):
+                multipliers[c, a] = np.nan
+                residual[c, a] = np.nan
+            objective[c] = np.nan
+            status[c] = ERROR
             certified[c] = False
 
 

@@ -1,6 +1,7 @@
 """How the exact engine's kernels are compiled: one decorator for kernels, one for entry points.
 
-Every kernel is ``numba.njit(nogil=True, error_model="numpy")``:
+Every kernel is ``numba.njit(nogil=True, error_model="numpy")``, internal kernels without
+reference counting (:func:`jit`):
 
 * ``nogil``: the batch drivers release the GIL, so :mod:`eomopt.exact.parallel` runs
   them on several threads (no numba ``parallel=True``: its parfor passes cost compile
@@ -21,7 +22,7 @@ code, while any edit of that file (a wrapper's docstring) recompiles. The stamp 
 entry point is therefore replaced by :func:`kernel_digest`: a sha256 over the bytecode,
 names and constants (docstrings, comments and line numbers dropped) of every kernel the
 entry point reaches through its globals, the values of the module constants they read
-(these are frozen into the machine code), and the numba version. A changed kernel recompiles; an edited wrapper,
+(these are frozen into the machine code), their compile options and the numba version. A changed kernel recompiles; an edited wrapper,
 docstring or comment does not.
 
 Every cache file read back is verified before use (:class:`VerifiedCacheFile`): index
@@ -94,9 +95,17 @@ def _one_signature(disp):
     return disp
 
 
-def jit(func):
-    """Decorate an internal kernel (compiled on first use, never cached by itself)."""
-    disp = _one_signature(numba.njit(cache=False, **_OPTIONS)(func))
+def jit(func=None, *, allocates=False):
+    """Decorate an internal kernel (compiled on first use, never cached by itself).
+
+    Internal kernels are compiled without numba's reference counting (``_nrt=False``) unless
+    they allocate (``allocates=True``, e.g. the work arrays): the counts numba otherwise puts
+    on every array argument of a call that LLVM does not inline are atomic operations, a
+    fifth of the l2 batch's time. The entry points, which own every array, keep it.
+    """
+    if func is None:
+        return lambda f: jit(f, allocates=allocates)
+    disp = _one_signature(numba.njit(cache=False, _nrt=allocates, **_OPTIONS)(func))
     _register(func, disp)
     return disp
 
@@ -156,12 +165,15 @@ def _closure(func) -> list:
 
 
 def kernel_digest(func) -> bytes:
-    """sha256 of the kernels ``func`` reaches, the constants they read and the numba version."""
+    """sha256 of the kernels ``func`` reaches, their compile options, the constants they read and the numba
+    version."""
     h = hashlib.sha256(f"numba {numba.__version__}".encode())
     for f in sorted(_closure(func), key=lambda f: (f.__module__, f.__qualname__)):
         h.update(f"\0{f.__module__}.{f.__qualname__}\0".encode())
         h.update(_code_text(f.__code__, f.__doc__).encode())
         h.update(repr(f.__defaults__).encode())
+        # how it is compiled (nogil, error model, reference counting): the machine code depends on it
+        h.update(repr(sorted((k, repr(v)) for k, v in _KERNELS[f].targetoptions.items() if k != "cache")).encode())
         for name in sorted(_names(f.__code__)):
             text = _constant(f.__globals__.get(name)) if name in f.__globals__ else None
             if text is not None:

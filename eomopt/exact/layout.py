@@ -51,7 +51,7 @@ IW_EV, IW_PERM, IW_FIDX, IW_STATE, IW_E, IW_K = 0, 1, 2, 3, 4, 5
 IW_ROWS = 6
 
 
-@jit
+@jit(allocates=True)
 def new_work():
     """(D, W, IW) for one thread."""
     return np.zeros((D_ROWS, 6)), np.zeros((W_ROWS, 12)), np.zeros((IW_ROWS, 12), dtype=np.int64)
