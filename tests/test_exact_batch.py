@@ -146,6 +146,28 @@ def test_unrepresentable_scale_is_an_error_not_a_wrong_answer():
     assert res.status[0] == "error" and 0 in res.messages and np.isnan(res.forces[0]).all()
 
 
+def test_a_shared_row_gives_the_bytes_of_the_tiled_array():
+    """Bounds, mask, f0, weights and ρ given once for all cases (kept as one row) answer as the (N, 6) copies do."""
+    from exact_cases import model
+
+    from eomopt.mechanics.hill import hill_bounds
+    from eomopt.mechanics.paths import muscle_geometry
+
+    n = 6
+    G = _G(n)
+    T = np.tile([0.0, 2e-6, TORQUE_NM], (n, 1))
+    hb = hill_bounds(model("kim2020"), lengths=muscle_geometry(model("kim2020"), (5.0, -3.0, 0.0)).lengths)
+    row = dict(lower=hb.lower, upper=hb.upper, active=np.array([1, 1, 1, 1, 0, 1], bool),
+               f0=np.linspace(1, 2, 6), weights=np.linspace(2, 1, 6))
+    for formulation, extra in (("l2", {}), ("activation", {}), ("elastic", {"rho": 1e-3}), ("l1", {})):
+        shared = solve_batch(G, T, formulation=formulation, **row, **extra)
+        tiled = solve_batch(G, T, formulation=formulation, **{k: np.tile(v, (n, 1)) for k, v in row.items()},
+                            **{k: np.full(n, v) for k, v in extra.items()})
+        for name in ("forces", "objective", "multipliers", "gap", "residual", "steps"):
+            assert getattr(shared, name).tobytes() == getattr(tiled, name).tobytes(), (formulation, name)
+        assert list(shared.status) == list(tiled.status)
+
+
 def test_kernel_magnitude_rule_is_that_of_validate():
     """The kernel's per-case magnitude rule flags exactly the cases validate.out_of_range words, with its limits."""
     from eomopt.exact import drivers, validate

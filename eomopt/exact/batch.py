@@ -200,6 +200,7 @@ def _error_messages(status, G, torque, lower) -> dict[int, str]:
     magnitude rule, applied by the kernel and worded by :func:`~eomopt.exact.validate.out_of_range`)
     or outside the float range after scaling."""
     bad = np.flatnonzero(status == ERROR)
+    lower = np.broadcast_to(lower, (len(status), 6))  # a (1, 6) row holds for every case
     outside = out_of_range(G[bad], torque[bad], lower[bad]) if len(bad) else {}
     return {int(c): outside.get(k, "forces or objective weights outside the float range after scaling")
             for k, c in enumerate(bad)}

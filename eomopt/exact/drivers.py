@@ -7,7 +7,8 @@ its work arrays once (:mod:`eomopt.exact.layout`), releases the GIL
 formulation (the formulation is a runtime code), so a process compiles it once.
 
 Inputs are SI arrays: G (N, 3, 6) N·m per unit F, T (N, 3) N·m, lower / upper (N, 6) N,
-active (N, 6) bool, f0 / weights (N, 6), rho (N,) N. Outputs (SI): forces (N, 6) N,
+active (N, 6) bool, f0 / weights (N, 6), rho (N,) N; lower … weights may be one (1, 6) row
+and rho one (1,) value for every case. Outputs (SI): forces (N, 6) N,
 objective (N,), multipliers (N, 3) in objective units per N·m, status (N,) int8
 (:data:`STATUS_NAMES`), certified (N,) bool, figures (N, 5) (the KKT figures of
 :mod:`eomopt.exact.certify`, dimensionless), farkas (N, 3) unit certificate or NaN,
@@ -74,8 +75,9 @@ def outside_range(c, G, T, lower):
             g = max(g, abs(G[c, r, i]))
     t = max(abs(T[c, 0]), max(abs(T[c, 1]), abs(T[c, 2])))
     low = 0.0
+    cl = c if lower.shape[0] > 1 else 0
     for i in range(6):
-        v = lower[c, i]
+        v = lower[cl, i]
         if abs(v) < np.inf:
             low = max(low, abs(v))
     f = max(low, t / g if g > 0.0 else 0.0)
@@ -117,7 +119,7 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
     for c in range(start, stop):
         am = load_case(c, G, T, lower, upper, active, f0, weights, D)
         etau, gs = scale_case(D, IW, am)
-        sc, E = objective_coefficients(code, D, IW, am, rho[c], tie, gs)
+        sc, E = objective_coefficients(code, D, IW, am, rho[c if rho.shape[0] > 1 else 0], tie, gs)
         if sc != SCALE_OK:
             _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap,
                         residual)

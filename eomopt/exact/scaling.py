@@ -76,7 +76,8 @@ def ldexp(x, k):
 
 @jit
 def load_case(c, G, T, lower, upper, active, f0, weights, D):
-    """Copy case c's raw SI data into D (rows D_A, D_B, D_L, D_U; F0 into D_P and the l1
+    """Copy case c's raw SI data into D (the bounds, mask, F0 and weights from row c, or row 0 of a
+    (1, 6) array shared by every case) (rows D_A, D_B, D_L, D_U; F0 into D_P and the l1
     weights into D_Q, which :func:`objective_coefficients` replaces); returns the active mask.
 
     The kernels then take only the packed arrays (few array arguments per call).
@@ -86,13 +87,18 @@ def load_case(c, G, T, lower, upper, active, f0, weights, D):
         D[D_B, r] = T[c, r]
         for i in range(6):
             D[D_A + r, i] = G[c, r, i]
+    ca = c if active.shape[0] > 1 else 0  # a (1, 6) row holds for every case
+    cl = c if lower.shape[0] > 1 else 0
+    cu = c if upper.shape[0] > 1 else 0
+    cf = c if f0.shape[0] > 1 else 0
+    cw = c if weights.shape[0] > 1 else 0
     for i in range(6):
-        if active[c, i]:
+        if active[ca, i]:
             am |= 1 << i
-        D[D_L, i] = lower[c, i]
-        D[D_U, i] = upper[c, i]
-        D[D_P, i] = f0[c, i]
-        D[D_Q, i] = weights[c, i]
+        D[D_L, i] = lower[cl, i]
+        D[D_U, i] = upper[cu, i]
+        D[D_P, i] = f0[cf, i]
+        D[D_Q, i] = weights[cw, i]
     return am
 
 

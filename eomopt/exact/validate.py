@@ -36,12 +36,18 @@ def kernel_array(arr) -> np.ndarray:
 
 
 def per_case(name, value, n, default, *, dtype=float, width=6) -> np.ndarray:
-    """C-contiguous (n, width) array from None (the default), a (width,) row or an (n, width) array."""
+    """C-contiguous (n, width) array from an (n, width) array, or a (1, width) row shared by every
+    case from None (the default) or a (width,) row.
+
+    The kernels read row ``c`` of an (n, width) array and row 0 of a (1, width) one
+    (:func:`eomopt.exact.scaling.load_case`): a default or a shared row is neither
+    materialised for every case nor read from memory for each.
+    """
     if value is None:
-        return np.full((n, width), default, dtype=dtype)
+        return np.full((1, width), default, dtype=dtype)
     arr = real_array(value, name, kinds="biu" if dtype is bool else "fiu", dtype=dtype)
     if arr.shape == (width,):
-        arr = np.broadcast_to(arr, (n, width))
+        return kernel_array(arr.reshape(1, width))
     if arr.shape != (n, width):
         raise InputError(f"{name} must have shape ({width},) or ({n}, {width}), got {arr.shape}")
     return kernel_array(arr)
@@ -92,7 +98,8 @@ def positive(name, value, n, default=1.0):
 
 
 def validated(G, torque, lower, upper, active, f0, weights, rho):
-    """All inputs of :func:`eomopt.exact.batch.solve_batch`, checked and C-contiguous."""
+    """All inputs of :func:`eomopt.exact.batch.solve_batch`, checked and C-contiguous; bounds, masks,
+    f0, weights (and ρ) given for all cases at once are one row (:func:`per_case`)."""
     G, torque = geometry(G, torque)
     n = G.shape[0]
     lower, upper = bounds(lower, upper, n)
@@ -105,7 +112,7 @@ def validated(G, torque, lower, upper, active, f0, weights, rho):
     weights = positive("weights", weights, n)
     rho = real_array(rho, "rho")
     try:
-        rho = kernel_array(np.broadcast_to(rho, (n,)))
+        rho = kernel_array(rho.reshape(1) if rho.shape in ((), (1,)) else np.broadcast_to(rho, (n,)))
     except ValueError:
         raise InputError(f"rho must be a number of N or an ({n},) array, got shape {rho.shape}") from None
     bad = ~np.isfinite(rho) | (rho < 0)
