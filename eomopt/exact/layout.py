@@ -1,8 +1,10 @@
 """The packed per-case arrays every kernel works on (row indices, in one place).
 
-numba increfs and decrefs every array argument of a call that is not inlined (an atomic
-operation each); a kernel with thirty work arrays spends more time on that than on its
-arithmetic. So one case lives in three arrays, and kernels take row offsets into them:
+Every array argument of a call that is not inlined costs numba's calling convention a few
+words (and, with reference counting, an atomic operation each, which the internal kernels
+are compiled without: :func:`eomopt.exact.jit.jit`); a kernel with thirty work arrays
+spends more time on that than on its arithmetic. So one case lives in three arrays, and
+kernels take row offsets into them:
 
 * ``D`` (:data:`D_ROWS` × 6, float): the normalised problem (:mod:`eomopt.exact.scaling`):
   rows ``D_A`` … ``D_A+2`` the matrix A, row ``D_B`` the target b (columns 0–2) and a warm
