@@ -7,7 +7,8 @@ its work arrays once (:mod:`eomopt.exact.layout`), releases the GIL
 formulation (the formulation is a runtime code), so a process compiles it once.
 
 Inputs are SI arrays: G (N, 3, 6) N·m per unit F, T (N, 3) N·m, lower / upper (N, 6) N,
-active (N, 6) bool, f0 / weights (N, 6), rho (N,) N. Outputs (SI): forces (N, 6) N,
+active (N, 6) bool, f0 / weights (N, 6), rho (N,) N; lower … weights may be one (1, 6) row
+and rho one (1,) value for every case. Outputs (SI): forces (N, 6) N,
 objective (N,), multipliers (N, 3) in objective units per N·m, status (N,) int8
 (:data:`STATUS_NAMES`), certified (N,) bool, figures (N, 5) (the KKT figures of
 :mod:`eomopt.exact.certify`, dimensionless), farkas (N, 3) unit certificate or NaN,
@@ -57,6 +58,37 @@ def _linear_term_dominates(D, am):
     return False
 
 
+#: The magnitudes a case may have (:data:`eomopt.exact.validate.TINY` and ``HUGE``, copied: numba
+#: compiles globals in, and the cache stamp covers the kernels' own constants).
+TINY = 2.2250738585072014e-308
+HUGE = 1.7976931348623157e308
+
+
+@jit
+def outside_range(c, G, T, lower):
+    """Whether case c's magnitudes leave double precision: the rule of
+    :func:`eomopt.exact.validate.out_of_range` (which words the message), the same float
+    operations for one case, in the compiled loop instead of a numpy pass over the batch."""
+    g = 0.0
+    for r in range(3):
+        for i in range(6):
+            g = max(g, abs(G[c, r, i]))
+    t = max(abs(T[c, 0]), max(abs(T[c, 1]), abs(T[c, 2])))
+    low = 0.0
+    cl = c if lower.shape[0] > 1 else 0
+    for i in range(6):
+        v = lower[cl, i]
+        if abs(v) < np.inf:
+            low = max(low, abs(v))
+    f = max(low, t / g if g > 0.0 else 0.0)
+    gf = g * f
+    if g > 0.0 and not (g >= TINY and g <= HUGE):
+        return True
+    if f > 0.0 and not (f >= TINY and f <= HUGE):
+        return True
+    return g > 0.0 and f > 0.0 and not (gf >= TINY and gf <= HUGE)
+
+
 @jit
 def _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap, residual):
     for i in range(forces.shape[1]):
@@ -87,7 +119,7 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
     for c in range(start, stop):
         am = load_case(c, G, T, lower, upper, active, f0, weights, D)
         etau, gs = scale_case(D, IW, am)
-        sc, E = objective_coefficients(code, D, IW, am, rho[c], tie, gs)
+        sc, E = objective_coefficients(code, D, IW, am, rho[c if rho.shape[0] > 1 else 0], tie, gs)
         if sc != SCALE_OK:
             _error_case(c, forces, objective, multipliers, status, certified, figures, farkas, farkas_gap,
                         residual)
@@ -171,6 +203,15 @@ def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights,
             certified[c] = True
         else:
             status[c] = NOT_CONVERGED
+            certified[c] = False
+        if outside_range(c, G, T, lower):  # the command line's magnitude rule: no answer
+            for i in range(n):
+                forces[c, i] = np.nan
+            for a in range(3):
+                multipliers[c, a] = np.nan
+                residual[c, a] = np.nan
+            objective[c] = np.nan
+            status[c] = ERROR
             certified[c] = False
 
 
