@@ -212,8 +212,8 @@ def test_apply_many_equals_apply(points, muscles):
             assert isinstance(got, ProblemError) and str(got) == str(exc)
             continue
         assert got == want
-        for attr in ("wrap_radii", "wrap_insertions", "fixed_lengths", "f0", "column_scale"):
-            np.testing.assert_array_equal(getattr(got, attr), getattr(want, attr))
+        for attr in ("wrap_radii", "wrap_insertions", "wrap_centres", "fixed_lengths", "f0", "column_scale"):
+            assert getattr(got, attr).tobytes() == getattr(want, attr).tobytes(), attr
         assert batch_geometry(got, np.zeros((1, 3))).G.tobytes() == batch_geometry(want, np.zeros((1, 3))).G.tobytes()
     if points == ("origin", "pulley", "insertion"):
         assert 0 < invalid < len(samples)  # both paths exercised

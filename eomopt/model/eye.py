@@ -360,8 +360,11 @@ class EyeModel:
     @_frozen_array
     def wrap_radii(self) -> np.ndarray:
         """Wrapping radius of each muscle (m), shape (6,)."""
+        # |insertion| as numpy's axis reduction (not the BLAS dot of a 1-d norm): the same bits as the
+        # radii moved_models computes for a whole population at once
+        norms = np.linalg.norm(self.points("insertion"), axis=1)
         out = []
-        for m in self.muscles:
+        for m, norm in zip(self.muscles, norms.tolist()):
             if self.wrap_mode == "eyeball":
                 out.append(self.radius)
             elif m.wrap_radius is not None:
@@ -369,7 +372,7 @@ class EyeModel:
             elif self.wrap_mode == "sphere":
                 out.append(self.radius)
             else:
-                out.append(float(np.linalg.norm(m.insertion)))
+                out.append(norm)
         return np.array(out)
 
     @_frozen_array
@@ -481,6 +484,14 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
     state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
     # EyeModel.fixed_lengths of every copy in one pass: Muscle.fixed_length's reductions along the same
     # (last) axes, so the same bits; a population's geometry reads them for every copy
+    # the wrap radii, centres and insertions of every copy (EyeModel.wrap_radii, wrap_centres and
+    # wrap_insertions: the same element-wise operations and axis reductions, so the same bits)
+    radii = np.broadcast_to(np.where(np.isnan(fixed_r), np.linalg.norm(ins, axis=-1), fixed_r), (n, len(MUSCLES)))
+    if model.wrap_mode == "eyeball":
+        radii = np.full((n, len(MUSCLES)), float(model.radius))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wrap_ins = ins * (radii / np.linalg.norm(ins, axis=-1))[..., None]
+    centres = np.zeros((len(MUSCLES), 3))
     fixed = np.stack([np.sum(np.linalg.norm(np.diff(np.concatenate(
         [full[:, i, 0, None], np.broadcast_to(m.via_points, (n, *np.shape(m.via_points))), full[:, i, 1, None]],
         axis=1), axis=1), axis=2), axis=1) for i, m in enumerate(model.muscles)], axis=1)
@@ -500,5 +511,8 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
         copy.__dict__.update(state)
         copy.__dict__["muscles"] = tuple(muscles)
         copy.__dict__["_cached_fixed_lengths"] = fixed[s].copy()
+        copy.__dict__["_cached_wrap_radii"] = radii[s]
+        copy.__dict__["_cached_wrap_insertions"] = wrap_ins[s]
+        copy.__dict__["_cached_wrap_centres"] = centres
         out.append(copy)
     return out
