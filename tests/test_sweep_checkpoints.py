@@ -161,19 +161,46 @@ def test_truncated_chunk_is_recomputed(reference, tmp_path, monkeypatch):
     assert out.read_bytes() == data
 
 
-def test_collect_names_the_chunk_and_says_how_to_recover(reference, tmp_path):
-    """A chunk damaged after it was checked makes collect() raise a message naming the chunk and --resume."""
+def test_load_names_the_chunk_and_says_how_to_recover(reference, tmp_path):
+    """A chunk damaged after start() checked it makes load() raise a message naming the chunk and --resume."""
     spec, _ = reference
     chunk_list = chunks(expand(spec), spec.chunk_size)
     schema = runner_mod.SweepSchema.of(spec)
-    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size,
-                       (schema.table, schema.timing_table))
-    ckpt.start(False, chunk_list=chunk_list)
-    result = runner_mod.run_chunk(_payload(spec), 0, chunk_list[0])
-    ckpt.write(result)
+    tables = (schema.table, schema.timing_table)
+    first = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size, tables)
+    first.start(False, chunk_list=chunk_list)
+    first.write(runner_mod.run_chunk(_payload(spec), 0, chunk_list[0]))
+    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size, tables)
+    assert ckpt.start(True, chunk_list=chunk_list) == {0}
     _edit(ckpt.path(0), _change_a_set_name)
     with pytest.raises(EomoptError, match=r"chunk 0 .* digest.*--resume to recompute it"):
-        ckpt.collect(chunk_list[:1])
+        ckpt.load(0, chunk_list[0])
+
+
+def test_load_decodes_a_chunk_checked_by_start_without_checking_it_again(reference, tmp_path, monkeypatch):
+    """On resume each checkpoint is checked once (start) and decoded once (load); the chunk this run wrote is
+    decoded from its arrays, not read back."""
+    spec, _ = reference
+    chunk_list = chunks(expand(spec), spec.chunk_size)
+    schema = runner_mod.SweepSchema.of(spec)
+    tables = (schema.table, schema.timing_table)
+    first = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size, tables)
+    first.start(False, chunk_list=chunk_list)
+    result = runner_mod.run_chunk(_payload(spec), 0, chunk_list[0])
+    first.write(result)
+    reads = []
+    real_read = Checkpoints.read
+    monkeypatch.setattr(Checkpoints, "read", staticmethod(lambda p: reads.append(p) or real_read(p)))
+    fresh_rows, _ = first.load(0, chunk_list[0])
+    assert reads == []  # from the arrays it wrote
+    ckpt = Checkpoints(tmp_path / "o.csv", spec.fingerprint(), len(chunk_list), spec.chunk_size, tables)
+    checks = []
+    real_decode = Checkpoints._decode
+    monkeypatch.setattr(Checkpoints, "_decode", lambda self, *a, **k: checks.append(1) or real_decode(self, *a, **k))
+    assert ckpt.start(True, chunk_list=chunk_list) == {0} and len(checks) == 1
+    rows, _ = ckpt.load(0, chunk_list[0])
+    assert len(checks) == 1 and len(reads) == 2  # read by start and by load, checked by start only
+    assert rows.csv_text(17) == fresh_rows.csv_text(17)
 
 
 def test_chunk_digest_covers_every_value():

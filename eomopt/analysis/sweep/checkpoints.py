@@ -101,6 +101,8 @@ class Checkpoints:
         self.manifest = {"fingerprint": fingerprint, "n_chunks": n_chunks, "chunk_size": chunk_size,
                          "format": FORMAT}
         self.tables = tables
+        self._verified: dict = {}  # chunk -> the file's (inode, size, mtime) when start() checked it
+        self._fresh: dict = {}  # chunk -> the arrays this run just wrote, until load() takes them
 
     def path(self, chunk: int) -> Path:
         return self.dir / f"chunk-{chunk:06d}.npz"
@@ -146,6 +148,7 @@ class Checkpoints:
                 log.warning("checkpoint %s is corrupt (%s): deleting it; its chunk is recomputed", p, problem)
                 p.unlink(missing_ok=True)
                 continue
+            self._verified[index] = _signature(p)
             done.add(index)
         return done
 
@@ -198,13 +201,20 @@ class Checkpoints:
                     return "its timings do not match its cases", None, None
         return None, rows, timings
 
+    #: Chunks written by this run whose arrays are kept for :meth:`load` (the others it reads back).
+    KEEP_FRESH = 8
+
     def write(self, result: dict):
-        """Write a worker's result (``{"chunk", "arrays"}``, see :func:`chunk_arrays`) with its digest."""
+        """Write a worker's result (``{"chunk", "arrays"}``, see :func:`chunk_arrays`) with its digest; its arrays
+        stay in memory for :meth:`load` (up to :data:`KEEP_FRESH` chunks waiting for an earlier one)."""
         arrays = dict(result["arrays"])
         arrays["digest"] = np.frombuffer(chunk_digest(arrays).encode("ascii"), dtype=np.uint8)
         buf = io.BytesIO()
         np.savez(buf, **arrays)
         write_bytes_atomic(self.path(result["chunk"]), buf.getvalue(), what="checkpoint")
+        self._fresh[result["chunk"]] = arrays
+        while len(self._fresh) > self.KEEP_FRESH:
+            self._fresh.pop(max(self._fresh))  # the last in case order waits longest: read back from its file
 
     @staticmethod
     def read(path: Path) -> dict | None:
@@ -217,27 +227,35 @@ class Checkpoints:
             return None
 
     def load(self, i: int, cases) -> tuple[Columns, Columns]:
-        """(rows, timings) of chunk ``i`` (its ``cases``); raise if it is missing or corrupt."""
-        data = self.read(self.path(i))
-        problem, rows, timings = ("it is missing or unreadable", None, None) if data is None else \
-            self._decode(data, i, cases)
-        if problem is None and rows is None:
-            problem = "the checkpoints were opened without the sweep's tables"
+        """(rows, timings) of chunk ``i`` (its ``cases``), decoded once; raise if it is missing or corrupt.
+
+        A chunk this run wrote is decoded from the arrays it wrote (the file holds the same bytes); one
+        that :meth:`start` checked is read back and decoded without checking it again, unless its file
+        changed since (then it is checked in full, as every other).
+        """
+        if self.tables is None:
+            raise EomoptError("the checkpoints were opened without the sweep's tables")
+        data = self._fresh.pop(i, None)
+        trusted = data is not None
+        if data is None:
+            path = self.path(i)
+            sig = _signature(path)
+            trusted = sig is not None and self._verified.pop(i, None) == sig
+            data = self.read(path)
+        if data is None:
+            problem, rows, timings = "it is missing or unreadable", None, None
+        elif trusted:
+            try:
+                problem, rows, timings = (None, Columns.decode(self.tables[0], data, ROWS),
+                                          Columns.decode(self.tables[1], data, TIMINGS))
+            except EomoptError as exc:
+                problem, rows, timings = f"its rows are malformed ({exc})", None, None
+        else:
+            problem, rows, timings = self._decode(data, i, cases)
         if problem is not None:
             raise EomoptError(f"checkpoint of chunk {i} in {self.dir} is corrupt ({problem}); run the same "
                               "command again with --resume to recompute it, or without --resume to start over")
         return rows, timings
-
-    def chunks(self, chunk_list):
-        """Yield (rows, timings) of every chunk, in case order; raise if one is missing or corrupt."""
-        for i, cases in enumerate(chunk_list):
-            yield self.load(i, cases)
-
-    def collect(self, chunk_list) -> tuple[Columns, Columns]:
-        """Rows and timings of every chunk together (in memory: :meth:`chunks` streams them)."""
-        parts = list(self.chunks(chunk_list))
-        return (Columns.concat(self.tables[0], [r for r, _ in parts]),
-                Columns.concat(self.tables[1], [t for _, t in parts]))
 
     def remove(self):
         """Delete the checkpoint files this runner writes (and the JSON chunks of eomopt's earlier checkpoint
@@ -251,6 +269,15 @@ class Checkpoints:
             self.dir.rmdir()
         except OSError:
             log.warning("left %s in place: it holds files eomopt did not write", self.dir)
+
+
+def _signature(path: Path):
+    """(inode, size, modification time in ns) of a file, None when it is missing (a changed file is checked again)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 def checkpoint_dir(output) -> Path:

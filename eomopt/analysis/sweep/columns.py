@@ -29,6 +29,72 @@ NUMPY = {"float": np.float64, "int": np.int64, "bool": np.bool_}
 _EXACT = {"str": {str}, "bool": {bool}, "int": {int}, "float": {float, int}}
 
 
+class Text:
+    """A ``str`` column as int32 codes into its distinct values: what a checkpoint stores, and what a task
+    that knows its patterns builds without a Python string per row (a population repeats few set lists).
+
+    A sequence of str (``len``, iteration, indexing, ``==`` against a list); ``[k] = s`` sets one value.
+    """
+
+    __slots__ = ("codes", "values")
+
+    def __init__(self, codes, values):
+        self.codes = np.asarray(codes, dtype=np.int32)
+        self.values = list(values)
+
+    @classmethod
+    def of(cls, strings) -> "Text":
+        """The Text of a sequence of str (a Text as it is)."""
+        if isinstance(strings, Text):
+            return strings
+        index: dict = {}
+        codes = np.fromiter((index.setdefault(s, len(index)) for s in strings), dtype=np.int32, count=len(strings))
+        return cls(codes, index)
+
+    def canonical(self) -> "Text":
+        """The same strings, values in order of first use and each once (the encoding is then a function of the
+        strings alone, whichever way the column was built)."""
+        if not len(self.codes):
+            return Text(self.codes, [])
+        used, first, inverse = np.unique(self.codes, return_index=True, return_inverse=True)
+        order = np.argsort(first, kind="stable")
+        rank = np.empty(len(order), dtype=np.int32)
+        rank[order] = np.arange(len(order), dtype=np.int32)
+        values = [self.values[int(u)] for u in used[order]]
+        if len(set(values)) != len(values):  # the same string under two codes: merge them
+            return Text.of(self.tolist())
+        return Text(rank[np.asarray(inverse).reshape(-1)], values)
+
+    def array(self) -> np.ndarray:
+        """An object array of the strings."""
+        return np.array(self.values + [""], dtype=object)[:-1][self.codes]
+
+    def tolist(self) -> list:
+        return self.array().tolist()
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def __iter__(self):
+        return iter(self.tolist())
+
+    def __getitem__(self, k):
+        if isinstance(k, (int, np.integer)):
+            return self.values[int(self.codes[k])]
+        return self.array()[k].tolist()
+
+    def __setitem__(self, k: int, value: str) -> None:
+        if value not in self.values:
+            self.values.append(value)
+        self.codes[k] = self.values.index(value)
+
+    def __eq__(self, other):
+        return self.tolist() == (other.tolist() if isinstance(other, Text) else list(other))
+
+    def __repr__(self) -> str:
+        return f"Text({self.tolist()!r})"
+
+
 class Columns:
     """Rows of one table as columns.
 
@@ -36,7 +102,7 @@ class Columns:
         table: the :class:`eomopt.tables.Table` the rows belong to.
         cases: int64 (n,), the case of each row (rows of a case are consecutive).
         data: every column of ``table`` by name: a numpy array of its dtype, or for a
-            ``str`` column a list (or object array) of str.
+            ``str`` column a list (or object array) of str, or a :class:`Text`.
     """
 
     __slots__ = ("table", "cases", "data")
@@ -55,6 +121,13 @@ class Columns:
 
     def __len__(self) -> int:
         return len(self.cases)
+
+    def rows(self) -> list[dict]:
+        """The rows as dicts of Python values (for the per-row interfaces; the sweep itself never builds them)."""
+        names = [c.name for c in self.table.columns]
+        values = [self.data[n].tolist() if isinstance(self.data[n], (Text, np.ndarray)) else list(self.data[n])
+                  for n in names]
+        return [dict(zip(names, row)) for row in zip(*values)]
 
     # --- building -----------------------------------------------------------------------
     @classmethod
@@ -85,13 +158,20 @@ class Columns:
         if not parts:
             return cls(table, np.zeros(0, np.int64), {c.name: [] if c.dtype == "str" else
                                                       np.zeros(0, NUMPY[c.dtype]) for c in table.columns})
+        if len(parts) == 1:
+            return parts[0]
         cases = np.concatenate([p.cases for p in parts])
         order = np.argsort(cases, kind="stable")
         data = {}
         for c in table.columns:
             if c.dtype == "str":
-                joined = np.array([v for p in parts for v in p.data[c.name]], dtype=object)
-                data[c.name] = joined[order].tolist()
+                texts = [Text.of(p.data[c.name]) for p in parts]
+                values: dict = {}
+                codes = []
+                for t in texts:  # every part's codes into the union of their values
+                    remap = np.array([values.setdefault(v, len(values)) for v in t.values] + [0], dtype=np.int32)
+                    codes.append(remap[t.codes])
+                data[c.name] = Text(np.concatenate(codes)[order], values)
             else:
                 data[c.name] = np.concatenate([np.asarray(p.data[c.name], dtype=NUMPY[c.dtype]) for p in parts])[order]
         return cls(table, cases[order], data)
@@ -105,9 +185,9 @@ class Columns:
             if c.dtype != "str":
                 out[f"{prefix}{c.name}"] = np.ascontiguousarray(v, dtype=NUMPY[c.dtype])
                 continue
-            index: dict = {}
-            codes = np.fromiter((index.setdefault(s, len(index)) for s in v), dtype=np.int32, count=len(v))
-            encoded = [s.encode("utf-8") for s in index]
+            text = Text.of(v).canonical()
+            codes = text.codes
+            encoded = [s.encode("utf-8") for s in text.values]
             offsets = np.zeros(len(encoded) + 1, dtype=np.int64)
             np.cumsum([len(b) for b in encoded], out=offsets[1:])
             out[f"{prefix}{c.name}.codes"] = codes
@@ -137,7 +217,7 @@ class Columns:
                 values = [text[a:b].decode("utf-8") for a, b in zip(offsets[:-1].tolist(), offsets[1:].tolist())]
                 if len(codes) and (codes.min() < 0 or codes.max() >= len(values)):
                     raise EomoptError(f"column {c.name}: codes out of range")
-                data[c.name] = np.array(values + [""], dtype=object)[:-1][codes].tolist()
+                data[c.name] = Text(codes, values)
         except KeyError as exc:
             raise EomoptError(f"array {exc.args[0]} is missing") from None
         except UnicodeDecodeError:
@@ -161,13 +241,32 @@ class Columns:
             elif c.dtype == "bool":
                 text = np.where(np.asarray(v, dtype=bool), "True", "False").tolist()
             else:
-                quoted: dict = {}
-                text = [quoted.get(s) or quoted.setdefault(s, _quote(s, len(self.table.columns) == 1)) for s in v]
+                alone = len(self.table.columns) == 1
+                if isinstance(v, Text):  # each distinct value quoted once
+                    text = np.array([_quote(s, alone) for s in v.values] + [""], dtype=object)[v.codes].tolist()
+                else:
+                    quoted: dict = {}
+                    text = [quoted.get(s) or quoted.setdefault(s, _quote(s, alone)) for s in v]
             cols.append(text)
         lines = "\n".join(map(",".join, zip(*cols))) + "\n" if len(self) else ""
         if header:
-            lines = ",".join(_quote(n, False) for n in self.table.names) + "\n" + lines
+            lines = csv_header(self.table) + lines
         return lines
+
+    def counts(self, name: str) -> dict:
+        """{value: number of rows} of a ``str`` column."""
+        text = Text.of(self.data[name])
+        n = np.bincount(text.codes, minlength=len(text.values)) if len(text.codes) else np.zeros(len(text.values))
+        out: dict = {}
+        for value, k in zip(text.values, n.tolist()):
+            if k:
+                out[value] = out.get(value, 0) + int(k)
+        return out
+
+
+def csv_header(table) -> str:
+    """The header line of a table's CSV (column names quoted as the csv module would), with its ``\n``."""
+    return ",".join(_quote(n, False) for n in table.names) + "\n"
 
 
 def _float_text(a: np.ndarray, fmt: str) -> list:
