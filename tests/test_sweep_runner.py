@@ -434,7 +434,7 @@ def _model_of(spec):
 
 
 def test_default_workers_start_processes_only_where_the_search_pays(monkeypatch):
-    """Without --workers a search sweep gets one process per 5000 cases (at least one, at most the CPUs)."""
+    """Without --workers a search sweep gets one process per SEARCH_CASES_PER_PROCESS cases (1 to the CPUs)."""
     from types import SimpleNamespace
 
     monkeypatch.setattr(runner_mod.os, "cpu_count", lambda: 4)

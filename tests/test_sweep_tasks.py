@@ -166,48 +166,64 @@ def test_batched_geometry_equals_per_anatomy_geometry():
             assert getattr(geo, attr).tobytes() == getattr(own, attr).tobytes(), attr
 
 
+def _summary_of(batch, i: int, tested: np.ndarray) -> dict:
+    """The oracle: search_summary's fields of case i of a SearchMany, one case at a time from its arrays."""
+    from eomopt.exact.search import ROW_STATUSES
+    from eomopt.tables import FORCE_COLUMNS
+
+    labels, sizes = tasks._LABELS, tasks._SIZES
+    bal = batch.balanced[i] & tested
+    mini = batch.minimal[i] & tested
+    counts = np.bincount(batch.status_code[i][tested], minlength=len(ROW_STATUSES))
+    bad = dict(sorted((ROW_STATUSES[c], int(n)) for c, n in enumerate(counts) if c != 0 and n))
+    cost = batch.cost_l2[i]
+    order = sorted(np.flatnonzero(mini), key=lambda s: (cost[s], labels[s]))
+    out = {"n_balanced": int(bal.sum()), "n_minimal": len(order),
+           "minimal_sets": ";".join(labels[s] for s in order),
+           "balanced_sets": ";".join(labels[s] for s in np.flatnonzero(bal)),
+           "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
+           "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items())}
+    if order:
+        s = order[0]
+        out.update(best_set=labels[s], best_size=int(sizes[s]), best_cost_l2=float(cost[s]),
+                   best_cost_l1=float(batch.cost_l1[i, s]), best_margin=float(batch.margin[i, s]))
+        out.update({c: float(v) for c, v in zip(FORCE_COLUMNS, batch.forces[i, s])})
+    return out
+
+
 @pytest.mark.parametrize("max_size", [6, 4])
-def test_batch_summaries_equal_batch_summary(max_size):
-    """The columnar summaries equal batch_summary case by case (sets, order, status, best set, forces)."""
-    from eomopt.analysis.search import search_many
-    from eomopt.mechanics.motions import MOTIONS
-    from eomopt.mechanics.paths import batch_geometry
-
-    model = load_problem("kim2020")
-    rng = np.random.default_rng(7)
-    angles = np.column_stack([rng.uniform(-30, 30, 40), rng.uniform(-25, 25, 40), np.zeros(40)])
-    G = batch_geometry(model, angles).G
-    T = rng.normal(size=(40, 3)) * 1e-4
-    T[:len(MOTIONS)] = [np.eye(3)[i % 3] * (1e-4 if i < 3 else -1e-4) for i in range(len(MOTIONS))]
-    batch = search_many(G, T, max_size=6)
-    tested = tasks._SIZES <= max_size
-    many = tasks.batch_summaries(batch, tested)
-    assert len({r["balanced_sets"] for r in many}) > 1
-    for i, got in enumerate(many):
-        want = tasks.batch_summary(batch, i, tested)
-        assert got.keys() == want.keys()
-        for k, v in want.items():
-            assert got[k] == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got[k])), k
-
-
-def test_summary_columns_equal_the_summary_rows_bit_for_bit():
-    """The columnar summary rows of a perturbed search batch (invalid anatomies included) equal the dict
-    rows of batch_summaries + add_tensions value for value, bit for bit."""
-    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary", "max_size": 6},
+def test_summary_columns_equal_the_summary_of_each_case_bit_for_bit(max_size):
+    """The columnar summary rows of a perturbed search batch (invalid anatomies included) equal a per-case
+    summary of the same search arrays (and add_tensions) value for value, bit for bit."""
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"},
+                           "search": {"rows": "summary", "max_size": max_size},
                            "axes": {"problems": ["kim2020"], "motions": "all", "hill": [False]},
                            "perturbation": {"samples": 12, "sigma_mm": 2.0, "seed": 5}})
     payload = sweep_payload(spec)
     items = sweep_items(payload)
     block, _ = tasks.TASKS["search"].run_columns(payload, items)
-    rows = tasks.TASKS["search"].run(payload, items)
     assert block.cases.tolist() == [it.case.index for it in items]
     assert any(not it.valid for it in items)  # σ = 2 mm: some invalid anatomies, as rows too
+    want = {it.case.index: tasks.failed_row(payload["schema"], it.keys, tasks.INVALID_MODEL, it.model, payload)
+            for it in items if not it.valid}
+    tested = tasks._SIZES <= max_size
+    for todo, batch, _ in tasks.TASKS["search"]._searches(payload, [it for it in items if it.valid], {}):
+        k = 0
+        for _, model, _, members, *_ in todo:
+            for it in members:
+                row = payload["schema"].blank()
+                row.update(_summary_of(batch, k, tested))
+                tasks.add_tensions(row, model)
+                row.update(it.keys)
+                want[it.case.index] = row
+                k += 1
+    assert len({want[i]["balanced_sets"] for i in want}) > 1
     for k, it in enumerate(items):
-        (want,), _ = rows[it.case.index]
-        want["sigma_mm"] = tasks.sigma_of(spec, it.case.sample)
+        row = want[it.case.index]
+        row["sigma_mm"] = tasks.sigma_of(spec, it.case.sample)
         for c in payload["schema"].table.columns:
             got = block.data[c.name][k]
             if c.dtype == "float":
-                assert np.float64(want[c.name]).tobytes() == np.float64(got).tobytes(), (c.name, it.case)
+                assert np.float64(row[c.name]).tobytes() == np.float64(got).tobytes(), (c.name, it.case)
             else:
-                assert want[c.name] == got, (c.name, it.case)
+                assert row[c.name] == got, (c.name, it.case)

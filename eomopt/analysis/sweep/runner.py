@@ -6,12 +6,13 @@ and hands the chunks to an engine (:mod:`~eomopt.analysis.sweep.engines`). A wor
 its chunk's rows as columns (:mod:`~eomopt.analysis.sweep.columns`: one array per declared
 column, checked against the task's schema), and each finished chunk is written to
 ``FILE.csv.ckpt/chunk-NNNNNN.npz`` (temporary file, then rename), next to a manifest
-holding the spec's fingerprint. When every chunk is there the table is written *from the
-checkpoint files* — always, also in an uninterrupted run — chunk after chunk in case
-order, straight from the columns into the CSV (temporary file, then rename: only one
-chunk is in memory at a time, never a Python dict per row); the checkpoints are
-then removed. Each chunk carries a digest of its content, checked on resume, and a lock
-keeps a second sweep off the same output (see :mod:`~eomopt.analysis.sweep.checkpoints`).
+holding the spec's fingerprint. The table is written *from the checkpoints* — always, also
+in an uninterrupted run — chunk after chunk in case order as soon as a chunk and every
+chunk before it are checkpointed, straight from the columns into the CSV (temporary file,
+then rename: a few chunks in memory at a time, never a Python dict per row): a chunk this
+run wrote from the arrays it wrote to its file (the same bytes), a resumed one read back
+from its file; the checkpoints are then removed. Each chunk carries a digest of its
+content, checked on resume, and a lock keeps a second sweep off the same output (see :mod:`~eomopt.analysis.sweep.checkpoints`).
 Hence:
 
 * killed at any moment (SIGKILL included) and run again with ``resume=True``, a sweep
@@ -59,12 +60,13 @@ and ``error`` (the task raised; ``message`` holds the exception).
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import math
 import os
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
@@ -82,7 +84,10 @@ from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
     INVALID_MODEL,
     TASKS,
     Resolved,
+    add_phase,
     models_of,
+    phase,
+    phases,
     search_summary,
     simulate_magnitude,
     target_of,
@@ -213,28 +218,41 @@ def _quiet_solvers():
 
 
 def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
+    import numpy as np
+
     from eomopt.analysis.sweep.checkpoints import chunk_arrays
-    from eomopt.analysis.sweep.columns import Columns
+    from eomopt.analysis.sweep.columns import NUMPY, Columns, Text
 
     spec, schema = payload["spec"], payload["schema"]
     start = time.perf_counter()
-    models = models_of(payload, cases)
-    keys_of = _KeysOf(spec, payload)
-    items = [Resolved(case, keys_of(case), models[case.problem, case.sample]) for case in cases]
-    rows, outcomes = TASKS[spec.task].run_columns(payload, items)
+    with phases() as spent:
+        with phase("anatomies"):
+            models = models_of(payload, cases)
+        with phase("case keys"):
+            keys_of = _KeysOf(spec, payload)
+            items = [Resolved(case, keys_of(case), models[case.problem, case.sample]) for case in cases]
+        task_start = time.perf_counter()
+        rows, outcomes = TASKS[spec.task].run_columns(payload, items)
+        inside = sum(spent.values())
+        add_phase("task, other", time.perf_counter() - task_start - (inside - spent["anatomies"] - spent["case keys"]))
     # A batch's wall time, shared by its cases (the sidecar's case_time_s).
     per_case = (time.perf_counter() - start) / len(cases)
     timing = schema.timing_table
+    # straight into columns: the key values are case_keys' (typed), the timings floats
     data = {c.name: [it.keys[c.name] for it in items] for c in timing.columns if c.name in timing.keys}
-    data["case_time_s"] = [per_case] * len(items)
+    data["case_time_s"] = np.full(len(items), per_case)
     for c in TIMING_COLUMNS:
         if c in timing:
-            data[c] = [float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items]
-    timings = Columns.from_rows(timing, [it.case.index for it in items],
-                                [dict(zip(data, values)) for values in zip(*data.values())], "sweep timing")
+            data[c] = np.array([float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items])
+    data = {c.name: Text.of(data[c.name]) if c.dtype == "str" else np.asarray(data[c.name], dtype=NUMPY[c.dtype])
+            for c in timing.columns}
+    timings = Columns(timing, [it.case.index for it in items], data)
     first, last = cases[0].index, cases[-1].index
-    return {"chunk": chunk, "fingerprint": payload["fingerprint"], "cases": [first, last],
-            "arrays": chunk_arrays(chunk, payload["fingerprint"], (first, last), rows, timings)}
+    encode_start = time.perf_counter()
+    arrays = chunk_arrays(chunk, payload["fingerprint"], (first, last), rows, timings)
+    spent["chunk encoding"] = time.perf_counter() - encode_start
+    return {"chunk": chunk, "fingerprint": payload["fingerprint"], "cases": [first, last], "arrays": arrays,
+            "phases": spent, "wall_s": time.perf_counter() - start}
 
 
 class _KeysOf:
@@ -245,7 +263,7 @@ class _KeysOf:
         self.spec, self.payload, self.cache = spec, payload, {}
 
     def __call__(self, case: Case) -> dict:
-        key = case._replace(index=0, sample=0)
+        key = case[1:2] + case[3:]  # every axis but the index and the sample
         base = self.cache.get(key)
         if base is None:
             spec, model = self.spec, self.payload["models"][case.problem]
@@ -273,6 +291,11 @@ class SweepRun:
         chunks_resumed: chunks taken from checkpoints.
         elapsed_s: wall time of this call (s).
         engine: description of the engine.
+        phases: seconds by phase: this process's (cases, checkpoint writing, reading and decoding,
+            CSV text and writing, key check, worker start-up) and the chunks' (anatomies, case
+            keys, geometry and targets, the compiled search, its re-check and LP path, rows,
+            chunk encoding, the task's other work), these summed over every chunk and worker
+            (so they may add up to more than ``elapsed_s`` with several workers).
     """
 
     output: Path
@@ -284,12 +307,19 @@ class SweepRun:
     chunks_resumed: int
     elapsed_s: float
     engine: str
+    phases: dict = field(default_factory=dict)
 
 
-#: Cases of the search task per worker process below which another process does not pay:
-#: the checked search costs about a millisecond per case, a spawned worker seconds to start
-#: (interpreter, numpy, scipy, numba and the engine's cache) on 2 cores.
-SEARCH_CASES_PER_PROCESS = 5000
+#: Cases of the search task per worker process below which another process does not pay. In one
+#: process the compiled search already runs on every CPU (its threads, :mod:`eomopt.exact.parallel`);
+#: a worker process parallelises only the numpy and Python around it (the re-check, the rows,
+#: the anatomies), about 0.1-0.3 ms per case, against seconds of start-up per worker (interpreter,
+#: numpy, scipy, numba, the engine's cache) and the pickling of every chunk. Measured in one
+#: window on the shared 2 cores (load 7-8): the 61 x 61 gaze field (22,326 cases) 6.7-8.4 s in
+#: process against 19.6-25.4 s on 2 workers, the 1000-anatomy robustness (18,018) 9.0 s against
+#: 22.1 s, 10^4 population anatomies (60,006) 15.5-24.5 s against 28.8-29.3 s. So only the
+#: 10^5-anatomy population (600,006 cases) gets worker processes by default.
+SEARCH_CASES_PER_PROCESS = 100_000
 
 
 def workers_for(spec, n_cases: int) -> int:
@@ -353,6 +383,8 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
         log.info("sweep %s: %d cases in %d chunks, %d already done", spec.name, len(cases), len(chunk_list),
                  len(done))
         writer = _Writer(ckpt, chunk_list, schema, precision)
+        spent = writer.phases  # seconds by phase: the workers' (summed over chunks) and this process's
+        spent["cases, checkpoints found and problems"] = time.perf_counter() - t0
         engine_used = ["in-process"]
 
         def body():
@@ -362,13 +394,23 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
             yield from writer.ready(done)
             if todo:
                 n_workers = min(workers or workers_for(spec, sum(len(chunk_list[i]) for i in todo)), len(todo))
+                started = time.perf_counter()
                 eng = make_engine(engine, workers=n_workers, scheduler=scheduler)
                 engine_used[0] = eng.describe()
+                first = True
                 try:
                     with Progress(len(cases), initial=done_cases, unit="cases", desc=spec.name,
                                   enabled=progress) as bar:
                         for result in eng.map_unordered(run_chunk, payload, [(i, chunk_list[i]) for i in todo]):
-                            ckpt.write(result)
+                            if first and (getattr(eng, "workers", 1) > 1 or engine != "local"):
+                                # the first chunk's wait beyond its own time: starting the workers (imports)
+                                spent["worker start-up"] = max(0.0, time.perf_counter() - started
+                                                               - float(result.get("wall_s", 0.0)))
+                            first = False
+                            for name, seconds in result.get("phases", {}).items():
+                                spent[name] = spent.get(name, 0.0) + seconds
+                            with _timed(spent, "checkpoint writing"):
+                                ckpt.write(result)
                             bar.update(result["cases"][1] - result["cases"][0] + 1)
                             yield from writer.ready({result["chunk"]})
                 finally:
@@ -381,15 +423,28 @@ def run_sweep(spec, output, *, resume: bool = False, engine: str = "local", work
             write_parts_atomic(output, parts)
         finally:
             parts.close()  # a failed write stops the workers now (the generator's finally), not at garbage collection
-        tpath = writer.write_timings(timing_path(output))
+        with _timed(spent, "CSV writing"):
+            tpath = writer.write_timings(timing_path(output))
         statuses = writer.statuses
         description = engine_used[0]
-        ckpt.remove()
+        with _timed(spent, "checkpoint writing"):
+            ckpt.remove()
     run = SweepRun(output, tpath, len(cases), sum(statuses.values()), dict(sorted(statuses.items())),
-                   len(todo), len(done), time.perf_counter() - t0, description)
+                   len(todo), len(done), time.perf_counter() - t0, description, dict(spent))
     log.info("sweep %s: wrote %d rows to %s in %.1f s (%s)", spec.name, run.n_rows, output, run.elapsed_s,
              description)
+    log.info("sweep %s: time by phase (s; the workers' summed over their chunks) %s", spec.name,
+             json.dumps({k: round(v, 3) for k, v in run.phases.items()}))
     return run
+
+
+@contextlib.contextmanager
+def _timed(spent: dict, name: str):
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        spent[name] = spent.get(name, 0.0) + time.perf_counter() - start
 
 
 class _Writer:
@@ -408,32 +463,42 @@ class _Writer:
         self.next = 0
         self._written: set = set()
         self._key_hashes: set = set()  # 64-bit hashes of the key rows already written (duplicates across chunks)
+        self.phases: dict = {}
 
     def header(self) -> str:
-        return ",".join(self.schema.columns) + "\n"
+        from eomopt.analysis.sweep.columns import csv_header
+
+        return csv_header(self.schema.table)
 
     def ready(self, chunks):
         """Note ``chunks`` as checkpointed; yield the text of every chunk now next in case order."""
         self._written.update(chunks)
         while self.next in self._written:
             i = self.next
-            rows, timings = self.ckpt.load(i, self.chunk_list[i])
-            self._check_keys(rows)
-            for status in rows.data["status"]:
-                self.statuses[status] = self.statuses.get(status, 0) + 1
-            self.timing_parts.append(timings.csv_text(self.timing_digits).encode("utf-8"))
+            with _timed(self.phases, "checkpoint reading and decoding"):
+                rows, timings = self.ckpt.load(i, self.chunk_list[i])
+            with _timed(self.phases, "key check"):
+                self._check_keys(rows)
+            for status, k in rows.counts("status").items():
+                self.statuses[status] = self.statuses.get(status, 0) + k
+            with _timed(self.phases, "CSV text"):
+                self.timing_parts.append(timings.csv_text(self.timing_digits).encode("utf-8"))
+                text = rows.csv_text(self.row_digits)
             self._written.discard(i)
             self.next += 1
-            yield rows.csv_text(self.row_digits)
+            yield text
 
     def _check_keys(self, rows) -> None:
         """Refuse key rows that repeat, within this chunk (exactly) or across chunks (by a 64-bit hash of the
         key row: a false alarm needs a hash collision, odds about n² / 2⁶⁵, 1e-8 for 10⁶ rows), as the whole
         table's check did when it was held in memory (:meth:`eomopt.tables.Table.frame`)."""
+        from eomopt.analysis.sweep.columns import Text
+
         keys = list(self.schema.keys)
         if not keys or not len(rows):
             return
-        frame = pd.DataFrame({k: rows.data[k] for k in keys})
+        frame = pd.DataFrame({k: rows.data[k].array() if isinstance(rows.data[k], Text) else rows.data[k]
+                              for k in keys})
         dup = frame.duplicated(keep=False)
         hashes = pd.util.hash_pandas_object(frame, index=False).to_numpy().tolist()
         if not dup.any():
@@ -445,7 +510,6 @@ class _Writer:
         self._key_hashes.update(hashes)
 
     def write_timings(self, path) -> Path:
-        from eomopt.files import write_parts_atomic
+        from eomopt.analysis.sweep.columns import csv_header
 
-        return write_parts_atomic(path, [(",".join(self.schema.timing_table.names) + "\n").encode("utf-8"),
-                                         *self.timing_parts])
+        return write_parts_atomic(path, [csv_header(self.schema.timing_table).encode("utf-8"), *self.timing_parts])

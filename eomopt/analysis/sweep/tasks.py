@@ -28,6 +28,7 @@ path is deterministic, so resumed runs stay byte-identical.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import logging
 import math
@@ -62,6 +63,35 @@ def _state() -> dict:
     if st is None:
         st = _LOCAL.state = {"solvers": {}, "batch": {}, "models": OrderedDict(), "sources": {}}
     return st
+
+
+@contextlib.contextmanager
+def phase(name: str):
+    """Add the wall time of the block to phase ``name`` of the chunk this thread runs (see :func:`phases`)."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        add_phase(name, time.perf_counter() - start)
+
+
+def add_phase(name: str, seconds: float) -> None:
+    """Add ``seconds`` to phase ``name`` of the chunk this thread runs (nothing outside :func:`phases`)."""
+    got = _state().get("phases")
+    if got is not None:
+        got[name] = got.get(name, 0.0) + seconds
+
+
+@contextlib.contextmanager
+def phases():
+    """Collect the phase timings (s) of the chunk run inside the block into the dict it yields."""
+    st = _state()
+    outer = st.get("phases")
+    st["phases"] = collected = {}
+    try:
+        yield collected
+    finally:
+        st["phases"] = outer
 
 
 def force_solver(formulation: str, solver: str, rtol: float):
@@ -527,37 +557,6 @@ def search_summary(rows: list[dict]) -> dict:
     return out
 
 
-def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
-    """:func:`search_summary` of case ``i`` of a SearchBatch, straight from its arrays.
-
-    Args:
-        batch: an :class:`eomopt.exact.search.SearchBatch`.
-        i: the case.
-        tested: bool (63,), the subsets the spec tests (``max_size``).
-    """
-    from eomopt.exact.search import ROW_STATUSES
-
-    bal = batch.balanced[i] & tested
-    mini = batch.minimal[i] & tested
-    counts = np.bincount(batch.status_code[i][tested], minlength=len(ROW_STATUSES))
-    bad = dict(sorted((ROW_STATUSES[c], int(n)) for c, n in enumerate(counts) if c != 0 and n))
-    cost = batch.cost_l2[i]
-    order = sorted(np.flatnonzero(mini), key=lambda s: (cost[s], _LABELS[s]))
-    out = {
-        "n_balanced": int(bal.sum()), "n_minimal": len(order),
-        "minimal_sets": ";".join(_LABELS[s] for s in order),
-        "balanced_sets": ";".join(_LABELS[s] for s in np.flatnonzero(bal)),
-        "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
-        "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items()),
-    }
-    if order:
-        s = order[0]
-        out.update(best_set=_LABELS[s], best_size=int(_SIZES[s]), best_cost_l2=float(cost[s]),
-                   best_cost_l1=float(batch.cost_l1[i, s]), best_margin=float(batch.margin[i, s]))
-        out.update({c: float(v) for c, v in zip(FORCE_COLUMNS, batch.forces[i, s])})
-    return out
-
-
 def add_tensions(row: dict, model) -> dict:
     """Fill a summary row's ``tension_{m}_N`` from its ``force_{m}_N``: t = tension_scale ∘ F (N), as in SOLVE."""
     for m, scale in zip(MUSCLES, model.tension_scale):
@@ -565,58 +564,6 @@ def add_tensions(row: dict, model) -> dict:
         if f is not None and np.isfinite(f):
             row[f"tension_{m}_N"] = float(f) * float(scale)
     return row
-
-
-def batch_summaries(batch, tested: np.ndarray) -> list[dict]:
-    """:func:`batch_summary` of every case of a SearchBatch (the same dicts), columnar.
-
-    Counts, the best set and its numbers come from whole-array operations; the ``;``-joined
-    set lists and the status message are built once per distinct pattern of balanced sets
-    (a population repeats few of them) and looked up for every case.
-    """
-    from eomopt.exact.search import ROW_STATUSES
-
-    n = batch.balanced.shape[0]
-    bal = batch.balanced[:n] & tested
-    mini = batch.minimal[:n] & tested
-    codes = np.where(tested, batch.status_code[:n], 0)
-    counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
-    n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
-    sets_of, msg_of = {}, {}
-    order = np.argsort(np.array(_LABELS))  # label order for the cost ties
-    rank = np.empty(len(_LABELS), dtype=int)
-    rank[order] = np.arange(len(_LABELS))
-    out = []
-    for i in range(n):
-        key = bal[i].tobytes()
-        sets = sets_of.get(key)
-        if sets is None:
-            sets = sets_of[key] = ";".join(_LABELS[s] for s in np.flatnonzero(bal[i]))
-        ckey = counts[i].tobytes()
-        status_msg = msg_of.get(ckey)
-        if status_msg is None:
-            bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(counts[i]) if c != 0 and k))
-            status_msg = msg_of[ckey] = ("error" if "error" in bad else ("unproven" if bad else "ok"),
-                                         ", ".join(f"{v} subsets {k}" for k, v in bad.items()))
-        row = {"n_balanced": int(n_bal[i]), "n_minimal": int(n_min[i])}
-        if n_min[i]:
-            cost = batch.cost_l2[i]
-            subs = np.flatnonzero(mini[i])
-            if len(subs) > 1:
-                subs = sorted(subs.tolist(), key=lambda t: (cost[t], rank[t]))
-            row["minimal_sets"] = ";".join(_LABELS[t] for t in subs)
-            best = int(subs[0])
-        else:
-            row["minimal_sets"] = ""
-            best = None
-        row["balanced_sets"] = sets
-        row["status"], row["message"] = status_msg
-        if best is not None:
-            row.update(best_set=_LABELS[best], best_size=int(_SIZES[best]), best_cost_l2=float(batch.cost_l2[i, best]),
-                       best_cost_l1=float(batch.cost_l1[i, best]), best_margin=float(batch.margin[i, best]))
-            row.update(zip(FORCE_COLUMNS, batch.forces[i, best].tolist()))
-        out.append(row)
-    return out
 
 
 class SearchTask(Task):
@@ -660,7 +607,8 @@ class SearchTask(Task):
         if valid:
             try:
                 for todo, batch, timing in self._searches(payload, valid, out):
-                    block = summary_columns(payload, todo, batch)
+                    with phase("rows"):
+                        block = summary_columns(payload, todo, batch)
                     blocks.append(block)
                     timings.update(dict.fromkeys(block.cases.tolist(), timing))
             except Exception as exc:  # noqa: BLE001 - a failing batch is re-run case by case
@@ -683,6 +631,7 @@ class SearchTask(Task):
         # of them (a search call per perturbed anatomy cost more than its six targets' search)
         parts = {False: [], True: []}
         torques: dict = {}
+        started = time.perf_counter()
         for group, model, geo in self.geometries(payload, items, out):
             for hill in (False, True):
                 members = [it for it in group if bool(it.keys["hill"]) is hill]
@@ -697,6 +646,7 @@ class SearchTask(Task):
                 # the target depends on the model through its inertia only (target_torque): once per value
                 T = np.stack([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
                 parts[hill].append((group, model, geo, members, js, T, loads))
+        add_phase("geometry and targets", time.perf_counter() - started)
         for hill, todo in parts.items():
             if not todo:
                 continue
@@ -710,30 +660,27 @@ class SearchTask(Task):
             # Checked arrays; a subset the engine cannot settle was settled by the LP path.
             batch = search_many(G, T, lower=lower, upper=upper, rtol=spec.options["rtol"], inertia=inertia,
                                 max_size=max_size)
-            yield todo, batch, {"solve_time_s": (time.perf_counter() - start) / len(T)}
+            took = time.perf_counter() - start
+            kernel = min(float(getattr(batch, "elapsed_s", 0.0) or 0.0), took)
+            add_phase("search: compiled search_batch", kernel)
+            add_phase("search: re-check and LP path", took - kernel)
+            yield todo, batch, {"solve_time_s": took / len(T)}
 
     def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
         from eomopt.analysis.search import batch_rows
 
         spec, schema = payload["spec"], payload["schema"]
         max_size = spec.options["max_size"]
-        tested = _SIZES <= max_size
-        summary = spec.options["rows"] == "summary"
         out: dict[int, Outcome] = {}
         for todo, batch, timing in self._searches(payload, items, out):
+            if spec.options["rows"] == "summary":  # the rows of run_columns' summary columns
+                block = summary_columns(payload, todo, batch)
+                out.update((case, ([row], timing)) for case, row in zip(block.cases.tolist(), block.rows()))
+                continue
             k = 0
-            summaries = batch_summaries(batch, tested) if summary else None
             for group, model, geo, members, _, T, loads in todo:
-                source = None if summary else source_row(payload, group[0].case.problem)
+                source = source_row(payload, group[0].case.problem)
                 for m, it in enumerate(members):
-                    if summary:
-                        row = schema.blank()
-                        row.update(summaries[k])
-                        add_tensions(row, model)
-                        row.update(it.keys)
-                        out[it.case.index] = [row], timing
-                        k += 1
-                        continue
                     keys = it.keys
                     base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
                             "pitch_deg": keys["pitch_deg"], "roll_deg": keys["roll_deg"], "hill": keys["hill"],
@@ -759,28 +706,31 @@ def _cached_target(cache: dict, spec, payload, case, model) -> np.ndarray:
     return t
 
 
-def _pattern_strings(patterns: np.ndarray, label) -> list:
-    """``label(row)`` of every row of a 2-d array of small non-negative integers (< 256) or bools,
-    computed once per distinct row (rows compared as bytes)."""
+def _pattern_text(patterns: np.ndarray, label):
+    """:class:`~eomopt.analysis.sweep.columns.Text` of ``label(row)`` for every row of a 2-d array of small
+    non-negative integers (< 256) or bools: ``label`` is called once per distinct row (rows compared as bytes)
+    and no string is made per row."""
+    from eomopt.analysis.sweep.columns import Text
+
     if len(patterns) == 0:
-        return []
+        return Text(np.zeros(0, np.int32), [])
     rows = np.ascontiguousarray(patterns, dtype=np.uint8)
     keys = rows.view(np.dtype((np.void, rows.shape[1]))).reshape(-1)
     _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    texts = np.array([label(patterns[i]) for i in first] + [""], dtype=object)[:-1]
-    return texts[np.asarray(inverse).reshape(-1)].tolist()
+    return Text(np.asarray(inverse).reshape(-1), [label(patterns[i]) for i in first])
 
 
 def summary_columns(payload, todo, batch):
-    """The summary rows of a searched batch as Columns of the sweep's table: the same values as
-    :func:`batch_summaries` and :func:`add_tensions` (bit for bit), from whole-array operations.
+    """The summary rows of a searched batch as Columns of the sweep's table: the values of the per-case
+    summary (:func:`search_summary` of the same subsets' rows, with :func:`add_tensions`), from whole-array
+    operations; the text columns as codes into their distinct values.
 
     Args:
         payload: the sweep's payload.
         todo: the batch's (group, model, geo, members, js, T, loads) records, in row order.
         batch: their :class:`eomopt.analysis.search.SearchMany`.
     """
-    from eomopt.analysis.sweep.columns import Columns
+    from eomopt.analysis.sweep.columns import Columns, Text
     from eomopt.exact.search import ROW_STATUSES
 
     spec, table = payload["spec"], payload["schema"].table
@@ -794,7 +744,7 @@ def summary_columns(payload, todo, batch):
     codes = np.where(tested, batch.status_code[:n], 0)
     counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
     n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
-    # minimal sets first, by increasing l2 cost, ties by label (batch_summaries' order)
+    # minimal sets first, by increasing l2 cost, ties by label (search_summary's order)
     order_labels = np.argsort(np.array(_LABELS))
     rank = np.empty(len(_LABELS), dtype=np.int64)
     rank[order_labels] = np.arange(len(_LABELS))
@@ -802,12 +752,18 @@ def summary_columns(payload, todo, batch):
     order = np.lexsort((np.broadcast_to(rank, cost.shape), cost, ~mini), axis=-1)
     ordered = np.where(np.arange(len(_LABELS))[None, :] < n_min[:, None], order, len(_LABELS))
 
-    def status_of(count):
-        bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(count) if c != 0 and k))
-        return ("error" if "error" in bad else ("unproven" if bad else "ok")) + "\0" + \
-            ", ".join(f"{v} subsets {k}" for k, v in bad.items())
+    def bad_of(count):
+        return dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(count) if c != 0 and k))
 
-    status_msg = [t.split("\0", 1) for t in _pattern_strings(counts, status_of)]
+    def status_of(count):
+        bad = bad_of(count)
+        return "error" if "error" in bad else ("unproven" if bad else "ok")
+
+    # one status and one message per distinct pattern of row statuses
+    statuses = _pattern_text(counts, status_of)
+    first = np.unique(statuses.codes, return_index=True)[1]
+    messages = Text(statuses.codes, [", ".join(f"{v} subsets {k}" for k, v in bad_of(counts[i]).items())
+                                     for i in first.tolist()])
     has = n_min > 0
     rows = np.arange(n)
     best = np.where(has, order[:, 0], 0)
@@ -815,16 +771,16 @@ def summary_columns(payload, todo, batch):
     forces = np.where(has[:, None], batch.forces[rows, best], np.nan)
     with np.errstate(invalid="ignore", over="ignore"):
         tensions = np.where(np.isfinite(forces), forces * scale, np.nan)
-    labels = np.array(_LABELS + [""], dtype=object)
-    data = {name: [it.keys[name] for it in members] for name in table.keys}
+    keys = {name: [it.keys[name] for it in members] for name in table.keys}
+    data = {name: Text.of(v) if table.column(name).dtype == "str" else v for name, v in keys.items()}
     data.update({
         "sigma_mm": [sigma_of(spec, it.case.sample) for it in members],
-        "status": [sm[0] for sm in status_msg],
-        "message": [sm[1] for sm in status_msg],
+        "status": statuses,
+        "message": messages,
         "n_balanced": n_bal.astype(np.int64), "n_minimal": n_min.astype(np.int64),
-        "minimal_sets": _pattern_strings(ordered, lambda u: ";".join(_LABELS[t] for t in u if t < len(_LABELS))),
-        "balanced_sets": _pattern_strings(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
-        "best_set": labels[np.where(has, best, len(_LABELS))].tolist(),
+        "minimal_sets": _pattern_text(ordered, lambda u: ";".join(_LABELS[t] for t in u if t < len(_LABELS))),
+        "balanced_sets": _pattern_text(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
+        "best_set": Text(np.where(has, best, len(_LABELS)), _LABELS + [""]),
         "best_size": np.where(has, _SIZES[best], 0).astype(np.int64),
         "best_cost_l2": np.where(has, batch.cost_l2[rows, best], nan),
         "best_cost_l1": np.where(has, batch.cost_l1[rows, best], nan),
@@ -837,7 +793,7 @@ def summary_columns(payload, todo, batch):
         if c.dtype != "str":
             data[c.name] = np.asarray(data[c.name], dtype={"float": np.float64, "int": np.int64,
                                                             "bool": np.bool_}[c.dtype])
-        elif not all(type(v) is str for v in data[c.name]):
+        elif not all(type(v) is str for v in data[c.name].values):
             raise EomoptError(f"sweep: column {c.name} expects str")
     return Columns(table, [it.case.index for it in members], data)
 
@@ -892,5 +848,5 @@ def simulate_magnitude(spec, model) -> float:
 
 
 __all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
-           "batch_solver", "batch_summaries", "batch_summary", "columns_of", "force_solver", "models_of",
+           "batch_solver", "columns_of", "force_solver", "models_of",
            "search_summary", "sigma_of", "summary_columns"]
