@@ -442,3 +442,28 @@ def test_default_workers_start_processes_only_where_the_search_pays(monkeypatch)
     search, solve = SimpleNamespace(task="search"), SimpleNamespace(task="solve")
     assert [runner_mod.workers_for(search, n) for n in (1, per - 1, 2 * per, 100 * per)] == [1, 1, 2, 4]
     assert runner_mod.workers_for(solve, 1) == 4
+
+
+def test_sweep_run_says_where_its_time_went(tmp_path):
+    """SweepRun.phases holds this process's phases and the chunks' (anatomies, the search and its re-check,
+    rows, encoding), each a non-negative number of seconds, adding up to at most the wall time in one process."""
+    spec = load_spec(write_spec(tmp_path, """
+        [sweep]
+        name = "phases"
+        task = "search"
+        [axes]
+        problems = ["kim2020"]
+        motions = ["adduction", "elevation"]
+        [perturbation]
+        samples = 3
+        sigma_mm = 0.5
+        [search]
+        rows = "summary"
+        max_size = 3
+        """))
+    run = run_sweep(spec, tmp_path / "o.csv", workers=1, progress=False)
+    for name in ("anatomies", "case keys", "geometry and targets", "search: compiled search_batch",
+                 "search: re-check and LP path", "rows", "chunk encoding", "checkpoint writing",
+                 "checkpoint reading and decoding", "CSV text"):
+        assert name in run.phases and run.phases[name] >= 0, name
+    assert sum(run.phases.values()) <= run.elapsed_s * 1.01 + 0.01

@@ -227,3 +227,30 @@ def test_summary_columns_equal_the_summary_of_each_case_bit_for_bit(max_size):
                 assert np.float64(row[c.name]).tobytes() == np.float64(got).tobytes(), (c.name, it.case)
             else:
                 assert row[c.name] == got, (c.name, it.case)
+
+
+@pytest.mark.parametrize("task, axes", [
+    ("solve", {"formulations": ["l2", "l1"], "solvers": ["exact"], "muscles": ["all", "MR+SR+IR"],
+               "loads": ["inertial", "orbital"], "magnitudes_Nm": [1e-5, 2e-5]}),
+    ("search", {"hill": [False, True]}),
+])
+def test_key_columns_equal_case_keys(task, axes):
+    """The columnar key values of a chunk's cases equal case_keys of each case (types, values, every bit)."""
+    from eomopt.analysis.sweep.cases import case_keys, expand
+
+    body = {"sweep": {"name": "t", "task": task}, "perturbation": {"samples": 2, "sigma_mm": 0.5},
+            "axes": {"problems": ["kim2020", "seekid"], "motions": ["adduction", "intorsion"],
+                     "orientation": {"mode": "listing", "yaw_deg": [-20, 5], "pitch_deg": [10]}, **axes}}
+    spec = spec_from_dict(body)
+    payload = sweep_payload(spec)
+    cases = expand(spec)[3:]
+    names = [c.name for c in payload["schema"].timing_table.columns if c.name in payload["schema"].timing_table.keys]
+    got = tasks.key_columns(payload, cases, names)
+    for k, case in enumerate(cases):
+        magnitude = tasks.magnitude_of(spec, payload["models"][case.problem], case)
+        want = case_keys(spec, case, magnitude_Nm=magnitude)
+        for name in names:
+            value = got[name][k]
+            assert type(value.item() if isinstance(value, np.generic) else value) is type(want[name]), name
+            assert np.asarray(value).tobytes() == np.asarray(want[name]).tobytes() if isinstance(want[name], float) \
+                else value == want[name], name

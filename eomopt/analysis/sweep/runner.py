@@ -12,8 +12,8 @@ chunk before it are checkpointed, straight from the columns into the CSV (tempor
 then rename: a few chunks in memory at a time, never a Python dict per row): a chunk this
 run wrote from the arrays it wrote to its file (the same bytes), a resumed one read back
 from its file; the checkpoints are then removed. Each chunk carries a digest of its
-content, checked on resume, and a lock keeps a second sweep off the same output (see :mod:`~eomopt.analysis.sweep.checkpoints`).
-Hence:
+content, checked on resume, and a lock keeps a second sweep off the same output (see
+:mod:`~eomopt.analysis.sweep.checkpoints`). Hence:
 
 * killed at any moment (SIGKILL included) and run again with ``resume=True``, a sweep
   re-runs only the chunks with no checkpoint and writes the same bytes as an
@@ -69,8 +69,6 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pandas as pd
-
 from eomopt.analysis.sweep.cases import Case, case_keys, chunks, expand
 from eomopt.analysis.sweep.checkpoints import (  # noqa: F401 - SweepLockedError re-exported
     Checkpoints,
@@ -85,6 +83,8 @@ from eomopt.analysis.sweep.tasks import (  # noqa: F401 - re-exported
     TASKS,
     Resolved,
     add_phase,
+    key_columns,
+    magnitude_of,
     models_of,
     phase,
     phases,
@@ -180,7 +180,7 @@ class SweepSchema:
         """Return ``row`` restricted to the schema, values coerced; raise on a missing column or a bad type."""
         return self.table.check_row(row, where)
 
-    def frame(self, rows: list[dict]) -> pd.DataFrame:
+    def frame(self, rows: list[dict]) -> "pd.DataFrame":  # noqa: F821 - pandas is imported by the table
         """DataFrame of validated rows with the declared dtypes; keys checked unique."""
         return self.table.frame(rows)
 
@@ -238,8 +238,8 @@ def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
     # A batch's wall time, shared by its cases (the sidecar's case_time_s).
     per_case = (time.perf_counter() - start) / len(cases)
     timing = schema.timing_table
-    # straight into columns: the key values are case_keys' (typed), the timings floats
-    data = {c.name: [it.keys[c.name] for it in items] for c in timing.columns if c.name in timing.keys}
+    # straight into columns: the key values from the cases' axes, the timings floats
+    data = key_columns(payload, cases, timing.keys)
     data["case_time_s"] = np.full(len(items), per_case)
     for c in TIMING_COLUMNS:
         if c in timing:
@@ -266,12 +266,8 @@ class _KeysOf:
         key = case[1:2] + case[3:]  # every axis but the index and the sample
         base = self.cache.get(key)
         if base is None:
-            spec, model = self.spec, self.payload["models"][case.problem]
-            try:
-                magnitude = simulate_magnitude(spec, model) if spec.task == "simulate" else \
-                    target_of(spec, case, model)[1]
-            except EomoptError:
-                magnitude = math.nan
+            spec = self.spec
+            magnitude = magnitude_of(spec, self.payload["models"][case.problem], case)
             base = self.cache[key] = case_keys(spec, case, magnitude_Nm=magnitude)
         return {**base, "sample": int(case.sample)}
 
@@ -491,22 +487,36 @@ class _Writer:
     def _check_keys(self, rows) -> None:
         """Refuse key rows that repeat, within this chunk (exactly) or across chunks (by a 64-bit hash of the
         key row: a false alarm needs a hash collision, odds about n² / 2⁶⁵, 1e-8 for 10⁶ rows), as the whole
-        table's check did when it was held in memory (:meth:`eomopt.tables.Table.frame`)."""
+        table's check did when it was held in memory (:meth:`eomopt.tables.Table.frame`). Floats are compared
+        by their bits (NaN equals NaN, as there)."""
+        import numpy as np
+
         from eomopt.analysis.sweep.columns import Text
 
         keys = list(self.schema.keys)
         if not keys or not len(rows):
             return
-        frame = pd.DataFrame({k: rows.data[k].array() if isinstance(rows.data[k], Text) else rows.data[k]
-                              for k in keys})
-        dup = frame.duplicated(keep=False)
-        hashes = pd.util.hash_pandas_object(frame, index=False).to_numpy().tolist()
-        if not dup.any():
-            seen = [h in self._key_hashes for h in hashes]
-            dup = pd.Series(seen)
-        if dup.any():
-            raise EomoptError(f"{self.schema.table.name} table: duplicate key rows, e.g. "
-                              f"{frame[dup.to_numpy()].iloc[0].to_dict()}")
+        columns = []
+        for k in keys:
+            v = rows.data[k]
+            if isinstance(v, Text):
+                columns.append(v.tolist())
+            elif isinstance(v, np.ndarray) and v.dtype == np.float64:
+                columns.append((v + 0.0).view(np.int64).tolist())  # + 0.0: -0.0 as 0.0, as pandas compares
+            else:
+                columns.append(np.asarray(v).tolist())
+        key_rows = list(zip(*columns))
+        hashes = [hash(r) for r in key_rows]
+        dup = None
+        if len(set(key_rows)) != len(key_rows):
+            seen: set = set()
+            dup = next(k for k, r in enumerate(key_rows) if r in seen or seen.add(r))
+        else:
+            dup = next((k for k, h in enumerate(hashes) if h in self._key_hashes), None)
+        if dup is not None:
+            example = {k: rows.data[k][dup] if isinstance(rows.data[k], Text) else
+                       np.asarray(rows.data[k])[dup].item() for k in keys}
+            raise EomoptError(f"{self.schema.table.name} table: duplicate key rows, e.g. {example}")
         self._key_hashes.update(hashes)
 
     def write_timings(self, path) -> Path:

@@ -36,9 +36,11 @@ import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from eomopt.analysis.sweep.cases import Case
 from eomopt.errors import EomoptError, ProblemError
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.model.source import file_source
@@ -185,6 +187,59 @@ def target_of(spec, case, model) -> tuple[dict, float]:
     return {"torque": vec, "magnitude": magnitude}, float(used)
 
 
+def magnitude_of(spec, model, case) -> float:
+    """The ``magnitude_Nm`` key of a case (N·m): the torque magnitude used, NaN when its target cannot be built."""
+    try:
+        return simulate_magnitude(spec, model) if spec.task == "simulate" else target_of(spec, case, model)[1]
+    except EomoptError:
+        return math.nan
+
+
+def key_columns(payload, cases, names) -> dict:
+    """The key columns ``names`` of ``cases`` as :func:`~eomopt.analysis.sweep.cases.case_keys` gives them, but
+    as arrays and :class:`~eomopt.analysis.sweep.columns.Text` straight from the cases' axis positions."""
+    from eomopt.analysis.sweep.columns import Text
+
+    spec = payload["spec"]
+    pos = np.array(cases, dtype=np.int64).reshape(len(cases), -1)  # the Case fields, one row per case
+    f = {name: pos[:, k] for k, name in enumerate(Case._fields)}
+    out = {}
+    for name in names:
+        if name == "problem":
+            out[name] = Text(f["problem"], spec.problem_names)
+        elif name == "sample":
+            out[name] = f["sample"].copy()
+        elif name == "motion":
+            out[name] = Text(f["target"], spec.target_labels())
+        elif name == "magnitude_Nm":
+            combos, inverse = np.unique(pos[:, [1, 3, 4]], axis=0, return_inverse=True)
+            values = [magnitude_of(spec, payload["models"][int(p)], _AxisCase(int(p), int(t), int(m)))
+                      for p, t, m in combos]
+            out[name] = np.array(values, dtype=np.float64)[np.asarray(inverse).reshape(-1)]
+        elif name == "load":
+            out[name] = Text(f["load"], spec.loads)
+        elif name in ("yaw_deg", "pitch_deg", "roll_deg"):
+            angles = np.array(spec.orientation.angles(), dtype=np.float64).reshape(-1, 3)
+            out[name] = angles[f["orientation"], ("yaw_deg", "pitch_deg", "roll_deg").index(name)]
+        elif name == "hill":
+            out[name] = np.array([bool(h) for h in spec.hill], dtype=bool)[f["hill"]]
+        elif name == "muscles":
+            out[name] = Text(f["muscles"], spec.muscles)
+        elif name in ("formulation", "solver"):
+            out[name] = Text(f["pair"], [pair[0 if name == "formulation" else 1] for pair in spec.pairs])
+        else:
+            raise EomoptError(f"sweep: no key column {name!r}")
+    return out
+
+
+class _AxisCase(NamedTuple):
+    """The axes target_of reads of a case."""
+
+    problem: int
+    target: int
+    magnitude: int
+
+
 def load_torque_of(model, load: str, orientation) -> np.ndarray:
     """The orbit's part of a case's target torque (N·m): its elastic torque at the orientation for the
     ``orbital`` load (the eye at rest), 0 for ``inertial`` (:mod:`eomopt.mechanics.orbit`)."""
@@ -211,9 +266,12 @@ def failed_row(schema, keys, status, exc, payload) -> dict:
     return row
 
 
-@dataclass(frozen=True)
-class Resolved:
-    """A case with its key values and its model (or the ProblemError that makes it invalid)."""
+class Resolved(NamedTuple):
+    """A case with its key values and its model (or the ProblemError that makes it invalid).
+
+    A named tuple (a population chunk makes thousands: a frozen dataclass cost more to build than the
+    case's share of the search).
+    """
 
     case: object
     keys: dict
@@ -296,6 +354,14 @@ class Task:
 def sigma_of(spec, sample: int) -> float:
     """The ``sigma_mm`` of a case: the perturbation's σ, 0 for the nominal anatomy (sample 0) or none."""
     return 0.0 if spec.perturbation is None or sample == 0 else float(spec.perturbation.sigma_mm)
+
+
+def sigmas_of(spec, samples) -> np.ndarray:
+    """:func:`sigma_of` of every sample."""
+    samples = np.asarray(samples, dtype=np.int64)
+    if spec.perturbation is None:
+        return np.zeros(len(samples))
+    return np.where(samples == 0, 0.0, float(spec.perturbation.sigma_mm))
 
 
 def columns_of(payload, items: list[Resolved], outcomes: dict):
@@ -771,10 +837,10 @@ def summary_columns(payload, todo, batch):
     forces = np.where(has[:, None], batch.forces[rows, best], np.nan)
     with np.errstate(invalid="ignore", over="ignore"):
         tensions = np.where(np.isfinite(forces), forces * scale, np.nan)
-    keys = {name: [it.keys[name] for it in members] for name in table.keys}
-    data = {name: Text.of(v) if table.column(name).dtype == "str" else v for name, v in keys.items()}
+    cases = [it.case for it in members]
+    data = key_columns(payload, cases, table.keys)
     data.update({
-        "sigma_mm": [sigma_of(spec, it.case.sample) for it in members],
+        "sigma_mm": sigmas_of(spec, data["sample"] if "sample" in data else [c.sample for c in cases]),
         "status": statuses,
         "message": messages,
         "n_balanced": n_bal.astype(np.int64), "n_minimal": n_min.astype(np.int64),
