@@ -35,16 +35,25 @@ engine="lp")`` (a HiGHS balance LP and DAQP/Clarabel solves per subset), timed o
 sweep is run twice: the first run of a process includes loading the engine from numba's
 on-disk cache; ``--cold`` also runs one workload with the cache disabled
 (an empty ``NUMBA_CACHE_DIR``), i.e. with the engine's compile time. Timings are reported,
-never asserted; the machine's load average is recorded before and after, and the targets
-are judged only when it stayed at most 1.5 (:mod:`machine`); ratios within one run stay
-the headline.
+never asserted. Each timed run first waits (``--quiet-timeout``, default 240 s) until the
+1-minute load falls below ``--quiet-load`` (default 1.0), so that one workload's own load
+does not count against the next, records the 1-minute load before and after it and samples
+every 0.5 s the runnable threads of the processes *outside* this benchmark's process tree
+(its sweep workers and the commands it starts are its own); a target is judged only when
+the load before its run was at most 1.5 and the others' mean during it at most 1.5
+(:class:`machine.Window`). Each missed target gets a "where the time goes" section: the
+sweep's phase timings (:attr:`eomopt.analysis.sweep.SweepRun.phases`, for the population
+from its ``-v`` log) or reproduce's wall time per step, measured in the same run. Ratios
+within one run stay the headline.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
@@ -56,7 +65,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from machine import LOAD_LIMIT, LoadRecord  # noqa: E402
+from machine import LOAD_LIMIT, QUIET_LOAD, QUIET_TIMEOUT_S, LoadRecord, Window  # noqa: E402
 
 WORKLOADS = ("gaze-field", "gaze-field-61", "robustness-quick", "robustness", "formulation-comparison-quick",
              "reproduce")
@@ -79,12 +88,15 @@ def _spec(name: str):
     return spec_from_dict(data)
 
 
-def _sweep(spec, folder: Path, workers: int) -> tuple[float, int]:
+def _sweep(spec, folder: Path, workers: int, quiet) -> tuple[float, int, dict, Window]:
+    """(wall time s, cases, phase timings, load window) of one sweep, after waiting for a quiet machine."""
     from eomopt.analysis.sweep import run_sweep
 
-    start = time.perf_counter()
-    run = run_sweep(spec, folder / f"{spec.name}.csv", workers=workers, progress=False)
-    return time.perf_counter() - start, run.n_cases
+    with quiet() as window:
+        start = time.perf_counter()
+        run = run_sweep(spec, folder / f"{spec.name}.csv", workers=workers, progress=False)
+        seconds = time.perf_counter() - start
+    return seconds, run.n_cases, run.phases, window
 
 
 def _peer(spec, n: int) -> tuple[float, int]:
@@ -114,10 +126,34 @@ def _peer(spec, n: int) -> tuple[float, int]:
     return (time.perf_counter() - start) / len(prepared), len(prepared)
 
 
-def _process(argv: list[str], env=None) -> float:
-    start = time.perf_counter()
-    subprocess.run(argv, check=True, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+def _process(argv: list[str], env=None, quiet=None) -> tuple[float, Window]:
+    """(wall time s, load window) of a whole command, after waiting for a quiet machine."""
+    with (quiet or Window)() as window:
+        start = time.perf_counter()
+        subprocess.run(argv, check=True, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        seconds = time.perf_counter() - start
+    return seconds, window
+
+
+def _step_times(report: Path) -> dict:
+    """reproduce's wall time per step (s), from the 'Wall time per step' line of its REPORT.md."""
+    try:
+        text = report.read_text(encoding="utf-8")
+    except OSError:
+        return {}
+    m = re.search(r"Wall time per step: ([^\n]*)", text)
+    if not m:
+        return {}
+    return {k.strip(): float(v) for k, v in re.findall(r"([^,]+?) (\d+(?:\.\d+)?) s", m.group(1))}
+
+
+def _logged_phases(text: str) -> dict:
+    """The phase timings a sweep logs at -v ('time by phase ... {json}')."""
+    m = re.search(r"time by phase [^{]*(\{.*\})", text)
+    try:
+        return json.loads(m.group(1)) if m else {}
+    except ValueError:
+        return {}
 
 
 def _tree_rss_mb(root: int) -> float:
@@ -150,21 +186,22 @@ def _tree_rss_mb(root: int) -> float:
     return total / 1024.0
 
 
-def _process_peak(argv: list[str], env=None) -> tuple[float, float]:
-    """(wall time s, peak resident memory MB of the process tree, sampled every 0.2 s) of a whole command."""
-    start = time.perf_counter()
-    proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    peak = 0.0
-    while proc.poll() is None:
-        peak = max(peak, _tree_rss_mb(proc.pid))
-        time.sleep(0.2)
+def _process_peak(argv: list[str], env=None, quiet=None) -> tuple[float, float, str, Window]:
+    """(wall time s, peak resident memory MB of the process tree sampled every 0.2 s, its stderr, load window)
+    of a whole command, after waiting for a quiet machine."""
+    with tempfile.TemporaryFile("w+") as err, (quiet or Window)() as window:
+        start = time.perf_counter()
+        proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=err, text=True)
+        peak = 0.0
+        while proc.poll() is None:
+            peak = max(peak, _tree_rss_mb(proc.pid))
+            time.sleep(0.2)
+        seconds = time.perf_counter() - start
+        err.seek(0)
+        stderr = err.read()
     if proc.returncode:
-        raise subprocess.CalledProcessError(proc.returncode, argv)
-    return time.perf_counter() - start, peak
-
-
-def _load1() -> str:
-    return f"load {os.getloadavg()[0]:.2f}" if hasattr(os, "getloadavg") else "load ?"
+        raise subprocess.CalledProcessError(proc.returncode, argv, stderr=stderr[-2000:])
+    return seconds, peak, stderr, window
 
 
 #: Issue 18's end-to-end targets on 2 cores: workload → seconds (issue 9's were the same or looser).
@@ -178,25 +215,56 @@ COLD = {"solve --solver exact": ["solve", "--motion", "adduction", "--solver", "
         "search": ["search", "--motion", "adduction"]}
 
 
-def targets(rows, load: LoadRecord, peak_mb: float | None) -> list[str]:
-    """The targets table: each target against the workload's best measured wall time."""
+def _best(runs: list) -> tuple[float, Window, dict] | None:
+    """The fastest of a workload's timed runs [(seconds, window, phases)]."""
+    return min(runs, key=lambda r: r[0]) if runs else None
+
+
+def targets(runs: dict, peak_mb: float | None) -> list[str]:
+    """The targets table: each target against the workload's fastest timed run, judged by that run's window."""
     out = ["", "## Targets of issue 18", "",
-           f"Judged only when the 1-minute load stayed <= {LOAD_LIMIT:g} before and after the run.", "",
-           "| target | measured (s) | verdict |", "|---|---|---|"]
+           f"Each timed run waited (up to its timeout) for the 1-minute load to fall below the quiet level first. "
+           f"A target is judged only when the 1-minute load before its run was <= {LOAD_LIMIT:g} and the other "
+           f"processes' load during it (mean runnable threads outside this benchmark's process tree, sampled every "
+           f"0.5 s; its own sweep workers and commands are not 'outside') was <= {LOAD_LIMIT:g}.", "",
+           "| target | measured (s) | that run's load | verdict |", "|---|---|---|---|"]
     for name, limit in TARGETS.items():
-        # a cold start is its first run only (the second column is then the same command warm)
-        times = [float(t) for r in rows if r[0] == name for t in ((r[2],) if "cold" in name else (r[2], r[3])) if t]
-        if not times:
-            out.append(f"| {name} ≤ {limit:g} s | not run | – |")
+        best = _best(runs.get(name, []))
+        if best is None:
+            out.append(f"| {name} ≤ {limit:g} s | not run | | – |")
             continue
-        best = min(times)
-        out.append(f"| {name} ≤ {limit:g} s | {best:.1f} ({best / limit:.2f}× the target) | "
-                   f"{load.verdict(best <= limit)} |")
+        seconds, window, _ = best
+        out.append(f"| {name} ≤ {limit:g} s | {seconds:.1f} ({seconds / limit:.2f}× the target) | {window.text()} | "
+                   f"{window.verdict(seconds <= limit)} |")
     if peak_mb is not None:
         # memory does not depend on the load: judged either way
-        out.append(f"| population ≤ {POPULATION_MB:g} MB | {peak_mb:.0f} MB peak resident (process tree) | "
+        out.append(f"| population ≤ {POPULATION_MB:g} MB | {peak_mb:.0f} MB peak resident (process tree) | | "
                    f"{'met' if peak_mb <= POPULATION_MB else '**not met**'} |")
     return out
+
+
+def where_the_time_goes(runs: dict) -> list[str]:
+    """For each target missed (judged or not): the phase timings of its fastest run, measured in that run."""
+    out = []
+    for name, limit in TARGETS.items():
+        best = _best(runs.get(name, []))
+        if best is None or best[0] <= limit:
+            continue
+        seconds, window, phases = best
+        out += ["", f"### {name}: {seconds:.1f} s, {seconds - limit:.1f} s over its {limit:g} s target", ""]
+        if not phases:
+            out.append("No phase timings for this workload (a whole process: compile, imports and every step).")
+            continue
+        summed = sum(phases.values())
+        note = ("seconds by phase, the sweep's own (SweepRun.phases): this process's, and the chunks' summed over "
+                "every worker, so with several workers they add up to more than the wall time"
+                if "reproduce" not in name else "reproduce's wall time per step (its REPORT.md)")
+        out += [f"{note}; {window.text()}.", "", "| phase | s | share of the wall time |", "|---|---|---|"]
+        for phase_name, t in sorted(phases.items(), key=lambda kv: -kv[1]):
+            out.append(f"| {phase_name} | {t:.2f} | {t / seconds:.0%} |")
+        if "reproduce" not in name:
+            out.append(f"| (sum of the phases) | {summed:.2f} | {summed / seconds:.0%} |")
+    return ["", "## Where the time goes (missed targets)", *out] if out else []
 
 
 def main(argv=None) -> int:
@@ -211,10 +279,21 @@ def main(argv=None) -> int:
     parser.add_argument("--population", action="store_true", help="also run the bundled 10^5-anatomy sweep")
     parser.add_argument("--population-spec", default="population",
                         help="the spec --population runs (default: the bundled one; a smaller copy to try the script)")
+    parser.add_argument("--quiet-load", type=float, default=QUIET_LOAD,
+                        help="each timed run waits for the 1-minute load to fall below this (default %(default)s)")
+    parser.add_argument("--quiet-timeout", type=float, default=QUIET_TIMEOUT_S,
+                        help="... for at most this many seconds (default %(default)s; the report says a timeout)")
     args = parser.parse_args(argv)
+
+    def quiet() -> Window:
+        print(f"{datetime.now():%H:%M:%S}   waiting for load < {args.quiet_load:g} (at most {args.quiet_timeout:g} s)",
+              file=sys.stderr, flush=True)
+        return Window.quiet(args.quiet_load, args.quiet_timeout)
+
     load = LoadRecord()
     wargs = [] if args.workers is None else ["--workers", str(args.workers)]
     rows = []
+    runs: dict = {}  # workload -> [(seconds, window, phases)] of its timed runs (a cold start: its first only)
     peak_mb = None
     population_md: list[str] = []
     names = QUICK if args.quick else WORKLOADS
@@ -226,51 +305,53 @@ def main(argv=None) -> int:
             for name, argv_ in COLD.items():
                 print(f"{datetime.now():%H:%M:%S} {name}, cold", file=sys.stderr, flush=True)
                 fresh = dict(env, NUMBA_CACHE_DIR=str(tmp / f"fresh-{name.split()[0]}"))
-                before = _load1()
-                cold = _process(CLI + argv_, fresh)
-                warm = _process(CLI + argv_, fresh)
+                cold, w_cold = _process(CLI + argv_, fresh, quiet)
+                warm, w_warm = _process(CLI + argv_, fresh, quiet)
+                runs[f"{name}, cold start"] = [(cold, w_cold, {})]
                 rows.append((f"{name}, cold start", "1", f"{cold:.1f}", f"{warm:.1f}", "", "",
-                             f"whole process on an empty numba cache, then again ({before} → {_load1()})"))
+                             f"whole process on an empty numba cache ({w_cold.text()}), then again ({w_warm.text()})"))
             print(f"{datetime.now():%H:%M:%S} reproduce, cold", file=sys.stderr, flush=True)
-            before = _load1()
-            seconds = _process(CLI + ["reproduce", "--output-dir", str(tmp / "cold-reports"), *wargs], env)
+            seconds, window = _process(CLI + ["reproduce", "--output-dir", str(tmp / "cold-reports"), *wargs], env,
+                                       quiet)
+            runs["reproduce, cold start"] = [(seconds, window, _step_times(tmp / "cold-reports" / "REPORT.md"))]
             rows.append(("reproduce, cold start", "", f"{seconds:.1f}", "", "", "",
-                         f"whole process, every step, compile included ({before} → {_load1()})"))
+                         f"whole process, every step, compile included ({window.text()})"))
         for name in names:
             print(f"{datetime.now():%H:%M:%S} {name}", file=sys.stderr, flush=True)
             if name == "reproduce":
-                before = _load1()
                 # warm: after --cold, on the cache the cold run wrote (else on the installed cache)
-                seconds = _process(CLI + ["reproduce", "--output-dir", str(tmp / "reports"), *wargs],
-                                   env if args.cold else None)
+                seconds, window = _process(CLI + ["reproduce", "--output-dir", str(tmp / "reports"), *wargs],
+                                           env if args.cold else None, quiet)
+                runs[name] = [(seconds, window, _step_times(tmp / "reports" / "REPORT.md"))]
                 rows.append((name, "", f"{seconds:.1f}", "", "", "",
-                             f"whole process, every step, warm cache ({before} → {_load1()})"))
+                             f"whole process, every step, warm cache ({window.text()})"))
                 continue
             spec = _spec(name)
-            first, n = _sweep(spec, tmp / "a", args.workers)
-            second, _ = _sweep(spec, tmp / "b", args.workers)
+            first, n, p1, w1 = _sweep(spec, tmp / "a", args.workers, quiet)
+            second, _, p2, w2 = _sweep(spec, tmp / "b", args.workers, quiet)
+            runs[name] = [(first, w1, p1), (second, w2, p2)]
+            loads = f"first: {w1.text()}; second: {w2.text()}"
             if spec.task == "search":
                 per, k = _peer(spec, args.peer_cases)
                 peer = per * n
                 rows.append((name, f"{n:,}", f"{first:.1f}", f"{second:.1f}", f"{peer:.0f} (from {k} cases)",
-                             f"{peer / second:.0f}×", f"{1e6 * second / n:.0f} µs/case"))
+                             f"{peer / second:.0f}×", f"{1e6 * second / n:.0f} µs/case ({loads})"))
             else:
                 rows.append((name, f"{n:,}", f"{first:.1f}", f"{second:.1f}", "", "",
-                             f"{1e6 * second / n:.0f} µs/case"))
+                             f"{1e6 * second / n:.0f} µs/case ({loads})"))
         if args.population:
             print(f"{datetime.now():%H:%M:%S} population", file=sys.stderr, flush=True)
-            before = _load1()
-            seconds, peak_mb = _process_peak(CLI + ["sweep", args.population_spec, "--output",
-                                                    str(tmp / "population" / "population.csv"),
-                                                    *wargs, "--no-progress"],
-                                             env if args.cold else None)
+            seconds, peak_mb, stderr, window = _process_peak(
+                CLI + ["sweep", args.population_spec, "--output", str(tmp / "population" / "population.csv"),
+                       *wargs, "--no-progress", "-v"], env if args.cold else None, quiet)
             from eomopt.analysis.sweep import load_spec
 
             n_pop = load_spec(args.population_spec).n_cases
-            rows.append(("population" if n_pop == 600_006 else f"population ({args.population_spec})", f"{n_pop:,}",
-                         f"{seconds:.1f}", "", "", "",
+            name = "population" if n_pop == 600_006 else f"population ({args.population_spec})"
+            runs[name] = [(seconds, window, _logged_phases(stderr))]
+            rows.append((name, f"{n_pop:,}", f"{seconds:.1f}", "", "", "",
                          f"whole process; peak resident memory of its process tree {peak_mb:.0f} MB "
-                         f"({before} → {_load1()})"))
+                         f"({window.text()})"))
             # its result: P(Table 4's set balances) per motion, table and figure next to this report
             from eomopt.report.studies import population_report
 
@@ -285,15 +366,20 @@ def main(argv=None) -> int:
         "# Studies end to end: exact engine against the per-case path", "",
         f"Generated by `python benchmarks/bench_studies.py {' '.join(argv or sys.argv[1:])}` on "
         f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC: eomopt {__version__}, Python {platform.python_version()}, "
-        f"{os.cpu_count()} CPUs, sweep workers {args.workers or 'eomopt default'}. " + " ".join(load.lines()) + " Wall times in s "
-        "of `run_sweep` (geometry, solves, checkpoints, CSV); first = the first run in this process (it loads the "
-        "engine from numba's disk cache), second = the same spec again. The per-case peer is "
+        f"{os.cpu_count()} CPUs, sweep workers {args.workers or 'eomopt default'}. " + " ".join(load.lines()) + " "
+        f"Judging, per run: each timed run first waits (at most {args.quiet_timeout:g} s) for the 1-minute load to "
+        f"fall below {args.quiet_load:g}, so that one workload's own load does not count against the next; its "
+        f"1-minute load before and after and the other processes' load during it (mean runnable threads outside "
+        f"this benchmark's process tree, sampled every 0.5 s) are recorded beside it, and its target is judged only "
+        f"when the load before was <= {LOAD_LIMIT:g} and the others' load during it <= {LOAD_LIMIT:g}. "
+        "Wall times in s of `run_sweep` (geometry, solves, checkpoints, CSV); first = the first run in this process "
+        "(it loads the engine from numba's disk cache), second = the same spec again. The per-case peer is "
         "`search_subsets(..., engine=\"lp\")` timed on a sample of the workload's cases and scaled to its size. "
         "Timings on a shared machine: compare ratios within this run.", "",
         "| workload | cases | first (s) | second (s) | per-case LP search (s, projected) | speed-up | per case |",
         "|---|---|---|---|---|---|---|",
     ]
-    body = [f"| {' | '.join(r)} |" for r in rows] + targets(rows, load, peak_mb) + population_md
+    body = [f"| {' | '.join(r)} |" for r in rows] + targets(runs, peak_mb) + where_the_time_goes(runs) + population_md
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text("\n".join(head + body) + "\n")
     print(args.output)
