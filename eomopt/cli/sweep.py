@@ -32,7 +32,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="dask scheduler address (tcp://host:8786); default: start a LocalCluster")
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes (default: number of CPUs)")
+                   help="worker processes (default: number of CPUs; a search sweep of fewer than 100,000 "
+                        "cases runs in this process, where the compiled search already uses every CPU)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     return p
 

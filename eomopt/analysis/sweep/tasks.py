@@ -478,13 +478,13 @@ def _batched_geometry(spec, groups: list[list[Resolved]]) -> list:
     paths = wrap_paths(np.stack([m.points("pulley") for m in models])[:, None], insertions,
                        np.stack([m.wrap_radii for m in models])[:, None], centres,
                        np.stack([m.fixed_lengths for m in models])[:, None])
-    arms = np.swapaxes(paths.arms, 2, 3)  # (A, N, 3, 6)
+    # G = arms × each anatomy's column scale, in one element-wise product (the same bits as one per anatomy)
+    G = np.swapaxes(paths.arms, 2, 3) * np.stack([m.column_scale for m in models])[:, None, None, :]  # (A, N, 3, 6)
     bad = paths.degenerate.any(axis=(1, 2))
     for a, k in enumerate(same):
         if bad[a]:
             continue
-        out[k] = _Geometry(index, rotations, angles, arms[a] * models[a].column_scale, paths.lengths[a],
-                           paths.tangent_points[a], None, None)
+        out[k] = _Geometry(index, rotations, angles, G[a], paths.lengths[a], paths.tangent_points[a], None, None)
     return out
 
 
@@ -699,18 +699,19 @@ class SearchTask(Task):
         torques: dict = {}
         started = time.perf_counter()
         for group, model, geo in self.geometries(payload, items, out):
-            for hill in (False, True):
-                members = [it for it in group if bool(it.keys["hill"]) is hill]
-                if not members:
-                    continue
-                js = [geo.index[it.case.orientation] for it in members]
+            by_hill: dict = {}
+            for it in group:
+                by_hill.setdefault(bool(it.keys["hill"]), []).append(it)
+            for hill, members in sorted(by_hill.items()):
+                index = geo.index
+                js = [index[it.case.orientation] for it in members]
                 # the inertial load adds nothing: no Orientation per case for it (they cost more than the search)
                 loads = np.zeros((len(members), 3))
                 for m, (it, j) in enumerate(zip(members, js)):
                     if it.keys["load"] != "inertial":
                         loads[m] = load_torque_of(model, it.keys["load"], geo.orientation(j))
                 # the target depends on the model through its inertia only (target_torque): once per value
-                T = np.stack([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
+                T = np.array([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
                 parts[hill].append((group, model, geo, members, js, T, loads))
         add_phase("geometry and targets", time.perf_counter() - started)
         for hill, todo in parts.items():
