@@ -462,7 +462,7 @@ def test_sweep_run_says_where_its_time_went(tmp_path):
         max_size = 3
         """))
     run = run_sweep(spec, tmp_path / "o.csv", workers=1, progress=False)
-    for name in ("anatomies", "case keys", "geometry and targets", "search: compiled search_batch",
+    for name in ("anatomies", "geometry and targets", "search: compiled search_batch",
                  "search: re-check and LP path", "rows", "chunk encoding", "checkpoint writing",
                  "checkpoint reading and decoding", "CSV text"):
         assert name in run.phases and run.phases[name] >= 0, name

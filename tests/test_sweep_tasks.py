@@ -254,3 +254,34 @@ def test_key_columns_equal_case_keys(task, axes):
             assert type(value.item() if isinstance(value, np.generic) else value) is type(want[name]), name
             assert np.asarray(value).tobytes() == np.asarray(want[name]).tobytes() if isinstance(want[name], float) \
                 else value == want[name], name
+
+
+def test_population_chunk_array_path_equals_the_model_path_bit_for_bit():
+    """A population chunk's rows from arrays (no model per anatomy) are the model path's, byte for byte in the
+    CSV: the nominal anatomy, perturbed ones and invalid ones (σ = 2 mm) alike."""
+    from eomopt.analysis.sweep.cases import expand
+
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary", "max_size": 6},
+                           "axes": {"problems": ["kim2020", "seekid"], "motions": "all", "hill": [False]},
+                           "perturbation": {"samples": 10, "sigma_mm": 2.0, "seed": 5, "include_nominal": True}})
+    payload = sweep_payload(spec)
+    items = sweep_items(payload)
+    assert any(not it.valid for it in items) and any(it.case.sample == 0 for it in items)
+    want, want_t = tasks.TASKS["search"].run_columns(payload, items)
+    got, got_t = tasks.TASKS["search"].chunk_columns(payload, expand(spec))
+    assert got.csv_text(17) == want.csv_text(17)
+    assert got_t.keys() == want_t.keys() and {k for k, v in got_t.items() if v} == {k for k, v in want_t.items() if v}
+
+
+def test_population_array_path_leaves_other_chunks_to_the_models():
+    """Hill bounds, several orientations, subset rows or a single anatomy: no array path (None)."""
+    from eomopt.analysis.sweep.cases import expand
+
+    base = {"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary"},
+            "axes": {"problems": ["kim2020"], "motions": ["adduction"], "hill": [False]},
+            "perturbation": {"samples": 3, "sigma_mm": 0.5}}
+    for change in ({"axes": {**base["axes"], "hill": [True]}},
+                   {"axes": {**base["axes"], "orientation": {"mode": "listing", "yaw_deg": [0, 10]}}},
+                   {"search": {"rows": "subsets"}}, {"perturbation": {"samples": 1, "sigma_mm": 0.5}}):
+        spec = spec_from_dict({**base, **change})
+        assert tasks.TASKS["search"].chunk_columns(sweep_payload(spec), expand(spec)) is None, change

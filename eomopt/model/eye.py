@@ -458,43 +458,13 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
     """
     pts = np.asarray(points, dtype=float)
     n = pts.shape[0]
-    if model.wrap_mode == "sphere" or any(m.wrap_centre is not None for m in model.muscles):
+    arrays = moved_arrays(model, pts, keys)
+    if arrays is None:
         return [None] * n
-    full = np.broadcast_to(np.stack([model.points(k) for k in ("origin", "pulley", "insertion")], axis=1),
-                           (n, len(MUSCLES), 3, 3)).copy()
-    for j, k in enumerate(keys):
-        full[:, :, ("origin", "pulley", "insertion").index(k)] = pts[:, :, j]
-    pulley, ins = full[:, :, 1], full[:, :, 2]
-    lo, hi = 1.0 - _CLEAR_MARGIN, 1.0 + _CLEAR_MARGIN
-    ok = np.all(np.isfinite(full), axis=(1, 2, 3)) & np.all(np.abs(full) < POSITION_LIMIT_M * lo, axis=(1, 2, 3))
-    d_ins = np.sqrt(np.sum(ins * ins, axis=-1))
-    ok &= np.all(np.sqrt(np.sum((ins - pulley) ** 2, axis=-1)) > 1e-9 * hi, axis=1) & np.all(d_ins > 1e-9 * hi, axis=1)
-    fixed_r = np.array([np.nan if m.wrap_radius is None else m.wrap_radius for m in model.muscles])
-    r = np.full_like(d_ins, model.radius) if model.wrap_mode == "eyeball" else \
-        np.where(np.isnan(fixed_r), d_ins, fixed_r)
-    d_pulley = np.sqrt(np.sum(pulley * pulley, axis=-1))
-    ok &= np.all(d_pulley > r * hi, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        b = ins * (r / d_ins)[..., None]
-        cr = np.cross(pulley, b)
-        sine = np.sqrt(np.sum(cr * cr, axis=-1)) / (d_pulley * np.sqrt(np.sum(b * b, axis=-1)))
-        dot = np.sum(pulley * b, axis=-1)
-    ok &= np.all((sine > COLLINEAR_SINE * hi) | (dot > _CLEAR_MARGIN * d_pulley * r), axis=1)
+    ok, radii, wrap_ins, centres, fixed = (arrays[k] for k in ("ok", "wrap_radii", "wrap_insertions",
+                                                              "wrap_centres", "fixed_lengths"))
     base = [{k: v for k, v in m.__dict__.items() if not k.startswith("_cached_")} for m in model.muscles]
     state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
-    # EyeModel.fixed_lengths of every copy in one pass: Muscle.fixed_length's reductions along the same
-    # (last) axes, so the same bits; a population's geometry reads them for every copy
-    # the wrap radii, centres and insertions of every copy (EyeModel.wrap_radii, wrap_centres and
-    # wrap_insertions: the same element-wise operations and axis reductions, so the same bits)
-    radii = np.broadcast_to(np.where(np.isnan(fixed_r), np.linalg.norm(ins, axis=-1), fixed_r), (n, len(MUSCLES)))
-    if model.wrap_mode == "eyeball":
-        radii = np.full((n, len(MUSCLES)), float(model.radius))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        wrap_ins = ins * (radii / np.linalg.norm(ins, axis=-1))[..., None]
-    centres = np.zeros((len(MUSCLES), 3))
-    fixed = np.stack([np.sum(np.linalg.norm(np.diff(np.concatenate(
-        [full[:, i, 0, None], np.broadcast_to(m.via_points, (n, *np.shape(m.via_points))), full[:, i, 1, None]],
-        axis=1), axis=1), axis=2), axis=1) for i, m in enumerate(model.muscles)], axis=1)
     out = []
     for s in range(n):
         if not ok[s]:
@@ -516,3 +486,54 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
         copy.__dict__["_cached_wrap_centres"] = centres
         out.append(copy)
     return out
+
+
+def moved_arrays(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("origin", "pulley", "insertion")):
+    """The array part of :func:`moved_models`: which copies clear every check, and the arrays their models
+    would cache, without building them (a population's geometry needs the arrays only).
+
+    Returns:
+        None for a model :func:`moved_models` never builds (``sphere`` wrap mode, wrap centres), else a dict:
+        ``ok`` (S,) bool, ``pulley`` (S, 6, 3), ``wrap_radii`` (S, 6), ``wrap_insertions`` (S, 6, 3),
+        ``wrap_centres`` (6, 3) and ``fixed_lengths`` (S, 6), in m; the arrays of a copy not ``ok`` mean
+        nothing.
+    """
+    pts = np.asarray(points, dtype=float)
+    n = pts.shape[0]
+    if model.wrap_mode == "sphere" or any(m.wrap_centre is not None for m in model.muscles):
+        return None
+    full = np.broadcast_to(np.stack([model.points(k) for k in ("origin", "pulley", "insertion")], axis=1),
+                           (n, len(MUSCLES), 3, 3)).copy()
+    for j, k in enumerate(keys):
+        full[:, :, ("origin", "pulley", "insertion").index(k)] = pts[:, :, j]
+    pulley, ins = full[:, :, 1], full[:, :, 2]
+    lo, hi = 1.0 - _CLEAR_MARGIN, 1.0 + _CLEAR_MARGIN
+    ok = np.all(np.isfinite(full), axis=(1, 2, 3)) & np.all(np.abs(full) < POSITION_LIMIT_M * lo, axis=(1, 2, 3))
+    d_ins = np.sqrt(np.sum(ins * ins, axis=-1))
+    ok &= np.all(np.sqrt(np.sum((ins - pulley) ** 2, axis=-1)) > 1e-9 * hi, axis=1) & np.all(d_ins > 1e-9 * hi, axis=1)
+    fixed_r = np.array([np.nan if m.wrap_radius is None else m.wrap_radius for m in model.muscles])
+    r = np.full_like(d_ins, model.radius) if model.wrap_mode == "eyeball" else \
+        np.where(np.isnan(fixed_r), d_ins, fixed_r)
+    d_pulley = np.sqrt(np.sum(pulley * pulley, axis=-1))
+    ok &= np.all(d_pulley > r * hi, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        b = ins * (r / d_ins)[..., None]
+        cr = np.cross(pulley, b)
+        sine = np.sqrt(np.sum(cr * cr, axis=-1)) / (d_pulley * np.sqrt(np.sum(b * b, axis=-1)))
+        dot = np.sum(pulley * b, axis=-1)
+    ok &= np.all((sine > COLLINEAR_SINE * hi) | (dot > _CLEAR_MARGIN * d_pulley * r), axis=1)
+    # the wrap radii, centres and insertions of every copy (EyeModel.wrap_radii, wrap_centres and
+    # wrap_insertions: the same element-wise operations and axis reductions, so the same bits)
+    radii = np.broadcast_to(np.where(np.isnan(fixed_r), np.linalg.norm(ins, axis=-1), fixed_r), (n, len(MUSCLES)))
+    if model.wrap_mode == "eyeball":
+        radii = np.full((n, len(MUSCLES)), float(model.radius))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wrap_ins = ins * (radii / np.linalg.norm(ins, axis=-1))[..., None]
+    centres = np.zeros((len(MUSCLES), 3))
+    # EyeModel.fixed_lengths of every copy in one pass: Muscle.fixed_length's reductions along the same
+    # (last) axes, so the same bits; a population's geometry reads them for every copy
+    fixed = np.stack([np.sum(np.linalg.norm(np.diff(np.concatenate(
+        [full[:, i, 0, None], np.broadcast_to(m.via_points, (n, *np.shape(m.via_points))), full[:, i, 1, None]],
+        axis=1), axis=1), axis=2), axis=1) for i, m in enumerate(model.muscles)], axis=1)
+    return {"ok": ok, "pulley": pulley, "wrap_radii": radii, "wrap_insertions": wrap_ins, "wrap_centres": centres,
+            "fixed_lengths": fixed}

@@ -225,28 +225,42 @@ def _run_chunk(payload: dict, chunk: int, cases: list[Case]) -> dict:
 
     spec, schema = payload["spec"], payload["schema"]
     start = time.perf_counter()
+    task = TASKS[spec.task]
     with phases() as spent:
-        with phase("anatomies"):
-            models = models_of(payload, cases)
-        with phase("case keys"):
-            keys_of = _KeysOf(spec, payload)
-            items = [Resolved(case, keys_of(case), models[case.problem, case.sample]) for case in cases]
         task_start = time.perf_counter()
-        rows, outcomes = TASKS[spec.task].run_columns(payload, items)
-        inside = sum(spent.values())
-        add_phase("task, other", time.perf_counter() - task_start - (inside - spent["anatomies"] - spent["case keys"]))
+        got = None
+        try:
+            got = task.chunk_columns(payload, cases)  # the array path of a population chunk, if it fits
+        except Exception as exc:  # noqa: BLE001 - the model path below runs the chunk instead
+            log.info("chunk %d: the array path failed (%s: %s); running it through the models", chunk,
+                     type(exc).__name__, exc)
+            spent.clear()
+        before_task = set()  # phases measured outside the task's call
+        if got is None:
+            spent.clear()
+            with phase("anatomies"):
+                models = models_of(payload, cases)
+            with phase("case keys"):
+                keys_of = _KeysOf(spec, payload)
+                items = [Resolved(case, keys_of(case), models[case.problem, case.sample]) for case in cases]
+            before_task = {"anatomies", "case keys"}
+            task_start = time.perf_counter()
+            got = task.run_columns(payload, items)
+        rows, outcomes = got
+        inside = sum(v for k, v in spent.items() if k not in before_task)
+        add_phase("task, other", time.perf_counter() - task_start - inside)
     # A batch's wall time, shared by its cases (the sidecar's case_time_s).
     per_case = (time.perf_counter() - start) / len(cases)
     timing = schema.timing_table
     # straight into columns: the key values from the cases' axes, the timings floats
     data = key_columns(payload, cases, timing.keys)
-    data["case_time_s"] = np.full(len(items), per_case)
+    data["case_time_s"] = np.full(len(cases), per_case)
     for c in TIMING_COLUMNS:
         if c in timing:
-            data[c] = np.array([float(outcomes.get(it.case.index, {}).get(c, math.nan)) for it in items])
+            data[c] = np.array([float(outcomes.get(case.index, {}).get(c, math.nan)) for case in cases])
     data = {c.name: Text.of(data[c.name]) if c.dtype == "str" else np.asarray(data[c.name], dtype=NUMPY[c.dtype])
             for c in timing.columns}
-    timings = Columns(timing, [it.case.index for it in items], data)
+    timings = Columns(timing, [case.index for case in cases], data)
     first, last = cases[0].index, cases[-1].index
     encode_start = time.perf_counter()
     arrays = chunk_arrays(chunk, payload["fingerprint"], (first, last), rows, timings)

@@ -320,6 +320,11 @@ class Task:
         table (``sigma_mm`` filled in), in case order, and the timings by case index."""
         return columns_of(payload, items, self.run(payload, items))
 
+    def chunk_columns(self, payload, cases: list):
+        """:meth:`run_columns` of a whole chunk from its cases alone, when the task has an array path for it
+        (see :meth:`SearchTask.chunk_columns`); None: resolve the cases and call :meth:`run_columns`."""
+        return None
+
     def run_safely(self, payload, it: Resolved) -> Outcome:
         """One case; an exception becomes an ``error`` row."""
         try:
@@ -686,6 +691,143 @@ class SearchTask(Task):
         timings.update(rest_timings)
         return Columns.concat(schema.table, [rest, *blocks]), timings
 
+    def chunk_columns(self, payload, cases: list):
+        """A population chunk's summary rows straight from arrays, or None when the chunk does not fit.
+
+        Fits: summary rows of perturbed anatomies at one orientation, no Hill bounds, the inertial load,
+        two or more anatomies. The perturbed points of every anatomy of the chunk, their checks and their
+        geometry are whole-array passes (:func:`eomopt.model.eye.moved_arrays`, the einsum and path
+        kernel of :func:`_batched_geometry`), with no model, case-key dict or Resolved per case; the
+        targets are computed once per (problem, motion, magnitude) and the search is one call over the
+        chunk. Every array is the one the per-model path builds (the same operations), so the rows are
+        the same bits (tested). A chunk with an anatomy the array checks do not clear, or a degenerate
+        path, returns None: the caller runs it through the models, as before.
+        """
+        from eomopt.analysis.search import search_many
+        from eomopt.analysis.sweep.cases import case_keys
+        from eomopt.analysis.sweep.columns import Columns
+        from eomopt.analysis.sweep.spec import POINTS
+        from eomopt.mechanics.orientation import fick_rotations, listing_rotations
+        from eomopt.mechanics.paths import wrap_paths
+        from eomopt.model.eye import moved_arrays
+
+        spec = payload["spec"]
+        pert = spec.perturbation
+        if (spec.options["rows"] != "summary" or pert is None or any(spec.hill) or set(spec.loads) != {"inertial"}
+                or len(spec.orientation.angles()) != 1):
+            return None
+        start = time.perf_counter()
+        pos = np.array(cases, dtype=np.int64).reshape(len(cases), -1)
+        anatomies, first, inverse = np.unique(pos[:, 1:3], axis=0, return_index=True, return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
+        if len(anatomies) < 2:
+            return None
+        order = np.argsort(first, kind="stable")  # anatomies in case order
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        anatomy_of_case = rank[inverse]
+        anatomies = anatomies[order]
+        keys = tuple(p for p in POINTS if p in pert.points)
+        parts = []  # per problem: (anatomy numbers, pulley, wrap radii, insertions, centres, fixed lengths)
+        invalid = {}  # anatomy number -> ProblemError
+        for problem in np.unique(anatomies[:, 0]).tolist():
+            model = payload["models"][problem]
+            where = np.flatnonzero(anatomies[:, 0] == problem)
+            samples = anatomies[where, 1].tolist()
+            moving = [k for k, smp in enumerate(samples) if smp != 0]
+            pulley = np.broadcast_to(model.points("pulley"), (len(samples), N_MUSCLES, 3)).copy()
+            radii = np.broadcast_to(model.wrap_radii, (len(samples), N_MUSCLES)).copy()
+            ins = np.broadcast_to(model.wrap_insertions, (len(samples), N_MUSCLES, 3)).copy()
+            fixed = np.broadcast_to(model.fixed_lengths, (len(samples), N_MUSCLES)).copy()
+            if moving:
+                base = np.stack([model.points(p) for p in keys], axis=1)  # (6, k, 3)
+                noise = np.stack([pert._noise(model, samples[k]) for k in moving])[
+                    :, :, [POINTS.index(p) for p in keys]]
+                mask = np.array([m.name in pert.muscles for m in model.muscles])
+                pts = np.where(mask[None, :, None, None], base[None] + noise, base[None])
+                arrays = moved_arrays(model, pts, keys)
+                if arrays is None:
+                    return None
+                for j, k in enumerate(moving):
+                    if not arrays["ok"][j]:
+                        try:
+                            pert.apply(model, samples[k])
+                        except ProblemError as exc:
+                            invalid[int(where[k])] = exc
+                            continue
+                        return None  # valid, but too close to a check for the array pass: the model path
+                mv = np.array(moving)
+                pulley[mv] = arrays["pulley"]
+                radii[mv] = arrays["wrap_radii"]
+                ins[mv] = arrays["wrap_insertions"]
+                fixed[mv] = arrays["fixed_lengths"]
+            parts.append((where, pulley, radii, ins, np.broadcast_to(model.wrap_centres, ins.shape), fixed))
+        add_phase("anatomies", time.perf_counter() - start)
+        start = time.perf_counter()
+        n_anat = len(anatomies)
+        take = np.concatenate([w for w, *_ in parts])
+        back = np.empty(n_anat, dtype=np.int64)
+        back[take] = np.arange(n_anat)
+
+        def stacked(k):
+            return np.concatenate([part[k] for part in parts])[back]
+
+        valid_anat = np.ones(n_anat, dtype=bool)
+        valid_anat[list(invalid)] = False
+        angles = np.array(spec.orientation.angles(), dtype=float).reshape(-1, 3)
+        rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+            else fick_rotations(angles)
+        rot = rotations.as_matrix()
+        # _batched_geometry's operations on the anatomies' arrays (the same bits as through their models)
+        sel = np.flatnonzero(valid_anat)
+        insertions = np.einsum("nij,amj->anmi", rot, stacked(3)[sel])
+        centres = np.einsum("nij,amj->anmi", rot, stacked(4)[sel])
+        paths = wrap_paths(stacked(1)[sel][:, None], insertions, stacked(2)[sel][:, None], centres,
+                           stacked(5)[sel][:, None])
+        if paths.degenerate.any():
+            return None
+        scales = np.stack([payload["models"][int(p)].column_scale for p in anatomies[sel, 0]])
+        G_anat = np.swapaxes(paths.arms, 2, 3) * scales[:, None, None, :]  # (A, 1, 3, 6)
+        slot = np.full(n_anat, -1, dtype=np.int64)
+        slot[sel] = np.arange(len(sel))
+        case_slot = slot[anatomy_of_case]
+        good = np.flatnonzero(case_slot >= 0)
+        good_cases = [cases[k] for k in good.tolist()]
+        # the targets: once per (problem, motion, magnitude); the model enters through its inertia only
+        torques: dict = {}
+        T = np.array([_cached_target(torques, spec, payload, c, payload["models"][c.problem]) for c in good_cases])
+        T = T.reshape(len(good_cases), 3) + np.zeros((len(good_cases), 3))
+        G = G_anat[case_slot[good], 0]
+        inertia = np.array([float(payload["models"][c.problem].inertia) for c in good_cases])
+        add_phase("geometry and targets", time.perf_counter() - start)
+        blocks, timings = [], {}
+        if good_cases:
+            start = time.perf_counter()
+            batch = search_many(G, T, lower=None, upper=None, rtol=spec.options["rtol"], inertia=inertia,
+                                max_size=spec.options["max_size"])
+            took = time.perf_counter() - start
+            kernel = min(float(getattr(batch, "elapsed_s", 0.0) or 0.0), took)
+            add_phase("search: compiled search_batch", kernel)
+            add_phase("search: re-check and LP path", took - kernel)
+            start = time.perf_counter()
+            scale = np.stack([payload["models"][c.problem].tension_scale for c in good_cases]).astype(float)
+            blocks.append(_summary_block(payload, good_cases, scale, batch))
+            timing = {"solve_time_s": took / len(good_cases)}
+            timings = {c.index: timing for c in good_cases}
+            add_phase("rows", time.perf_counter() - start)
+        bad = np.flatnonzero(case_slot < 0).tolist()
+        if bad:
+            rows = []
+            for k in bad:
+                c = cases[k]
+                keys = case_keys(spec, c, magnitude_Nm=magnitude_of(spec, payload["models"][c.problem], c))
+                row = failed_row(payload["schema"], keys, INVALID_MODEL, invalid[int(anatomy_of_case[k])], payload)
+                row["sigma_mm"] = sigma_of(spec, c.sample)
+                rows.append(row)
+                timings[c.index] = {}
+            blocks.append(Columns.from_rows(payload["schema"].table, [cases[k].index for k in bad], rows, "sweep"))
+        return Columns.concat(payload["schema"].table, blocks), timings
+
     def _searches(self, payload, items: list[Resolved], out: dict):
         """(todo, batch, timing) per bound kind: the checked search of the targets of every anatomy of
         the batch in one call; cases whose geometry fails go case by case into ``out``."""
@@ -797,14 +939,19 @@ def summary_columns(payload, todo, batch):
         todo: the batch's (group, model, geo, members, js, T, loads) records, in row order.
         batch: their :class:`eomopt.analysis.search.SearchMany`.
     """
+    members = [it for *_, mem, _, _, _ in todo for it in mem]
+    scale = np.concatenate([np.broadcast_to(np.asarray(model.tension_scale, dtype=float), (len(mem), N_MUSCLES))
+                            for _, model, _, mem, _, _, _ in todo])
+    return _summary_block(payload, [it.case for it in members], scale, batch)
+
+
+def _summary_block(payload, cases: list, scale: np.ndarray, batch):
+    """:func:`summary_columns` of the searched ``cases`` (in row order) with their tension scales (n, 6)."""
     from eomopt.analysis.sweep.columns import Columns, Text
     from eomopt.exact.search import ROW_STATUSES
 
     spec, table = payload["spec"], payload["schema"].table
-    members = [it for *_, mem, _, _, _ in todo for it in mem]
-    scale = np.concatenate([np.broadcast_to(np.asarray(model.tension_scale, dtype=float), (len(mem), N_MUSCLES))
-                            for _, model, _, mem, _, _, _ in todo])
-    n = len(members)
+    n = len(cases)
     tested = _SIZES <= spec.options["max_size"]
     bal = batch.balanced[:n] & tested
     mini = batch.minimal[:n] & tested
@@ -838,7 +985,6 @@ def summary_columns(payload, todo, batch):
     forces = np.where(has[:, None], batch.forces[rows, best], np.nan)
     with np.errstate(invalid="ignore", over="ignore"):
         tensions = np.where(np.isfinite(forces), forces * scale, np.nan)
-    cases = [it.case for it in members]
     data = key_columns(payload, cases, table.keys)
     data.update({
         "sigma_mm": sigmas_of(spec, data["sample"] if "sample" in data else [c.sample for c in cases]),
@@ -862,7 +1008,7 @@ def summary_columns(payload, todo, batch):
                                                             "bool": np.bool_}[c.dtype])
         elif not all(type(v) is str for v in data[c.name].values):
             raise EomoptError(f"sweep: column {c.name} expects str")
-    return Columns(table, [it.case.index for it in members], data)
+    return Columns(table, [c.index for c in cases], data)
 
 
 # --- simulate ---------------------------------------------------------------------------------
