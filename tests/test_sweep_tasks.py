@@ -285,3 +285,20 @@ def test_population_array_path_leaves_other_chunks_to_the_models():
                    {"search": {"rows": "subsets"}}, {"perturbation": {"samples": 1, "sigma_mm": 0.5}}):
         spec = spec_from_dict({**base, **change})
         assert tasks.TASKS["search"].chunk_columns(sweep_payload(spec), expand(spec)) is None, change
+
+
+def test_field_chunk_array_path_equals_the_model_path_bit_for_bit():
+    """A chunk of the files' own anatomies over a gaze field (two problems): rows from arrays, byte for byte
+    the model path's."""
+    from eomopt.analysis.sweep.cases import expand
+
+    spec = spec_from_dict({"sweep": {"name": "t", "task": "search"}, "search": {"rows": "summary", "max_size": 4},
+                           "axes": {"problems": ["kim2020", "volkmann"], "motions": ["adduction", "elevation"],
+                                    "orientation": {"mode": "listing", "yaw_deg": [-25, 0, 20],
+                                                    "pitch_deg": [-15, 10]}}})
+    payload = sweep_payload(spec)
+    cases = expand(spec)[1:]  # a chunk need not start at an orientation's first case
+    items = [it for it in sweep_items(payload) if it.case.index >= 1]
+    want, want_t = tasks.TASKS["search"].run_columns(payload, items)
+    got, got_t = tasks.TASKS["search"].chunk_columns(payload, cases)
+    assert got.csv_text(17) == want.csv_text(17) and got_t.keys() == want_t.keys()

@@ -703,9 +703,6 @@ class SearchTask(Task):
         the same bits (tested). A chunk with an anatomy the array checks do not clear, or a degenerate
         path, returns None: the caller runs it through the models, as before.
         """
-        from eomopt.analysis.search import search_many
-        from eomopt.analysis.sweep.cases import case_keys
-        from eomopt.analysis.sweep.columns import Columns
         from eomopt.analysis.sweep.spec import POINTS
         from eomopt.mechanics.orientation import fick_rotations, listing_rotations
         from eomopt.mechanics.paths import wrap_paths
@@ -713,8 +710,11 @@ class SearchTask(Task):
 
         spec = payload["spec"]
         pert = spec.perturbation
-        if (spec.options["rows"] != "summary" or pert is None or any(spec.hill) or set(spec.loads) != {"inertial"}
-                or len(spec.orientation.angles()) != 1):
+        if spec.options["rows"] != "summary" or any(spec.hill) or set(spec.loads) != {"inertial"}:
+            return None
+        if pert is None:
+            return self._field_columns(payload, cases)
+        if len(spec.orientation.angles()) != 1:
             return None
         start = time.perf_counter()
         pos = np.array(cases, dtype=np.int64).reshape(len(cases), -1)
@@ -792,12 +792,52 @@ class SearchTask(Task):
         slot[sel] = np.arange(len(sel))
         case_slot = slot[anatomy_of_case]
         good = np.flatnonzero(case_slot >= 0)
-        good_cases = [cases[k] for k in good.tolist()]
+        bad = np.flatnonzero(case_slot < 0).tolist()
+        return self._search_block(payload, cases, good, G_anat[case_slot[good], 0], bad,
+                                  [invalid[int(anatomy_of_case[k])] for k in bad], start)
+
+    def _field_columns(self, payload, cases: list):
+        """:meth:`chunk_columns` of a chunk of the files' own anatomies (no perturbation): per problem the
+        geometry of the chunk's orientations in one call (:func:`_geometry`'s, the same bits), no key dict
+        or Resolved per case. None when a path is degenerate somewhere (the model path says where)."""
+        from eomopt.mechanics.orientation import fick_rotations, listing_rotations
+        from eomopt.mechanics.paths import batch_geometry
+
+        spec = payload["spec"]
+        start = time.perf_counter()
+        problems = np.fromiter((c.problem for c in cases), dtype=np.int64, count=len(cases))
+        orients = np.fromiter((c.orientation for c in cases), dtype=np.int64, count=len(cases))
+        all_angles = spec.orientation.angles()
+        G = np.empty((len(cases), 3, N_MUSCLES))
+        for problem in dict.fromkeys(problems.tolist()):
+            rows = np.flatnonzero(problems == problem)
+            used, first, inverse = np.unique(orients[rows], return_index=True, return_inverse=True)
+            order = np.argsort(first, kind="stable")  # the orientations in order of first use, as _orientations
+            rank = np.empty(len(order), dtype=np.int64)
+            rank[order] = np.arange(len(order))
+            angles = np.array([tuple(float(a) for a in all_angles[int(o)]) for o in used[order]], dtype=float)
+            rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+                else fick_rotations(angles)
+            try:
+                geo = batch_geometry(payload["models"][problem], rotations)
+            except EomoptError:
+                return None
+            G[rows] = geo.G[rank[np.asarray(inverse).reshape(-1)]]
+        return self._search_block(payload, cases, np.arange(len(cases)), G, [], [], start)
+
+    def _search_block(self, payload, cases, good, G, bad, errors, start):
+        """The summary Columns and timings of a chunk: the searched rows ``good`` (their G, (n, 3, 6)) and
+        the ``invalid_model`` rows ``bad`` (with their ProblemErrors); ``start``: when the geometry began."""
+        from eomopt.analysis.search import search_many
+        from eomopt.analysis.sweep.cases import case_keys
+        from eomopt.analysis.sweep.columns import Columns
+
+        spec = payload["spec"]
+        good_cases = [cases[k] for k in np.asarray(good).tolist()]
         # the targets: once per (problem, motion, magnitude); the model enters through its inertia only
         torques: dict = {}
         T = np.array([_cached_target(torques, spec, payload, c, payload["models"][c.problem]) for c in good_cases])
         T = T.reshape(len(good_cases), 3) + np.zeros((len(good_cases), 3))
-        G = G_anat[case_slot[good], 0]
         inertia = np.array([float(payload["models"][c.problem].inertia) for c in good_cases])
         add_phase("geometry and targets", time.perf_counter() - start)
         blocks, timings = [], {}
@@ -815,13 +855,12 @@ class SearchTask(Task):
             timing = {"solve_time_s": took / len(good_cases)}
             timings = {c.index: timing for c in good_cases}
             add_phase("rows", time.perf_counter() - start)
-        bad = np.flatnonzero(case_slot < 0).tolist()
         if bad:
             rows = []
-            for k in bad:
+            for k, exc in zip(bad, errors):
                 c = cases[k]
                 keys = case_keys(spec, c, magnitude_Nm=magnitude_of(spec, payload["models"][c.problem], c))
-                row = failed_row(payload["schema"], keys, INVALID_MODEL, invalid[int(anatomy_of_case[k])], payload)
+                row = failed_row(payload["schema"], keys, INVALID_MODEL, exc, payload)
                 row["sigma_mm"] = sigma_of(spec, c.sample)
                 rows.append(row)
                 timings[c.index] = {}
