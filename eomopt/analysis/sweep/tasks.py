@@ -201,7 +201,7 @@ def key_columns(payload, cases, names) -> dict:
     from eomopt.analysis.sweep.columns import Text
 
     spec = payload["spec"]
-    pos = np.array(cases, dtype=np.int64).reshape(len(cases), -1)  # the Case fields, one row per case
+    pos = case_positions(cases)
     f = {name: pos[:, k] for k, name in enumerate(Case._fields)}
     out = {}
     for name in names:
@@ -230,6 +230,13 @@ def key_columns(payload, cases, names) -> dict:
         else:
             raise EomoptError(f"sweep: no key column {name!r}")
     return out
+
+
+def case_positions(cases) -> np.ndarray:
+    """The Case fields of ``cases`` as an int64 array, one row per case (np.array of the tuples is 20x slower)."""
+    width = len(Case._fields)
+    return np.fromiter(itertools.chain.from_iterable(cases), dtype=np.int64,
+                       count=len(cases) * width).reshape(len(cases), width)
 
 
 class _AxisCase(NamedTuple):
@@ -717,7 +724,7 @@ class SearchTask(Task):
         if len(spec.orientation.angles()) != 1:
             return None
         start = time.perf_counter()
-        pos = np.array(cases, dtype=np.int64).reshape(len(cases), -1)
+        pos = case_positions(cases)
         anatomies, first, inverse = np.unique(pos[:, 1:3], axis=0, return_index=True, return_inverse=True)
         inverse = np.asarray(inverse).reshape(-1)
         if len(anatomies) < 2:
@@ -838,7 +845,9 @@ class SearchTask(Task):
         torques: dict = {}
         T = np.array([_cached_target(torques, spec, payload, c, payload["models"][c.problem]) for c in good_cases])
         T = T.reshape(len(good_cases), 3) + np.zeros((len(good_cases), 3))
-        inertia = np.array([float(payload["models"][c.problem].inertia) for c in good_cases])
+        per_problem = {p: (float(m.inertia), np.asarray(m.tension_scale, dtype=float))
+                       for p, m in enumerate(payload["models"])}
+        inertia = np.array([per_problem[c.problem][0] for c in good_cases])
         add_phase("geometry and targets", time.perf_counter() - start)
         blocks, timings = [], {}
         if good_cases:
@@ -850,7 +859,7 @@ class SearchTask(Task):
             add_phase("search: compiled search_batch", kernel)
             add_phase("search: re-check and LP path", took - kernel)
             start = time.perf_counter()
-            scale = np.stack([payload["models"][c.problem].tension_scale for c in good_cases]).astype(float)
+            scale = np.stack([per_problem[c.problem][1] for c in good_cases]).reshape(len(good_cases), N_MUSCLES)
             blocks.append(_summary_block(payload, good_cases, scale, batch))
             timing = {"solve_time_s": took / len(good_cases)}
             timings = {c.index: timing for c in good_cases}
@@ -1030,7 +1039,7 @@ def _summary_block(payload, cases: list, scale: np.ndarray, batch):
         "status": statuses,
         "message": messages,
         "n_balanced": n_bal.astype(np.int64), "n_minimal": n_min.astype(np.int64),
-        "minimal_sets": _pattern_text(ordered, lambda u: ";".join(_LABELS[t] for t in u if t < len(_LABELS))),
+        "minimal_sets": _pattern_text(ordered, lambda u: ";".join([_LABELS[t] for t in u[u < len(_LABELS)].tolist()])),
         "balanced_sets": _pattern_text(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
         "best_set": Text(np.where(has, best, len(_LABELS)), _LABELS + [""]),
         "best_size": np.where(has, _SIZES[best], 0).astype(np.int64),
