@@ -14,7 +14,11 @@ task turns a list of them into rows of the sweep's table, one list per case:
   vectorised, checked 63-subset search (:func:`eomopt.analysis.search.search_many`: the
   exact engine, its answers re-checked in numpy, and the LP path for a target it cannot
   settle); summary rows come straight from its arrays, subset rows from
-  :func:`eomopt.analysis.search.batch_rows`;
+  :func:`eomopt.analysis.search.batch_rows`. A chunk of summary rows without Hill bounds
+  under the inertial load — a population of perturbed anatomies at one orientation, or the
+  files' own anatomies over a gaze field — takes an array path from its cases alone
+  (:meth:`SearchTask.chunk_columns`: no model, key dict or :class:`Resolved` per case; the
+  same bits, tested), and any chunk it does not clear goes the model path;
 * :class:`SimulateTask` simulates case by case (a trajectory is sequential), with the
   worker's prebuilt ForceSolver.
 
@@ -1109,5 +1113,5 @@ def simulate_magnitude(spec, model) -> float:
 
 
 __all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
-           "batch_solver", "columns_of", "force_solver", "models_of",
-           "search_summary", "sigma_of", "summary_columns"]
+           "add_phase", "batch_solver", "case_positions", "columns_of", "force_solver", "key_columns", "magnitude_of",
+           "models_of", "phase", "phases", "search_summary", "sigma_of", "sigmas_of", "summary_columns"]
