@@ -104,7 +104,8 @@ def solve_l2(backend, G, T, lower, upper):
         g = np.abs(A).max(axis=(1, 2))
         ok = g > 0
         gs = np.where(ok, g, 1.0)
-        f = np.maximum(f, np.abs(b).max(axis=1) / gs)
+        with np.errstate(over="ignore"):  # |b| / g beyond double precision: inf, refused by _in_range below
+            f = np.maximum(f, np.abs(b).max(axis=1) / gs)
         ok &= (f > 0) & _in_range(f) & _in_range(g)
         f = np.where(ok, f, 1.0)
         t = g * f
