@@ -360,8 +360,11 @@ class EyeModel:
     @_frozen_array
     def wrap_radii(self) -> np.ndarray:
         """Wrapping radius of each muscle (m), shape (6,)."""
+        # |insertion| as numpy's axis reduction (not the BLAS dot of a 1-d norm): the same bits as the
+        # radii moved_models computes for a whole population at once
+        norms = np.linalg.norm(self.points("insertion"), axis=1)
         out = []
-        for m in self.muscles:
+        for m, norm in zip(self.muscles, norms.tolist()):
             if self.wrap_mode == "eyeball":
                 out.append(self.radius)
             elif m.wrap_radius is not None:
@@ -369,7 +372,7 @@ class EyeModel:
             elif self.wrap_mode == "sphere":
                 out.append(self.radius)
             else:
-                out.append(float(np.linalg.norm(m.insertion)))
+                out.append(norm)
         return np.array(out)
 
     @_frozen_array
@@ -455,8 +458,50 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
     """
     pts = np.asarray(points, dtype=float)
     n = pts.shape[0]
-    if model.wrap_mode == "sphere" or any(m.wrap_centre is not None for m in model.muscles):
+    arrays = moved_arrays(model, pts, keys)
+    if arrays is None:
         return [None] * n
+    ok, radii, wrap_ins, centres, fixed = (arrays[k] for k in ("ok", "wrap_radii", "wrap_insertions",
+                                                              "wrap_centres", "fixed_lengths"))
+    base = [{k: v for k, v in m.__dict__.items() if not k.startswith("_cached_")} for m in model.muscles]
+    state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
+    out = []
+    for s in range(n):
+        if not ok[s]:
+            out.append(None)
+            continue
+        muscles = []
+        for i, m in enumerate(base):
+            new = object.__new__(Muscle)
+            new.__dict__.update(m)
+            for j, k in enumerate(keys):
+                new.__dict__[k] = pts[s, i, j]
+            muscles.append(new)
+        copy = object.__new__(EyeModel)
+        copy.__dict__.update(state)
+        copy.__dict__["muscles"] = tuple(muscles)
+        copy.__dict__["_cached_fixed_lengths"] = fixed[s].copy()
+        copy.__dict__["_cached_wrap_radii"] = radii[s]
+        copy.__dict__["_cached_wrap_insertions"] = wrap_ins[s]
+        copy.__dict__["_cached_wrap_centres"] = centres
+        out.append(copy)
+    return out
+
+
+def moved_arrays(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("origin", "pulley", "insertion")):
+    """The array part of :func:`moved_models`: which copies clear every check, and the arrays their models
+    would cache, without building them (a population's geometry needs the arrays only).
+
+    Returns:
+        None for a model :func:`moved_models` never builds (``sphere`` wrap mode, wrap centres), else a dict:
+        ``ok`` (S,) bool, ``pulley`` (S, 6, 3), ``wrap_radii`` (S, 6), ``wrap_insertions`` (S, 6, 3),
+        ``wrap_centres`` (6, 3) and ``fixed_lengths`` (S, 6), in m; the arrays of a copy not ``ok`` mean
+        nothing.
+    """
+    pts = np.asarray(points, dtype=float)
+    n = pts.shape[0]
+    if model.wrap_mode == "sphere" or any(m.wrap_centre is not None for m in model.muscles):
+        return None
     full = np.broadcast_to(np.stack([model.points(k) for k in ("origin", "pulley", "insertion")], axis=1),
                            (n, len(MUSCLES), 3, 3)).copy()
     for j, k in enumerate(keys):
@@ -477,28 +522,18 @@ def moved_models(model: EyeModel, points: np.ndarray, keys: tuple[str, ...] = ("
         sine = np.sqrt(np.sum(cr * cr, axis=-1)) / (d_pulley * np.sqrt(np.sum(b * b, axis=-1)))
         dot = np.sum(pulley * b, axis=-1)
     ok &= np.all((sine > COLLINEAR_SINE * hi) | (dot > _CLEAR_MARGIN * d_pulley * r), axis=1)
-    base = [{k: v for k, v in m.__dict__.items() if not k.startswith("_cached_")} for m in model.muscles]
-    state = {k: v for k, v in model.__dict__.items() if not k.startswith("_cached_")}
+    # the wrap radii, centres and insertions of every copy (EyeModel.wrap_radii, wrap_centres and
+    # wrap_insertions: the same element-wise operations and axis reductions, so the same bits)
+    radii = np.broadcast_to(np.where(np.isnan(fixed_r), np.linalg.norm(ins, axis=-1), fixed_r), (n, len(MUSCLES)))
+    if model.wrap_mode == "eyeball":
+        radii = np.full((n, len(MUSCLES)), float(model.radius))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wrap_ins = ins * (radii / np.linalg.norm(ins, axis=-1))[..., None]
+    centres = np.zeros((len(MUSCLES), 3))
     # EyeModel.fixed_lengths of every copy in one pass: Muscle.fixed_length's reductions along the same
     # (last) axes, so the same bits; a population's geometry reads them for every copy
     fixed = np.stack([np.sum(np.linalg.norm(np.diff(np.concatenate(
         [full[:, i, 0, None], np.broadcast_to(m.via_points, (n, *np.shape(m.via_points))), full[:, i, 1, None]],
         axis=1), axis=1), axis=2), axis=1) for i, m in enumerate(model.muscles)], axis=1)
-    out = []
-    for s in range(n):
-        if not ok[s]:
-            out.append(None)
-            continue
-        muscles = []
-        for i, m in enumerate(base):
-            new = object.__new__(Muscle)
-            new.__dict__.update(m)
-            for j, k in enumerate(keys):
-                new.__dict__[k] = pts[s, i, j]
-            muscles.append(new)
-        copy = object.__new__(EyeModel)
-        copy.__dict__.update(state)
-        copy.__dict__["muscles"] = tuple(muscles)
-        copy.__dict__["_cached_fixed_lengths"] = fixed[s].copy()
-        out.append(copy)
-    return out
+    return {"ok": ok, "pulley": pulley, "wrap_radii": radii, "wrap_insertions": wrap_ins, "wrap_centres": centres,
+            "fixed_lengths": fixed}

@@ -14,7 +14,11 @@ task turns a list of them into rows of the sweep's table, one list per case:
   vectorised, checked 63-subset search (:func:`eomopt.analysis.search.search_many`: the
   exact engine, its answers re-checked in numpy, and the LP path for a target it cannot
   settle); summary rows come straight from its arrays, subset rows from
-  :func:`eomopt.analysis.search.batch_rows`;
+  :func:`eomopt.analysis.search.batch_rows`. A chunk of summary rows without Hill bounds
+  under the inertial load — a population of perturbed anatomies at one orientation, or the
+  files' own anatomies over a gaze field — takes an array path from its cases alone
+  (:meth:`SearchTask.chunk_columns`: no model, key dict or :class:`Resolved` per case; the
+  same bits, tested), and any chunk it does not clear goes the model path;
 * :class:`SimulateTask` simulates case by case (a trajectory is sequential), with the
   worker's prebuilt ForceSolver.
 
@@ -28,6 +32,7 @@ path is deterministic, so resumed runs stay byte-identical.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import logging
 import math
@@ -35,9 +40,11 @@ import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from eomopt.analysis.sweep.cases import Case
 from eomopt.errors import EomoptError, ProblemError
 from eomopt.model.muscles import MUSCLES, N_MUSCLES, parse_muscles, subset_label, subset_mask
 from eomopt.model.source import file_source
@@ -62,6 +69,35 @@ def _state() -> dict:
     if st is None:
         st = _LOCAL.state = {"solvers": {}, "batch": {}, "models": OrderedDict(), "sources": {}}
     return st
+
+
+@contextlib.contextmanager
+def phase(name: str):
+    """Add the wall time of the block to phase ``name`` of the chunk this thread runs (see :func:`phases`)."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        add_phase(name, time.perf_counter() - start)
+
+
+def add_phase(name: str, seconds: float) -> None:
+    """Add ``seconds`` to phase ``name`` of the chunk this thread runs (nothing outside :func:`phases`)."""
+    got = _state().get("phases")
+    if got is not None:
+        got[name] = got.get(name, 0.0) + seconds
+
+
+@contextlib.contextmanager
+def phases():
+    """Collect the phase timings (s) of the chunk run inside the block into the dict it yields."""
+    st = _state()
+    outer = st.get("phases")
+    st["phases"] = collected = {}
+    try:
+        yield collected
+    finally:
+        st["phases"] = outer
 
 
 def force_solver(formulation: str, solver: str, rtol: float):
@@ -155,6 +191,66 @@ def target_of(spec, case, model) -> tuple[dict, float]:
     return {"torque": vec, "magnitude": magnitude}, float(used)
 
 
+def magnitude_of(spec, model, case) -> float:
+    """The ``magnitude_Nm`` key of a case (N·m): the torque magnitude used, NaN when its target cannot be built."""
+    try:
+        return simulate_magnitude(spec, model) if spec.task == "simulate" else target_of(spec, case, model)[1]
+    except EomoptError:
+        return math.nan
+
+
+def key_columns(payload, cases, names) -> dict:
+    """The key columns ``names`` of ``cases`` as :func:`~eomopt.analysis.sweep.cases.case_keys` gives them, but
+    as arrays and :class:`~eomopt.analysis.sweep.columns.Text` straight from the cases' axis positions."""
+    from eomopt.analysis.sweep.columns import Text
+
+    spec = payload["spec"]
+    pos = case_positions(cases)
+    f = {name: pos[:, k] for k, name in enumerate(Case._fields)}
+    out = {}
+    for name in names:
+        if name == "problem":
+            out[name] = Text(f["problem"], spec.problem_names)
+        elif name == "sample":
+            out[name] = f["sample"].copy()
+        elif name == "motion":
+            out[name] = Text(f["target"], spec.target_labels())
+        elif name == "magnitude_Nm":
+            combos, inverse = np.unique(pos[:, [1, 3, 4]], axis=0, return_inverse=True)
+            values = [magnitude_of(spec, payload["models"][int(p)], _AxisCase(int(p), int(t), int(m)))
+                      for p, t, m in combos]
+            out[name] = np.array(values, dtype=np.float64)[np.asarray(inverse).reshape(-1)]
+        elif name == "load":
+            out[name] = Text(f["load"], spec.loads)
+        elif name in ("yaw_deg", "pitch_deg", "roll_deg"):
+            angles = np.array(spec.orientation.angles(), dtype=np.float64).reshape(-1, 3)
+            out[name] = angles[f["orientation"], ("yaw_deg", "pitch_deg", "roll_deg").index(name)]
+        elif name == "hill":
+            out[name] = np.array([bool(h) for h in spec.hill], dtype=bool)[f["hill"]]
+        elif name == "muscles":
+            out[name] = Text(f["muscles"], spec.muscles)
+        elif name in ("formulation", "solver"):
+            out[name] = Text(f["pair"], [pair[0 if name == "formulation" else 1] for pair in spec.pairs])
+        else:
+            raise EomoptError(f"sweep: no key column {name!r}")
+    return out
+
+
+def case_positions(cases) -> np.ndarray:
+    """The Case fields of ``cases`` as an int64 array, one row per case (np.array of the tuples is 20x slower)."""
+    width = len(Case._fields)
+    return np.fromiter(itertools.chain.from_iterable(cases), dtype=np.int64,
+                       count=len(cases) * width).reshape(len(cases), width)
+
+
+class _AxisCase(NamedTuple):
+    """The axes target_of reads of a case."""
+
+    problem: int
+    target: int
+    magnitude: int
+
+
 def load_torque_of(model, load: str, orientation) -> np.ndarray:
     """The orbit's part of a case's target torque (N·m): its elastic torque at the orientation for the
     ``orbital`` load (the eye at rest), 0 for ``inertial`` (:mod:`eomopt.mechanics.orbit`)."""
@@ -181,9 +277,12 @@ def failed_row(schema, keys, status, exc, payload) -> dict:
     return row
 
 
-@dataclass(frozen=True)
-class Resolved:
-    """A case with its key values and its model (or the ProblemError that makes it invalid)."""
+class Resolved(NamedTuple):
+    """A case with its key values and its model (or the ProblemError that makes it invalid).
+
+    A named tuple (a population chunk makes thousands: a frozen dataclass cost more to build than the
+    case's share of the search).
+    """
 
     case: object
     keys: dict
@@ -232,6 +331,11 @@ class Task:
         table (``sigma_mm`` filled in), in case order, and the timings by case index."""
         return columns_of(payload, items, self.run(payload, items))
 
+    def chunk_columns(self, payload, cases: list):
+        """:meth:`run_columns` of a whole chunk from its cases alone, when the task has an array path for it
+        (see :meth:`SearchTask.chunk_columns`); None: resolve the cases and call :meth:`run_columns`."""
+        return None
+
     def run_safely(self, payload, it: Resolved) -> Outcome:
         """One case; an exception becomes an ``error`` row."""
         try:
@@ -266,6 +370,14 @@ class Task:
 def sigma_of(spec, sample: int) -> float:
     """The ``sigma_mm`` of a case: the perturbation's σ, 0 for the nominal anatomy (sample 0) or none."""
     return 0.0 if spec.perturbation is None or sample == 0 else float(spec.perturbation.sigma_mm)
+
+
+def sigmas_of(spec, samples) -> np.ndarray:
+    """:func:`sigma_of` of every sample."""
+    samples = np.asarray(samples, dtype=np.int64)
+    if spec.perturbation is None:
+        return np.zeros(len(samples))
+    return np.where(samples == 0, 0.0, float(spec.perturbation.sigma_mm))
 
 
 def columns_of(payload, items: list[Resolved], outcomes: dict):
@@ -382,13 +494,13 @@ def _batched_geometry(spec, groups: list[list[Resolved]]) -> list:
     paths = wrap_paths(np.stack([m.points("pulley") for m in models])[:, None], insertions,
                        np.stack([m.wrap_radii for m in models])[:, None], centres,
                        np.stack([m.fixed_lengths for m in models])[:, None])
-    arms = np.swapaxes(paths.arms, 2, 3)  # (A, N, 3, 6)
+    # G = arms × each anatomy's column scale, in one element-wise product (the same bits as one per anatomy)
+    G = np.swapaxes(paths.arms, 2, 3) * np.stack([m.column_scale for m in models])[:, None, None, :]  # (A, N, 3, 6)
     bad = paths.degenerate.any(axis=(1, 2))
     for a, k in enumerate(same):
         if bad[a]:
             continue
-        out[k] = _Geometry(index, rotations, angles, arms[a] * models[a].column_scale, paths.lengths[a],
-                           paths.tangent_points[a], None, None)
+        out[k] = _Geometry(index, rotations, angles, G[a], paths.lengths[a], paths.tangent_points[a], None, None)
     return out
 
 
@@ -527,37 +639,6 @@ def search_summary(rows: list[dict]) -> dict:
     return out
 
 
-def batch_summary(batch, i: int, tested: np.ndarray) -> dict:
-    """:func:`search_summary` of case ``i`` of a SearchBatch, straight from its arrays.
-
-    Args:
-        batch: an :class:`eomopt.exact.search.SearchBatch`.
-        i: the case.
-        tested: bool (63,), the subsets the spec tests (``max_size``).
-    """
-    from eomopt.exact.search import ROW_STATUSES
-
-    bal = batch.balanced[i] & tested
-    mini = batch.minimal[i] & tested
-    counts = np.bincount(batch.status_code[i][tested], minlength=len(ROW_STATUSES))
-    bad = dict(sorted((ROW_STATUSES[c], int(n)) for c, n in enumerate(counts) if c != 0 and n))
-    cost = batch.cost_l2[i]
-    order = sorted(np.flatnonzero(mini), key=lambda s: (cost[s], _LABELS[s]))
-    out = {
-        "n_balanced": int(bal.sum()), "n_minimal": len(order),
-        "minimal_sets": ";".join(_LABELS[s] for s in order),
-        "balanced_sets": ";".join(_LABELS[s] for s in np.flatnonzero(bal)),
-        "status": "error" if "error" in bad else ("unproven" if bad else "ok"),
-        "message": ", ".join(f"{v} subsets {k}" for k, v in bad.items()),
-    }
-    if order:
-        s = order[0]
-        out.update(best_set=_LABELS[s], best_size=int(_SIZES[s]), best_cost_l2=float(cost[s]),
-                   best_cost_l1=float(batch.cost_l1[i, s]), best_margin=float(batch.margin[i, s]))
-        out.update({c: float(v) for c, v in zip(FORCE_COLUMNS, batch.forces[i, s])})
-    return out
-
-
 def add_tensions(row: dict, model) -> dict:
     """Fill a summary row's ``tension_{m}_N`` from its ``force_{m}_N``: t = tension_scale ∘ F (N), as in SOLVE."""
     for m, scale in zip(MUSCLES, model.tension_scale):
@@ -565,58 +646,6 @@ def add_tensions(row: dict, model) -> dict:
         if f is not None and np.isfinite(f):
             row[f"tension_{m}_N"] = float(f) * float(scale)
     return row
-
-
-def batch_summaries(batch, tested: np.ndarray) -> list[dict]:
-    """:func:`batch_summary` of every case of a SearchBatch (the same dicts), columnar.
-
-    Counts, the best set and its numbers come from whole-array operations; the ``;``-joined
-    set lists and the status message are built once per distinct pattern of balanced sets
-    (a population repeats few of them) and looked up for every case.
-    """
-    from eomopt.exact.search import ROW_STATUSES
-
-    n = batch.balanced.shape[0]
-    bal = batch.balanced[:n] & tested
-    mini = batch.minimal[:n] & tested
-    codes = np.where(tested, batch.status_code[:n], 0)
-    counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
-    n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
-    sets_of, msg_of = {}, {}
-    order = np.argsort(np.array(_LABELS))  # label order for the cost ties
-    rank = np.empty(len(_LABELS), dtype=int)
-    rank[order] = np.arange(len(_LABELS))
-    out = []
-    for i in range(n):
-        key = bal[i].tobytes()
-        sets = sets_of.get(key)
-        if sets is None:
-            sets = sets_of[key] = ";".join(_LABELS[s] for s in np.flatnonzero(bal[i]))
-        ckey = counts[i].tobytes()
-        status_msg = msg_of.get(ckey)
-        if status_msg is None:
-            bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(counts[i]) if c != 0 and k))
-            status_msg = msg_of[ckey] = ("error" if "error" in bad else ("unproven" if bad else "ok"),
-                                         ", ".join(f"{v} subsets {k}" for k, v in bad.items()))
-        row = {"n_balanced": int(n_bal[i]), "n_minimal": int(n_min[i])}
-        if n_min[i]:
-            cost = batch.cost_l2[i]
-            subs = np.flatnonzero(mini[i])
-            if len(subs) > 1:
-                subs = sorted(subs.tolist(), key=lambda t: (cost[t], rank[t]))
-            row["minimal_sets"] = ";".join(_LABELS[t] for t in subs)
-            best = int(subs[0])
-        else:
-            row["minimal_sets"] = ""
-            best = None
-        row["balanced_sets"] = sets
-        row["status"], row["message"] = status_msg
-        if best is not None:
-            row.update(best_set=_LABELS[best], best_size=int(_SIZES[best]), best_cost_l2=float(batch.cost_l2[i, best]),
-                       best_cost_l1=float(batch.cost_l1[i, best]), best_margin=float(batch.margin[i, best]))
-            row.update(zip(FORCE_COLUMNS, batch.forces[i, best].tolist()))
-        out.append(row)
-    return out
 
 
 class SearchTask(Task):
@@ -660,7 +689,8 @@ class SearchTask(Task):
         if valid:
             try:
                 for todo, batch, timing in self._searches(payload, valid, out):
-                    block = summary_columns(payload, todo, batch)
+                    with phase("rows"):
+                        block = summary_columns(payload, todo, batch)
                     blocks.append(block)
                     timings.update(dict.fromkeys(block.cases.tolist(), timing))
             except Exception as exc:  # noqa: BLE001 - a failing batch is re-run case by case
@@ -671,6 +701,184 @@ class SearchTask(Task):
         rest, rest_timings = columns_of(payload, items, out)
         timings.update(rest_timings)
         return Columns.concat(schema.table, [rest, *blocks]), timings
+
+    def chunk_columns(self, payload, cases: list):
+        """A population chunk's summary rows straight from arrays, or None when the chunk does not fit.
+
+        Fits: summary rows of perturbed anatomies at one orientation, no Hill bounds, the inertial load,
+        two or more anatomies. The perturbed points of every anatomy of the chunk, their checks and their
+        geometry are whole-array passes (:func:`eomopt.model.eye.moved_arrays`, the einsum and path
+        kernel of :func:`_batched_geometry`), with no model, case-key dict or Resolved per case; the
+        targets are computed once per (problem, motion, magnitude) and the search is one call over the
+        chunk. Every array is the one the per-model path builds (the same operations), so the rows are
+        the same bits (tested). A chunk with an anatomy the array checks do not clear, or a degenerate
+        path, returns None: the caller runs it through the models, as before.
+        """
+        from eomopt.analysis.sweep.spec import POINTS
+        from eomopt.mechanics.orientation import fick_rotations, listing_rotations
+        from eomopt.mechanics.paths import wrap_paths
+        from eomopt.model.eye import moved_arrays
+
+        spec = payload["spec"]
+        pert = spec.perturbation
+        if spec.options["rows"] != "summary" or any(spec.hill) or set(spec.loads) != {"inertial"}:
+            return None
+        if pert is None:
+            return self._field_columns(payload, cases)
+        if len(spec.orientation.angles()) != 1:
+            return None
+        start = time.perf_counter()
+        pos = case_positions(cases)
+        anatomies, first, inverse = np.unique(pos[:, 1:3], axis=0, return_index=True, return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
+        if len(anatomies) < 2:
+            return None
+        order = np.argsort(first, kind="stable")  # anatomies in case order
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        anatomy_of_case = rank[inverse]
+        anatomies = anatomies[order]
+        keys = tuple(p for p in POINTS if p in pert.points)
+        parts = []  # per problem: (anatomy numbers, pulley, wrap radii, insertions, centres, fixed lengths)
+        invalid = {}  # anatomy number -> ProblemError
+        for problem in np.unique(anatomies[:, 0]).tolist():
+            model = payload["models"][problem]
+            where = np.flatnonzero(anatomies[:, 0] == problem)
+            samples = anatomies[where, 1].tolist()
+            moving = [k for k, smp in enumerate(samples) if smp != 0]
+            pulley = np.broadcast_to(model.points("pulley"), (len(samples), N_MUSCLES, 3)).copy()
+            radii = np.broadcast_to(model.wrap_radii, (len(samples), N_MUSCLES)).copy()
+            ins = np.broadcast_to(model.wrap_insertions, (len(samples), N_MUSCLES, 3)).copy()
+            fixed = np.broadcast_to(model.fixed_lengths, (len(samples), N_MUSCLES)).copy()
+            if moving:
+                base = np.stack([model.points(p) for p in keys], axis=1)  # (6, k, 3)
+                noise = np.stack([pert._noise(model, samples[k]) for k in moving])[
+                    :, :, [POINTS.index(p) for p in keys]]
+                mask = np.array([m.name in pert.muscles for m in model.muscles])
+                pts = np.where(mask[None, :, None, None], base[None] + noise, base[None])
+                arrays = moved_arrays(model, pts, keys)
+                if arrays is None:
+                    return None
+                for j, k in enumerate(moving):
+                    if not arrays["ok"][j]:
+                        try:
+                            pert.apply(model, samples[k])
+                        except ProblemError as exc:
+                            invalid[int(where[k])] = exc
+                            continue
+                        return None  # valid, but too close to a check for the array pass: the model path
+                mv = np.array(moving)
+                pulley[mv] = arrays["pulley"]
+                radii[mv] = arrays["wrap_radii"]
+                ins[mv] = arrays["wrap_insertions"]
+                fixed[mv] = arrays["fixed_lengths"]
+            parts.append((where, pulley, radii, ins, np.broadcast_to(model.wrap_centres, ins.shape), fixed))
+        add_phase("anatomies", time.perf_counter() - start)
+        start = time.perf_counter()
+        n_anat = len(anatomies)
+        take = np.concatenate([w for w, *_ in parts])
+        back = np.empty(n_anat, dtype=np.int64)
+        back[take] = np.arange(n_anat)
+
+        def stacked(k):
+            return np.concatenate([part[k] for part in parts])[back]
+
+        valid_anat = np.ones(n_anat, dtype=bool)
+        valid_anat[list(invalid)] = False
+        angles = np.array(spec.orientation.angles(), dtype=float).reshape(-1, 3)
+        rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+            else fick_rotations(angles)
+        rot = rotations.as_matrix()
+        # _batched_geometry's operations on the anatomies' arrays (the same bits as through their models)
+        sel = np.flatnonzero(valid_anat)
+        insertions = np.einsum("nij,amj->anmi", rot, stacked(3)[sel])
+        centres = np.einsum("nij,amj->anmi", rot, stacked(4)[sel])
+        paths = wrap_paths(stacked(1)[sel][:, None], insertions, stacked(2)[sel][:, None], centres,
+                           stacked(5)[sel][:, None])
+        if paths.degenerate.any():
+            return None
+        scales = np.stack([payload["models"][int(p)].column_scale for p in anatomies[sel, 0]])
+        G_anat = np.swapaxes(paths.arms, 2, 3) * scales[:, None, None, :]  # (A, 1, 3, 6)
+        slot = np.full(n_anat, -1, dtype=np.int64)
+        slot[sel] = np.arange(len(sel))
+        case_slot = slot[anatomy_of_case]
+        good = np.flatnonzero(case_slot >= 0)
+        bad = np.flatnonzero(case_slot < 0).tolist()
+        return self._search_block(payload, cases, good, G_anat[case_slot[good], 0], bad,
+                                  [invalid[int(anatomy_of_case[k])] for k in bad], start)
+
+    def _field_columns(self, payload, cases: list):
+        """:meth:`chunk_columns` of a chunk of the files' own anatomies (no perturbation): per problem the
+        geometry of the chunk's orientations in one call (:func:`_geometry`'s, the same bits), no key dict
+        or Resolved per case. None when a path is degenerate somewhere (the model path says where)."""
+        from eomopt.mechanics.orientation import fick_rotations, listing_rotations
+        from eomopt.mechanics.paths import batch_geometry
+
+        spec = payload["spec"]
+        start = time.perf_counter()
+        problems = np.fromiter((c.problem for c in cases), dtype=np.int64, count=len(cases))
+        orients = np.fromiter((c.orientation for c in cases), dtype=np.int64, count=len(cases))
+        all_angles = spec.orientation.angles()
+        G = np.empty((len(cases), 3, N_MUSCLES))
+        for problem in dict.fromkeys(problems.tolist()):
+            rows = np.flatnonzero(problems == problem)
+            used, first, inverse = np.unique(orients[rows], return_index=True, return_inverse=True)
+            order = np.argsort(first, kind="stable")  # the orientations in order of first use, as _orientations
+            rank = np.empty(len(order), dtype=np.int64)
+            rank[order] = np.arange(len(order))
+            angles = np.array([tuple(float(a) for a in all_angles[int(o)]) for o in used[order]], dtype=float)
+            rotations = listing_rotations(angles[:, 0], angles[:, 1]) if spec.orientation.mode == "listing" \
+                else fick_rotations(angles)
+            try:
+                geo = batch_geometry(payload["models"][problem], rotations)
+            except EomoptError:
+                return None
+            G[rows] = geo.G[rank[np.asarray(inverse).reshape(-1)]]
+        return self._search_block(payload, cases, np.arange(len(cases)), G, [], [], start)
+
+    def _search_block(self, payload, cases, good, G, bad, errors, start):
+        """The summary Columns and timings of a chunk: the searched rows ``good`` (their G, (n, 3, 6)) and
+        the ``invalid_model`` rows ``bad`` (with their ProblemErrors); ``start``: when the geometry began."""
+        from eomopt.analysis.search import search_many
+        from eomopt.analysis.sweep.cases import case_keys
+        from eomopt.analysis.sweep.columns import Columns
+
+        spec = payload["spec"]
+        good_cases = [cases[k] for k in np.asarray(good).tolist()]
+        # the targets: once per (problem, motion, magnitude); the model enters through its inertia only
+        torques: dict = {}
+        T = np.array([_cached_target(torques, spec, payload, c, payload["models"][c.problem]) for c in good_cases])
+        T = T.reshape(len(good_cases), 3) + np.zeros((len(good_cases), 3))
+        per_problem = {p: (float(m.inertia), np.asarray(m.tension_scale, dtype=float))
+                       for p, m in enumerate(payload["models"])}
+        inertia = np.array([per_problem[c.problem][0] for c in good_cases])
+        add_phase("geometry and targets", time.perf_counter() - start)
+        blocks, timings = [], {}
+        if good_cases:
+            start = time.perf_counter()
+            batch = search_many(G, T, lower=None, upper=None, rtol=spec.options["rtol"], inertia=inertia,
+                                max_size=spec.options["max_size"])
+            took = time.perf_counter() - start
+            kernel = min(float(getattr(batch, "elapsed_s", 0.0) or 0.0), took)
+            add_phase("search: compiled search_batch", kernel)
+            add_phase("search: re-check and LP path", took - kernel)
+            start = time.perf_counter()
+            scale = np.stack([per_problem[c.problem][1] for c in good_cases]).reshape(len(good_cases), N_MUSCLES)
+            blocks.append(_summary_block(payload, good_cases, scale, batch))
+            timing = {"solve_time_s": took / len(good_cases)}
+            timings = {c.index: timing for c in good_cases}
+            add_phase("rows", time.perf_counter() - start)
+        if bad:
+            rows = []
+            for k, exc in zip(bad, errors):
+                c = cases[k]
+                keys = case_keys(spec, c, magnitude_Nm=magnitude_of(spec, payload["models"][c.problem], c))
+                row = failed_row(payload["schema"], keys, INVALID_MODEL, exc, payload)
+                row["sigma_mm"] = sigma_of(spec, c.sample)
+                rows.append(row)
+                timings[c.index] = {}
+            blocks.append(Columns.from_rows(payload["schema"].table, [cases[k].index for k in bad], rows, "sweep"))
+        return Columns.concat(payload["schema"].table, blocks), timings
 
     def _searches(self, payload, items: list[Resolved], out: dict):
         """(todo, batch, timing) per bound kind: the checked search of the targets of every anatomy of
@@ -683,20 +891,23 @@ class SearchTask(Task):
         # of them (a search call per perturbed anatomy cost more than its six targets' search)
         parts = {False: [], True: []}
         torques: dict = {}
+        started = time.perf_counter()
         for group, model, geo in self.geometries(payload, items, out):
-            for hill in (False, True):
-                members = [it for it in group if bool(it.keys["hill"]) is hill]
-                if not members:
-                    continue
-                js = [geo.index[it.case.orientation] for it in members]
+            by_hill: dict = {}
+            for it in group:
+                by_hill.setdefault(bool(it.keys["hill"]), []).append(it)
+            for hill, members in sorted(by_hill.items()):
+                index = geo.index
+                js = [index[it.case.orientation] for it in members]
                 # the inertial load adds nothing: no Orientation per case for it (they cost more than the search)
                 loads = np.zeros((len(members), 3))
                 for m, (it, j) in enumerate(zip(members, js)):
                     if it.keys["load"] != "inertial":
                         loads[m] = load_torque_of(model, it.keys["load"], geo.orientation(j))
                 # the target depends on the model through its inertia only (target_torque): once per value
-                T = np.stack([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
+                T = np.array([_cached_target(torques, spec, payload, it.case, model) for it in members]) + loads
                 parts[hill].append((group, model, geo, members, js, T, loads))
+        add_phase("geometry and targets", time.perf_counter() - started)
         for hill, todo in parts.items():
             if not todo:
                 continue
@@ -710,30 +921,27 @@ class SearchTask(Task):
             # Checked arrays; a subset the engine cannot settle was settled by the LP path.
             batch = search_many(G, T, lower=lower, upper=upper, rtol=spec.options["rtol"], inertia=inertia,
                                 max_size=max_size)
-            yield todo, batch, {"solve_time_s": (time.perf_counter() - start) / len(T)}
+            took = time.perf_counter() - start
+            kernel = min(float(getattr(batch, "elapsed_s", 0.0) or 0.0), took)
+            add_phase("search: compiled search_batch", kernel)
+            add_phase("search: re-check and LP path", took - kernel)
+            yield todo, batch, {"solve_time_s": took / len(T)}
 
     def run_batch(self, payload, items: list[Resolved]) -> dict[int, Outcome]:
         from eomopt.analysis.search import batch_rows
 
         spec, schema = payload["spec"], payload["schema"]
         max_size = spec.options["max_size"]
-        tested = _SIZES <= max_size
-        summary = spec.options["rows"] == "summary"
         out: dict[int, Outcome] = {}
         for todo, batch, timing in self._searches(payload, items, out):
+            if spec.options["rows"] == "summary":  # the rows of run_columns' summary columns
+                block = summary_columns(payload, todo, batch)
+                out.update((case, ([row], timing)) for case, row in zip(block.cases.tolist(), block.rows()))
+                continue
             k = 0
-            summaries = batch_summaries(batch, tested) if summary else None
             for group, model, geo, members, _, T, loads in todo:
-                source = None if summary else source_row(payload, group[0].case.problem)
+                source = source_row(payload, group[0].case.problem)
                 for m, it in enumerate(members):
-                    if summary:
-                        row = schema.blank()
-                        row.update(summaries[k])
-                        add_tensions(row, model)
-                        row.update(it.keys)
-                        out[it.case.index] = [row], timing
-                        k += 1
-                        continue
                     keys = it.keys
                     base = {"problem": keys["problem"], "motion": keys["motion"], "yaw_deg": keys["yaw_deg"],
                             "pitch_deg": keys["pitch_deg"], "roll_deg": keys["roll_deg"], "hill": keys["hill"],
@@ -759,42 +967,50 @@ def _cached_target(cache: dict, spec, payload, case, model) -> np.ndarray:
     return t
 
 
-def _pattern_strings(patterns: np.ndarray, label) -> list:
-    """``label(row)`` of every row of a 2-d array of small non-negative integers (< 256) or bools,
-    computed once per distinct row (rows compared as bytes)."""
+def _pattern_text(patterns: np.ndarray, label):
+    """:class:`~eomopt.analysis.sweep.columns.Text` of ``label(row)`` for every row of a 2-d array of small
+    non-negative integers (< 256) or bools: ``label`` is called once per distinct row (rows compared as bytes)
+    and no string is made per row."""
+    from eomopt.analysis.sweep.columns import Text
+
     if len(patterns) == 0:
-        return []
+        return Text(np.zeros(0, np.int32), [])
     rows = np.ascontiguousarray(patterns, dtype=np.uint8)
     keys = rows.view(np.dtype((np.void, rows.shape[1]))).reshape(-1)
     _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    texts = np.array([label(patterns[i]) for i in first] + [""], dtype=object)[:-1]
-    return texts[np.asarray(inverse).reshape(-1)].tolist()
+    return Text(np.asarray(inverse).reshape(-1), [label(patterns[i]) for i in first])
 
 
 def summary_columns(payload, todo, batch):
-    """The summary rows of a searched batch as Columns of the sweep's table: the same values as
-    :func:`batch_summaries` and :func:`add_tensions` (bit for bit), from whole-array operations.
+    """The summary rows of a searched batch as Columns of the sweep's table: the values of the per-case
+    summary (:func:`search_summary` of the same subsets' rows, with :func:`add_tensions`), from whole-array
+    operations; the text columns as codes into their distinct values.
 
     Args:
         payload: the sweep's payload.
         todo: the batch's (group, model, geo, members, js, T, loads) records, in row order.
         batch: their :class:`eomopt.analysis.search.SearchMany`.
     """
-    from eomopt.analysis.sweep.columns import Columns
-    from eomopt.exact.search import ROW_STATUSES
-
-    spec, table = payload["spec"], payload["schema"].table
     members = [it for *_, mem, _, _, _ in todo for it in mem]
     scale = np.concatenate([np.broadcast_to(np.asarray(model.tension_scale, dtype=float), (len(mem), N_MUSCLES))
                             for _, model, _, mem, _, _, _ in todo])
-    n = len(members)
+    return _summary_block(payload, [it.case for it in members], scale, batch)
+
+
+def _summary_block(payload, cases: list, scale: np.ndarray, batch):
+    """:func:`summary_columns` of the searched ``cases`` (in row order) with their tension scales (n, 6)."""
+    from eomopt.analysis.sweep.columns import Columns, Text
+    from eomopt.exact.search import ROW_STATUSES
+
+    spec, table = payload["spec"], payload["schema"].table
+    n = len(cases)
     tested = _SIZES <= spec.options["max_size"]
     bal = batch.balanced[:n] & tested
     mini = batch.minimal[:n] & tested
     codes = np.where(tested, batch.status_code[:n], 0)
     counts = np.stack([(codes == c).sum(axis=1) for c in range(len(ROW_STATUSES))], axis=1)
     n_bal, n_min = bal.sum(axis=1), mini.sum(axis=1)
-    # minimal sets first, by increasing l2 cost, ties by label (batch_summaries' order)
+    # minimal sets first, by increasing l2 cost, ties by label (search_summary's order)
     order_labels = np.argsort(np.array(_LABELS))
     rank = np.empty(len(_LABELS), dtype=np.int64)
     rank[order_labels] = np.arange(len(_LABELS))
@@ -802,12 +1018,18 @@ def summary_columns(payload, todo, batch):
     order = np.lexsort((np.broadcast_to(rank, cost.shape), cost, ~mini), axis=-1)
     ordered = np.where(np.arange(len(_LABELS))[None, :] < n_min[:, None], order, len(_LABELS))
 
-    def status_of(count):
-        bad = dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(count) if c != 0 and k))
-        return ("error" if "error" in bad else ("unproven" if bad else "ok")) + "\0" + \
-            ", ".join(f"{v} subsets {k}" for k, v in bad.items())
+    def bad_of(count):
+        return dict(sorted((ROW_STATUSES[c], int(k)) for c, k in enumerate(count) if c != 0 and k))
 
-    status_msg = [t.split("\0", 1) for t in _pattern_strings(counts, status_of)]
+    def status_of(count):
+        bad = bad_of(count)
+        return "error" if "error" in bad else ("unproven" if bad else "ok")
+
+    # one status and one message per distinct pattern of row statuses
+    statuses = _pattern_text(counts, status_of)
+    first = np.unique(statuses.codes, return_index=True)[1]
+    messages = Text(statuses.codes, [", ".join(f"{v} subsets {k}" for k, v in bad_of(counts[i]).items())
+                                     for i in first.tolist()])
     has = n_min > 0
     rows = np.arange(n)
     best = np.where(has, order[:, 0], 0)
@@ -815,16 +1037,15 @@ def summary_columns(payload, todo, batch):
     forces = np.where(has[:, None], batch.forces[rows, best], np.nan)
     with np.errstate(invalid="ignore", over="ignore"):
         tensions = np.where(np.isfinite(forces), forces * scale, np.nan)
-    labels = np.array(_LABELS + [""], dtype=object)
-    data = {name: [it.keys[name] for it in members] for name in table.keys}
+    data = key_columns(payload, cases, table.keys)
     data.update({
-        "sigma_mm": [sigma_of(spec, it.case.sample) for it in members],
-        "status": [sm[0] for sm in status_msg],
-        "message": [sm[1] for sm in status_msg],
+        "sigma_mm": sigmas_of(spec, data["sample"] if "sample" in data else [c.sample for c in cases]),
+        "status": statuses,
+        "message": messages,
         "n_balanced": n_bal.astype(np.int64), "n_minimal": n_min.astype(np.int64),
-        "minimal_sets": _pattern_strings(ordered, lambda u: ";".join(_LABELS[t] for t in u if t < len(_LABELS))),
-        "balanced_sets": _pattern_strings(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
-        "best_set": labels[np.where(has, best, len(_LABELS))].tolist(),
+        "minimal_sets": _pattern_text(ordered, lambda u: ";".join([_LABELS[t] for t in u[u < len(_LABELS)].tolist()])),
+        "balanced_sets": _pattern_text(bal, lambda u: ";".join(_LABELS[t] for t in np.flatnonzero(u))),
+        "best_set": Text(np.where(has, best, len(_LABELS)), _LABELS + [""]),
         "best_size": np.where(has, _SIZES[best], 0).astype(np.int64),
         "best_cost_l2": np.where(has, batch.cost_l2[rows, best], nan),
         "best_cost_l1": np.where(has, batch.cost_l1[rows, best], nan),
@@ -837,9 +1058,9 @@ def summary_columns(payload, todo, batch):
         if c.dtype != "str":
             data[c.name] = np.asarray(data[c.name], dtype={"float": np.float64, "int": np.int64,
                                                             "bool": np.bool_}[c.dtype])
-        elif not all(type(v) is str for v in data[c.name]):
+        elif not all(type(v) is str for v in data[c.name].values):
             raise EomoptError(f"sweep: column {c.name} expects str")
-    return Columns(table, [it.case.index for it in members], data)
+    return Columns(table, [c.index for c in cases], data)
 
 
 # --- simulate ---------------------------------------------------------------------------------
@@ -892,5 +1113,5 @@ def simulate_magnitude(spec, model) -> float:
 
 
 __all__ = ["ERROR", "INVALID_MODEL", "TASKS", "Resolved", "SearchTask", "SimulateTask", "SolveTask", "Task",
-           "batch_solver", "batch_summaries", "batch_summary", "columns_of", "force_solver", "models_of",
-           "search_summary", "sigma_of", "summary_columns"]
+           "add_phase", "batch_solver", "case_positions", "columns_of", "force_solver", "key_columns", "magnitude_of",
+           "models_of", "phase", "phases", "search_summary", "sigma_of", "sigmas_of", "summary_columns"]
