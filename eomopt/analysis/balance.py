@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from itertools import combinations
 
-import cvxpy as cp
 import numpy as np
 
 from eomopt.checks import column_norms, farkas_gap, safe_norm, support_from_c
@@ -26,6 +25,9 @@ LP_OPTIONS = {
               "dual_feasibility_tolerance": 1e-10},
     "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
 }
+#: The cvxpy statuses accepted as solved (cvxpy.OPTIMAL, cvxpy.OPTIMAL_INACCURATE; spelt out so that
+#: this module does not import cvxpy until an LP is built).
+_SOLVED = ("optimal", "optimal_inaccurate")
 #: Relative tolerance of the rank test on G_S (singular values below it count as zero).
 RANK_RTOL = 1e-10
 
@@ -180,6 +182,8 @@ class BalanceLP:
     """
 
     def __init__(self, bounded: bool, solver: str = DEFAULT_LP_SOLVER):
+        import cvxpy as cp  # here, not at module level: a search the exact engine settles never pays its import
+
         self.bounded = bounded
         self.solver = solver.upper()
         x = cp.Variable(N_MUSCLES, name="x")
@@ -215,7 +219,7 @@ class BalanceLP:
             self.off.value = (~active).astype(float)
         with quiet_fd1():
             self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
+        if self.problem.status not in _SOLVED or self.r.value is None:
             raise RuntimeError(f"balance LP {self.solver} returned {self.problem.status}")
         y = np.asarray(self.lower_con.dual_value, dtype=float) - np.asarray(self.upper_con.dual_value, dtype=float)
         return float(self.r.value), np.asarray(self.x.value, dtype=float) / scale, y
@@ -232,6 +236,8 @@ class BlockBalanceLP:
     """
 
     def __init__(self, bounded: bool, solver: str = DEFAULT_LP_SOLVER):
+        import cvxpy as cp  # here, not at module level: a search the exact engine settles never pays its import
+
         self.bounded = bounded
         self.solver = solver.upper()
         self.subsets = [c for k in range(1, N_MUSCLES + 1) for c in combinations(range(N_MUSCLES), k)]
@@ -267,7 +273,7 @@ class BlockBalanceLP:
         self.ub.value = np.where(np.isfinite(ub), ub, 1e12)
         with quiet_fd1():
             self.problem.solve(solver=self.solver, **LP_OPTIONS.get(self.solver, {}))
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.r.value is None:
+        if self.problem.status not in _SOLVED or self.r.value is None:
             raise RuntimeError(f"block balance LP {self.solver} returned {self.problem.status}")
         out = {}
         for k, sub in enumerate(self.subsets):
