@@ -240,66 +240,109 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     gn = np.hypot.reduce(G, axis=1)  # (N, 6) column norms
     tnorm = np.hypot.reduce(Tn, axis=1)  # (N,)
     lon, upn = lo / s[:, None], up / s[:, None]
-    off = ~MEMBERS[None, :, :]
+    cone = not np.any(lon) and bool(np.all(np.isposinf(upn)))  # the cone F >= 0 (its h_S has a short form)
     # the contractions are batched matmuls (a BLAS call per case of a (63, 6) x (6, 3) product),
     # several times faster than the equivalent np.einsum; the sums differ at rounding level only
+    # (so may the gathered rows' (1, 6) x (6, 3) products from the (63, 6) x (6, 3) ones)
     Gt = G.transpose(0, 2, 1)  # (N, 6, 3)
     gcol = gn[:, :, None]  # (N, 6, 1)
 
-    def force_checks(F, rows):
-        """(N, 63) bool: the forces F (N, 63, 6) pass; only where ``rows``."""
+    def force_checks(F, rows, sparse=False):
+        """(N, 63) bool: the forces F (N, 63, 6) fail; only where ``rows`` (those only computed if ``sparse``)."""
+        if sparse:  # the few rows asked for, gathered: (K, 6) forces of case ``ci``
+            ci, ki = np.nonzero(rows)
+            Fn = F[ci, ki] / s[ci, None]
+            with np.errstate(invalid="ignore", over="ignore"):
+                rr = np.matmul(Fn[:, None, :], Gt[ci])[:, 0]
+                aF = np.abs(Fn)
+                made = np.matmul(aF[:, None, :], gcol[ci])[:, 0, 0] + tnorm[ci]
+            good = _in_box(Fn, lon[ci], upn[ci], BOUND_RTOL * _max_last(aF), MEMBERS[ki])
+            fail = np.zeros(rows.shape, dtype=bool)
+            fail[ci, ki] = ~good
+            return fail, (ci, ki, rr, made)
         Fn = F / s[:, None, None]
         with np.errstate(invalid="ignore", over="ignore"):
             rr = np.matmul(Fn, Gt) - Tn[:, None, :]  # (G Fn − Tn) per subset, (N, 63, 3)
             aF = np.abs(Fn)
             made = np.matmul(aF, gcol)[..., 0] + tnorm[:, None]
-            tol = BOUND_RTOL * _max_last(aF)
-            # per muscle on (N, 63) slices: finite, zero off S, inside the box on S (a numpy
-            # reduction over a last axis of 6 costs several times these elementwise passes)
-            good = np.ones(Fn.shape[:2], dtype=bool)
-            for j in range(N_MUSCLES):
-                f = Fn[..., j]
-                on = MEMBERS[None, :, j]
-                box = (f >= lon[:, None, j] - tol) & (f <= upn[:, None, j] + tol)
-                good &= np.isfinite(f) & np.where(on, box, f == 0)
-        return rows & ~good, rr, made
+        good = _in_box(Fn, lon[:, None, :], upn[:, None, :], BOUND_RTOL * _max_last(aF), MEMBERS[None])
+        return rows & ~good, rr, made, Fn
     ok_rows = status != ROW_ERROR
     # the row's forces (l2 of balanced sets, nnls of the others) and the engine's residual
-    fail, rr, made = force_checks(arrays["forces"], ok_rows)
+    fail, rr, made, Fn = force_checks(arrays["forces"], ok_rows)
     with np.errstate(invalid="ignore", over="ignore"):
         rn = arrays["residual"] / s[:, None, None]
         agree = _norm3(rr - rn) <= RESIDUAL_AGREE_RTOL * made
-        reach = _norm3(rr) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made
     fail |= ok_rows & ~agree
-    fail |= ok_rows & bal & ~reach
-    # l1 forces and both costs of balanced sets
-    fail1, rr1, made1 = force_checks(arrays["forces_l1"], ok_rows & bal)
+    # the balance of the l2 forces, the l1 forces and both costs: balanced sets only, on
+    # their rows gathered (case ``ci``, subset ``ki``)
+    rows1 = ok_rows & bal
+    fail1, (ci, ki, rr1, made1) = force_checks(arrays["forces_l1"], rows1, sparse=True)
     with np.errstate(invalid="ignore", over="ignore"):
-        reach1 = _norm3(rr1) <= rtol * tnorm[:, None] + BALANCE_FORCE_RTOL * made1
-        F2 = arrays["forces"] / s[:, None, None]
-        c2 = np.einsum("nsj,nsj->ns", F2, F2) * s[:, None] * s[:, None]
-        c1 = _sum_last(arrays["forces_l1"])
-    fail |= fail1 | (ok_rows & bal & ~reach1)
-    fail |= ok_rows & bal & ~(_close(c2, arrays["cost_l2"]) & _close(c1, arrays["cost_l1"]))
+        reach_at = rtol * tnorm[ci]
+        reach = _norm3(rr[ci, ki]) <= reach_at + BALANCE_FORCE_RTOL * made[ci, ki]
+        reach1 = _norm3(rr1 - Tn[ci]) <= reach_at + BALANCE_FORCE_RTOL * made1
+        F2 = Fn[ci, ki]
+        c2 = np.einsum("kj,kj->k", F2, F2) * s[ci] * s[ci]
+        c1 = _sum_last(arrays["forces_l1"][ci, ki])
+    costs = _close(c2, arrays["cost_l2"][ci, ki]) & _close(c1, arrays["cost_l1"][ci, ki])
+    fail |= fail1
+    fail[ci, ki] |= ~(reach & reach1 & costs)
     status[fail] = ROW_ERROR
     # certificates of unbalanced sets: y·T > h_S(y)
     cert_rows = (status != ROW_ERROR) & ~bal & arrays["certificate_ok"]
     y = arrays["certificate"]
     with np.errstate(invalid="ignore", over="ignore"):
         c = np.matmul(y, G)  # y·g_j (N, 63, 6)
-        # h_S(y) = Σ_{j∈S} max(l_j y·g_j, u_j y·g_j), muscle by muscle on (N, 63) slices
-        # (c > 0 with u_j = inf gives inf, as it must)
-        h = np.zeros(c.shape[:2])
-        for j in range(N_MUSCLES):
-            cj = c[..., j]
-            term = np.where(cj > 0, cj * upn[:, None, j], 0.0) + np.where(cj < 0, cj * lon[:, None, j], 0.0)
-            h += np.where(MEMBERS[None, :, j], term, 0.0)
+        # h_S(y) = Σ_{j∈S} max(l_j y·g_j, u_j y·g_j) (c > 0 with u_j = inf gives inf, as it must)
+        if cone:
+            # l = 0, u = inf: a member's term is inf where y·g_j > 0, NaN where y·g_j = −inf
+            # (−inf × 0), else 0, so h_S is NaN, inf or exactly 0 -- the sum below, without it
+            on = MEMBERS[None]
+            h = np.where(_any_last((c > 0) & on), np.inf, 0.0)
+            h[_any_last((c == -np.inf) & on)] = np.nan
+        else:
+            # the terms of all muscles at once, then summed in muscle order from 0
+            term = np.where(c > 0, c * upn[:, None, :], 0.0)
+            term += np.where(c < 0, c * lon[:, None, :], 0.0)
+            term = np.where(MEMBERS[None], term, 0.0)  # (not a product: inf × 0 is NaN)
+            h = np.zeros(c.shape[:2])
+            for j in range(N_MUSCLES):
+                h += term[..., j]
         gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
     bad_cert = cert_rows & ~(gap > 0)
     arrays["certificate_ok"][bad_cert] = False
     status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
     # an unbalanced row without a passing certificate is not settled
     status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
+
+
+def _in_box(Fn, lon, upn, tol, on) -> np.ndarray:
+    """(…) bool over the forces' last axis (6): finite, zero off S (``on`` False), and
+    lon − tol <= F <= upn + tol on S; lon, upn, on broadcast against Fn, tol against Fn[..., 0]."""
+    t = tol[..., None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        ok = Fn >= lon - t
+        ok &= Fn <= upn + t
+        ok &= np.isfinite(Fn)
+        ok = np.where(on, ok, Fn == 0)
+    return _all_last(ok)
+
+
+def _any_last(b) -> np.ndarray:
+    """b.any(axis=-1) by elementwise passes over the short last axis."""
+    m = b[..., 0].copy()
+    for j in range(1, b.shape[-1]):
+        m |= b[..., j]
+    return m
+
+
+def _all_last(b) -> np.ndarray:
+    """b.all(axis=-1) by elementwise passes over the short last axis."""
+    m = b[..., 0].copy()
+    for j in range(1, b.shape[-1]):
+        m &= b[..., j]
+    return m
 
 
 def _max_last(a) -> np.ndarray:
