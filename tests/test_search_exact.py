@@ -482,3 +482,56 @@ def test_recomputed_checks_catch_a_wrong_engine_answer(monkeypatch, fault, statu
     s = s_unb if fault == "certificate" else s_bal
     assert batch.fallback[0] and f"{status}: {subset_label(SUBSETS[s])}" in batch.message[0, s]
     assert (batch.status_code[0] == 0).all()  # the LP path settled every row
+
+
+def _special_values(rng, shape):
+    """Random values with zeros, ±inf and NaN mixed in."""
+    v = rng.normal(size=shape)
+    pick = rng.random(shape)
+    v[pick < 0.15] = 0.0
+    v[(pick >= 0.15) & (pick < 0.2)] = np.inf
+    v[(pick >= 0.2) & (pick < 0.25)] = -np.inf
+    v[(pick >= 0.25) & (pick < 0.3)] = np.nan
+    return v
+
+
+def _support_by_loops(c, lo, up):
+    """h_S per (case, subset) by Python loops: Σ_{j∈S} (c_j u_j if c_j > 0) + (c_j l_j if c_j < 0)."""
+    h = np.zeros(c.shape[:-1])
+    with np.errstate(invalid="ignore"):  # −inf × 0 is NaN, as it must be
+        for n in range(c.shape[0]):
+            for k, sub in enumerate(SUBSETS):
+                total = 0.0
+                for j in sub:
+                    cj = c[n, k, j]
+                    total += (cj * up[n, j] if cj > 0 else 0.0) + (cj * lo[n, j] if cj < 0 else 0.0)
+                h[n, k] = total
+    return h
+
+
+@pytest.mark.parametrize("cone", [True, False])
+def test_recheck_support_function_matches_a_loop_over_members(cone):
+    """The re-check's h_S (the cone's short form and the bounded sum) equals a per-member loop, inf and NaN included."""
+    rng = np.random.default_rng(11)
+    c = _special_values(rng, (5, 63, 6))
+    lo = np.zeros((5, 6)) if cone else np.abs(rng.normal(size=(5, 6)))
+    up = np.full((5, 6), np.inf) if cone else lo + np.abs(rng.normal(size=(5, 6)))
+    got = search_exact._support(c, lo[:, None, :], up[:, None, :], cone)
+    np.testing.assert_array_equal(got, _support_by_loops(c, lo, up))
+
+
+def test_recheck_force_box_matches_a_loop_over_muscles():
+    """The re-check's force box (finite, zero off S, within bounds ± tol on S) equals a per-muscle loop."""
+    rng = np.random.default_rng(12)
+    F = _special_values(rng, (4, 63, 6))
+    lo, up, tol = rng.normal(size=(4, 6)) - 0.5, rng.normal(size=(4, 6)) + 0.5, np.full((4, 63), 0.1)
+    want = np.ones((4, 63), dtype=bool)
+    for n in range(4):
+        for k, sub in enumerate(SUBSETS):
+            for j in range(6):
+                f = F[n, k, j]
+                inside = math.isfinite(f) and lo[n, j] - tol[n, k] <= f <= up[n, j] + tol[n, k]
+                want[n, k] &= inside if j in sub else f == 0
+    members = np.array([[j in sub for j in range(6)] for sub in SUBSETS])
+    got = search_exact._in_box(F, lo[:, None, :], up[:, None, :], tol, members[None])
+    np.testing.assert_array_equal(got, want)

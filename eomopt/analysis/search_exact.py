@@ -295,6 +295,19 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
     with np.errstate(invalid="ignore", over="ignore"):
         c = np.matmul(y, G)  # y·g_j (N, 63, 6)
         # h_S(y) = Σ_{j∈S} max(l_j y·g_j, u_j y·g_j) (c > 0 with u_j = inf gives inf, as it must)
+        h = _support(c, lon[:, None, :], upn[:, None, :], cone)
+        gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
+    bad_cert = cert_rows & ~(gap > 0)
+    arrays["certificate_ok"][bad_cert] = False
+    status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
+    # an unbalanced row without a passing certificate is not settled
+    status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
+
+
+def _support(c, lon, upn, cone) -> np.ndarray:
+    """h_S(y) = Σ_{j∈S} (c_j u_j if c_j > 0) + (c_j l_j if c_j < 0), c_j = y·g_j (…, 63, 6), summed
+    in muscle order from 0; lon, upn broadcast against c; ``cone``: they are 0 and inf."""
+    with np.errstate(invalid="ignore", over="ignore"):
         if cone:
             # l = 0, u = inf: a member's term is inf where y·g_j > 0, NaN where y·g_j = −inf
             # (−inf × 0), else 0, so h_S is NaN, inf or exactly 0 -- the sum below, without it
@@ -303,18 +316,13 @@ def _recheck(arrays, G, T, lo, up, bounded, rtol) -> None:
             h[_any_last((c == -np.inf) & on)] = np.nan
         else:
             # the terms of all muscles at once, then summed in muscle order from 0
-            term = np.where(c > 0, c * upn[:, None, :], 0.0)
-            term += np.where(c < 0, c * lon[:, None, :], 0.0)
+            term = np.where(c > 0, c * upn, 0.0)
+            term += np.where(c < 0, c * lon, 0.0)
             term = np.where(MEMBERS[None], term, 0.0)  # (not a product: inf × 0 is NaN)
-            h = np.zeros(c.shape[:2])
+            h = np.zeros(c.shape[:-1])
             for j in range(N_MUSCLES):
                 h += term[..., j]
-        gap = np.matmul(y, Tn[:, :, None])[..., 0] - h
-    bad_cert = cert_rows & ~(gap > 0)
-    arrays["certificate_ok"][bad_cert] = False
-    status[bad_cert & (status == ROW_OK)] = ROW_UNPROVEN
-    # an unbalanced row without a passing certificate is not settled
-    status[(status == ROW_OK) & ~bal & ~arrays["certificate_ok"]] = ROW_UNPROVEN
+    return h
 
 
 def _in_box(Fn, lon, upn, tol, on) -> np.ndarray:
