@@ -288,3 +288,19 @@ def test_a_set_within_rtol_is_balanced_by_the_lp_fallback(monkeypatch):
         s = SUBSETS.index(tuple(["LR", "MR", "SR"].index(m) for m in label.split("+")))
         assert many.balanced[0, s] and many.status[0, s] == "ok", (label, many.message[0, s])
         assert _reaches_within(G, T, many.forces[0, s], rtol) and _reaches_within(G, T, many.forces_l1[0, s], rtol)
+
+
+def test_l1_ties_between_faces_go_to_the_first_face():
+    """Two equal columns with equal weights balance T at the same l1 cost: every set holding both puts the force
+    on the first (canonical order), as a scan of its faces does."""
+    G = np.array([[1.0, 1.0, 0.0, 0.0, -1.0, 0.0],
+                  [0.0, 0.0, 1.0, 0.0, 0.0, -1.0],
+                  [0.0, 0.0, 0.0, 1.0, 0.0, -1.0]]) * 1e-3
+    T = np.array([1e-5, 0.0, 0.0])
+    res = search_batch(G[None], T[None])
+    for sub in ((0, 1), (0, 1, 2), (0, 1, 2, 3, 4, 5)):
+        s = SUBSETS.index(sub)
+        assert res.balanced[0, s], sub
+        np.testing.assert_allclose(res.forces_l1[0, s, 0], 1e-2, rtol=1e-12)
+        assert (res.forces_l1[0, s, 1:] == 0.0).all(), sub
+        np.testing.assert_allclose(res.cost_l1[0, s], 1e-2, rtol=1e-12)
