@@ -192,30 +192,6 @@ def _face_x(f, fx, x):
 
 
 @jit
-def _l1_faces(D1, fx, fnorm, tol, x6, l1f, l1c):
-    """For every subset s: l1f[s] the face inside it with the least l1 cost Σ w x among the
-    faces that balance (fnorm <= tol), ties to the first in canonical order (-1 for none), and
-    l1c[s] that cost. By the lattice: the best of s's own face and of s minus each muscle."""
-    for s in range(63):
-        bestc, bf = np.inf, -1
-        if s < 41 and fnorm[s] <= tol:
-            _face_x(s, fx, x6)
-            cost = 0.0
-            for i in range(6):
-                cost += D1[D_Q, i] * x6[i]
-            if cost < bestc:
-                bestc, bf = cost, s
-        S = _MASKS[s]
-        for j in range(6):
-            if (S >> j) & 1 and S != (1 << j):
-                q = _INDEX[S & ~(1 << j)]
-                f = l1f[q]
-                if f >= 0 and (l1c[q] < bestc or (l1c[q] == bestc and f < bf)):
-                    bestc, bf = l1c[q], f
-        l1f[s], l1c[s] = bf, bestc
-
-
-@jit
 def _unit_columns(D, U):
     for i in range(6):
         nrm = D[D_NRM, i]
@@ -427,8 +403,6 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
     solved = np.zeros(64, dtype=np.bool_)
     x6 = np.empty(6)
     fk = np.empty(6)
-    l1f, l1c = np.empty(64, dtype=np.int64), np.empty(64)  # the l1 face of each subset and its cost
-    subbal = np.empty(64, dtype=np.bool_)  # some proper subset balances
     for c in range(start, stop):
         am = load_case(c, G, T, lower, upper, active, weights, weights, D)  # (no F0: weights stand in)
         etau, gs = scale_case(D, IW, am)
@@ -452,7 +426,6 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
         tables = False  # the margins' tables, built at the first balanced set
         if not bounded:
             _faces(D, U, fx, fres, fnorm, fvalid)
-            _l1_faces(D1, fx, fnorm, rtol * nrm_T, x6, l1f, l1c)
         solved[:] = False
         cert[:, 3] = 0.0
         # 1. balance and nnls of every subset
@@ -614,8 +587,18 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             solved[s] = done
             # l1
             if not bounded:
-                bf = l1f[s]
-                bestc = l1c[s] if bf >= 0 else np.inf
+                bestc, bf = np.inf, -1
+                for q in range(41):
+                    f = _FACES_IN[s, q]
+                    if f < 0:
+                        break
+                    if fnorm[f] <= rtol * nrm_T:
+                        _face_x(f, fx, x6)
+                        cost = 0.0
+                        for i in range(6):
+                            cost += D1[D_Q, i] * x6[i]
+                        if cost < bestc:
+                            bestc, bf = cost, f
                 if bf >= 0:
                     _face_x(bf, fx, x6)
                 else:
@@ -637,16 +620,6 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             margin[c, s] = _margin(S, D, C, NT, cvalid, sgn_mask, tri_ok, bounded, nrm_T)
             margin_arms[c, s] = _margin_arms(s, S, Marm, apen, U, D, nrm_T)
         # 4. outputs in SI; minimality
-        for s in range(63):  # subsets come before their supersets
-            S = _MASKS[s]
-            sb = False
-            for j in range(6):
-                if (S >> j) & 1 and S != (1 << j):
-                    q = _INDEX[S & ~(1 << j)]
-                    if balanced[c, q] or subbal[q]:
-                        sb = True
-                        break
-            subbal[s] = sb
         for s in range(63):
             S = _MASKS[s]
             if (S & ~am) != 0:
@@ -672,7 +645,14 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                 residual[c, s, a] = v * ft if ft > 0.0 else ldexp(v, etau)
             if balanced[c, s]:
                 cost_l2[c, s] = ldexp(cost, E2)
-                minimal[c, s] = not subbal[s]
+                mins = True
+                sub = (S - 1) & S
+                while sub > 0:
+                    if balanced[c, _INDEX[sub]]:
+                        mins = False
+                        break
+                    sub = (sub - 1) & S
+                minimal[c, s] = mins
             else:
                 minimal[c, s] = False
                 cost_l2[c, s] = cost_l1[c, s] = margin[c, s] = margin_arms[c, s] = np.nan
