@@ -423,9 +423,7 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
             fk[i] = _pow2(IW[IW_K, i])  # exact unscaling factors 2^k (0: use ldexp)
         ft = _pow2(etau)
         _unit_columns(D, U)
-        _facets(U, D, nrm_T, C, NT, cvalid, sgn_mask, tri_ok)
-        _arm_candidates(U, D, nrm_T, Y, aok, DY)
-        _arm_table(U, aok, DY, DYT, Marm, apen)
+        tables = False  # the margins' tables, built at the first balanced set
         if not bounded:
             _faces(D, U, fx, fres, fnorm, fvalid)
         solved[:] = False
@@ -536,6 +534,11 @@ def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol
                 for a in range(3):
                     lams[s, a] = np.nan
                 continue
+            if not tables:
+                _facets(U, D, nrm_T, C, NT, cvalid, sgn_mask, tri_ok)
+                _arm_candidates(U, D, nrm_T, Y, aok, DY)
+                _arm_table(U, aok, DY, DYT, Marm, apen)
+                tables = True
             size = 0
             for i in range(6):
                 size += (S >> i) & 1
