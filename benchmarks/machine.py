@@ -53,14 +53,21 @@ class LoadRecord:
             return f"not judged (load {self.worst:.2f} > {LOAD_LIMIT:g})"
         return "met" if met else "**not met**"
 
-    def lines(self) -> list[str]:
-        """Markdown lines stating the machine and the load at both ends."""
+    def lines(self, per_run: bool = False) -> list[str]:
+        """Markdown lines stating the machine and the load at both ends of the whole benchmark.
+
+        ``per_run``: the targets are judged by each run's own load window (:class:`Window`), not by
+        these two ends (which include the benchmark's own work), and the line says so.
+        """
         def fmt(t):
             return "unknown" if t is None else " / ".join(f"{x:.2f}" for x in t)
 
-        state = ("targets judged" if self.judgeable else
-                 f"**targets not judged**: the 1-minute load exceeded {LOAD_LIMIT:g}; only ratios within this "
-                 "run are meaningful")
+        if per_run:
+            state = "each target is judged by the load of its own run (see the targets' table)"
+        else:
+            state = ("targets judged" if self.judgeable else
+                     f"**targets not judged**: the 1-minute load exceeded {LOAD_LIMIT:g}; only ratios within "
+                     "this run are meaningful")
         return [f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}. "
                 f"Load average (1 / 5 / 15 min) before: {fmt(self.before)}, after: {fmt(self.after)} — {state}."]
 

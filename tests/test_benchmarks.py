@@ -121,3 +121,12 @@ def test_load_record_refuses_to_judge_on_a_loaded_machine(before, after, judged)
     assert rec.verdict(False) == ("**not met**" if judged else rec.verdict(True))
     assert judged or rec.verdict(True).startswith("not judged (load")
     assert "Load average" in rec.lines()[0] and ("targets judged" in rec.lines()[0]) is judged
+
+
+def test_load_record_header_defers_to_per_run_judging():
+    """With per-run judging the header states the two ends but defers the verdict to each run's window."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from machine import LoadRecord
+
+    line = LoadRecord(before=(0.9, 0.9, 0.9), after=(1.6, 1.0, 1.0)).lines(per_run=True)[0]
+    assert "1.60" in line and "not judged" not in line and "judged by the load of its own run" in line
