@@ -144,7 +144,9 @@ def _step_times(report: Path) -> dict:
     m = re.search(r"Wall time per step: ([^\n]*)", text)
     if not m:
         return {}
-    return {k.strip(): float(v) for k, v in re.findall(r"([^,]+?) (\d+(?:\.\d+)?) s", m.group(1))}
+    steps = {k.strip(): float(v) for k, v in re.findall(r"([^,;]+?) (\d+(?:\.\d+)?) s", m.group(1))}
+    steps.pop("total", None)  # the line ends "; total N s": the sum, not a step
+    return steps
 
 
 def _logged_phases(text: str) -> dict:

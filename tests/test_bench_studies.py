@@ -90,9 +90,9 @@ def test_a_missed_target_says_where_its_time_went():
 
 
 def test_logged_phases_and_step_times_are_read_back(tmp_path):
-    """The population's phases come from its -v log line, reproduce's from its report's step line."""
+    """The population's phases come from its -v log line, reproduce's from its report's step line (its total is not a step)."""
     line = 'INFO x: sweep population: time by phase (s; summed) {"anatomies": 1.5, "rows": 2.0}\n'
     assert bench_studies._logged_phases("noise\n" + line) == {"anatomies": 1.5, "rows": 2.0}
     report = tmp_path / "REPORT.md"
-    report.write_text("x\nWall time per step: The paper's claims 12 s, Robustness 7 s\n", encoding="utf-8")
+    report.write_text("x\nWall time per step: The paper's claims 12 s, Robustness 7 s; total 19 s\n", encoding="utf-8")
     assert bench_studies._step_times(report) == {"The paper's claims": 12.0, "Robustness": 7.0}
