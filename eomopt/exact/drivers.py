@@ -105,7 +105,7 @@ def _error_case(c, forces, objective, multipliers, status, certified, figures, f
     certified[c] = False
 
 
-@entry(about="40 s", interpret=INTERPRET_CASES)
+@entry(about="20-45 s", interpret=INTERPRET_CASES)
 def solve_cases(start, stop, code, tie, G, T, lower, upper, active, f0, weights, rho, forces, objective,
                 multipliers, status, certified, figures, farkas, farkas_gap, residual, steps, method):
     """Cases start..stop of one formulation (module docstring): QP for L2 / ACTIVATION /
@@ -231,7 +231,7 @@ ONE_ERRORS = ("", "G must be finite", "torque must be finite", "lower bounds mus
               "rho must be a non-negative number of N")
 
 
-@entry(about="40 s", interpret=INTERPRET_CASES)
+@entry(about="20-45 s", interpret=INTERPRET_CASES)
 def solve_one_packed(inp, out):
     """One case from a packed (ONE_IN,) input into a packed (ONE_OUT,) output (for solve_one).
 

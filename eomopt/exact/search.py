@@ -381,7 +381,7 @@ def _at_point(D, W, IW, S, p0, p1, p2, linear):
 INTERPRET_TARGETS = 12
 
 
-@entry(about="15 s", interpret=INTERPRET_TARGETS)
+@entry(about="10-20 s", interpret=INTERPRET_TARGETS)
 def search_cases(start, stop, G, T, lower, upper, active, weights, bounded, rtol, balanced, minimal, status,
                  distance, forces, forces_l1, cost_l2, cost_l1, margin, margin_arms, residual, certificate,
                  certificate_gap, certificate_ok):
